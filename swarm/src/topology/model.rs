@@ -1,0 +1,244 @@
+//! The checked model of a topology file, in SI units (metres, seconds, radians)
+//! whatever units the file was written in. Every process of a run reads this.
+
+use crate::geometry::Region;
+use nalgebra::{Point2, Vector2};
+use serde::Serialize;
+
+/// How simulated time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// The world integrates on the wall clock times `rate`; agents run on their own timers.
+    Realtime,
+    /// The world is the clock: step k waits for every live agent's command for step k.
+    Lockstep,
+}
+
+/// The unit lengths are typed in, in the file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Unit {
+    /// metres
+    M,
+    /// millimetres
+    Mm,
+    /// inches
+    In,
+}
+
+impl Unit {
+    /// Metres per one of this unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            Unit::M => 1.0,
+            Unit::Mm => 1e-3,
+            Unit::In => 0.0254,
+        }
+    }
+}
+
+/// Which physical model the world gives a robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RobotKind {
+    /// A point that moves exactly as commanded (x' = u): no limits, no body, no collisions.
+    Ideal,
+    /// An iRobot Create: differential drive, a round body, limited wheels, encoders.
+    Create,
+}
+
+/// The Bluetooth command link between the lab computer and a robot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RadioParams {
+    /// Mean delay from the agent's command to the robot acting on it.
+    pub delay_s: f64,
+    /// Standard deviation of the delay (a draw per command, never below zero).
+    pub jitter_s: f64,
+    /// Probability that a command is lost.
+    pub loss: f64,
+}
+
+/// A robot's physical parameters (the model's defaults with the robot's overrides applied).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotParams {
+    pub kind: RobotKind,
+    /// Body radius (0 for an ideal point).
+    pub body_radius_m: f64,
+    /// Distance between the two wheels.
+    pub wheel_base_m: f64,
+    /// Each wheel's speed is limited to +- this.
+    pub max_wheel_speed_m_s: f64,
+    /// Each wheel's acceleration is limited to +- this.
+    pub max_wheel_accel_m_s2: f64,
+    /// The robot takes a new command only this often (the Create: 15 ms).
+    pub command_period_s: f64,
+    /// Encoder counts per wheel revolution (the Create: 508.8).
+    pub counts_per_rev: f64,
+    /// Wheel diameter (the Create: 72 mm).
+    pub wheel_diameter_m: f64,
+    /// Standard deviation of encoder noise, as a fraction of the distance a wheel rolled.
+    pub encoder_noise: f64,
+    /// Mean fraction of a wheel's commanded travel lost to slip.
+    pub wheel_slip: f64,
+    /// After a bump the robot ignores commands this long (0: it keeps taking them).
+    pub bump_ignore_s: f64,
+    /// The command link.
+    pub radio: RadioParams,
+}
+
+/// The overhead camera and its marker detector.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CameraParams {
+    /// No camera at all: agents run on odometry alone.
+    pub enabled: bool,
+    /// Optical centre above the floor: position on the floor plane and height.
+    pub position: Point2<f64>,
+    pub height_m: f64,
+    /// Image size in pixels.
+    pub width_px: u32,
+    pub height_px: u32,
+    /// Intrinsics: focal lengths and principal point, in pixels.
+    pub fx_px: f64,
+    pub fy_px: f64,
+    pub cx_px: f64,
+    pub cy_px: f64,
+    /// Brown-Conrady distortion: radial k1, k2, k3 and tangential p1, p2.
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+    pub p1: f64,
+    pub p2: f64,
+    /// Mounting tilt (roll about x, pitch about y) that the detector's calibration does not know.
+    pub tilt_roll_rad: f64,
+    pub tilt_pitch_rad: f64,
+    /// Standard deviation of a marker corner's pixel position.
+    pub pixel_noise_px: f64,
+    /// Side of the square fiducial marker on top of each robot.
+    pub marker_size_m: f64,
+    pub frame_rate_hz: f64,
+    /// From exposure to delivery of a frame's detections.
+    pub latency_s: f64,
+    pub exposure_s: f64,
+    /// Probability that a marker in view is missed with no motion.
+    pub dropout_base: f64,
+    /// Motion blur (pixels) at which a marker is always missed; misses grow linearly to it.
+    pub blur_limit_px: f64,
+    /// Intervals of simulated time with the lights off: no detection at all.
+    pub lights_off: Vec<(f64, f64)>,
+}
+
+/// The control laws of the rendezvous thesis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Law {
+    /// (2.1) `u = alpha sum sgn(x_j - x_i) + (P(x_i) - x_i)`
+    Principal,
+    /// (2.11) as (2.1) with `beta (P(x_i) - x_i)`
+    Scaled,
+    /// (3.1) as (2.11) with every `x_i` replaced by `x_i + h_i`
+    ZoneOffset,
+    /// (3.2) `u = -alpha sgn(sum dV_ij/dx_i) + beta (P(x_i) - x_i)`
+    Avoidance,
+}
+
+/// The algorithm every agent runs, and its parameters.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Algorithm {
+    pub law: Law,
+    /// Weight of the signum term (a speed).
+    pub alpha_m_s: f64,
+    /// Weight of the projection term (1/s); 1 for the principal law.
+    pub beta_per_s: f64,
+    /// Look-ahead distance `L` of the unicycle conversion.
+    pub lookahead_m: f64,
+    /// Law 3.2: radius of vision `R`.
+    pub vision_radius_m: f64,
+    /// Law 3.2: the distance `d_ij` kept between robots.
+    pub safe_distance_m: f64,
+    /// Optional boundary layer: `sgn(e)` becomes `e / width` for `|e| < width`. Off by default.
+    pub boundary_layer_m: Option<f64>,
+}
+
+/// One robot of the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotSpec {
+    pub id: u32,
+    pub start: Point2<f64>,
+    pub start_heading_rad: f64,
+    pub region: Region,
+    /// Zone offset `h_i` (law 3.1); zero otherwise.
+    pub offset: Vector2<f64>,
+    /// The model's parameters with this robot's overrides applied.
+    pub params: RobotParams,
+}
+
+/// The rectangular field; its walls are its edges.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Field {
+    pub min: Point2<f64>,
+    pub max: Point2<f64>,
+}
+
+/// Timing of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timing {
+    pub mode: Mode,
+    /// Simulated seconds to run.
+    pub duration_s: f64,
+    /// Realtime only: simulated seconds per wall-clock second.
+    pub rate: f64,
+    /// Agents compute a command this often (lockstep: one world step).
+    pub control_period_s: f64,
+    /// The world integrates physics at this rate (at least 500 Hz).
+    pub physics_hz: f64,
+    /// Lockstep: how long the world waits for a missing agent's command before stopping its robot.
+    pub lockstep_timeout_s: f64,
+}
+
+/// The neighbour graph: `in_neighbours[i]` lists the robot ids robot `robots[i]` hears.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Graph {
+    /// Directed edges (from, to): `to` hears `from`'s pose.
+    pub edges: Vec<(u32, u32)>,
+}
+
+impl Graph {
+    /// The ids whose poses robot `id` receives.
+    pub fn in_neighbours(&self, id: u32) -> Vec<u32> {
+        let mut v: Vec<u32> = self
+            .edges
+            .iter()
+            .filter(|(_, to)| *to == id)
+            .map(|(from, _)| *from)
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+}
+
+/// A whole checked topology file.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Topology {
+    pub name: String,
+    pub seed: u64,
+    pub units: Unit,
+    pub timing: Timing,
+    pub field: Field,
+    pub camera: CameraParams,
+    pub algorithm: Algorithm,
+    /// Sorted by id.
+    pub robots: Vec<RobotSpec>,
+    pub graph: Graph,
+    /// Things that are legal but probably not what was meant.
+    #[serde(skip)]
+    pub warnings: Vec<String>,
+}
+
+impl Topology {
+    /// The robot with this id.
+    pub fn robot(&self, id: u32) -> Option<&RobotSpec> {
+        self.robots.iter().find(|r| r.id == id)
+    }
+}
