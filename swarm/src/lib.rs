@@ -1,7 +1,17 @@
 //! The shared vocabulary of the swarm: message types, channels, the clock, the
 //! topology model and geometry. Every process crate depends on this one and on
-//! no other process crate.
+//! no other process crate; processes meet only through the channels defined here.
+//!
+//! - [`topology`]: the topology file, loaded into an SI [`topology::Topology`].
+//! - [`geometry`]: convex regions, projections, the team optimum.
+//! - [`msg`]: the payload of every channel; [`channel`]: typed iceoryx2 ports.
+//! - [`run`]: per-run isolation (iceoryx2 prefix and root) and cleanup.
+//! - [`rng`]: random streams keyed by (seed, process, stream); [`time`]: clocks.
 
+pub mod channel;
 pub mod geometry;
+pub mod msg;
 pub mod rng;
+pub mod run;
+pub mod time;
 pub mod topology;

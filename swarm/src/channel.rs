@@ -1,0 +1,454 @@
+//! Typed channels over iceoryx2 publish-subscribe, each paired with an event
+//! service of the same name so that a receiver sleeps in a WaitSet until data comes.
+//!
+//! A [`Bus`] is one process's node in the run. `publisher`/`subscriber` give plain
+//! fixed-size messages; `slice_publisher`/`slice_subscriber` give a fixed user header
+//! followed by a slice of records, loaned from shared memory and written in place.
+//! Every service is sized by [`Capacity`] for the whole swarm plus restarts (dead
+//! ports count until they are cleaned up) and has safe overflow on, so that a
+//! publisher never blocks on a subscriber that was killed.
+//!
+//! Sending is "write sample, send, notify"; receiving is "drain the listener, then
+//! take samples", in that order, so that no wake-up is lost.
+
+use crate::run::RunSpec;
+use core::fmt::Debug;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use std::time::Duration;
+
+/// The iceoryx2 service kind of the swarm: inter-process.
+pub type Ipc = ipc::Service;
+
+/// Something went wrong creating or using a port; says which channel and what.
+#[derive(Debug, thiserror::Error)]
+#[error("channel {channel}: {what}")]
+pub struct ChannelError {
+    /// The channel's name.
+    pub channel: String,
+    /// What failed.
+    pub what: String,
+}
+
+fn err(channel: &str, what: impl Debug) -> ChannelError {
+    ChannelError {
+        channel: channel.to_string(),
+        what: format!("{what:?}"),
+    }
+}
+
+/// How large every service of the run is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Capacity {
+    /// Publishers, subscribers, notifiers and listeners per service.
+    pub ports: usize,
+    /// Nodes per service.
+    pub nodes: usize,
+    /// Samples a subscriber queues before the oldest is overwritten.
+    pub buffer: usize,
+}
+
+impl Capacity {
+    /// Sized for `robots` robots, the world, the camera, the supervisor and a recorder,
+    /// with room for as many dead ports again (restarts before cleanup).
+    pub fn for_robots(robots: usize) -> Self {
+        let live = robots + 8;
+        Capacity {
+            ports: 2 * live,
+            nodes: 2 * live,
+            buffer: 16,
+        }
+    }
+}
+
+/// One process's connection to the run.
+pub struct Bus {
+    node: Node<Ipc>,
+    capacity: Capacity,
+    name: String,
+}
+
+/// Outcome of waiting in a WaitSet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// Something arrived (or the timeout passed): look at the ports.
+    Ready,
+    /// SIGTERM or SIGINT: leave.
+    Terminate,
+}
+
+impl Bus {
+    /// Joins the run as the node `name` (e.g. `agent-3`).
+    pub fn open(run: &RunSpec, name: &str, capacity: Capacity) -> Result<Bus, ChannelError> {
+        let config = run.iceoryx_config().map_err(|e| err("node", e))?;
+        let node_name: NodeName = name.try_into().map_err(|e| err("node", e))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Ipc>()
+            .map_err(|e| err("node", e))?;
+        Ok(Bus {
+            node,
+            capacity,
+            name: name.to_string(),
+        })
+    }
+
+    /// This process's node name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The iceoryx2 node.
+    pub fn node(&self) -> &Node<Ipc> {
+        &self.node
+    }
+
+    /// True once SIGTERM or SIGINT arrived. Does not sleep.
+    pub fn terminating(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
+    }
+
+    /// Sleeps up to `d`; false when a termination signal came.
+    pub fn sleep(&self, d: Duration) -> bool {
+        self.node.wait(d).is_ok()
+    }
+
+    /// A WaitSet that reports termination signals.
+    pub fn waitset(&self) -> Result<WaitSet<Ipc>, ChannelError> {
+        WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Ipc>()
+            .map_err(|e| err("waitset", e))
+    }
+
+    fn service_name(channel: &str) -> Result<ServiceName, ChannelError> {
+        channel.try_into().map_err(|e| err(channel, e))
+    }
+
+    fn event_service(
+        &self,
+        channel: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, ChannelError> {
+        let c = self.capacity;
+        self.node
+            .service_builder(&Self::service_name(channel)?)
+            .event()
+            .max_notifiers(c.ports)
+            .max_listeners(c.ports)
+            .max_nodes(c.nodes)
+            .open_or_create()
+            .map_err(|e| err(channel, e))
+    }
+
+    fn notifier(&self, channel: &str) -> Result<Notifier<Ipc>, ChannelError> {
+        self.event_service(channel)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| err(channel, e))
+    }
+
+    fn listener(&self, channel: &str) -> Result<Listener<Ipc>, ChannelError> {
+        self.event_service(channel)?
+            .listener_builder()
+            .create()
+            .map_err(|e| err(channel, e))
+    }
+
+    /// A publisher of fixed-size messages `T` on `channel`.
+    pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        channel: &str,
+    ) -> Result<Pub<T>, ChannelError> {
+        let c = self.capacity;
+        let service = self
+            .node
+            .service_builder(&Self::service_name(channel)?)
+            .publish_subscribe::<T>()
+            .max_publishers(c.ports)
+            .max_subscribers(c.ports)
+            .max_nodes(c.nodes)
+            .subscriber_max_buffer_size(c.buffer)
+            .history_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(channel, e))?;
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| err(channel, e))?;
+        Ok(Pub {
+            publisher,
+            notifier: self.notifier(channel)?,
+            channel: channel.to_string(),
+        })
+    }
+
+    /// A subscriber of fixed-size messages `T` on `channel`. It asks for the channel's
+    /// history (the last message), so that a late joiner sees the latest state.
+    pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        channel: &str,
+    ) -> Result<Sub<T>, ChannelError> {
+        let c = self.capacity;
+        let service = self
+            .node
+            .service_builder(&Self::service_name(channel)?)
+            .publish_subscribe::<T>()
+            .max_publishers(c.ports)
+            .max_subscribers(c.ports)
+            .max_nodes(c.nodes)
+            .subscriber_max_buffer_size(c.buffer)
+            .history_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(channel, e))?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(c.buffer)
+            .history_request(1)
+            .create()
+            .map_err(|e| err(channel, e))?;
+        Ok(Sub {
+            subscriber,
+            listener: self.listener(channel)?,
+            channel: channel.to_string(),
+        })
+    }
+
+    /// A publisher of `H` followed by up to `max_len` records `T` on `channel`.
+    pub fn slice_publisher<T, H>(
+        &self,
+        channel: &str,
+        max_len: usize,
+    ) -> Result<SlicePub<T, H>, ChannelError>
+    where
+        T: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    {
+        let c = self.capacity;
+        let service = self
+            .node
+            .service_builder(&Self::service_name(channel)?)
+            .publish_subscribe::<[T]>()
+            .user_header::<H>()
+            .max_publishers(c.ports)
+            .max_subscribers(c.ports)
+            .max_nodes(c.nodes)
+            .subscriber_max_buffer_size(c.buffer)
+            .history_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(channel, e))?;
+        let publisher = service
+            .publisher_builder()
+            .initial_max_slice_len(max_len.max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| err(channel, e))?;
+        Ok(SlicePub {
+            publisher,
+            notifier: self.notifier(channel)?,
+            channel: channel.to_string(),
+        })
+    }
+
+    /// A subscriber of `H` plus a slice of `T` on `channel`.
+    pub fn slice_subscriber<T, H>(&self, channel: &str) -> Result<SliceSub<T, H>, ChannelError>
+    where
+        T: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    {
+        let c = self.capacity;
+        let service = self
+            .node
+            .service_builder(&Self::service_name(channel)?)
+            .publish_subscribe::<[T]>()
+            .user_header::<H>()
+            .max_publishers(c.ports)
+            .max_subscribers(c.ports)
+            .max_nodes(c.nodes)
+            .subscriber_max_buffer_size(c.buffer)
+            .history_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(channel, e))?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(c.buffer)
+            .history_request(1)
+            .create()
+            .map_err(|e| err(channel, e))?;
+        Ok(SliceSub {
+            subscriber,
+            listener: self.listener(channel)?,
+            channel: channel.to_string(),
+        })
+    }
+}
+
+/// Waits in `ws` up to `timeout` (`Duration::MAX`: forever).
+pub fn wait(ws: &WaitSet<Ipc>, timeout: Duration) -> Result<Wake, ChannelError> {
+    use iceoryx2::waitset::WaitSetRunResult;
+    match ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+        Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
+            Ok(Wake::Terminate)
+        }
+        Ok(_) => Ok(Wake::Ready),
+        Err(e) => Err(err("waitset", e)),
+    }
+}
+
+/// Sends fixed-size messages and wakes the channel's listeners.
+pub struct Pub<T: Debug + ZeroCopySend + Copy + 'static> {
+    publisher: Publisher<Ipc, T, ()>,
+    notifier: Notifier<Ipc>,
+    channel: String,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
+    /// Writes `value` into a loaned sample, sends it and notifies.
+    pub fn send(&self, value: T) -> Result<(), ChannelError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| err(&self.channel, e))?;
+        sample
+            .write_payload(value)
+            .send()
+            .map_err(|e| err(&self.channel, e))?;
+        self.notifier
+            .notify()
+            .map_err(|e| err(&self.channel, e))?;
+        Ok(())
+    }
+
+    /// The channel's name.
+    pub fn channel(&self) -> &str {
+        &self.channel
+    }
+}
+
+/// Receives fixed-size messages.
+pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
+    subscriber: Subscriber<Ipc, T, ()>,
+    listener: Listener<Ipc>,
+    channel: String,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
+    /// The listener to attach to a WaitSet.
+    pub fn listener(&self) -> &Listener<Ipc> {
+        &self.listener
+    }
+
+    /// Consumes pending wake-ups (call before `receive`).
+    pub fn drain_events(&self) {
+        let _ = self.listener.try_wait(|_| {});
+    }
+
+    /// The next queued message, copied out of shared memory.
+    pub fn receive(&self) -> Result<Option<T>, ChannelError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(err(&self.channel, e)),
+        }
+    }
+
+    /// Drains events and calls `f` on every queued message, oldest first.
+    pub fn for_each(&self, mut f: impl FnMut(T)) -> Result<usize, ChannelError> {
+        self.drain_events();
+        let mut n = 0;
+        while let Some(m) = self.receive()? {
+            f(m);
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    /// Drains events and returns the newest queued message, if any.
+    pub fn latest(&self) -> Result<Option<T>, ChannelError> {
+        let mut last = None;
+        self.for_each(|m| last = Some(m))?;
+        Ok(last)
+    }
+
+    /// The channel's name.
+    pub fn channel(&self) -> &str {
+        &self.channel
+    }
+}
+
+/// Sends a user header and a slice of records, written in place in shared memory.
+pub struct SlicePub<T: Debug + ZeroCopySend + Copy + 'static, H: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<Ipc, [T], H>,
+    notifier: Notifier<Ipc>,
+    channel: String,
+}
+
+impl<T, H> SlicePub<T, H>
+where
+    T: Debug + ZeroCopySend + Copy + 'static,
+    H: Debug + ZeroCopySend + Copy + Default + 'static,
+{
+    /// Loans `len` records, fills record i with `fill(i)` in place, sets the header,
+    /// sends and notifies.
+    pub fn send_with(
+        &self,
+        header: H,
+        len: usize,
+        fill: impl FnMut(usize) -> T,
+    ) -> Result<(), ChannelError> {
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(len)
+            .map_err(|e| err(&self.channel, e))?;
+        *sample.user_header_mut() = header;
+        let sample = sample.write_from_fn(fill);
+        sample.send().map_err(|e| err(&self.channel, e))?;
+        self.notifier
+            .notify()
+            .map_err(|e| err(&self.channel, e))?;
+        Ok(())
+    }
+}
+
+/// Receives a user header and a slice of records, read in place.
+pub struct SliceSub<T: Debug + ZeroCopySend + Copy + 'static, H: Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<Ipc, [T], H>,
+    listener: Listener<Ipc>,
+    channel: String,
+}
+
+impl<T, H> SliceSub<T, H>
+where
+    T: Debug + ZeroCopySend + Copy + 'static,
+    H: Debug + ZeroCopySend + Copy + Default + 'static,
+{
+    /// The listener to attach to a WaitSet.
+    pub fn listener(&self) -> &Listener<Ipc> {
+        &self.listener
+    }
+
+    /// Drains events and calls `f(header, records)` on every queued sample, oldest
+    /// first, reading the records where they lie in shared memory.
+    pub fn for_each(&self, mut f: impl FnMut(&H, &[T])) -> Result<usize, ChannelError> {
+        let _ = self.listener.try_wait(|_| {});
+        let mut n = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    f(sample.user_header(), sample.payload());
+                    n += 1;
+                }
+                Ok(None) => return Ok(n),
+                Err(e) => return Err(err(&self.channel, e)),
+            }
+        }
+    }
+}

@@ -1,0 +1,300 @@
+//! The payload of every channel, defined once.
+//!
+//! Each type is `#[repr(C)]`, `ZeroCopySend` with a stable `#[type_name]` (so that two
+//! builds of the same layout meet in shared memory and two different layouts refuse to),
+//! and serde-derived so a recorder can encode it. Every message starts with a [`Header`].
+//! Variable-length payloads (world state, camera frame) travel as a slice of fixed
+//! records after a fixed user header, loaned from shared memory and written in place.
+
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+/// The common header of every message.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Header/1")]
+#[repr(C)]
+pub struct Header {
+    /// Sender's own message counter on this channel (lockstep: the step).
+    pub seq: u64,
+    /// Simulated time the content refers to, in nanoseconds.
+    pub sim_time_ns: u64,
+    /// Sender's `CLOCK_MONOTONIC` at publish, in nanoseconds (for latency).
+    pub publish_mono_ns: u64,
+    /// Sender: a robot id, or one of the `SENDER_*` constants.
+    pub sender: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
+/// Sender id of the world process.
+pub const SENDER_WORLD: u32 = 0x1_0000;
+/// Sender id of the camera process.
+pub const SENDER_CAMERA: u32 = 0x1_0001;
+/// Sender id of the supervisor.
+pub const SENDER_SUPERVISOR: u32 = 0x1_0002;
+
+impl Header {
+    /// A header stamped now.
+    pub fn new(seq: u64, sim_time_ns: u64, sender: u32) -> Self {
+        Header {
+            seq,
+            sim_time_ns,
+            publish_mono_ns: crate::time::monotonic_ns(),
+            sender,
+            reserved: 0,
+        }
+    }
+
+    /// Simulated time in seconds.
+    pub fn sim_time_s(&self) -> f64 {
+        self.sim_time_ns as f64 * 1e-9
+    }
+}
+
+/// `world/state` fixed part (user header); the robots follow as `[RobotTruth]`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::WorldStateHeader/1")]
+#[repr(C)]
+pub struct WorldStateHeader {
+    pub header: Header,
+    /// Contact events so far.
+    pub contacts: u64,
+    /// Smallest centre distance between two robots seen so far (metres).
+    pub min_separation_m: f64,
+    /// Largest overlap of two bodies after resolution so far (metres).
+    pub max_overlap_m: f64,
+    /// 1 on the last state of the run.
+    pub last: u32,
+    pub reserved: u32,
+}
+
+/// One robot's true state, as only the world, the camera and the supervisor may see it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::RobotTruth/1")]
+#[repr(C)]
+pub struct RobotTruth {
+    pub id: u32,
+    /// 1 while touching another robot or a wall.
+    pub bumper: u32,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+    /// Forward speed and turn rate.
+    pub v_m_s: f64,
+    pub omega_rad_s: f64,
+}
+
+/// `robot/{id}/odometry`: what the robot's own sensors report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Odometry/1")]
+#[repr(C)]
+pub struct Odometry {
+    pub header: Header,
+    /// Encoder counts, 16-bit and wrapping, like the Create's.
+    pub left_counts: u16,
+    pub right_counts: u16,
+    /// 1 while the bumper is pressed.
+    pub bumper: u32,
+    /// An ideal robot's exact odometer pose (zero for a Create: it has only counts).
+    pub odom_x_m: f64,
+    pub odom_y_m: f64,
+    pub odom_heading_rad: f64,
+}
+
+/// Number of beams of the range-sensor ring.
+pub const RANGE_BEAMS: usize = 16;
+
+/// `robot/{id}/range`: the range-sensor ring (sonar / infrared).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Range/1")]
+#[repr(C)]
+pub struct Range {
+    pub header: Header,
+    /// Distance per beam, beam 0 straight ahead, counter-clockwise; infinity for no echo.
+    pub ranges_m: [f32; RANGE_BEAMS],
+}
+
+/// What a wheel command asks for.
+pub mod cmd_kind {
+    /// Stop both wheels.
+    pub const STOP: u32 = 0;
+    /// Drive the wheels at `left_m_s`, `right_m_s`.
+    pub const WHEELS: u32 = 1;
+    /// Ideal robots: move with velocity (`vx_m_s`, `vy_m_s`).
+    pub const VELOCITY: u32 = 2;
+}
+
+/// `robot/{id}/cmd`: the agent's command for its robot.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::WheelCmd/1")]
+#[repr(C)]
+pub struct WheelCmd {
+    /// `header.seq` is the step this command answers (lockstep).
+    pub header: Header,
+    /// One of [`cmd_kind`].
+    pub kind: u32,
+    pub reserved: u32,
+    pub left_m_s: f64,
+    pub right_m_s: f64,
+    pub vx_m_s: f64,
+    pub vy_m_s: f64,
+    /// Monotonic time the camera exposure behind this command was taken (0: none yet).
+    pub exposure_mono_ns: u64,
+}
+
+/// `camera/frame` fixed part (user header); detections follow as `[Detection]`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::FrameHeader/1")]
+#[repr(C)]
+pub struct FrameHeader {
+    /// `header.sim_time_ns` is the delivery time; `header.seq` the frame number.
+    pub header: Header,
+    /// Simulated mid-exposure time.
+    pub exposure_sim_ns: u64,
+    /// Monotonic clock at the exposure (for age-of-information figures).
+    pub exposure_mono_ns: u64,
+    pub exposure_s: f64,
+    /// Markers in view but missed in this frame.
+    pub dropouts: u32,
+    /// Markers outside the field of view in this frame.
+    pub out_of_view: u32,
+    /// 1 when the lights were off.
+    pub lights_off: u32,
+    pub reserved: u32,
+    /// Totals since the camera started.
+    pub total_frames: u64,
+    pub total_detections: u64,
+    pub total_dropouts: u64,
+}
+
+/// One marker seen in a frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Detection/1")]
+#[repr(C)]
+pub struct Detection {
+    /// Marker id (the robot's id).
+    pub id: u32,
+    /// 0..1.
+    pub confidence: f32,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+}
+
+/// `robot/{id}/pose`: the agent's estimate of its own pose.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::PoseMsg/1")]
+#[repr(C)]
+pub struct PoseMsg {
+    /// `header.seq` is the step (lockstep) or the agent's cycle.
+    pub header: Header,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+    /// Seconds since the last camera fix was fused (infinity: never).
+    pub since_fix_s: f64,
+}
+
+/// Phases an agent reports on `robot/{id}/status`.
+pub mod phase {
+    /// Ports created, waiting for the start.
+    pub const READY: u32 = 1;
+    /// Waiting for a first pose fix.
+    pub const LOCALISING: u32 = 2;
+    /// Running its control law.
+    pub const RUNNING: u32 = 3;
+    /// Leaving.
+    pub const STOPPING: u32 = 4;
+}
+
+/// `robot/{id}/status`, `world/status`, `camera/status`: phase and heartbeat.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Status/1")]
+#[repr(C)]
+pub struct Status {
+    pub header: Header,
+    /// One of [`phase`].
+    pub phase: u32,
+    /// The process id, so that the supervisor knows who answered.
+    pub pid: u32,
+}
+
+/// What `driver/goal` asks.
+pub mod goal_kind {
+    /// Hold still.
+    pub const HOLD: u32 = 0;
+    /// Run the algorithm.
+    pub const RUN: u32 = 1;
+}
+
+/// `driver/goal`: what the swarm is to do now.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Goal/1")]
+#[repr(C)]
+pub struct Goal {
+    pub header: Header,
+    /// One of [`goal_kind`].
+    pub kind: u32,
+    pub reserved: u32,
+}
+
+/// `clock/tick`: the step to compute (lockstep only).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Tick/1")]
+#[repr(C)]
+pub struct Tick {
+    /// `header.seq` is the step k, `header.sim_time_ns` its time.
+    pub header: Header,
+    /// Length of the step.
+    pub dt_ns: u64,
+    /// 1 on the last step: answer nothing, leave.
+    pub last: u32,
+    pub reserved: u32,
+}
+
+/// `clock/ack`: a non-agent participant (the camera) has finished step k.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Ack/1")]
+#[repr(C)]
+pub struct Ack {
+    pub header: Header,
+}
+
+/// Channel names, in one place.
+pub mod names {
+    /// `world/state`
+    pub const WORLD_STATE: &str = "world/state";
+    /// `camera/frame`
+    pub const CAMERA_FRAME: &str = "camera/frame";
+    /// `driver/goal`
+    pub const DRIVER_GOAL: &str = "driver/goal";
+    /// `clock/tick`
+    pub const CLOCK_TICK: &str = "clock/tick";
+    /// `clock/ack`
+    pub const CLOCK_ACK: &str = "clock/ack";
+    /// `world/status`
+    pub const WORLD_STATUS: &str = "world/status";
+    /// `camera/status`
+    pub const CAMERA_STATUS: &str = "camera/status";
+
+    /// `robot/{id}/odometry`
+    pub fn odometry(id: u32) -> String {
+        format!("robot/{id}/odometry")
+    }
+    /// `robot/{id}/range`
+    pub fn range(id: u32) -> String {
+        format!("robot/{id}/range")
+    }
+    /// `robot/{id}/cmd`
+    pub fn cmd(id: u32) -> String {
+        format!("robot/{id}/cmd")
+    }
+    /// `robot/{id}/pose`
+    pub fn pose(id: u32) -> String {
+        format!("robot/{id}/pose")
+    }
+    /// `robot/{id}/status`
+    pub fn status(id: u32) -> String {
+        format!("robot/{id}/status")
+    }
+}

@@ -1,0 +1,218 @@
+//! Per-run isolation: every run (and every test) has its own iceoryx2 prefix and
+//! root path, written once by the supervisor into `run.json` in the run directory
+//! and read by every process of the run. The owner removes the run's shared memory
+//! when it ends; a later run removes what a dead owner left behind.
+
+use serde::{Deserialize, Serialize};
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// Where all runs keep their iceoryx2 root directories.
+pub const RUNS_ROOT: &str = "/tmp/iceoryx2/swarm";
+/// Where POSIX shared memory lives on Linux.
+pub const SHM_DIR: &str = "/dev/shm";
+/// Name of the run description in a run directory.
+pub const RUN_FILE: &str = "run.json";
+
+/// The identity of one run.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq)]
+pub struct RunSpec {
+    /// iceoryx2 file prefix; every shared-memory file of the run starts with it.
+    pub prefix: String,
+    /// iceoryx2 root path (static service and node files).
+    pub root: PathBuf,
+    /// The run directory (logs, topology copy, summary).
+    pub run_dir: PathBuf,
+    /// The supervisor that owns the run.
+    pub owner_pid: u32,
+    /// Command-line overrides of the topology file, applied by every process.
+    pub overrides: Overrides,
+}
+
+/// What `supervisor run` flags change in the topology file.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct Overrides {
+    /// `--duration`, simulated seconds.
+    pub duration_s: Option<f64>,
+    /// `--mode`.
+    pub lockstep: Option<bool>,
+    /// `--rate`.
+    pub rate: Option<f64>,
+}
+
+impl Overrides {
+    /// Applies the overrides to a loaded topology.
+    pub fn apply(&self, topo: &mut crate::topology::Topology) {
+        use crate::topology::Mode;
+        if let Some(d) = self.duration_s {
+            topo.timing.duration_s = d;
+        }
+        if let Some(l) = self.lockstep {
+            topo.timing.mode = if l { Mode::Lockstep } else { Mode::Realtime };
+        }
+        if let Some(r) = self.rate {
+            topo.timing.rate = r;
+        }
+    }
+}
+
+/// Name of the topology copy in a run directory.
+pub const TOPOLOGY_FILE: &str = "topology.toml";
+
+fn unique_prefix() -> String {
+    // pid and a nanosecond clock: unique among live processes, short enough for
+    // iceoryx2's file names and unix socket paths.
+    let pid = std::process::id();
+    let t = crate::time::monotonic_ns();
+    let mix = (u64::from(pid) << 40) ^ t ^ (t >> 17);
+    format!("sw{:010x}_", mix & 0xff_ffff_ffff)
+}
+
+impl RunSpec {
+    /// A fresh identity for a run in `run_dir`, owned by this process; writes `run.json`.
+    pub fn create(run_dir: &Path, overrides: Overrides) -> io::Result<RunSpec> {
+        let prefix = unique_prefix();
+        let root = Path::new(RUNS_ROOT).join(prefix.trim_end_matches('_'));
+        std::fs::create_dir_all(&root)?;
+        let spec = RunSpec {
+            prefix,
+            root,
+            run_dir: run_dir.to_path_buf(),
+            owner_pid: std::process::id(),
+            overrides,
+        };
+        std::fs::write(spec.root.join("owner"), owner_stamp(spec.owner_pid))?;
+        let json = serde_json::to_string_pretty(&spec).map_err(io::Error::other)?;
+        std::fs::write(run_dir.join(RUN_FILE), json)?;
+        Ok(spec)
+    }
+
+    /// The identity of the run in `run_dir`.
+    pub fn load(run_dir: &Path) -> io::Result<RunSpec> {
+        let path = run_dir.join(RUN_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            io::Error::new(e.kind(), format!("{}: {e} (is this a run directory?)", path.display()))
+        })?;
+        serde_json::from_str(&text)
+            .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, format!("{}: {e}", path.display())))
+    }
+
+    /// The run's topology: the copy in the run directory with the overrides applied.
+    pub fn topology(&self) -> Result<crate::topology::Topology, crate::topology::TopologyError> {
+        let mut topo = crate::topology::load(&self.run_dir.join(TOPOLOGY_FILE))?;
+        self.overrides.apply(&mut topo);
+        Ok(topo)
+    }
+
+    /// The iceoryx2 configuration of this run: its prefix and root path.
+    pub fn iceoryx_config(&self) -> Result<iceoryx2::config::Config, String> {
+        use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString};
+        let mut config = iceoryx2::config::Config::default();
+        config.global.prefix = FileName::new(self.prefix.as_bytes())
+            .map_err(|e| format!("run prefix {:?}: {e:?}", self.prefix))?;
+        let mut root = self.root.to_string_lossy().into_owned();
+        if !root.ends_with('/') {
+            root.push('/');
+        }
+        let root = IoxPath::new(root.as_bytes()).map_err(|e| format!("run root {root:?}: {e:?}"))?;
+        config.global.set_root_path(&root);
+        Ok(config)
+    }
+
+    /// Every shared-memory file of this run that exists now.
+    pub fn shared_memory_files(&self) -> Vec<PathBuf> {
+        files_with_prefix(&self.prefix)
+    }
+
+    /// Removes the run's shared memory and root directory. Only call this when no
+    /// process of the run is alive. Returns how many files were removed.
+    pub fn remove_shared_memory(&self) -> usize {
+        let mut removed = 0;
+        for f in self.shared_memory_files() {
+            if std::fs::remove_file(&f).is_ok() {
+                removed += 1;
+            }
+        }
+        if self.root.starts_with(RUNS_ROOT) && std::fs::remove_dir_all(&self.root).is_ok() {
+            removed += 1;
+        }
+        removed
+    }
+}
+
+fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
+    let Ok(dir) = std::fs::read_dir(SHM_DIR) else {
+        return Vec::new();
+    };
+    dir.filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
+        .map(|e| e.path())
+        .collect()
+}
+
+/// `pid starttime`: the start time tells a live owner from a reused pid.
+fn owner_stamp(pid: u32) -> String {
+    format!("{pid} {}", process_start_time(pid).unwrap_or(0))
+}
+
+fn process_start_time(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name may hold spaces; fields resume after the last ')'.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    rest.split_whitespace().nth(19)?.parse().ok()
+}
+
+fn owner_alive(stamp: &str) -> bool {
+    let mut it = stamp.split_whitespace();
+    let (Some(pid), Some(start)) = (it.next(), it.next()) else {
+        return false;
+    };
+    let (Ok(pid), Ok(start)) = (pid.parse::<u32>(), start.parse::<u64>()) else {
+        return false;
+    };
+    process_start_time(pid) == Some(start)
+}
+
+/// Removes the shared memory and root directories of runs whose owner is dead.
+/// Returns the prefixes cleared.
+pub fn clear_stale_runs() -> Vec<String> {
+    let mut cleared = Vec::new();
+    let Ok(dir) = std::fs::read_dir(RUNS_ROOT) else {
+        return cleared;
+    };
+    for entry in dir.filter_map(|e| e.ok()) {
+        let root = entry.path();
+        let stamp = std::fs::read_to_string(root.join("owner")).unwrap_or_default();
+        if owner_alive(&stamp) {
+            continue;
+        }
+        let prefix = format!("{}_", entry.file_name().to_string_lossy());
+        for f in files_with_prefix(&prefix) {
+            let _ = std::fs::remove_file(f);
+        }
+        let _ = std::fs::remove_dir_all(&root);
+        cleared.push(prefix);
+    }
+    cleared
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn own_process_is_alive_and_a_made_up_one_is_not() {
+        assert!(owner_alive(&owner_stamp(std::process::id())));
+        assert!(!owner_alive("4000000000 1"));
+        assert!(!owner_alive("garbage"));
+    }
+
+    #[test]
+    fn prefixes_differ_between_calls() {
+        let a = unique_prefix();
+        std::thread::sleep(std::time::Duration::from_millis(1));
+        let b = unique_prefix();
+        assert_ne!(a, b);
+        assert!(a.starts_with("sw") && a.ends_with('_'));
+    }
+}

@@ -1,0 +1,80 @@
+//! The channel layer against real iceoryx2 shared memory, in one process with two nodes.
+
+use std::time::Duration;
+use swarm::channel::{wait, Bus, Capacity, Wake};
+use swarm::msg::{Detection, FrameHeader, Header, PoseMsg};
+use swarm::run::RunSpec;
+
+fn temp_run_dir(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("swarm-test-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn messages_and_slices_cross_and_the_run_leaves_no_shared_memory() {
+    let dir = temp_run_dir("channel");
+    let run = RunSpec::create(&dir, Default::default()).unwrap();
+    let cap = Capacity::for_robots(4);
+    {
+        let a = Bus::open(&run, "agent-1", cap).unwrap();
+        let b = Bus::open(&run, "agent-2", cap).unwrap();
+        let pose_pub = a.publisher::<PoseMsg>("robot/1/pose").unwrap();
+        let pose_sub = b.subscriber::<PoseMsg>("robot/1/pose").unwrap();
+        let frame_pub = a
+            .slice_publisher::<Detection, FrameHeader>("camera/frame", 8)
+            .unwrap();
+        let frame_sub = b
+            .slice_subscriber::<Detection, FrameHeader>("camera/frame")
+            .unwrap();
+
+        let ws = b.waitset().unwrap();
+        let _g = ws.attach_notification(pose_sub.listener()).unwrap();
+
+        pose_pub
+            .send(PoseMsg {
+                header: Header::new(7, 1_000, 1),
+                x_m: 1.5,
+                y_m: -2.0,
+                heading_rad: 0.25,
+                since_fix_s: 0.0,
+            })
+            .unwrap();
+        assert_eq!(wait(&ws, Duration::from_secs(5)).unwrap(), Wake::Ready);
+        let got = pose_sub.latest().unwrap().expect("a pose");
+        assert_eq!(got.header.seq, 7);
+        assert_eq!((got.x_m, got.y_m, got.heading_rad), (1.5, -2.0, 0.25));
+
+        let header = FrameHeader {
+            header: Header::new(3, 0, 9),
+            dropouts: 2,
+            ..Default::default()
+        };
+        frame_pub
+            .send_with(header, 5, |i| Detection {
+                id: i as u32 + 10,
+                confidence: 1.0,
+                x_m: i as f64,
+                y_m: 0.0,
+                heading_rad: 0.0,
+            })
+            .unwrap();
+        let mut seen = Vec::new();
+        frame_sub
+            .for_each(|h, d| {
+                assert_eq!(h.dropouts, 2);
+                seen.extend(d.iter().map(|x| x.id));
+            })
+            .unwrap();
+        assert_eq!(seen, vec![10, 11, 12, 13, 14]);
+        assert!(!run.shared_memory_files().is_empty(), "the run uses /dev/shm");
+    }
+    run.remove_shared_memory();
+    assert!(
+        run.shared_memory_files().is_empty(),
+        "left behind: {:?}",
+        run.shared_memory_files()
+    );
+    assert!(!run.root.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
