@@ -15,7 +15,7 @@ pub const SHM_DIR: &str = "/dev/shm";
 pub const RUN_FILE: &str = "run.json";
 
 /// The identity of one run.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RunSpec {
     /// iceoryx2 file prefix; every shared-memory file of the run starts with it.
     pub prefix: String,
