@@ -1,1 +1,244 @@
-fn main() {}
+//! The agent process: one robot's Server (its pose estimate from camera and
+//! encoders) and Client (the control law), as in the thesis's architecture.
+//!
+//! Hears only what a real robot would: its own odometry, the camera's detections,
+//! the poses of its in-neighbours in the graph, the driver's goal and (lockstep) the
+//! clock. Publishes its pose estimate and its wheel commands.
+
+use agent::Brain;
+use anyhow::{anyhow, Result};
+use clap::Parser;
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+use swarm::channel::{wait, Bus, Capacity, Pub, SliceSub, Sub, Wake};
+use swarm::msg::{
+    self, names, Detection, FrameHeader, Goal, Header, Odometry, PoseMsg, Status, Tick, WheelCmd,
+};
+use swarm::run::RunSpec;
+use swarm::time::ns_to_s;
+use swarm::topology::{Mode, Topology};
+
+#[derive(Parser)]
+#[command(about = "One robot's agent process in a swarm run")]
+struct Args {
+    /// The run directory.
+    #[arg(long)]
+    run: PathBuf,
+    /// The robot this agent drives, as in the topology file.
+    #[arg(long)]
+    id: u32,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("agent-{}: error: {e:#}", args.id);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+struct Ports {
+    odometry: Sub<Odometry>,
+    frames: SliceSub<Detection, FrameHeader>,
+    neighbours: Vec<(u32, Sub<PoseMsg>)>,
+    tick: Sub<Tick>,
+    goal: Sub<Goal>,
+    pose: Pub<PoseMsg>,
+    cmd: Pub<WheelCmd>,
+    status: Pub<Status>,
+}
+
+/// Frames held until the agent's clock reaches their delivery time.
+struct FrameQueue {
+    queue: VecDeque<(u64, u64, Vec<Detection>)>,
+}
+
+fn run(args: &Args) -> Result<()> {
+    let spec = RunSpec::load(&args.run)?;
+    let topo = spec.topology()?;
+    let me = topo
+        .robot(args.id)
+        .ok_or_else(|| {
+            anyhow!(
+                "robot id {} is not in {} (ids: {:?})",
+                args.id,
+                spec.run_dir.join(swarm::run::TOPOLOGY_FILE).display(),
+                topo.robots.iter().map(|r| r.id).collect::<Vec<_>>()
+            )
+        })?
+        .clone();
+    let id = me.id;
+    let bus = Bus::open(
+        &spec,
+        &format!("agent-{id}"),
+        Capacity::for_robots(topo.robots.len()),
+    )?;
+    let ports = Ports {
+        odometry: bus.subscriber(&names::odometry(id))?,
+        frames: bus.slice_subscriber(names::CAMERA_FRAME)?,
+        neighbours: topo
+            .graph
+            .in_neighbours(id)
+            .into_iter()
+            .map(|j| bus.subscriber(&names::pose(j)).map(|s| (j, s)))
+            .collect::<Result<_, _>>()?,
+        tick: bus.subscriber(names::CLOCK_TICK)?,
+        goal: bus.subscriber(names::DRIVER_GOAL)?,
+        pose: bus.publisher(&names::pose(id))?,
+        cmd: bus.publisher(&names::cmd(id))?,
+        status: bus.publisher(&names::status(id))?,
+    };
+    let mut brain = Brain::new(&topo, &me);
+    send_status(&ports, id, msg::phase::READY)?;
+    let result = match topo.timing.mode {
+        Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut brain),
+        Mode::Realtime => realtime(&bus, &ports, &topo, &mut brain),
+    };
+    let _ = send_status(&ports, id, msg::phase::STOPPING);
+    result
+}
+
+fn send_status(ports: &Ports, id: u32, phase: u32) -> Result<()> {
+    ports.status.send(Status {
+        header: Header::new(0, 0, id),
+        phase,
+        pid: std::process::id(),
+    })?;
+    Ok(())
+}
+
+impl FrameQueue {
+    fn new() -> Self {
+        FrameQueue {
+            queue: VecDeque::new(),
+        }
+    }
+
+    /// Takes every frame that arrived on the channel.
+    fn collect(&mut self, frames: &SliceSub<Detection, FrameHeader>) -> Result<()> {
+        frames.for_each(|h, d| {
+            self.queue
+                .push_back((h.header.sim_time_ns, h.exposure_sim_ns, d.to_vec()));
+        })?;
+        Ok(())
+    }
+
+    /// Hands every frame delivered by `now_ns` to the brain, oldest first.
+    fn release(&mut self, now_ns: u64, brain: &mut Brain) {
+        while self.queue.front().is_some_and(|(at, _, _)| *at <= now_ns) {
+            let (_, exposure_ns, detections) = self.queue.pop_front().expect("front exists");
+            brain.on_frame(ns_to_s(exposure_ns), &detections);
+        }
+    }
+}
+
+/// Reads the sensors of one cycle, publishes the pose estimate (if any).
+fn sense(
+    ports: &Ports,
+    brain: &mut Brain,
+    frames: &mut FrameQueue,
+    seq: u64,
+    now_ns: u64,
+) -> Result<()> {
+    ports.odometry.for_each(|o| brain.on_odometry(&o))?;
+    frames.collect(&ports.frames)?;
+    frames.release(now_ns, brain);
+    if let Some(p) = brain.pose_msg(seq, now_ns) {
+        ports.pose.send(p)?;
+    }
+    Ok(())
+}
+
+fn act(ports: &Ports, brain: &mut Brain, seq: u64, now_ns: u64, running: bool) -> Result<()> {
+    let cmd = brain.command(seq, now_ns, running);
+    ports.cmd.send(cmd)?;
+    Ok(())
+}
+
+fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Result<()> {
+    let timeout = Duration::from_secs_f64(topo.timing.lockstep_timeout_s.max(0.001));
+    let tick_ws = bus.waitset()?;
+    let _tg = tick_ws.attach_notification(ports.tick.listener())?;
+    let nb_ws = bus.waitset()?;
+    let mut nb_guards = Vec::new();
+    for (_, s) in &ports.neighbours {
+        nb_guards.push(nb_ws.attach_notification(s.listener())?);
+    }
+    let mut frames = FrameQueue::new();
+    let mut next_step: Option<u64> = None;
+    let mut running = false;
+    loop {
+        // The newest tick; an agent that joins late starts from it.
+        let mut tick = None;
+        ports.tick.for_each(|t| tick = Some(t))?;
+        let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
+            if wait(&tick_ws, Duration::from_secs(1))? == Wake::Terminate {
+                return Ok(());
+            }
+            continue;
+        };
+        let k = t.header.seq;
+        if t.last != 0 {
+            return Ok(());
+        }
+        let now_ns = t.header.sim_time_ns;
+        sense(ports, brain, &mut frames, k, now_ns)?;
+        // Synchronous semantics: the law uses the neighbours' poses of this same step.
+        let deadline = Instant::now() + timeout;
+        loop {
+            for (j, s) in &ports.neighbours {
+                s.for_each(|p| brain.on_neighbour(*j, &p))?;
+            }
+            if brain.neighbours_at(k) {
+                break;
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            if nb_guards.is_empty() || wait(&nb_ws, deadline - now)? == Wake::Terminate {
+                return Ok(());
+            }
+        }
+        if let Some(g) = ports.goal.latest()? {
+            running = g.kind == msg::goal_kind::RUN;
+        }
+        act(ports, brain, k, now_ns, running)?;
+        next_step = Some(k + 1);
+    }
+}
+
+fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Result<()> {
+    let period = topo.timing.control_period_s;
+    let wall = Duration::from_secs_f64(period / topo.timing.rate.max(1e-9));
+    let mut frames = FrameQueue::new();
+    let start = Instant::now();
+    let mut cycle: u64 = 0;
+    let mut running = false;
+    loop {
+        // The agent's clock is the newest simulated time it has heard of.
+        let now_ns = brain.clock_ns();
+        sense(ports, brain, &mut frames, cycle, now_ns)?;
+        for (j, s) in &ports.neighbours {
+            s.for_each(|p| brain.on_neighbour(*j, &p))?;
+        }
+        if let Some(g) = ports.goal.latest()? {
+            running = g.kind == msg::goal_kind::RUN;
+        }
+        act(ports, brain, cycle, now_ns, running)?;
+        cycle += 1;
+        let next = start + wall.mul_f64(cycle as f64);
+        let now = Instant::now();
+        if next > now && !bus.sleep(next - now) {
+            return Ok(());
+        }
+        if bus.terminating() {
+            return Ok(());
+        }
+    }
+}

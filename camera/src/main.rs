@@ -1,1 +1,147 @@
-fn main() {}
+//! The camera process: the lab's overhead webcam and its marker detector.
+//!
+//! Reads the truth on `world/state`, takes a frame when one is due, and publishes
+//! its detections on `camera/frame` once the camera's latency has passed (in lockstep:
+//! at the step boundary the delivery falls in). In lockstep it acks each world step on
+//! `clock/ack` so that the world knows every frame due by the next step is out.
+
+use anyhow::{Context, Result};
+use camera::{CameraModel, Frame, TrueRobot};
+use clap::Parser;
+use nalgebra::{Isometry2, Vector2};
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+use swarm::channel::{wait, Bus, Capacity, Wake};
+use swarm::msg::{self, names, Ack, Detection, FrameHeader, Header, RobotTruth, Status};
+use swarm::run::RunSpec;
+use swarm::time::{monotonic_ns, s_to_ns};
+use swarm::topology::Mode;
+
+#[derive(Parser)]
+#[command(about = "The camera process of a swarm run (started by the supervisor)")]
+struct Args {
+    /// The run directory.
+    #[arg(long)]
+    run: PathBuf,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("camera: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[derive(Default, serde::Serialize)]
+struct Totals {
+    frames: u64,
+    detections: u64,
+    dropouts: u64,
+    out_of_view: u64,
+    lights_off_frames: u64,
+}
+
+fn run(args: &Args) -> Result<()> {
+    let spec = RunSpec::load(&args.run)?;
+    let topo = spec.topology()?;
+    let n = topo.robots.len();
+    let bus = Bus::open(&spec, "camera", Capacity::for_robots(n))?;
+    let state = bus.slice_subscriber::<RobotTruth, msg::WorldStateHeader>(names::WORLD_STATE)?;
+    let frames = bus.slice_publisher::<Detection, FrameHeader>(names::CAMERA_FRAME, n)?;
+    let ack = bus.publisher::<Ack>(names::CLOCK_ACK)?;
+    let status = bus.publisher::<Status>(names::CAMERA_STATUS)?;
+    let lockstep = topo.timing.mode == Mode::Lockstep;
+    let dt = topo.timing.control_period_s;
+    let mut model = CameraModel::new(&topo.camera, topo.seed);
+
+    status.send(Status {
+        header: Header::new(0, 0, msg::SENDER_CAMERA),
+        phase: msg::phase::READY,
+        pid: std::process::id(),
+    })?;
+
+    let ws = bus.waitset()?;
+    let _g = ws.attach_notification(state.listener())?;
+    let mut pending: VecDeque<(Frame, u64)> = VecDeque::new();
+    let mut totals = Totals::default();
+    let mut robots: Vec<TrueRobot> = Vec::with_capacity(n);
+    let mut done = false;
+    while !done {
+        if wait(&ws, Duration::from_secs(1))? == Wake::Terminate {
+            break;
+        }
+        let mut states: Vec<(msg::WorldStateHeader, Vec<TrueRobot>)> = Vec::new();
+        state.for_each(|h, truth| {
+            robots.clear();
+            robots.extend(truth.iter().map(|r| TrueRobot {
+                id: r.id,
+                pose: Isometry2::new(Vector2::new(r.x_m, r.y_m), r.heading_rad),
+                speed_m_s: r.v_m_s.abs(),
+                omega_rad_s: r.omega_rad_s,
+            }));
+            states.push((*h, robots.clone()));
+        })?;
+        for (h, truth) in states {
+            let t = h.header.sim_time_s();
+            if t + 1e-12 >= model.next_exposure_s() {
+                let frame = model.capture(t, &truth);
+                pending.push_back((frame, monotonic_ns()));
+            }
+            // Lockstep: everything due by the next step goes out now, before the ack;
+            // agents release a frame only once their clock reaches its delivery time.
+            let horizon = if lockstep { t + dt } else { t };
+            while pending
+                .front()
+                .is_some_and(|(f, _)| f.deliver_at_s <= horizon + 1e-12)
+            {
+                let (f, mono) = pending.pop_front().expect("front exists");
+                totals.frames += 1;
+                totals.detections += f.detections.len() as u64;
+                totals.dropouts += u64::from(f.dropouts);
+                totals.out_of_view += u64::from(f.out_of_view);
+                totals.lights_off_frames += u64::from(f.lights_off);
+                let header = FrameHeader {
+                    header: Header::new(totals.frames, s_to_ns(f.deliver_at_s), msg::SENDER_CAMERA),
+                    exposure_sim_ns: s_to_ns(f.exposure_time_s),
+                    exposure_mono_ns: mono,
+                    exposure_s: f.exposure_s,
+                    dropouts: f.dropouts,
+                    out_of_view: f.out_of_view,
+                    lights_off: u32::from(f.lights_off),
+                    reserved: 0,
+                    total_frames: totals.frames,
+                    total_detections: totals.detections,
+                    total_dropouts: totals.dropouts,
+                };
+                frames.send_with(header, f.detections.len(), |i| {
+                    let d = &f.detections[i];
+                    Detection {
+                        id: d.id,
+                        confidence: d.confidence,
+                        x_m: d.pose.translation.vector.x,
+                        y_m: d.pose.translation.vector.y,
+                        heading_rad: d.pose.rotation.angle(),
+                    }
+                })?;
+            }
+            if lockstep {
+                ack.send(Ack {
+                    header: Header::new(h.header.seq, h.header.sim_time_ns, msg::SENDER_CAMERA),
+                })?;
+            }
+            if h.last != 0 {
+                done = true;
+            }
+        }
+    }
+    let path = spec.run_dir.join("camera.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&totals)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}

@@ -1,0 +1,171 @@
+//! The run's summary: what the world and the camera reported at the end, against
+//! the team optimum, always in metres whatever the topology file's units.
+
+use nalgebra::Point2;
+use serde::Serialize;
+use swarm::geometry::team_optimum;
+use swarm::topology::Topology;
+
+/// One robot's final true pose.
+#[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq)]
+pub struct FinalPose {
+    pub id: u32,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+}
+
+/// What `world.json` holds.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct WorldReport {
+    pub sim_time_s: f64,
+    pub contacts: u64,
+    pub min_separation_m: f64,
+    pub max_overlap_m: f64,
+    pub missed_commands: u64,
+    pub bad_commands: u64,
+    pub robots: Vec<FinalPose>,
+}
+
+/// What `camera.json` holds.
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+pub struct CameraReport {
+    pub frames: u64,
+    pub detections: u64,
+    pub dropouts: u64,
+}
+
+/// How one process ended.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ExitStatus {
+    pub process: String,
+    /// `exited 0`, `exited 3`, `killed by SIGKILL`, ...
+    pub status: String,
+    pub success: bool,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub name: String,
+    pub mode: swarm::topology::Mode,
+    pub seed: u64,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub robots: usize,
+    pub optimum: [f64; 2],
+    pub final_mean: [f64; 2],
+    pub mean_error_m: f64,
+    pub max_robot_error_m: f64,
+    pub disagreement_m: f64,
+    /// `null` with fewer than two robots.
+    pub min_separation_m: Option<f64>,
+    pub max_overlap_m: f64,
+    pub contacts: u64,
+    pub missed_commands: u64,
+    pub bad_commands: u64,
+    pub camera_frames: u64,
+    pub detections: u64,
+    pub dropouts: u64,
+    pub final_poses: Vec<FinalPose>,
+    pub exits: Vec<ExitStatus>,
+}
+
+/// The optimum of the team in the topology (plain sum: the graph's weights, if it is
+/// unbalanced, are reported as a warning by the loader).
+pub fn optimum(topo: &Topology) -> Point2<f64> {
+    let regions: Vec<_> = topo.robots.iter().map(|r| r.region.clone()).collect();
+    team_optimum(&regions, None)
+}
+
+/// The figures of merit of a set of final positions against `optimum`:
+/// (mean, mean error, largest robot error, largest pairwise distance).
+pub fn merit(optimum: Point2<f64>, poses: &[FinalPose]) -> (Point2<f64>, f64, f64, f64) {
+    if poses.is_empty() {
+        return (optimum, f64::NAN, f64::NAN, 0.0);
+    }
+    let pts: Vec<Point2<f64>> = poses.iter().map(|p| Point2::new(p.x_m, p.y_m)).collect();
+    let n = pts.len() as f64;
+    let mean = Point2::from(pts.iter().map(|p| p.coords).sum::<nalgebra::Vector2<f64>>() / n);
+    let mean_error = (mean - optimum).norm();
+    let max_error = pts
+        .iter()
+        .map(|p| (p - optimum).norm())
+        .fold(0.0, f64::max);
+    let mut disagreement: f64 = 0.0;
+    for (i, a) in pts.iter().enumerate() {
+        for b in &pts[i + 1..] {
+            disagreement = disagreement.max((a - b).norm());
+        }
+    }
+    (mean, mean_error, max_error, disagreement)
+}
+
+/// Assembles the summary.
+pub fn build(
+    topo: &Topology,
+    world: &WorldReport,
+    camera: &CameraReport,
+    wall_time_s: f64,
+    exits: Vec<ExitStatus>,
+) -> Summary {
+    let opt = optimum(topo);
+    let (mean, mean_error, max_error, disagreement) = merit(opt, &world.robots);
+    Summary {
+        name: topo.name.clone(),
+        mode: topo.timing.mode,
+        seed: topo.seed,
+        sim_time_s: world.sim_time_s,
+        wall_time_s,
+        robots: topo.robots.len(),
+        optimum: [opt.x, opt.y],
+        final_mean: [mean.x, mean.y],
+        mean_error_m: mean_error,
+        max_robot_error_m: max_error,
+        disagreement_m: disagreement,
+        min_separation_m: world
+            .min_separation_m
+            .is_finite()
+            .then_some(world.min_separation_m),
+        max_overlap_m: world.max_overlap_m,
+        contacts: world.contacts,
+        missed_commands: world.missed_commands,
+        bad_commands: world.bad_commands,
+        camera_frames: camera.frames,
+        detections: camera.detections,
+        dropouts: camera.dropouts,
+        final_poses: world.robots.clone(),
+        exits,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(id: u32, x: f64, y: f64) -> FinalPose {
+        FinalPose {
+            id,
+            x_m: x,
+            y_m: y,
+            heading_rad: 0.0,
+        }
+    }
+
+    #[test]
+    fn merit_of_a_square_around_the_optimum() {
+        let poses = [pose(1, 1.0, 1.0), pose(2, -1.0, 1.0), pose(3, -1.0, -1.0), pose(4, 1.0, -1.0)];
+        let (mean, mean_err, max_err, dis) = merit(Point2::new(0.0, 0.0), &poses);
+        assert!(mean.coords.norm() < 1e-15);
+        assert!(mean_err < 1e-15);
+        assert!((max_err - 2f64.sqrt()).abs() < 1e-15);
+        assert!((dis - 8f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn merit_of_an_offset_team() {
+        let poses = [pose(1, 3.0, 4.0), pose(2, 3.0, 4.0)];
+        let (_, mean_err, max_err, dis) = merit(Point2::new(0.0, 0.0), &poses);
+        assert_eq!((mean_err, max_err, dis), (5.0, 5.0, 0.0));
+    }
+}
