@@ -1,1 +1,225 @@
+//! Harness for the end-to-end tests: runs the real supervisor binary, which starts
+//! the real world, camera and agent processes over real shared memory, and checks
+//! afterwards that nothing of the run is left: no process, no `/dev/shm` file.
+//!
+//! The binaries are the ones cargo built beside the test executable
+//! (`target/<profile>/`); `cargo test --workspace` builds them because every
+//! process crate has integration tests of its own.
 
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ sits in the workspace")
+        .to_path_buf()
+}
+
+/// `target/<profile>/`, where cargo put the process binaries.
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(|deps| deps.parent())
+        .expect("target/<profile>/deps/<test>")
+        .to_path_buf();
+    for b in ["supervisor", "world", "camera", "agent"] {
+        assert!(
+            dir.join(b).exists(),
+            "{} is missing: run the tests with `cargo test --workspace`",
+            dir.join(b).display()
+        );
+    }
+    dir
+}
+
+/// A fresh run directory for one test.
+pub fn run_dir(test: &str) -> PathBuf {
+    let dir = bin_dir()
+        .join("e2e-runs")
+        .join(format!("{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("creating the run directory");
+    dir
+}
+
+/// A running supervisor. Dropping it (also when a test panics) stops it: SIGTERM,
+/// a grace period, SIGKILL; then the run is checked for leftovers.
+pub struct Supervisor {
+    child: Option<Child>,
+    pub run_dir: PathBuf,
+}
+
+/// What a finished run left.
+pub struct Finished {
+    pub status: std::process::ExitStatus,
+    pub stdout: String,
+    pub stderr: String,
+    pub run_dir: PathBuf,
+}
+
+impl Finished {
+    /// `summary.json`, parsed.
+    pub fn summary(&self) -> serde_json::Value {
+        let path = self.run_dir.join("summary.json");
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+            panic!(
+                "{}: {e}\nstdout:\n{}\nstderr:\n{}",
+                path.display(),
+                self.stdout,
+                self.stderr
+            )
+        });
+        serde_json::from_str(&text).expect("summary.json is JSON")
+    }
+}
+
+impl Supervisor {
+    /// Starts `supervisor ARGS...` with its output captured to files in the run directory.
+    pub fn start(args: &[&str], run_dir: &Path) -> Supervisor {
+        let out = std::fs::File::create(run_dir.join("supervisor.out")).expect("stdout file");
+        let err = std::fs::File::create(run_dir.join("supervisor.err")).expect("stderr file");
+        let child = Command::new(bin_dir().join("supervisor"))
+            .args(args)
+            .current_dir(workspace())
+            .env("SWARM_BIN_DIR", bin_dir())
+            .env_remove("CARGO")
+            .stdin(Stdio::null())
+            .stdout(out)
+            .stderr(err)
+            .spawn()
+            .expect("starting the supervisor");
+        Supervisor {
+            child: Some(child),
+            run_dir: run_dir.to_path_buf(),
+        }
+    }
+
+    /// The supervisor's pid.
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().expect("running").id()
+    }
+
+    /// Waits for the supervisor to end, at most `limit` (then it is stopped and the test fails).
+    pub fn wait(mut self, limit: Duration) -> Finished {
+        let deadline = Instant::now() + limit;
+        let mut child = self.child.take().expect("not waited yet");
+        let status = loop {
+            if let Some(s) = child.try_wait().expect("try_wait") {
+                break s;
+            }
+            if Instant::now() > deadline {
+                stop(&mut child);
+                panic!(
+                    "supervisor still running after {limit:?}; stderr:\n{}",
+                    read(&self.run_dir.join("supervisor.err"))
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        Finished {
+            status,
+            stdout: read(&self.run_dir.join("supervisor.out")),
+            stderr: read(&self.run_dir.join("supervisor.err")),
+            run_dir: self.run_dir.clone(),
+        }
+    }
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_default()
+}
+
+fn stop(child: &mut Child) {
+    // SAFETY: plain kill(2) on our own child.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+impl Drop for Supervisor {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            stop(&mut c);
+        }
+    }
+}
+
+/// Runs a scenario file of `topologies/` to the end with extra flags.
+pub fn run_scenario(test: &str, file: &str, extra: &[&str], limit: Duration) -> Finished {
+    let dir = run_dir(test);
+    let file = workspace().join("topologies").join(file);
+    let mut args = vec![
+        "run",
+        file.to_str().expect("utf-8 path"),
+        "--run-dir",
+        dir.to_str().expect("utf-8 path"),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let finished = Supervisor::start(&args, &dir).wait(limit);
+    assert_nothing_left(&dir);
+    finished
+}
+
+/// Processes whose command line names `needle`.
+pub fn processes_naming(needle: &str) -> Vec<(u32, String)> {
+    let mut found = Vec::new();
+    let Ok(proc_dir) = std::fs::read_dir("/proc") else {
+        return found;
+    };
+    for e in proc_dir.filter_map(|e| e.ok()) {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        if pid == std::process::id() {
+            continue;
+        }
+        let Ok(raw) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let cmdline = String::from_utf8_lossy(&raw).replace('\0', " ");
+        if cmdline.contains(needle) {
+            found.push((pid, cmdline));
+        }
+    }
+    found
+}
+
+/// Asserts that no process of the run in `dir` is alive and that none of its
+/// shared-memory files is in `/dev/shm` (waiting a bounded time for exits).
+pub fn assert_nothing_left(dir: &Path) {
+    let needle = dir.to_string_lossy().into_owned();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let mut alive = processes_naming(&needle);
+    while !alive.is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+        alive = processes_naming(&needle);
+    }
+    assert!(alive.is_empty(), "processes of the run still alive: {alive:?}");
+    if let Ok(text) = std::fs::read_to_string(dir.join("run.json")) {
+        let run: serde_json::Value = serde_json::from_str(&text).expect("run.json is JSON");
+        let prefix = run["prefix"].as_str().expect("a prefix").to_string();
+        let left: Vec<String> = std::fs::read_dir("/dev/shm")
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| n.starts_with(&prefix))
+                    .collect()
+            })
+            .unwrap_or_default();
+        assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+        let root = run["root"].as_str().expect("a root");
+        assert!(!Path::new(root).exists(), "iceoryx2 root {root} left behind");
+    }
+}

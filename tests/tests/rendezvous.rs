@@ -1,0 +1,112 @@
+//! The rendezvous experiment end to end: the real supervisor starts the real
+//! world, camera and agent processes; the assertions are on `summary.json`.
+
+use e2e::{assert_nothing_left, run_dir, run_scenario, Supervisor};
+use std::time::Duration;
+
+const LIMIT: Duration = Duration::from_secs(900);
+
+fn f(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("summary has no number {key}: {v:#}"))
+}
+
+fn all_exited_cleanly(s: &serde_json::Value) {
+    for e in s["exits"].as_array().expect("exits") {
+        assert_eq!(e["success"], true, "process failed: {e}");
+    }
+}
+
+#[test]
+fn ideal_robots_meet_at_the_optimum_in_lockstep() {
+    let done = run_scenario("ideal", "ideal-rendezvous.toml", &["--mode", "lockstep"], LIMIT);
+    assert!(done.status.success(), "{}", done.stderr);
+    let s = done.summary();
+    all_exited_cleanly(&s);
+    assert_eq!(s["mode"], "lockstep");
+    assert!(f(&s, "mean_error_m") <= 1e-3, "{s:#}");
+    assert!(f(&s, "max_robot_error_m") <= 5e-3, "{s:#}");
+    assert_eq!(s["missed_commands"], 0, "{s:#}");
+}
+
+#[test]
+fn creates_with_avoidance_never_touch_and_meet_near_the_optimum() {
+    let done = run_scenario("avoid", "thesis-avoidance.toml", &["--mode", "lockstep"], LIMIT);
+    assert!(done.status.success(), "{}", done.stderr);
+    let s = done.summary();
+    all_exited_cleanly(&s);
+    assert_eq!(s["contacts"], 0, "{s:#}");
+    assert!(f(&s, "min_separation_m") >= 0.34, "{s:#}");
+    assert!(f(&s, "mean_error_m") <= 0.05, "{s:#}");
+    assert!(f(&s, "camera_frames") > 0.0 && f(&s, "detections") > 0.0, "{s:#}");
+    assert_eq!(s["missed_commands"], 0, "{s:#}");
+}
+
+/// Everything but the wall clock must repeat to the last bit.
+fn without_wall_clock(mut s: serde_json::Value) -> serde_json::Value {
+    s.as_object_mut().expect("an object").remove("wall_time_s");
+    s
+}
+
+#[test]
+fn lockstep_runs_repeat_bit_for_bit() {
+    let a = run_scenario("repeat-a", "thesis-ellipses.toml", &["--mode", "lockstep", "--duration", "20"], LIMIT);
+    let b = run_scenario("repeat-b", "thesis-ellipses.toml", &["--mode", "lockstep", "--duration", "20"], LIMIT);
+    assert!(a.status.success() && b.status.success(), "{}\n{}", a.stderr, b.stderr);
+    let (sa, sb) = (a.summary(), b.summary());
+    // Final poses are printed with shortest round-trip formatting: equal text is equal bits.
+    assert_eq!(sa["final_poses"], sb["final_poses"]);
+    assert_eq!(without_wall_clock(sa), without_wall_clock(sb));
+}
+
+#[test]
+fn creates_in_realtime_converge_within_the_duration() {
+    let done = run_scenario("circles-rt", "thesis-circles.toml", &["--mode", "realtime", "--rate", "1"], LIMIT);
+    assert!(done.status.success(), "{}", done.stderr);
+    let s = done.summary();
+    all_exited_cleanly(&s);
+    assert_eq!(s["mode"], "realtime");
+    assert!(f(&s, "mean_error_m") <= 0.10, "{s:#}");
+}
+
+#[test]
+fn a_bad_topology_file_is_refused_with_its_line_and_column() {
+    let dir = run_dir("bad-file");
+    let file = dir.join("bad.toml");
+    std::fs::write(
+        &file,
+        "name = \"bad\"\nseed = 1\nunits = \"mm\"\n[time]\nmode = \"lockstep\"\nduration = 10\n[field]\nsize = [4000, 4000]\n[robot_model]\nkind = \"create\"\n[algorithm]\nlaw = \"scaled\"\nalpha = 20\nbeta = 0.1\nlookahead = 170\n[[robot]]\nid = 1\nstart = [500, 500]\nregion = { circle = { center = [3000, 3000], radius = -300 } }\n[graph]\nshape = \"ring\"\n",
+    )
+    .unwrap();
+    let done = Supervisor::start(&["run", file.to_str().unwrap(), "--run-dir", dir.join("run").to_str().unwrap()], &dir)
+        .wait(Duration::from_secs(60));
+    assert_eq!(done.status.code(), Some(2), "{}", done.stderr);
+    assert!(done.stderr.contains("bad.toml:19:"), "{}", done.stderr);
+    assert!(done.stderr.contains("radius"), "{}", done.stderr);
+    assert!(!dir.join("run").exists(), "no run starts from a bad file");
+    assert_nothing_left(&dir);
+}
+
+#[test]
+fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
+    let dir = run_dir("sigint");
+    let file = e2e::workspace().join("topologies/thesis-circles.toml");
+    let sup = Supervisor::start(
+        &["run", file.to_str().unwrap(), "--run-dir", dir.to_str().unwrap(), "--quiet", "--mode", "realtime"],
+        &dir,
+    );
+    // Wait until the swarm runs: the world has published and agents are alive.
+    let deadline = std::time::Instant::now() + Duration::from_secs(120);
+    while e2e::processes_naming(dir.to_str().unwrap()).len() < 6 {
+        assert!(std::time::Instant::now() < deadline, "swarm never started");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    let pid = sup.pid();
+    // SAFETY: plain kill(2) on our own child.
+    unsafe { libc::kill(pid as libc::pid_t, libc::SIGINT) };
+    let done = sup.wait(Duration::from_secs(60));
+    assert_eq!(done.status.code(), Some(130), "{}", done.stderr);
+    assert_nothing_left(&dir);
+}
