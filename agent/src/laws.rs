@@ -65,7 +65,9 @@ pub struct LawInputs<'a> {
     /// The in-neighbours `N_i`.
     pub neighbours: &'a [Peer],
     /// Robots that are not in-neighbours but whose positions this robot knows
-    /// (law 3.2 only; those farther than the vision radius are ignored by the law).
+    /// (law 3.2 only; those farther than the vision radius are ignored by the
+    /// law, so all known positions may be passed). Must not repeat a
+    /// neighbour: it would be counted twice.
     pub others: &'a [Peer],
     /// The run's algorithm and its parameters.
     pub algorithm: &'a Algorithm,

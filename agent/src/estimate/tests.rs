@@ -101,8 +101,8 @@ fn straight_dead_reckoning_follows_the_heading() {
 fn arc_dead_reckoning_follows_the_circle() {
     let mut e = Estimator::new(&create(), Some(Isometry2::identity()));
     e.odometry(&counts(0.0, 0, 0)).unwrap();
-    // 150 steps of (10, 14) counts: past the 16-bit wrap is not needed here,
-    // but the steps are many, so rounding would show.
+    // 150 steps of (10, 14) counts: constant curvature, so composing the
+    // steps must land on the closed-form circle.
     let steps = 150u16;
     for k in 1..=steps {
         e.odometry(&counts(f64::from(k) * 0.015, 10 * k, 14 * k))
