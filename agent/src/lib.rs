@@ -56,6 +56,8 @@
 
 #![warn(missing_docs)]
 
+pub mod brain;
 pub mod drive;
 pub mod estimate;
 pub mod laws;
+pub use brain::Brain;

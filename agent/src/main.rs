@@ -55,7 +55,7 @@ struct Ports {
 
 /// Frames held until the agent's clock reaches their delivery time.
 struct FrameQueue {
-    queue: VecDeque<(u64, u64, Vec<Detection>)>,
+    queue: VecDeque<(u64, u64, u64, Vec<Detection>)>,
 }
 
 fn run(args: &Args) -> Result<()> {
@@ -123,16 +123,16 @@ impl FrameQueue {
     fn collect(&mut self, frames: &SliceSub<Detection, FrameHeader>) -> Result<()> {
         frames.for_each(|h, d| {
             self.queue
-                .push_back((h.header.sim_time_ns, h.exposure_sim_ns, d.to_vec()));
+                .push_back((h.header.sim_time_ns, h.exposure_sim_ns, h.exposure_mono_ns, d.to_vec()));
         })?;
         Ok(())
     }
 
     /// Hands every frame delivered by `now_ns` to the brain, oldest first.
     fn release(&mut self, now_ns: u64, brain: &mut Brain) {
-        while self.queue.front().is_some_and(|(at, _, _)| *at <= now_ns) {
-            let (_, exposure_ns, detections) = self.queue.pop_front().expect("front exists");
-            brain.on_frame(ns_to_s(exposure_ns), &detections);
+        while self.queue.front().is_some_and(|(at, ..)| *at <= now_ns) {
+            let (_, exposure_ns, mono, detections) = self.queue.pop_front().expect("front exists");
+            brain.on_frame(ns_to_s(exposure_ns), mono, &detections);
         }
     }
 }

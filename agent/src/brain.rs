@@ -1,0 +1,216 @@
+//! The agent's state between messages: its estimator, what it last heard of its
+//! neighbours and of the robots the camera shows it, and the step from all that to
+//! a wheel command. Plain data in, plain messages out; the process loop owns the I/O.
+
+use crate::drive::{unicycle, wheel_speeds};
+use crate::estimate::{self, Estimator};
+use crate::laws::{control, LawInputs, Peer, ZoneOffsetReading};
+use nalgebra::{Isometry2, Point2, Vector2};
+use std::collections::BTreeMap;
+use swarm::geometry::Region;
+use swarm::msg::{cmd_kind, Detection, Header, Odometry, PoseMsg, WheelCmd};
+use swarm::time::ns_to_s;
+use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology};
+
+/// A neighbour's latest published pose.
+#[derive(Debug, Clone, Copy)]
+struct Heard {
+    seq: u64,
+    position: Point2<f64>,
+}
+
+/// One robot's mind.
+pub struct Brain {
+    id: u32,
+    params: RobotParams,
+    region: Region,
+    offset: Vector2<f64>,
+    algorithm: Algorithm,
+    neighbour_ids: Vec<u32>,
+    offsets: BTreeMap<u32, Vector2<f64>>,
+    estimator: Estimator,
+    neighbours: BTreeMap<u32, Heard>,
+    /// Robots that are not in-neighbours, as the camera last showed them.
+    seen: BTreeMap<u32, Point2<f64>>,
+    clock_ns: u64,
+    last_fix_s: Option<f64>,
+    exposure_mono_ns: u64,
+    /// Inputs the estimator refused (NaN, out of order, too old).
+    pub refused: u64,
+}
+
+impl Brain {
+    /// The brain of robot `me` in `topo`. It knows its own region, offset and model,
+    /// its in-neighbours' ids and offsets, and nothing of anyone's pose yet.
+    pub fn new(topo: &Topology, me: &RobotSpec) -> Brain {
+        Brain {
+            id: me.id,
+            params: me.params.clone(),
+            region: me.region.clone(),
+            offset: me.offset,
+            algorithm: topo.algorithm.clone(),
+            neighbour_ids: topo.graph.in_neighbours(me.id),
+            offsets: topo.robots.iter().map(|r| (r.id, r.offset)).collect(),
+            estimator: Estimator::new(&me.params, None),
+            neighbours: BTreeMap::new(),
+            seen: BTreeMap::new(),
+            clock_ns: 0,
+            last_fix_s: None,
+            exposure_mono_ns: 0,
+            refused: 0,
+        }
+    }
+
+    /// The newest simulated time heard from the robot's own sensors.
+    pub fn clock_ns(&self) -> u64 {
+        self.clock_ns
+    }
+
+    /// The current pose estimate.
+    pub fn pose(&self) -> Option<Isometry2<f64>> {
+        self.estimator.pose()
+    }
+
+    /// An odometry reading of this robot.
+    pub fn on_odometry(&mut self, o: &Odometry) {
+        self.clock_ns = self.clock_ns.max(o.header.sim_time_ns);
+        let exact = (self.params.kind == RobotKind::Ideal).then(|| {
+            Isometry2::new(Vector2::new(o.odom_x_m, o.odom_y_m), o.odom_heading_rad)
+        });
+        let reading = estimate::Odometry {
+            t_s: o.header.sim_time_s(),
+            left_counts: o.left_counts,
+            right_counts: o.right_counts,
+            bumper: o.bumper != 0,
+            exact_pose: exact,
+        };
+        if self.estimator.odometry(&reading).is_err() {
+            self.refused += 1;
+        }
+    }
+
+    /// A camera frame exposed at `exposure_s`, now delivered.
+    pub fn on_frame(&mut self, exposure_s: f64, exposure_mono_ns: u64, detections: &[Detection]) {
+        for d in detections {
+            let pose = Isometry2::new(Vector2::new(d.x_m, d.y_m), d.heading_rad);
+            if d.id == self.id {
+                let fix = estimate::Detection {
+                    exposure_s,
+                    pose,
+                    confidence: f64::from(d.confidence),
+                };
+                match self.estimator.detection(&fix) {
+                    Ok(_) => {
+                        self.last_fix_s = Some(exposure_s);
+                        self.exposure_mono_ns = exposure_mono_ns;
+                    }
+                    Err(_) => self.refused += 1,
+                }
+            } else if !self.neighbour_ids.contains(&d.id) && d.x_m.is_finite() && d.y_m.is_finite() {
+                self.seen.insert(d.id, Point2::new(d.x_m, d.y_m));
+            }
+        }
+    }
+
+    /// A pose published by in-neighbour `j`.
+    pub fn on_neighbour(&mut self, j: u32, p: &PoseMsg) {
+        if p.x_m.is_finite() && p.y_m.is_finite() && self.neighbour_ids.contains(&j) {
+            let newer = self.neighbours.get(&j).is_none_or(|h| p.header.seq >= h.seq);
+            if newer {
+                self.neighbours.insert(
+                    j,
+                    Heard {
+                        seq: p.header.seq,
+                        position: Point2::new(p.x_m, p.y_m),
+                    },
+                );
+            }
+        }
+    }
+
+    /// True when every in-neighbour's pose of step `k` (or later) is in.
+    pub fn neighbours_at(&self, k: u64) -> bool {
+        self.neighbour_ids
+            .iter()
+            .all(|j| self.neighbours.get(j).is_some_and(|h| h.seq >= k))
+    }
+
+    /// The pose message of step/cycle `seq`, once there is an estimate.
+    pub fn pose_msg(&self, seq: u64, now_ns: u64) -> Option<PoseMsg> {
+        let pose = self.estimator.pose()?;
+        let now = ns_to_s(now_ns);
+        Some(PoseMsg {
+            header: Header::new(seq, now_ns, self.id),
+            x_m: pose.translation.vector.x,
+            y_m: pose.translation.vector.y,
+            heading_rad: pose.rotation.angle(),
+            since_fix_s: self.last_fix_s.map_or(f64::INFINITY, |t| (now - t).max(0.0)),
+        })
+    }
+
+    /// The law's velocity command now, or `None` without a pose estimate.
+    pub fn law(&self) -> Option<Vector2<f64>> {
+        let pose = self.estimator.pose()?;
+        let offset_of = |id: u32| self.offsets.get(&id).copied().unwrap_or_else(Vector2::zeros);
+        let neighbours: Vec<Peer> = self
+            .neighbours
+            .iter()
+            .map(|(&id, h)| Peer {
+                id,
+                position: h.position,
+                offset: offset_of(id),
+            })
+            .collect();
+        let others: Vec<Peer> = self
+            .seen
+            .iter()
+            .map(|(&id, &position)| Peer {
+                id,
+                position,
+                offset: offset_of(id),
+            })
+            .collect();
+        let inputs = LawInputs {
+            id: self.id,
+            position: Point2::from(pose.translation.vector),
+            offset: self.offset,
+            region: &self.region,
+            neighbours: &neighbours,
+            others: &others,
+            algorithm: &self.algorithm,
+            zone_offset: ZoneOffsetReading::AsPrinted,
+        };
+        Some(control(&inputs))
+    }
+
+    /// The wheel command of step/cycle `seq`: stop while not `running` or not localised.
+    pub fn command(&self, seq: u64, now_ns: u64, running: bool) -> WheelCmd {
+        let mut cmd = WheelCmd {
+            header: Header::new(seq, now_ns, self.id),
+            kind: cmd_kind::STOP,
+            exposure_mono_ns: self.exposure_mono_ns,
+            ..Default::default()
+        };
+        let (Some(u), Some(pose), true) = (self.law(), self.estimator.pose(), running) else {
+            return cmd;
+        };
+        if !(u.x.is_finite() && u.y.is_finite()) {
+            return cmd;
+        }
+        match self.params.kind {
+            RobotKind::Ideal => {
+                cmd.kind = cmd_kind::VELOCITY;
+                cmd.vx_m_s = u.x;
+                cmd.vy_m_s = u.y;
+            }
+            RobotKind::Create => {
+                let uni = unicycle(&u, pose.rotation.angle(), self.algorithm.lookahead_m);
+                let w = wheel_speeds(&uni, self.params.wheel_base_m, self.params.max_wheel_speed_m_s);
+                cmd.kind = cmd_kind::WHEELS;
+                cmd.left_m_s = w.left_m_s;
+                cmd.right_m_s = w.right_m_s;
+            }
+        }
+        cmd
+    }
+}
