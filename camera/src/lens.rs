@@ -122,10 +122,14 @@ impl Distortion {
     /// method with backtracking started at `d`. `None` when it does not converge or the
     /// solution lies beyond [`Distortion::fold_radius`] (no real lens ray lands there).
     pub fn undistort(&self, d: &Point2<f64>) -> Option<Point2<f64>> {
+        self.undistort_within(d, self.fold_radius())
+    }
+
+    /// [`Distortion::undistort`] with the fold radius computed once by the caller.
+    pub(crate) fn undistort_within(&self, d: &Point2<f64>, fold: f64) -> Option<Point2<f64>> {
         if !(d.x.is_finite() && d.y.is_finite()) {
             return None;
         }
-        let fold = self.fold_radius();
         let mut n = *d;
         let mut residual = self.distort(&n) - d;
         let mut norm = residual.norm();
@@ -163,6 +167,9 @@ impl Distortion {
     /// k3 r^6)` stops increasing (infinite when it keeps increasing up to 89.9 degrees off
     /// axis). Tangential terms are small and not considered.
     pub fn fold_radius(&self) -> f64 {
+        if self.k1 == 0.0 && self.k2 == 0.0 && self.k3 == 0.0 {
+            return f64::INFINITY;
+        }
         // d/dr of the radial map, as a polynomial in u = r^2.
         let slope = |u: f64| 1.0 + u * (3.0 * self.k1 + u * (5.0 * self.k2 + u * 7.0 * self.k3));
         // Scan in viewing angle so that the whole hemisphere is covered at an even pitch.

@@ -149,14 +149,12 @@ impl CameraModel {
         } else {
             None
         };
-        let frame_rate_hz = if params.enabled
-            && params.frame_rate_hz.is_finite()
-            && params.frame_rate_hz > 0.0
-        {
-            params.frame_rate_hz
-        } else {
-            0.0
-        };
+        let frame_rate_hz =
+            if params.enabled && params.frame_rate_hz.is_finite() && params.frame_rate_hz > 0.0 {
+                params.frame_rate_hz
+            } else {
+                0.0
+            };
         let pixel_noise_px = if params.pixel_noise_px.is_nan() {
             0.0
         } else {

@@ -65,9 +65,14 @@ impl Rig {
             p2: p.p2,
         };
         let depth_m = p.height_m - MARKER_PLANE_HEIGHT_M;
-        let finite = [p.position.x, p.position.y, p.tilt_roll_rad, p.tilt_pitch_rad]
-            .iter()
-            .all(|v| v.is_finite());
+        let finite = [
+            p.position.x,
+            p.position.y,
+            p.tilt_roll_rad,
+            p.tilt_pitch_rad,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
         if !(intrinsics.is_valid()
             && distortion.is_valid()
             && finite
@@ -100,12 +105,16 @@ impl Rig {
     /// `None` when the point is behind the camera or beyond the lens's fold radius.
     pub(crate) fn project(&self, p: &Point2<f64>) -> Option<Point2<f64>> {
         let world = Point3::new(p.x, p.y, MARKER_PLANE_HEIGHT_M);
-        let c = self.world_from_camera.inverse_transform_vector(&(world - self.centre));
-        if !(c.z > 0.0) {
+        let c = self
+            .world_from_camera
+            .inverse_transform_vector(&(world - self.centre));
+        let in_front = c.z > 0.0; // false for NaN too
+        if !in_front {
             return None;
         }
         let n = Point2::new(c.x / c.z, c.y / c.z);
-        if !(n.coords.norm() < self.fold_radius) {
+        let inside_fold = n.coords.norm() < self.fold_radius;
+        if !inside_fold {
             return None;
         }
         Some(self.intrinsics.to_pixel(&self.distortion.distort(&n)))
@@ -121,7 +130,7 @@ impl Rig {
     pub(crate) fn back_project(&self, px: &Point2<f64>) -> Option<Point2<f64>> {
         let n = self
             .distortion
-            .undistort(&self.intrinsics.to_normalised(px))?;
+            .undistort_within(&self.intrinsics.to_normalised(px), self.fold_radius)?;
         // Nominal ray (n.x, n.y, 1) in the camera is (n.x, -n.y, -1) in the world; it meets
         // the plane after travelling depth_m downwards.
         Some(Point2::new(
@@ -135,9 +144,10 @@ impl Rig {
     fn sight_line(&self, px: &Point2<f64>) -> Option<Point2<f64>> {
         let n = self
             .distortion
-            .undistort(&self.intrinsics.to_normalised(px))?;
+            .undistort_within(&self.intrinsics.to_normalised(px), self.fold_radius)?;
         let dir = self.world_from_camera * Vector3::new(n.x, n.y, 1.0);
-        if !(dir.z < 0.0) {
+        let downwards = dir.z < 0.0;
+        if !downwards {
             return None;
         }
         let t = -self.depth_m / dir.z;
@@ -150,11 +160,12 @@ impl Rig {
     /// See [`floor_footprint`].
     fn footprint(&self) -> Option<(Point2<f64>, Point2<f64>)> {
         let (w, h) = (self.width_px, self.height_px);
-        // One sample per pixel along each border (plus the far corners), so that a curved
-        // (distorted) border's extreme is found to a small fraction of a pixel.
+        // About one sample per pixel along each border, corners included (capped for
+        // absurd image sizes), so that a curved (distorted) border's extreme is found to
+        // a small fraction of a pixel.
         let along = |len: f64| {
-            let n = len.ceil() as usize;
-            (0..=n).map(move |i| (i as f64).min(len))
+            let n = len.ceil().clamp(1.0, 10_000.0) as usize;
+            (0..=n).map(move |i| len * i as f64 / n as f64)
         };
         let mut x_min = f64::NEG_INFINITY;
         let mut x_max = f64::INFINITY;
@@ -238,7 +249,11 @@ pub fn height_to_fit(params: &CameraParams, field: &Field) -> Option<f64> {
             return None;
         }
         // Normalise to depth * coef <= need.
-        let (coef, need) = if at_most { (coef, need) } else { (-coef, -need) };
+        let (coef, need) = if at_most {
+            (coef, need)
+        } else {
+            (-coef, -need)
+        };
         if coef < 0.0 {
             lo = lo.max(need / coef);
         } else if coef > 0.0 {
@@ -366,13 +381,24 @@ pub(crate) mod tests {
         // `floor_footprint`).
         let beyond = 5e-3;
         let outside = |q: Point2<f64>| rig.project(&q).is_none_or(|px| !rig.in_image(&px));
-        let side_leaves = |f: &dyn Fn(f64) -> Point2<f64>| {
-            (0..=200).any(|k| outside(f(k as f64 / 200.0)))
-        };
-        assert!(side_leaves(&|s| Point2::new(min.x - beyond, min.y + s * (max.y - min.y))));
-        assert!(side_leaves(&|s| Point2::new(max.x + beyond, min.y + s * (max.y - min.y))));
-        assert!(side_leaves(&|s| Point2::new(min.x + s * (max.x - min.x), min.y - beyond)));
-        assert!(side_leaves(&|s| Point2::new(min.x + s * (max.x - min.x), max.y + beyond)));
+        let side_leaves =
+            |f: &dyn Fn(f64) -> Point2<f64>| (0..=200).any(|k| outside(f(k as f64 / 200.0)));
+        assert!(side_leaves(&|s| Point2::new(
+            min.x - beyond,
+            min.y + s * (max.y - min.y)
+        )));
+        assert!(side_leaves(&|s| Point2::new(
+            max.x + beyond,
+            min.y + s * (max.y - min.y)
+        )));
+        assert!(side_leaves(&|s| Point2::new(
+            min.x + s * (max.x - min.x),
+            min.y - beyond
+        )));
+        assert!(side_leaves(&|s| Point2::new(
+            min.x + s * (max.x - min.x),
+            max.y + beyond
+        )));
     }
 
     #[test]

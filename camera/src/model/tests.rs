@@ -214,13 +214,13 @@ fn far_markers_do_not_fold_back_into_a_barrel_lens() {
     p.k1 = -0.3;
     let far = robot(1, 1.5 * D, 0.0, 0.0);
     let rig = Rig::new(&p).unwrap();
-    let naive = rig
-        .intrinsics
-        .to_pixel(&crate::lens::Distortion {
+    let naive = rig.intrinsics.to_pixel(
+        &crate::lens::Distortion {
             k1: -0.3,
             ..Default::default()
         }
-        .distort(&Point2::new(1.5, 0.0)));
+        .distort(&Point2::new(1.5, 0.0)),
+    );
     assert!(rig.in_image(&naive), "the test needs a folding point");
     let f = CameraModel::new(&p, 1).capture(0.0, &[far, robot(2, 0.3, 0.2, 1.0)]);
     assert_eq!(f.out_of_view, 1);
@@ -275,7 +275,10 @@ fn dropout_rate_grows_with_speed_and_is_certain_at_the_blur_limit() {
         assert!(missed > previous || expected == 1.0);
         previous = missed;
         if expected == 1.0 {
-            assert_eq!(seen[i], 0, "blur {b} px at or past the limit is always missed");
+            assert_eq!(
+                seen[i], 0,
+                "blur {b} px at or past the limit is always missed"
+            );
         }
     }
     assert_eq!(f64::from(dropouts), missed_total);
@@ -355,7 +358,11 @@ fn confidence_falls_with_blur_and_with_noise() {
 fn lights_off_hides_every_marker() {
     let mut p = c600();
     p.lights_off = vec![(1.0, 2.0), (5.0, 4.0)]; // the second is empty (end before start)
-    let robots = [robot(0, 0.0, 0.0, 0.0), robot(1, 0.5, 0.5, 1.0), robot(2, 9.0, 0.0, 0.0)];
+    let robots = [
+        robot(0, 0.0, 0.0, 0.0),
+        robot(1, 0.5, 0.5, 1.0),
+        robot(2, 9.0, 0.0, 0.0),
+    ];
     let mut cam = CameraModel::new(&p, 1);
     for (t, dark) in [
         (0.5, false),
@@ -367,7 +374,10 @@ fn lights_off_hides_every_marker() {
     ] {
         let f = cam.capture(t, &robots);
         assert_eq!(f.lights_off, dark, "t = {t}");
-        assert_eq!(f.out_of_view, 1, "the far robot is out of view, dark or not");
+        assert_eq!(
+            f.out_of_view, 1,
+            "the far robot is out of view, dark or not"
+        );
         if dark {
             assert!(f.detections.is_empty());
             assert_eq!(f.dropouts, 2);
@@ -412,7 +422,11 @@ fn frames_come_at_the_frame_rate() {
     for k in [3u32, 7, 10, 29, 31, 1000] {
         let t = f64::from(k) / 30.0;
         cam.capture(t, &[]);
-        assert_eq!(cam.next_exposure_s(), f64::from(k + 1) / 30.0, "after frame {k}");
+        assert_eq!(
+            cam.next_exposure_s(),
+            f64::from(k + 1) / 30.0,
+            "after frame {k}"
+        );
     }
     // No rate, no frames.
     let mut q = c600();
@@ -469,16 +483,16 @@ fn bad_parameters_and_inputs_do_not_panic() {
     let f = cam.capture(0.0, &robots);
     assert_eq!((f.detections.len(), f.out_of_view), (0, 1));
 
-    let mut breakers: Vec<Box<dyn Fn(&mut CameraParams)>> = vec![
-        Box::new(|p| p.fx_px = 0.0),
-        Box::new(|p| p.fy_px = f64::NAN),
-        Box::new(|p| p.height_m = 0.05), // below the marker plane
-        Box::new(|p| p.width_px = 0),
-        Box::new(|p| p.k2 = f64::INFINITY),
-        Box::new(|p| p.tilt_pitch_rad = f64::NAN),
-        Box::new(|p| p.marker_size_m = -0.1),
+    let breakers: [fn(&mut CameraParams); 7] = [
+        |p| p.fx_px = 0.0,
+        |p| p.fy_px = f64::NAN,
+        |p| p.height_m = 0.05, // below the marker plane
+        |p| p.width_px = 0,
+        |p| p.k2 = f64::INFINITY,
+        |p| p.tilt_pitch_rad = f64::NAN,
+        |p| p.marker_size_m = -0.1,
     ];
-    for (i, b) in breakers.iter_mut().enumerate() {
+    for (i, b) in breakers.iter().enumerate() {
         let mut p = c600();
         b(&mut p);
         let f = CameraModel::new(&p, 1).capture(0.0, &robots);
