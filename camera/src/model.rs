@@ -36,9 +36,9 @@
 //!    `sigma D / (fx s sqrt 2)` for the heading (`s` the marker side), and the tilt a
 //!    systematic skew of about `D tan(pitch)` in `x` and `-D tan(roll)` in `y`.
 //! 6. **Confidence.** `(1 - b) * side_px / (side_px + 4 sigma)`, where `side_px` is the
-//!    mean edge length of the marker's (noiseless) pixel quadrilateral, its apparent size: it falls linearly with
-//!    blur to 0 at the blur limit, and halves when the noise is a quarter of the
-//!    marker's side. A perfect camera gives 1.
+//!    mean edge length of the marker's noiseless pixel quadrilateral (its apparent
+//!    size): it falls linearly with blur to 0 at the blur limit, and halves when the
+//!    noise is a quarter of the marker's side. A perfect camera gives 1.
 //! 7. **Latency.** `deliver_at_s = exposure_time_s + latency_s`.
 //!
 //! Frames are due at `k / frame_rate_hz`, `k = 0, 1, ...` ([`CameraModel::next_exposure_s`]).
