@@ -1,40 +1,779 @@
 //! Convex regions, the exact Euclidean projection onto each, and the team optimum.
 //!
-//! Everything here is in metres. `Region::project` is the `P_X` of the rendezvous
-//! laws (thesis eq. 2.2); `team_optimum` is the point the whole team should meet at,
-//! `argmin_x sum_i w_i dist(x, X_i)^2`.
+//! Everything here is in metres. [`Region`] is a closed convex set of the floor
+//! (disc, ellipse of any orientation, axis-aligned box, convex polygon).
+//! [`Region::project`] is the `P_X` of the rendezvous laws (thesis eq. 2.2), and
+//! [`Region::distance`], [`Region::contains`] are built on it. [`team_optimum`] is
+//! the point the whole team should meet at, `argmin_x sum_i w_i dist(x, X_i)^2`;
+//! [`solve_team_optimum`] gives the same point with the evidence of optimality
+//! (objective, gradient norm, iterations).
+//!
+//! Regions come from topology files, so they may be malformed: [`Region::validate`]
+//! says what is wrong. The other methods never panic on a malformed region; they
+//! clamp it to the nearest sensible set, as each documents.
+//!
+//! ```
+//! use nalgebra::Point2;
+//! use swarm::geometry::{team_optimum, Region};
+//!
+//! let left = Region::Circle { center: Point2::new(-2.0, 0.0), radius: 1.0 };
+//! let right = Region::Circle { center: Point2::new(2.0, 0.0), radius: 1.0 };
+//! assert_eq!(left.project(&Point2::new(0.0, 0.0)), Point2::new(-1.0, 0.0));
+//! let x = team_optimum(&[left, right], None);
+//! assert!((x - Point2::new(0.0, 0.0)).norm() < 1e-12);
+//! ```
 
-use nalgebra::{Point2, Vector2};
+use nalgebra::{Matrix2, Point2, Vector2};
 
 /// A closed convex region of the floor, in metres.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 #[serde(tag = "shape", rename_all = "lowercase")]
 pub enum Region {
     /// A disc.
-    Circle { center: Point2<f64>, radius: f64 },
+    Circle {
+        /// Centre of the disc.
+        center: Point2<f64>,
+        /// Radius, positive.
+        radius: f64,
+    },
     /// An ellipse with semi-axes `a` (along `orientation_rad`) and `b`.
     Ellipse {
+        /// Centre of the ellipse.
         center: Point2<f64>,
+        /// Semi-axis along the direction `orientation_rad`, positive.
         a: f64,
+        /// Semi-axis perpendicular to it, positive; `a < b` is allowed.
         b: f64,
+        /// Angle of the `a` axis from the x axis, counter-clockwise.
         orientation_rad: f64,
     },
     /// An axis-aligned box.
-    Box { min: Point2<f64>, max: Point2<f64> },
+    Box {
+        /// Lower-left corner.
+        min: Point2<f64>,
+        /// Upper-right corner.
+        max: Point2<f64>,
+    },
     /// A convex polygon, vertices counter-clockwise.
-    Polygon { vertices: Vec<Point2<f64>> },
+    Polygon {
+        /// At least three distinct vertices in counter-clockwise order.
+        vertices: Vec<Point2<f64>>,
+    },
 }
 
-impl Region {
-    /// The point of the region closest to `p` (`p` itself when inside).
-    pub fn project(&self, p: &Point2<f64>) -> Point2<f64> {
-        let _ = p;
-        unimplemented!("filled in by the geometry work")
+/// What is wrong with a [`Region`], from [`Region::validate`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GeometryError {
+    /// A coordinate, length or angle is NaN or infinite.
+    #[error("{what} is not a finite number")]
+    NonFinite {
+        /// Which number (`"center"`, `"radius"`, `"vertex 2"`, ...).
+        what: String,
+    },
+    /// A radius or semi-axis is zero or negative.
+    #[error("{what} must be positive, got {value}")]
+    NonPositive {
+        /// Which length (`"radius"`, `"a"`, `"b"`).
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A box whose `min` exceeds its `max` on some axis.
+    #[error("box min exceeds max on the {axis} axis")]
+    InvertedBox {
+        /// `'x'` or `'y'`.
+        axis: char,
+    },
+    /// A polygon with fewer than three vertices.
+    #[error("a polygon needs at least 3 vertices, got {count}")]
+    TooFewVertices {
+        /// How many it has.
+        count: usize,
+    },
+    /// Two vertices coincide (up to 1e-12 of the polygon's size).
+    #[error("polygon vertices {first} and {second} coincide")]
+    RepeatedVertex {
+        /// Index of the first of the pair.
+        first: usize,
+        /// Index of the second of the pair.
+        second: usize,
+    },
+    /// All vertices lie on one line (up to rounding).
+    #[error("polygon has zero area")]
+    ZeroArea,
+    /// The vertices are clockwise (the polygon would be convex reversed).
+    #[error("polygon vertices are clockwise; list them counter-clockwise")]
+    Clockwise,
+    /// The polygon turns the wrong way at a vertex.
+    #[error("polygon is not convex at vertex {index}")]
+    NotConvex {
+        /// The reflex vertex.
+        index: usize,
+    },
+    /// The boundary winds round more than once (a star).
+    #[error("polygon boundary crosses itself")]
+    SelfIntersecting,
+}
+
+/// The projection of a point together with `I - DP`, the Hessian of
+/// `dist(x, X)^2 / 2` at the point (zero inside, `n n^T` on a flat face, `I` at a
+/// corner, `n n^T + kd/(1+kd) t t^T` off a curved boundary of curvature `k`).
+#[derive(Debug, Clone, Copy)]
+struct Projection {
+    point: Point2<f64>,
+    hessian: Matrix2<f64>,
+}
+
+impl Projection {
+    fn inside(p: Point2<f64>) -> Self {
+        Projection {
+            point: p,
+            hessian: Matrix2::zeros(),
+        }
     }
 }
 
+/// Relative tolerance of the polygon checks of `validate`.
+const POLYGON_REL_TOL: f64 = 1e-12;
+
+impl Region {
+    /// The point of the region closest to `p` (`p` itself, bit for bit, when inside).
+    ///
+    /// Exact up to rounding for every shape; the ellipse uses Eberly's bisection
+    /// ("Distance from a point to an ellipse, an ellipsoid, or a hyperellipsoid"),
+    /// robust for points on the axes, at the centre and for very flat ellipses.
+    /// Never NaN for finite input.
+    ///
+    /// Malformed regions are clamped, not rejected: a negative or NaN radius or
+    /// semi-axis counts as zero (a disc shrinks to its centre, an ellipse to a
+    /// segment or its centre); a box is the box spanned by its two corners
+    /// whatever their order; a polygon with no vertex leaves `p` unchanged, one
+    /// with one or two vertices is a point or a segment, and a clockwise polygon
+    /// is handled as its counter-clockwise twin.
+    pub fn project(&self, p: &Point2<f64>) -> Point2<f64> {
+        self.projection(p).point
+    }
+
+    /// Euclidean distance from `p` to the region, zero inside.
+    pub fn distance(&self, p: &Point2<f64>) -> f64 {
+        (p - self.project(p)).norm()
+    }
+
+    /// Whether `p` is within `tol` metres of the region (a negative or NaN `tol`
+    /// counts as zero, so `contains(p, 0.0)` is membership of the closed set).
+    pub fn contains(&self, p: &Point2<f64>, tol: f64) -> bool {
+        self.distance(p) <= tol.max(0.0)
+    }
+
+    /// A point surely inside: the centre of a disc, ellipse or box, the area
+    /// centroid of a polygon (the vertex mean if its area is zero, the origin if it
+    /// has no vertex).
+    pub fn centroid(&self) -> Point2<f64> {
+        match self {
+            Region::Circle { center, .. } | Region::Ellipse { center, .. } => *center,
+            Region::Box { min, max } => nalgebra::center(min, max),
+            Region::Polygon { vertices } => polygon_centroid(vertices),
+        }
+    }
+
+    /// The tightest axis-aligned box `(min, max)` holding the region (clamped as in
+    /// [`Region::project`]; the origin twice for a polygon with no vertex).
+    pub fn bounding_box(&self) -> (Point2<f64>, Point2<f64>) {
+        match self {
+            Region::Circle { center, radius } => {
+                let r = Vector2::repeat(radius.max(0.0));
+                (center - r, center + r)
+            }
+            Region::Ellipse {
+                center,
+                a,
+                b,
+                orientation_rad,
+            } => {
+                let (a, b) = (a.max(0.0), b.max(0.0));
+                let (s, c) = orientation_rad.sin_cos();
+                let half = Vector2::new((a * c).hypot(b * s), (a * s).hypot(b * c));
+                (center - half, center + half)
+            }
+            Region::Box { min, max } => (min.inf(max), min.sup(max)),
+            Region::Polygon { vertices } => match vertices.split_first() {
+                None => (Point2::origin(), Point2::origin()),
+                Some((first, rest)) => rest
+                    .iter()
+                    .fold((*first, *first), |(lo, hi), v| (lo.inf(v), hi.sup(v))),
+            },
+        }
+    }
+
+    /// Checks that the region is what its variant promises: finite numbers,
+    /// positive radius and semi-axes, `min <= max` for a box, and for a polygon at
+    /// least three distinct vertices, non-zero area, counter-clockwise, convex
+    /// (collinear vertices are allowed) and winding once.
+    pub fn validate(&self) -> Result<(), GeometryError> {
+        let finite_point = |p: &Point2<f64>, what: &str| {
+            if p.iter().all(|c| c.is_finite()) {
+                Ok(())
+            } else {
+                Err(GeometryError::NonFinite { what: what.into() })
+            }
+        };
+        let positive = |v: f64, what: &'static str| {
+            if !v.is_finite() {
+                Err(GeometryError::NonFinite { what: what.into() })
+            } else if v <= 0.0 {
+                Err(GeometryError::NonPositive { what, value: v })
+            } else {
+                Ok(())
+            }
+        };
+        match self {
+            Region::Circle { center, radius } => {
+                finite_point(center, "center")?;
+                positive(*radius, "radius")
+            }
+            Region::Ellipse {
+                center,
+                a,
+                b,
+                orientation_rad,
+            } => {
+                finite_point(center, "center")?;
+                positive(*a, "a")?;
+                positive(*b, "b")?;
+                if orientation_rad.is_finite() {
+                    Ok(())
+                } else {
+                    Err(GeometryError::NonFinite {
+                        what: "orientation_rad".into(),
+                    })
+                }
+            }
+            Region::Box { min, max } => {
+                finite_point(min, "min")?;
+                finite_point(max, "max")?;
+                if min.x > max.x {
+                    Err(GeometryError::InvertedBox { axis: 'x' })
+                } else if min.y > max.y {
+                    Err(GeometryError::InvertedBox { axis: 'y' })
+                } else {
+                    Ok(())
+                }
+            }
+            Region::Polygon { vertices } => {
+                for (i, v) in vertices.iter().enumerate() {
+                    finite_point(v, &format!("vertex {i}"))?;
+                }
+                validate_polygon(vertices)
+            }
+        }
+    }
+
+    /// The projection and the Hessian of `dist^2 / 2` there.
+    fn projection(&self, p: &Point2<f64>) -> Projection {
+        match self {
+            Region::Circle { center, radius } => project_circle(center, radius.max(0.0), p),
+            Region::Ellipse {
+                center,
+                a,
+                b,
+                orientation_rad,
+            } => project_ellipse(center, a.max(0.0), b.max(0.0), *orientation_rad, p),
+            Region::Box { min, max } => project_box(&min.inf(max), &min.sup(max), p),
+            Region::Polygon { vertices } => project_polygon(vertices, p),
+        }
+    }
+}
+
+fn project_circle(center: &Point2<f64>, radius: f64, p: &Point2<f64>) -> Projection {
+    let d = p - center;
+    let rho = d.norm();
+    if rho <= radius {
+        return Projection::inside(*p);
+    }
+    if !rho.is_finite() && finite(p) && finite(center) {
+        // p - center overflowed: redo it at a scale where it cannot (exact, powers of two).
+        return rescaled(p, center, |p, c| project_circle(c, radius * TINY, p));
+    }
+    let n = d / rho;
+    let t = Vector2::new(-n.y, n.x);
+    // D P = (radius / rho) t t^T for the disc.
+    let hessian = n * n.transpose() + t * t.transpose() * (1.0 - radius / rho);
+    Projection {
+        point: center + n * radius,
+        hessian,
+    }
+}
+
+/// 2^-600: scaling by it is exact and brings any finite difference into range.
+const TINY: f64 = f64::from_bits((1023 - 600) << 52);
+
+/// Projects after scaling `p` and the region's anchor down by [`TINY`], then scales
+/// back. Only used when a difference of coordinates overflowed, so the region's
+/// lengths (scaled by the caller) are negligible or exactly representable.
+fn rescaled(
+    p: &Point2<f64>,
+    anchor: &Point2<f64>,
+    f: impl Fn(&Point2<f64>, &Point2<f64>) -> Projection,
+) -> Projection {
+    let small = f(&(p * TINY), &(anchor * TINY));
+    Projection {
+        point: small.point / TINY,
+        hessian: small.hessian,
+    }
+}
+
+fn project_box(lo: &Point2<f64>, hi: &Point2<f64>, p: &Point2<f64>) -> Projection {
+    // max then min, not f64::clamp, which panics on NaN bounds.
+    let q = Point2::new(p.x.max(lo.x).min(hi.x), p.y.max(lo.y).min(hi.y));
+    if q == *p {
+        return Projection::inside(*p);
+    }
+    let flag = |moved: bool| if moved { 1.0 } else { 0.0 };
+    Projection {
+        point: q,
+        hessian: Matrix2::new(flag(q.x != p.x), 0.0, 0.0, flag(q.y != p.y)),
+    }
+}
+
+fn finite(p: &Point2<f64>) -> bool {
+    p.x.is_finite() && p.y.is_finite()
+}
+
+fn cross(u: &Vector2<f64>, v: &Vector2<f64>) -> f64 {
+    u.x * v.y - u.y * v.x
+}
+
+/// Twice the signed area (positive counter-clockwise), taken about the first vertex
+/// to keep rounding relative to the polygon's size rather than its position.
+fn twice_signed_area(vertices: &[Point2<f64>]) -> f64 {
+    let Some(v0) = vertices.first() else {
+        return 0.0;
+    };
+    vertices
+        .windows(2)
+        .map(|w| cross(&(w[0] - v0), &(w[1] - v0)))
+        .sum()
+}
+
+fn polygon_centroid(vertices: &[Point2<f64>]) -> Point2<f64> {
+    let Some(v0) = vertices.first() else {
+        return Point2::origin();
+    };
+    let mut area2 = 0.0;
+    let mut moment = Vector2::zeros();
+    for w in vertices.windows(2) {
+        let (u, v) = (w[0] - v0, w[1] - v0);
+        let c = cross(&u, &v);
+        area2 += c;
+        moment += (u + v) * c;
+    }
+    let (lo, hi) = Region::Polygon {
+        vertices: vertices.to_vec(),
+    }
+    .bounding_box();
+    let size = (hi - lo).norm();
+    if area2.abs() > POLYGON_REL_TOL * size * size {
+        v0 + moment / (3.0 * area2)
+    } else {
+        let sum: Vector2<f64> = vertices.iter().map(|v| v - v0).sum();
+        v0 + sum / vertices.len() as f64
+    }
+}
+
+fn project_polygon(vertices: &[Point2<f64>], p: &Point2<f64>) -> Projection {
+    let n = vertices.len();
+    if n == 0 {
+        return Projection::inside(*p);
+    }
+    // The orientation decides which side is inside; zero area means the polygon
+    // is only its boundary (a segment), so nothing is strictly inside.
+    let area2 = twice_signed_area(vertices);
+    let orientation = area2.signum();
+    let edges = || (0..n).map(move |i| (vertices[i], vertices[(i + 1) % n]));
+    if area2 != 0.0 && edges().all(|(a, b)| orientation * cross(&(b - a), &(p - a)) >= 0.0) {
+        return Projection::inside(*p);
+    }
+    let mut best: Option<(f64, Projection)> = None;
+    for (a, b) in edges() {
+        let e = b - a;
+        let len2 = e.norm_squared();
+        let t = if len2 > 0.0 {
+            ((p - a).dot(&e) / len2).max(0.0).min(1.0)
+        } else {
+            0.0
+        };
+        let q = a + e * t;
+        let d2 = (p - q).norm_squared();
+        if best.as_ref().is_none_or(|(bd, _)| d2 < *bd) {
+            let hessian = if t > 0.0 && t < 1.0 {
+                let u = e / len2.sqrt();
+                let normal = Vector2::new(u.y, -u.x);
+                normal * normal.transpose()
+            } else {
+                Matrix2::identity()
+            };
+            best = Some((d2, Projection { point: q, hessian }));
+        }
+    }
+    match best {
+        Some((d2, proj)) if d2 > 0.0 => proj,
+        // On the boundary of a degenerate polygon: p is in the set.
+        _ => Projection::inside(*p),
+    }
+}
+
+fn validate_polygon(vertices: &[Point2<f64>]) -> Result<(), GeometryError> {
+    let n = vertices.len();
+    if n < 3 {
+        return Err(GeometryError::TooFewVertices { count: n });
+    }
+    let (lo, hi) = Region::Polygon {
+        vertices: vertices.to_vec(),
+    }
+    .bounding_box();
+    let size = (hi - lo).norm();
+    for i in 0..n {
+        for j in i + 1..n {
+            if (vertices[i] - vertices[j]).norm() <= POLYGON_REL_TOL * size {
+                return Err(GeometryError::RepeatedVertex {
+                    first: i,
+                    second: j,
+                });
+            }
+        }
+    }
+    let area2 = twice_signed_area(vertices);
+    if area2.abs() <= POLYGON_REL_TOL * size * size {
+        return Err(GeometryError::ZeroArea);
+    }
+    let orientation = area2.signum();
+    let mut winding = 0.0;
+    for i in 0..n {
+        let prev = vertices[(i + n - 1) % n];
+        let next = vertices[(i + 1) % n];
+        let (u, v) = (vertices[i] - prev, next - vertices[i]);
+        let c = cross(&u, &v);
+        if orientation * c < -POLYGON_REL_TOL * u.norm() * v.norm() {
+            return Err(GeometryError::NotConvex { index: i });
+        }
+        winding += c.atan2(u.dot(&v));
+    }
+    // Every turn has the same sense; a simple polygon then turns exactly once.
+    if (winding.abs() - std::f64::consts::TAU).abs() > 1e-6 {
+        return Err(GeometryError::SelfIntersecting);
+    }
+    if orientation < 0.0 {
+        return Err(GeometryError::Clockwise);
+    }
+    Ok(())
+}
+
+fn project_ellipse(
+    center: &Point2<f64>,
+    a: f64,
+    b: f64,
+    orientation_rad: f64,
+    p: &Point2<f64>,
+) -> Projection {
+    let d = p - center;
+    if !finite(&Point2::from(d)) && finite(p) && finite(center) {
+        return rescaled(p, center, |p, c| {
+            project_ellipse(c, a * TINY, b * TINY, orientation_rad, p)
+        });
+    }
+    let (s, c) = orientation_rad.sin_cos();
+    let to_world = |u: f64, v: f64| Vector2::new(c * u - s * v, s * u + c * v);
+    // Coordinates in the ellipse's frame, u along the `a` axis.
+    let (u, v) = (c * d.x + s * d.y, -s * d.x + c * d.y);
+    if a == 0.0 || b == 0.0 {
+        return project_segment_local(center, a, b, u, v, p, &to_world);
+    }
+    let (ua, vb) = (u / a, v / b);
+    if ua * ua + vb * vb <= 1.0 {
+        return Projection::inside(*p);
+    }
+    // Eberly's method wants the longer semi-axis first and the first quadrant.
+    let swapped = a < b;
+    let (e0, e1, y0, y1) = if swapped { (b, a, v, u) } else { (a, b, u, v) };
+    let (x0, x1) = ellipse_closest_first_quadrant(e0, e1, y0.abs(), y1.abs());
+    let (x0, x1) = (x0.copysign(y0), x1.copysign(y1));
+    let (xu, xv) = if swapped { (x1, x0) } else { (x0, x1) };
+
+    // Outward normal from the gradient of the implicit function; more accurate
+    // than p - x when p is very close to the boundary.
+    let grad = Vector2::new(xu / (a * a), xv / (b * b));
+    let gn = grad.norm();
+    let hessian = if gn > 0.0 && gn.is_finite() {
+        let n_local = grad / gn;
+        let curvature = 1.0 / (a * a * b * b * gn * gn * gn);
+        let dist = (Vector2::new(u - xu, v - xv)).norm();
+        let kd = curvature * dist;
+        let n = to_world(n_local.x, n_local.y);
+        let t = Vector2::new(-n.y, n.x);
+        let tangential = if kd.is_finite() { kd / (1.0 + kd) } else { 1.0 };
+        n * n.transpose() + t * t.transpose() * tangential
+    } else {
+        Matrix2::identity()
+    };
+    Projection {
+        point: center + to_world(xu, xv),
+        hessian,
+    }
+}
+
+/// An ellipse with a zero semi-axis: the segment along the other one (or the centre).
+fn project_segment_local(
+    center: &Point2<f64>,
+    a: f64,
+    b: f64,
+    u: f64,
+    v: f64,
+    p: &Point2<f64>,
+    to_world: &impl Fn(f64, f64) -> Vector2<f64>,
+) -> Projection {
+    let (xu, xv) = (u.max(-a).min(a), v.max(-b).min(b));
+    if xu == u && xv == v {
+        return Projection::inside(*p);
+    }
+    // Moving along an axis of positive length is free; the other is clamped.
+    let free = |len: f64, coord: f64| len > 0.0 && coord.abs() < len;
+    let eu = to_world(1.0, 0.0);
+    let ev = to_world(0.0, 1.0);
+    let mut hessian = Matrix2::zeros();
+    if !free(a, u) {
+        hessian += eu * eu.transpose();
+    }
+    if !free(b, v) {
+        hessian += ev * ev.transpose();
+    }
+    Projection {
+        point: center + to_world(xu, xv),
+        hessian,
+    }
+}
+
+/// Closest point of the ellipse `(x0/e0)^2 + (x1/e1)^2 = 1` to `(y0, y1)`, for
+/// `e0 >= e1 > 0`, `y0, y1 >= 0` and `(y0, y1)` outside the ellipse.
+///
+/// The closest point is `(r0 y0 / (s + r0), y1 / (s + 1))` with `r0 = (e0/e1)^2`
+/// and `s` the root of `F(s) = (r0 z0/(s + r0))^2 + (z1/(s + 1))^2 - 1`, where
+/// `z = y / e`; `F` decreases on `s > -1` and `F(0) > 0` outside, so the root is
+/// positive and bisection from `[max(0, z1 - 1), |(r0 z0, z1)| - 1]` finds it.
+fn ellipse_closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
+    if y1 == 0.0 {
+        // Outside on the major axis: the vertex (the evolute case is inside).
+        return (e0, 0.0);
+    }
+    if y0 == 0.0 {
+        return (0.0, e1);
+    }
+    let z1 = y1 / e1;
+    let ratio = e0 / e1;
+    let r0 = ratio * ratio;
+    let n0 = ratio * (y0 / e1); // r0 * z0 without overflowing first
+    let mut s0 = (z1 - 1.0).max(0.0);
+    let mut s1 = n0.hypot(z1) - 1.0;
+    let f = |s: f64| {
+        let (q0, q1) = (n0 / (s + r0), z1 / (s + 1.0));
+        q0 * q0 + q1 * q1 - 1.0
+    };
+    let mut s = s0;
+    // 2200 halvings cover the whole double range; the width test ends far sooner.
+    for _ in 0..2200 {
+        s = 0.5 * (s0 + s1);
+        if s == s0 || s == s1 || s1 - s0 <= 0.5 * f64::EPSILON * (1.0 + s) {
+            break;
+        }
+        let g = f(s);
+        if g > 0.0 {
+            s0 = s;
+        } else if g < 0.0 {
+            s1 = s;
+        } else {
+            break;
+        }
+    }
+    // r0 / (s + r0) <= 1 keeps r0 * y0 from overflowing.
+    (y0 * (r0 / (s + r0)), y1 / (s + 1.0))
+}
+
+/// The team optimum and the evidence that it is one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeamOptimum {
+    /// The meeting point.
+    pub point: Point2<f64>,
+    /// `sum_i w_i dist(point, X_i)^2`, in square metres.
+    pub objective: f64,
+    /// Norm of the gradient `2 sum_i w_i (point - P_i(point))` there.
+    pub gradient_norm: f64,
+    /// Newton iterations taken.
+    pub iterations: usize,
+    /// Whether `gradient_norm <= 2 W S * 1e-13`, with `W` the total weight and `S`
+    /// the largest coordinate of the regions' bounding boxes (the fixed-point step
+    /// `|x - sum_i w_i P_i(x) / W|` is then at most `1e-13 S`).
+    pub converged: bool,
+}
+
+/// Relative gradient tolerance of [`TeamOptimum::converged`].
+const GRADIENT_REL_TOL: f64 = 1e-13;
+/// Cap on Newton iterations; well-posed instances take fewer than 20.
+const MAX_ITERATIONS: usize = 200;
+
 /// `argmin_x sum_i w_i dist(x, X_i)^2` (all weights 1 when `weights` is `None`).
+///
+/// The origin for an empty slice (and when every weight is zero): the objective
+/// is then zero everywhere. When the regions share a point the minimum is zero and
+/// the result is one point of the intersection, the same on every call. Weights
+/// follow [`solve_team_optimum`].
 pub fn team_optimum(regions: &[Region], weights: Option<&[f64]>) -> Point2<f64> {
-    let _ = (regions, weights, Vector2::<f64>::zeros());
-    unimplemented!("filled in by the geometry work")
+    solve_team_optimum(regions, weights).point
+}
+
+/// [`team_optimum`] with its objective, gradient norm and iteration count.
+///
+/// Weight `i` is `weights[i]`; a missing weight (short slice) counts as 1, extra
+/// weights are ignored, and a negative or non-finite weight counts as 0.
+///
+/// The objective is convex with gradient `2 sum_i w_i (x - P_i(x))` and generalised
+/// Hessian `2 sum_i w_i (I - DP_i(x))`, known in closed form from each region's
+/// curvature. The solver starts from the weighted mean of the regions' centroids
+/// and takes semismooth Newton steps with a backtracking line search, falling back
+/// to the fixed-point step `x <- sum_i w_i P_i(x) / W` (gradient descent with the
+/// safe step `1/2W`), and stops once the gradient is at rounding level, or no step
+/// improves it, or after 200 iterations. The error in the point is about
+/// `gradient_norm / mu`, `mu` the objective's curvature at the optimum: below 1e-9 m
+/// for metre-scale regions unless they are nearly tangent, where the optimum itself
+/// is ill-determined in floating point (the objective then varies like the fourth
+/// power of the offset along the tangent).
+///
+/// A region with non-finite numbers gives an unspecified result (possibly NaN);
+/// call [`Region::validate`] first.
+pub fn solve_team_optimum(regions: &[Region], weights: Option<&[f64]>) -> TeamOptimum {
+    let terms: Vec<(&Region, f64)> = regions
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let w = weights.and_then(|w| w.get(i)).copied().unwrap_or(1.0);
+            (r, if w.is_finite() && w > 0.0 { w } else { 0.0 })
+        })
+        .filter(|(_, w)| *w > 0.0)
+        .collect();
+    let total: f64 = terms.iter().map(|(_, w)| w).sum();
+    if terms.is_empty() || !(total > 0.0 && total.is_finite()) {
+        return TeamOptimum {
+            point: Point2::origin(),
+            objective: 0.0,
+            gradient_norm: 0.0,
+            iterations: 0,
+            converged: true,
+        };
+    }
+    let scale = terms
+        .iter()
+        .map(|(r, _)| {
+            let (lo, hi) = r.bounding_box();
+            lo.coords.amax().max(hi.coords.amax())
+        })
+        .fold(f64::MIN_POSITIVE, f64::max);
+    let tol = 2.0 * total * scale * GRADIENT_REL_TOL;
+    // Rounding level of the gradient: each projection is good to a few ulps of `scale`.
+    let floor = 2.0 * total * scale * 64.0 * f64::EPSILON;
+
+    let start: Vector2<f64> = terms.iter().map(|(r, w)| r.centroid().coords * *w).sum();
+    let mut x = Point2::from(start / total);
+    let mut e = evaluate(&terms, &x);
+    let mut iterations = 0;
+    while iterations < MAX_ITERATIONS && e.gradient.norm() > floor {
+        iterations += 1;
+        match next_iterate(&terms, total, &x, &e) {
+            Some((xn, en)) if xn != x => {
+                x = xn;
+                e = en;
+            }
+            _ => break,
+        }
+    }
+    let gradient_norm = e.gradient.norm();
+    TeamOptimum {
+        point: x,
+        objective: e.objective,
+        gradient_norm,
+        iterations,
+        converged: gradient_norm <= tol,
+    }
+}
+
+/// Objective, gradient and generalised Hessian of the team objective at a point.
+struct Evaluation {
+    objective: f64,
+    gradient: Vector2<f64>,
+    hessian: Matrix2<f64>,
+}
+
+fn evaluate(terms: &[(&Region, f64)], x: &Point2<f64>) -> Evaluation {
+    let mut e = Evaluation {
+        objective: 0.0,
+        gradient: Vector2::zeros(),
+        hessian: Matrix2::zeros(),
+    };
+    for (region, w) in terms {
+        let proj = region.projection(x);
+        let r = x - proj.point;
+        e.objective += w * r.norm_squared();
+        e.gradient += r * (2.0 * w);
+        e.hessian += proj.hessian * (2.0 * w);
+    }
+    e
+}
+
+/// One globalised Newton step from `x`, or `None` when nothing improves on it.
+fn next_iterate(
+    terms: &[(&Region, f64)],
+    total: f64,
+    x: &Point2<f64>,
+    e: &Evaluation,
+) -> Option<(Point2<f64>, Evaluation)> {
+    let g = &e.gradient;
+    let gn = g.norm();
+    // Once the objective's decrease is below its rounding, Armijo cannot see it:
+    // accept a step that does not raise the objective beyond rounding and halves
+    // the gradient.
+    let slack = e.objective * 8.0 * f64::EPSILON;
+    let acceptable = |en: &Evaluation, slope: f64| {
+        en.objective <= e.objective + 1e-4 * slope
+            || (en.objective <= e.objective + slack && en.gradient.norm() <= 0.5 * gn)
+    };
+    let mut step = newton_direction(&e.hessian, g, total);
+    for _ in 0..30 {
+        let xn = x + step;
+        let en = evaluate(terms, &xn);
+        if acceptable(&en, g.dot(&step)) {
+            return Some((xn, en));
+        }
+        step *= 0.5;
+    }
+    // The fixed-point step never raises the objective (in exact arithmetic).
+    let xn = x - g / (2.0 * total);
+    let en = evaluate(terms, &xn);
+    let improves = en.objective < e.objective
+        || (en.objective <= e.objective + slack && en.gradient.norm() < gn);
+    improves.then_some((xn, en))
+}
+
+/// `-H^+ g` on the well-conditioned eigen-directions of the 2x2 PSD `H`, and the
+/// safe gradient step `-g / 2W` on the others (where `H` is singular, the
+/// objective is locally flat or kinked and the Newton model says nothing).
+fn newton_direction(h: &Matrix2<f64>, g: &Vector2<f64>, total: f64) -> Vector2<f64> {
+    let (p, q, r) = (h[(0, 0)], 0.5 * (h[(0, 1)] + h[(1, 0)]), h[(1, 1)]);
+    let phi = 0.5 * (2.0 * q).atan2(p - r);
+    let (s, c) = phi.sin_cos();
+    let cutoff = 2.0 * total * 1e-12;
+    [Vector2::new(c, s), Vector2::new(-s, c)]
+        .iter()
+        .map(|v| {
+            let lambda = p * v.x * v.x + 2.0 * q * v.x * v.y + r * v.y * v.y;
+            let lambda = if lambda > cutoff { lambda } else { 2.0 * total };
+            v * (-v.dot(g) / lambda)
+        })
+        .sum()
 }
