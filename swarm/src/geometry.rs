@@ -777,3 +777,438 @@ fn newton_direction(h: &Matrix2<f64>, g: &Vector2<f64>, total: f64) -> Vector2<f
         })
         .sum()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6, PI};
+
+    fn pt(x: f64, y: f64) -> Point2<f64> {
+        Point2::new(x, y)
+    }
+
+    fn circle(x: f64, y: f64, radius: f64) -> Region {
+        Region::Circle {
+            center: pt(x, y),
+            radius,
+        }
+    }
+
+    fn ellipse(x: f64, y: f64, a: f64, b: f64, orientation_rad: f64) -> Region {
+        Region::Ellipse {
+            center: pt(x, y),
+            a,
+            b,
+            orientation_rad,
+        }
+    }
+
+    fn close(p: Point2<f64>, q: Point2<f64>, tol: f64) -> bool {
+        (p - q).norm() <= tol
+    }
+
+    /// A point of the ellipse at parameter `t` and the point `d` out along its
+    /// normal: the projection of the latter is the former, whatever the solver.
+    fn ellipse_point_and_offset(region: &Region, t: f64, d: f64) -> (Point2<f64>, Point2<f64>) {
+        let Region::Ellipse {
+            center,
+            a,
+            b,
+            orientation_rad,
+        } = region
+        else {
+            unreachable!()
+        };
+        let (s, c) = orientation_rad.sin_cos();
+        let rot = |u: f64, v: f64| Vector2::new(c * u - s * v, s * u + c * v);
+        let (u, v) = (a * t.cos(), b * t.sin());
+        let n = Vector2::new(u / (a * a), v / (b * b)).normalize();
+        let on = center + rot(u, v);
+        (on, on + rot(n.x, n.y) * d)
+    }
+
+    // Thesis figure 2.2 (a): a robot outside its disc goes to the disc's rim along
+    // the line to the centre; (b): inside, it stays put.
+    #[test]
+    fn circle_outside_projects_along_the_radius() {
+        let c = circle(1.0, 2.0, 0.5);
+        assert!(close(c.project(&pt(4.0, 6.0)), pt(1.3, 2.4), 1e-15));
+        assert!(close(c.project(&pt(1.0, -3.0)), pt(1.0, 1.5), 1e-15));
+        assert!((c.distance(&pt(4.0, 6.0)) - 4.5).abs() < 1e-14);
+    }
+
+    #[test]
+    fn circle_inside_boundary_and_centre_are_fixed() {
+        let c = circle(1.0, 2.0, 0.5);
+        for p in [pt(1.1, 2.2), pt(1.5, 2.0), pt(1.0, 2.0)] {
+            assert_eq!(c.project(&p), p);
+            assert_eq!(c.distance(&p), 0.0);
+        }
+    }
+
+    // Thesis figure 2.3 (a): outside an ellipse, the foot of the normal; (b) inside, itself.
+    #[test]
+    fn ellipse_outside_on_the_axes() {
+        let e = ellipse(0.0, 0.0, 2.0, 1.0, 0.0);
+        assert_eq!(e.project(&pt(4.0, 0.0)), pt(2.0, 0.0));
+        assert_eq!(e.project(&pt(-4.0, 0.0)), pt(-2.0, 0.0));
+        assert_eq!(e.project(&pt(0.0, 3.0)), pt(0.0, 1.0));
+        assert_eq!(e.project(&pt(0.0, -3.0)), pt(0.0, -1.0));
+        // Just off the axis, still the vertex to rounding.
+        assert!(close(e.project(&pt(4.0, 1e-300)), pt(2.0, 0.0), 1e-15));
+        assert!(close(e.project(&pt(-1e-300, 3.0)), pt(0.0, 1.0), 1e-15));
+    }
+
+    #[test]
+    fn ellipse_outside_is_the_foot_of_the_normal() {
+        for (region, t, d) in [
+            (ellipse(0.0, 0.0, 2.0, 1.0, 0.0), 0.7, 1.5),
+            (ellipse(1.0, -2.0, 3.0, 0.5, FRAC_PI_6), 2.0, 0.3),
+            (ellipse(-1.0, 4.0, 0.4, 2.5, -1.2), -2.5, 4.0),
+            (ellipse(0.5, 0.5, 5.0, 0.1, 2.0), 1.55, 0.02),
+            (ellipse(0.5, 0.5, 5.0, 0.1, 2.0), 0.05, 10.0),
+            (ellipse(0.0, 0.0, 1.0, 1.0 / 50.0, FRAC_PI_3), 3.0, 1e-9),
+        ] {
+            let (on, off) = ellipse_point_and_offset(&region, t, d);
+            let got = region.project(&off);
+            assert!(close(got, on, 1e-12), "{region:?} t={t}: {got} vs {on}");
+            assert!((region.distance(&off) - d).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn ellipse_inside_on_axis_and_centre_are_fixed() {
+        let e = ellipse(3.0, -1.0, 2.0, 1.0, 0.4);
+        let (on, _) = ellipse_point_and_offset(&e, 1.0, 0.0);
+        for p in [
+            pt(3.0, -1.0),
+            pt(3.3, -0.8),
+            // On the major axis, inside, inside the evolute.
+            pt(3.0 + 1.9 * 0.4f64.cos(), -1.0 + 1.9 * 0.4f64.sin()),
+            on,
+        ] {
+            assert_eq!(e.project(&p), p);
+        }
+    }
+
+    #[test]
+    fn very_flat_ellipse() {
+        let b = 1e-6;
+        let e = ellipse(0.0, 0.0, 1.0, b, 0.0);
+        assert_eq!(e.project(&pt(2.0, 0.0)), pt(1.0, 0.0));
+        // Above the middle: nearly straight down onto the rim (the normal tilts by
+        // b^2 x / y ~ 3e-7, which a vertical drop would get wrong).
+        let (on, off) = ellipse_point_and_offset(&e, 0.3f64.acos(), 1.0);
+        let got = e.project(&off);
+        assert!(close(got, on, 1e-12), "{got} vs {on}");
+        assert!((got.x - 0.3).abs() < 1e-9);
+        // Beyond the tip, slightly off the axis.
+        let got = e.project(&pt(1.5, 1e-7));
+        assert!(close(got, pt(1.0, 0.0), 1e-9), "{got}");
+        assert!(got.x <= 1.0 && got.x.is_finite() && got.y.is_finite());
+        let flat = ellipse(2.0, 1.0, 1e-4, 10.0, 1.0);
+        for (t, d) in [(0.0, 1.0), (0.3, 0.5), (FRAC_PI_2, 3.0), (1.5, 1e-3)] {
+            let (on, off) = ellipse_point_and_offset(&flat, t, d);
+            assert!(close(flat.project(&off), on, 1e-11), "t={t}");
+        }
+    }
+
+    #[test]
+    fn round_ellipse_is_the_circle() {
+        let e = ellipse(1.0, 1.0, 2.0, 2.0, 0.7);
+        let c = circle(1.0, 1.0, 2.0);
+        for p in [pt(5.0, 1.0), pt(1.0, -7.0), pt(-3.0, 4.0), pt(1.0, 3.0 + 1e-12)] {
+            assert!(close(e.project(&p), c.project(&p), 1e-14), "{p}");
+        }
+    }
+
+    #[test]
+    fn a_shorter_than_b_equals_the_quarter_turned_ellipse() {
+        let tall = ellipse(0.0, 0.0, 1.0, 3.0, 0.3);
+        let wide = ellipse(0.0, 0.0, 3.0, 1.0, 0.3 + FRAC_PI_2);
+        for p in [pt(4.0, 1.0), pt(-0.2, 5.0), pt(2.0, -2.0)] {
+            assert!(close(tall.project(&p), wide.project(&p), 1e-13), "{p}");
+        }
+    }
+
+    #[test]
+    fn huge_and_tiny_inputs_stay_finite() {
+        let regions = [
+            circle(-1e308, 0.0, 1.0),
+            ellipse(-1e308, 1e308, 3.0, 0.01, 1.0),
+            ellipse(0.0, 0.0, 1e-200, 1e-201, 1.0),
+            Region::Box {
+                min: pt(-1e308, -1.0),
+                max: pt(1.0, 1.0),
+            },
+            Region::Polygon {
+                vertices: vec![pt(-1e308, 0.0), pt(1e308, 0.0), pt(0.0, 1e308)],
+            },
+        ];
+        for r in &regions {
+            for p in [
+                pt(1e308, -1e308),
+                pt(0.0, 0.0),
+                pt(1e-300, 0.0),
+                pt(3.0, 1e-310),
+            ] {
+                let q = r.project(&p);
+                assert!(finite(&q), "{r:?} {p} -> {q}");
+            }
+        }
+    }
+
+    #[test]
+    fn box_clamps_each_coordinate() {
+        let b = Region::Box {
+            min: pt(-1.0, 0.0),
+            max: pt(2.0, 1.0),
+        };
+        assert_eq!(b.project(&pt(0.5, 0.5)), pt(0.5, 0.5));
+        assert_eq!(b.project(&pt(5.0, 0.5)), pt(2.0, 0.5));
+        assert_eq!(b.project(&pt(-3.0, -3.0)), pt(-1.0, 0.0));
+        // Corners given in the wrong order span the same box.
+        let swapped = Region::Box {
+            min: pt(2.0, 1.0),
+            max: pt(-1.0, 0.0),
+        };
+        assert_eq!(swapped.project(&pt(5.0, 0.5)), pt(2.0, 0.5));
+        assert!(swapped.validate().is_err());
+    }
+
+    #[test]
+    fn polygon_projects_onto_edges_and_vertices() {
+        let tri = Region::Polygon {
+            vertices: vec![pt(0.0, 0.0), pt(4.0, 0.0), pt(0.0, 3.0)],
+        };
+        assert_eq!(tri.project(&pt(1.0, 1.0)), pt(1.0, 1.0));
+        assert_eq!(tri.project(&pt(2.0, 0.0)), pt(2.0, 0.0));
+        assert!(close(tri.project(&pt(1.0, -2.0)), pt(1.0, 0.0), 1e-15));
+        assert!(close(tri.project(&pt(6.0, -1.0)), pt(4.0, 0.0), 1e-15));
+        // Off the hypotenuse 3x + 4y = 12, along its normal (3, 4)/5.
+        let foot = pt(2.0, 1.5);
+        let got = tri.project(&(foot + Vector2::new(3.0, 4.0) * 0.2));
+        assert!(close(got, foot, 1e-14), "{got}");
+        // Clockwise input is handled as the same set.
+        let cw = Region::Polygon {
+            vertices: vec![pt(0.0, 0.0), pt(0.0, 3.0), pt(4.0, 0.0)],
+        };
+        assert_eq!(cw.project(&pt(1.0, 1.0)), pt(1.0, 1.0));
+        assert!(close(cw.project(&pt(1.0, -2.0)), pt(1.0, 0.0), 1e-15));
+        // Degenerate polygons are what is left: a segment, a point, nothing.
+        let seg = Region::Polygon {
+            vertices: vec![pt(0.0, 0.0), pt(2.0, 0.0)],
+        };
+        assert_eq!(seg.project(&pt(1.0, 1.0)), pt(1.0, 0.0));
+        assert_eq!(seg.project(&pt(1.0, 0.0)), pt(1.0, 0.0));
+        let one = Region::Polygon {
+            vertices: vec![pt(1.0, 1.0)],
+        };
+        assert_eq!(one.project(&pt(5.0, 5.0)), pt(1.0, 1.0));
+        let none = Region::Polygon { vertices: vec![] };
+        assert_eq!(none.project(&pt(5.0, 5.0)), pt(5.0, 5.0));
+    }
+
+    #[test]
+    fn contains_uses_the_tolerance_in_metres() {
+        let c = circle(0.0, 0.0, 1.0);
+        assert!(c.contains(&pt(1.0, 0.0), 0.0));
+        assert!(!c.contains(&pt(1.1, 0.0), 0.05));
+        assert!(c.contains(&pt(1.1, 0.0), 0.11));
+        assert!(!c.contains(&pt(1.1, 0.0), f64::NAN));
+    }
+
+    #[test]
+    fn centroid_is_inside_and_bounding_box_is_tight() {
+        let e = ellipse(1.0, 2.0, 3.0, 1.0, FRAC_PI_2);
+        let (lo, hi) = e.bounding_box();
+        assert!(close(lo, pt(0.0, -1.0), 1e-15) && close(hi, pt(2.0, 5.0), 1e-15));
+        let e = ellipse(0.0, 0.0, 2.0, 1.0, PI / 4.0);
+        let (lo, hi) = e.bounding_box();
+        let half = (2.5f64).sqrt();
+        assert!(close(lo, pt(-half, -half), 1e-15) && close(hi, pt(half, half), 1e-15));
+        let poly = Region::Polygon {
+            vertices: vec![pt(0.0, 0.0), pt(3.0, 0.0), pt(3.0, 1.0), pt(0.0, 1.0)],
+        };
+        assert!(close(poly.centroid(), pt(1.5, 0.5), 1e-15));
+        assert_eq!(poly.bounding_box(), (pt(0.0, 0.0), pt(3.0, 1.0)));
+        let tri = Region::Polygon {
+            vertices: vec![pt(0.0, 0.0), pt(3.0, 0.0), pt(0.0, 3.0)],
+        };
+        assert!(close(tri.centroid(), pt(1.0, 1.0), 1e-15));
+        for r in [e, poly, tri, circle(1.0, 1.0, 0.1)] {
+            assert!(r.contains(&r.centroid(), 0.0));
+        }
+    }
+
+    #[test]
+    fn validate_names_each_defect() {
+        use GeometryError as E;
+        let poly = |v: &[(f64, f64)]| Region::Polygon {
+            vertices: v.iter().map(|&(x, y)| pt(x, y)).collect(),
+        };
+        let ok: [Region; 5] = [
+            circle(0.0, 0.0, 1.0),
+            ellipse(0.0, 0.0, 1.0, 2.0, 7.0),
+            Region::Box {
+                min: pt(0.0, 0.0),
+                max: pt(0.0, 1.0),
+            },
+            poly(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]),
+            // A collinear vertex is still a convex polygon.
+            poly(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (0.0, 1.0)]),
+        ];
+        for r in &ok {
+            assert_eq!(r.validate(), Ok(()), "{r:?}");
+        }
+        let cases: Vec<(Region, E)> = vec![
+            (
+                circle(f64::NAN, 0.0, 1.0),
+                E::NonFinite {
+                    what: "center".into(),
+                },
+            ),
+            (
+                circle(0.0, 0.0, 0.0),
+                E::NonPositive {
+                    what: "radius",
+                    value: 0.0,
+                },
+            ),
+            (
+                ellipse(0.0, 0.0, 1.0, -2.0, 0.0),
+                E::NonPositive {
+                    what: "b",
+                    value: -2.0,
+                },
+            ),
+            (
+                ellipse(0.0, 0.0, 1.0, 2.0, f64::INFINITY),
+                E::NonFinite {
+                    what: "orientation_rad".into(),
+                },
+            ),
+            (
+                Region::Box {
+                    min: pt(0.0, 2.0),
+                    max: pt(1.0, 1.0),
+                },
+                E::InvertedBox { axis: 'y' },
+            ),
+            (
+                poly(&[(0.0, 0.0), (1.0, 0.0)]),
+                E::TooFewVertices { count: 2 },
+            ),
+            (
+                poly(&[(0.0, 0.0), (1.0, 0.0), (f64::NAN, 1.0)]),
+                E::NonFinite {
+                    what: "vertex 2".into(),
+                },
+            ),
+            (
+                poly(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 0.0)]),
+                E::RepeatedVertex {
+                    first: 1,
+                    second: 3,
+                },
+            ),
+            (
+                poly(&[(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)]),
+                E::ZeroArea,
+            ),
+            (
+                poly(&[(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)]),
+                E::Clockwise,
+            ),
+            (
+                poly(&[(0.0, 0.0), (2.0, 0.0), (1.0, 0.5), (2.0, 2.0), (0.0, 2.0)]),
+                E::NotConvex { index: 2 },
+            ),
+            (
+                // A pentagram: every turn is a left turn, but it winds twice.
+                poly(
+                    &(0..5)
+                        .map(|k| {
+                            let t = f64::from(2 * k) * 2.0 * PI / 5.0;
+                            (t.cos(), t.sin())
+                        })
+                        .collect::<Vec<_>>(),
+                ),
+                E::SelfIntersecting,
+            ),
+        ];
+        for (r, e) in cases {
+            assert_eq!(r.validate(), Err(e), "{r:?}");
+        }
+    }
+
+    #[test]
+    fn optimum_of_nothing_is_the_origin() {
+        assert_eq!(team_optimum(&[], None), Point2::origin());
+        let c = [circle(3.0, 3.0, 1.0)];
+        assert_eq!(team_optimum(&c, Some(&[0.0])), Point2::origin());
+        assert_eq!(team_optimum(&c, Some(&[f64::NAN])), Point2::origin());
+    }
+
+    #[test]
+    fn optimum_of_two_discs_is_weighted_between_them() {
+        let discs = [circle(-3.0, 0.0, 1.0), circle(3.0, 0.0, 1.0)];
+        // minimise w1 (x + 2)^2 + w2 (x - 2)^2 on the axis: x = 2 (w2 - w1) / (w1 + w2).
+        for (w, x) in [([1.0, 1.0], 0.0), ([1.0, 3.0], 1.0), ([3.0, 1.0], -1.0)] {
+            let sol = solve_team_optimum(&discs, Some(&w));
+            assert!(close(sol.point, pt(x, 0.0), 1e-12), "{w:?}: {sol:?}");
+            assert!(sol.converged);
+        }
+        // A short weight slice: the missing weight is 1.
+        assert!(close(team_optimum(&discs, Some(&[3.0])), pt(-1.0, 0.0), 1e-12));
+    }
+
+    #[test]
+    fn optimum_of_three_symmetric_regions_is_the_centre() {
+        let regions: Vec<Region> = (0..3)
+            .map(|k| {
+                let t = f64::from(k) * 2.0 * PI / 3.0;
+                ellipse(4.0 * t.cos(), 4.0 * t.sin(), 2.0, 0.5, t + 0.3)
+            })
+            .collect();
+        let sol = solve_team_optimum(&regions, None);
+        assert!(close(sol.point, pt(0.0, 0.0), 1e-12), "{sol:?}");
+        assert!(sol.converged && sol.iterations < 30);
+    }
+
+    #[test]
+    fn optimum_of_overlapping_regions_is_in_all_of_them() {
+        let regions = [
+            circle(0.0, 0.0, 1.0),
+            ellipse(1.5, 0.0, 1.0, 0.2, 0.0),
+            Region::Box {
+                min: pt(0.9, -1.0),
+                max: pt(3.0, 1.0),
+            },
+        ];
+        let sol = solve_team_optimum(&regions, None);
+        assert_eq!(sol.objective, 0.0, "{sol:?}");
+        for r in &regions {
+            assert!(r.contains(&sol.point, 0.0));
+        }
+        // And the same point every time.
+        assert_eq!(team_optimum(&regions, None), sol.point);
+    }
+
+    #[test]
+    fn optimum_of_nearly_tangent_discs() {
+        // Separated by a 1 µm gap: the optimum is the middle of the gap, where the
+        // objective's curvature across the line of centres is only ~1e-6.
+        let gap = 1e-6;
+        let discs = [circle(-1.0 - gap / 2.0, 0.3, 1.0), circle(1.0 + gap / 2.0, 0.3, 1.0)];
+        let sol = solve_team_optimum(&discs, None);
+        assert!(close(sol.point, pt(0.0, 0.3), 1e-9), "{sol:?}");
+        // Overlapping by 1 nm: any point of the thin lens is optimal.
+        let discs = [circle(-1.0 + 5e-10, 0.3, 1.0), circle(1.0 - 5e-10, 0.3, 1.0)];
+        let sol = solve_team_optimum(&discs, None);
+        assert!(sol.objective <= 1e-24, "{sol:?}");
+        for d in &discs {
+            assert!(d.distance(&sol.point) <= 1e-12);
+        }
+    }
+}
