@@ -1,0 +1,197 @@
+//! Drive: how wheel speeds become body motion.
+//!
+//! A differential-drive body whose wheels keep constant speeds over a substep
+//! rolls along a circular arc (or a straight segment). [`arc`] moves a pose
+//! along that arc exactly; the world's inner loop uses the scalar
+//! [`arc_step`] on its struct-of-arrays storage, with the heading kept as a
+//! unit complex number so that one `sin_cos` per robot per substep suffices.
+
+use nalgebra::{Isometry2, UnitComplex, Vector2};
+
+/// Below this half-turn angle `sin(x)/x` is evaluated by its series.
+const SINC_SERIES_BELOW: f64 = 1e-4;
+
+/// The pose reached from `pose` by rolling `distance_m` along the body's heading
+/// while turning by `turn_rad`, on the arc of constant curvature that joins
+/// them (a straight segment when `turn_rad` is 0).
+///
+/// With wheel speeds `l`, `r` held for `dt` on a wheel base `b`: `distance_m =
+/// (l + r) / 2 * dt` and `turn_rad = (r - l) / b * dt`. Exact, not a
+/// discretisation: two half steps land where one whole step does.
+pub fn arc(pose: &Isometry2<f64>, distance_m: f64, turn_rad: f64) -> Isometry2<f64> {
+    let (c, s) = (pose.rotation.cos_angle(), pose.rotation.sin_angle());
+    let (x, y, c, s) = arc_step(
+        pose.translation.x,
+        pose.translation.y,
+        c,
+        s,
+        distance_m,
+        turn_rad,
+    );
+    Isometry2::from_parts(
+        Vector2::new(x, y).into(),
+        UnitComplex::from_cos_sin_unchecked(c, s),
+    )
+}
+
+/// [`arc`] on scalars: position `(x, y)`, heading `(c, s) = (cos, sin)`.
+///
+/// The chord of an arc of length `d` turning by `phi` has length
+/// `d * sinc(phi / 2)` and points along the heading turned by `phi / 2`; this
+/// form stays well conditioned as `phi -> 0`, unlike `(v / omega) (sin - sin)`.
+#[inline]
+pub(crate) fn arc_step(
+    x: f64,
+    y: f64,
+    c: f64,
+    s: f64,
+    distance_m: f64,
+    turn_rad: f64,
+) -> (f64, f64, f64, f64) {
+    let half = 0.5 * turn_rad;
+    let (sh, ch) = half.sin_cos();
+    let sinc = if half.abs() < SINC_SERIES_BELOW {
+        // Next term is half^4 / 120 < 1e-18: below f64 resolution of 1.
+        1.0 - half * half / 6.0
+    } else {
+        sh / half
+    };
+    let chord = distance_m * sinc;
+    // Heading turned by half: direction of the chord.
+    let (mc, ms) = (c * ch - s * sh, s * ch + c * sh);
+    let nx = x + chord * mc;
+    let ny = y + chord * ms;
+    // Turned by half again: the new heading; renormalised so that rounding in
+    // repeated products cannot make the heading drift off the unit circle.
+    let (nc, ns) = (mc * ch - ms * sh, ms * ch + mc * sh);
+    let norm = (nc * nc + ns * ns).sqrt();
+    (nx, ny, nc / norm, ns / norm)
+}
+
+/// `current` moved toward `target` by at most `max_delta` (the acceleration
+/// limit over one substep; `f64::INFINITY` for none).
+#[inline]
+pub(crate) fn approach(current: f64, target: f64, max_delta: f64) -> f64 {
+    let gap = target - current;
+    // Reach the target exactly, not within rounding of `current + gap`.
+    if gap.abs() <= max_delta {
+        target
+    } else {
+        current + max_delta.copysign(gap)
+    }
+}
+
+/// A wheel speed command made safe: NaN becomes 0, and the speed is saturated
+/// to `+- max_m_s` (as the Create's firmware does).
+#[inline]
+pub(crate) fn saturate(speed_m_s: f64, max_m_s: f64) -> f64 {
+    if speed_m_s.is_nan() {
+        0.0
+    } else {
+        speed_m_s.clamp(-max_m_s, max_m_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn pose(x: f64, y: f64, th: f64) -> Isometry2<f64> {
+        Isometry2::new(Vector2::new(x, y), th)
+    }
+
+    /// Euler integration in `n` tiny steps: the reference the exact arc must match.
+    fn fine(p: &Isometry2<f64>, d: f64, phi: f64, n: usize) -> Isometry2<f64> {
+        let (mut x, mut y, mut th) = (p.translation.x, p.translation.y, p.rotation.angle());
+        let (dd, dp) = (d / n as f64, phi / n as f64);
+        for _ in 0..n {
+            // midpoint heading: second order, so 1e6 steps give ~1e-13 error
+            let m = th + 0.5 * dp;
+            x += dd * m.cos();
+            y += dd * m.sin();
+            th += dp;
+        }
+        pose(x, y, th)
+    }
+
+    #[test]
+    fn arc_matches_fine_step_reference() {
+        let start = pose(0.3, -1.2, 0.7);
+        for &(d, phi) in &[(0.5, 1.0), (0.2, -2.5), (-0.4, 0.3), (0.01, 6.0)] {
+            let exact = arc(&start, d, phi);
+            let reference = fine(&start, d, phi, 1_000_000);
+            let err = (exact.translation.vector - reference.translation.vector).norm();
+            assert!(err < 1e-9, "d={d} phi={phi} err={err}");
+            let dth = (exact.rotation.angle() - reference.rotation.angle()).abs();
+            assert!(dth < 1e-9, "heading err {dth}");
+        }
+    }
+
+    #[test]
+    fn arc_is_a_quarter_circle() {
+        // Radius 1, quarter turn from the origin heading +x ends at (1, 1) heading +y.
+        let p = arc(&pose(0.0, 0.0, 0.0), PI / 2.0, PI / 2.0);
+        assert!((p.translation.x - 1.0).abs() < 1e-15);
+        assert!((p.translation.y - 1.0).abs() < 1e-15);
+        assert!((p.rotation.angle() - PI / 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn halves_compose_to_whole() {
+        let start = pose(1.0, 2.0, -0.4);
+        let whole = arc(&start, 0.8, 1.3);
+        let halves = arc(&arc(&start, 0.4, 0.65), 0.4, 0.65);
+        assert!((whole.translation.vector - halves.translation.vector).norm() < 1e-15);
+    }
+
+    #[test]
+    fn straight_line_and_tiny_turn_limit() {
+        let start = pose(0.0, 0.0, 0.3);
+        let p = arc(&start, 2.0, 0.0);
+        assert!((p.translation.x - 2.0 * 0.3f64.cos()).abs() < 1e-15);
+        assert!((p.translation.y - 2.0 * 0.3f64.sin()).abs() < 1e-15);
+        assert_eq!(p.rotation.angle(), start.rotation.angle());
+        // Either side of the series switch the chord matches the textbook
+        // `R (sin(th + phi) - sin th)` form (which is still accurate to ~1e-12 here).
+        for phi in [
+            2.0 * SINC_SERIES_BELOW * 0.999,
+            2.0 * SINC_SERIES_BELOW * 1.001,
+        ] {
+            let p = arc(&start, 1.0, phi);
+            let r = 1.0 / phi;
+            let x = r * ((0.3 + phi).sin() - 0.3f64.sin());
+            let y = -r * ((0.3 + phi).cos() - 0.3f64.cos());
+            assert!(
+                (p.translation.x - x).abs() < 1e-10,
+                "{}",
+                p.translation.x - x
+            );
+            assert!(
+                (p.translation.y - y).abs() < 1e-10,
+                "{}",
+                p.translation.y - y
+            );
+        }
+    }
+
+    #[test]
+    fn spin_in_place_keeps_position() {
+        let start = pose(0.5, 0.5, 0.0);
+        let p = arc(&start, 0.0, PI);
+        assert_eq!(p.translation.vector, start.translation.vector);
+        assert!((p.rotation.angle().abs() - PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn approach_and_saturate() {
+        assert_eq!(approach(0.0, 1.0, 0.1), 0.1);
+        assert_eq!(approach(0.0, -1.0, 0.1), -0.1);
+        assert_eq!(approach(0.95, 1.0, 0.1), 1.0);
+        assert_eq!(approach(0.0, 1.0, f64::INFINITY), 1.0);
+        assert_eq!(saturate(0.7, 0.5), 0.5);
+        assert_eq!(saturate(-0.7, 0.5), -0.5);
+        assert_eq!(saturate(f64::NAN, 0.5), 0.0);
+        assert_eq!(saturate(f64::INFINITY, 0.5), 0.5);
+    }
+}

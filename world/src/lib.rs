@@ -1,0 +1,792 @@
+//! The world: the floor, the robots' bodies and motors, and their encoders.
+//!
+//! [`World`] holds every robot's true state and integrates it in fixed
+//! substeps of `1 / physics_hz`. Each substep runs a pipeline of stages, each a
+//! module with plain data in and out, named as physics engines name them:
+//!
+//! 1. **intake** ([`radio`] + command periods): commands that have come
+//!    through the radio link take effect, a Create's only on its 15 ms command
+//!    period boundaries;
+//! 2. **drive** ([`drive`], [`encoder`]): wheel speeds approach their targets
+//!    under the acceleration limit, the encoders count what the wheels turned,
+//!    the body rolls along the exact arc of what the wheels gripped, and is
+//!    kept inside the walls;
+//! 3. **broad phase** ([`broad_phase`]): a counting sort of the robots into a
+//!    uniform grid yields the candidate pairs;
+//! 4. **narrow phase** ([`narrow_phase`]): exact disc tests turn candidates into
+//!    contacts;
+//! 5. **solver** ([`solver`]): Gauss-Seidel position projection pushes
+//!    overlapping bodies apart and back inside the walls;
+//! 6. **events** ([`events`]): which pairs touch, when a touch begins (counted
+//!    once per touch), and the bumpers.
+//!
+//! Robot state is kept as a struct of arrays and every stage reuses its
+//! buffers, so a substep allocates nothing. Ideal robots are points that move
+//! exactly as commanded: no limits, no body, no radio, no noise.
+//!
+//! All randomness comes from [`swarm::rng::Stream`]s keyed by the seed and the
+//! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
+//! per use, so two worlds built alike give bit-for-bit the same run.
+//!
+//! ```
+//! use nalgebra::{Point2, Vector2};
+//! use swarm::geometry::Region;
+//! use swarm::topology::{Field, RadioParams, RobotKind, RobotParams, RobotSpec};
+//! use world::{Command, World};
+//!
+//! let params = RobotParams {
+//!     kind: RobotKind::Ideal,
+//!     body_radius_m: 0.0,
+//!     wheel_base_m: 0.235,
+//!     max_wheel_speed_m_s: 0.5,
+//!     max_wheel_accel_m_s2: 1.0,
+//!     command_period_s: 0.015,
+//!     counts_per_rev: 508.8,
+//!     wheel_diameter_m: 0.072,
+//!     encoder_noise: 0.0,
+//!     wheel_slip: 0.0,
+//!     bump_ignore_s: 0.0,
+//!     radio: RadioParams { delay_s: 0.0, jitter_s: 0.0, loss: 0.0 },
+//! };
+//! let robot = RobotSpec {
+//!     id: 1,
+//!     start: Point2::new(1.0, 1.0),
+//!     start_heading_rad: 0.0,
+//!     region: Region::Circle { center: Point2::new(2.0, 2.0), radius: 0.5 },
+//!     offset: Vector2::zeros(),
+//!     params,
+//! };
+//! let field = Field { min: Point2::new(0.0, 0.0), max: Point2::new(4.0, 4.0) };
+//! let mut world = World::new(7, &field, &[robot], 1000.0);
+//! world.command(0, Command::Velocity { v: Vector2::new(0.1, 0.0) });
+//! world.advance(2.0);
+//! assert!((world.poses()[0].pose.translation.x - 1.2).abs() < 1e-12);
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod broad_phase;
+pub mod drive;
+pub mod encoder;
+pub mod events;
+pub mod narrow_phase;
+pub mod radio;
+pub mod solver;
+
+use nalgebra::{Isometry2, UnitComplex, Vector2};
+use swarm::rng::Stream;
+use swarm::topology::{Field, RobotKind, RobotSpec};
+
+use broad_phase::Grid;
+use narrow_phase::{Pairs, Walls, SKIN_M};
+use radio::Radio;
+use solver::{Bodies, Solver};
+
+/// The lowest physics rate the world runs at.
+pub const MIN_PHYSICS_HZ: f64 = 500.0;
+/// Slack for comparing times built from whole substeps.
+const TIME_EPS_S: f64 = 1e-9;
+
+/// What an agent asks of its robot. Non-finite numbers are read as 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Wheel surface speeds. A Create saturates each to `+- max_wheel_speed`; an
+    /// ideal robot moves as the unicycle `v = (l + r) / 2`, `omega = (r - l) / wheel_base`.
+    Wheels {
+        /// Left wheel speed.
+        left_m_s: f64,
+        /// Right wheel speed.
+        right_m_s: f64,
+    },
+    /// A velocity in the world frame. An ideal robot moves exactly so (`x' = u`)
+    /// and keeps its heading. A Create cannot: it drives straight at the
+    /// component of `v` along its heading when it takes the command.
+    Velocity {
+        /// The velocity.
+        v: Vector2<f64>,
+    },
+    /// Wheels to zero (a Create under its acceleration limit).
+    Stop,
+}
+
+impl Command {
+    fn sanitised(self) -> Command {
+        let f = |x: f64| if x.is_finite() { x } else { 0.0 };
+        match self {
+            Command::Wheels {
+                left_m_s,
+                right_m_s,
+            } => Command::Wheels {
+                left_m_s: f(left_m_s),
+                right_m_s: f(right_m_s),
+            },
+            Command::Velocity { v } => Command::Velocity {
+                v: Vector2::new(f(v.x), f(v.y)),
+            },
+            Command::Stop => Command::Stop,
+        }
+    }
+}
+
+/// What a robot's own sensors report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Odometry {
+    /// Left encoder, a wrapping 16-bit counter like the Create's.
+    pub left_counts: u16,
+    /// Right encoder.
+    pub right_counts: u16,
+    /// Set while the robot touches another robot or a wall.
+    pub bumper: bool,
+    /// The pose an exact odometer started at the start pose would give. For an
+    /// ideal robot this is its true pose; for a Create it is the identity (the
+    /// agent integrates the noisy counts itself).
+    pub odom: Isometry2<f64>,
+}
+
+/// A robot's true state, as the camera and the recorder see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    /// The robot's id.
+    pub id: u32,
+    /// Position and heading.
+    pub pose: Isometry2<f64>,
+    /// Speed along the heading (signed).
+    pub v_m_s: f64,
+    /// Turn rate.
+    pub omega_rad_s: f64,
+    /// World-frame velocity. For a Create, its displacement over the last
+    /// substep divided by the substep: contacts have taken away what pushed
+    /// into them. For an ideal robot, exactly the commanded motion.
+    pub velocity_m_s: Vector2<f64>,
+}
+
+/// Figures about the last substep, for benchmarks and diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StepStats {
+    /// Body pairs the narrow phase handed to the solver.
+    pub contact_pairs: usize,
+    /// Robot-robot pairs touching after the substep.
+    pub touching_pairs: usize,
+    /// Robot-wall touches after the substep.
+    pub wall_touches: usize,
+    /// Passes the solver made.
+    pub solver_passes: u32,
+    /// Touches that began.
+    pub began: u64,
+}
+
+/// One robot's constants, sanitised.
+#[derive(Debug, Clone, Copy)]
+struct Model {
+    ideal: bool,
+    wheel_base_m: f64,
+    max_wheel_speed_m_s: f64,
+    /// Largest wheel speed change in one substep.
+    max_wheel_delta_m_s: f64,
+    /// 0: takes a command at every substep.
+    command_period_s: f64,
+    counts_per_m: f64,
+    encoder_noise: f64,
+    wheel_slip: f64,
+    bump_ignore_s: f64,
+}
+
+fn non_negative(x: f64) -> f64 {
+    if x.is_finite() {
+        x.max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// The floor and everything on it. See the crate documentation.
+#[derive(Debug, Clone)]
+pub struct World {
+    hz: f64,
+    h: f64,
+    steps: u64,
+    /// Substeps owed by `advance` but not yet run (fractional).
+    owed_steps: f64,
+    walls: Walls,
+    model: Vec<Model>,
+    ids: Vec<u32>,
+    body: Vec<bool>,
+    radius: Vec<f64>,
+    // True pose: position and heading (cos, sin); position at the substep's start.
+    x: Vec<f64>,
+    y: Vec<f64>,
+    c: Vec<f64>,
+    s: Vec<f64>,
+    px: Vec<f64>,
+    py: Vec<f64>,
+    omega: Vec<f64>,
+    // Wheels: actual speeds and targets (Creates), the held command (ideal).
+    wheel_l: Vec<f64>,
+    wheel_r: Vec<f64>,
+    target_l: Vec<f64>,
+    target_r: Vec<f64>,
+    ideal_cmd: Vec<Command>,
+    // Encoders: unwrapped counts, distance rolled this period, slip this period.
+    counts_l: Vec<f64>,
+    counts_r: Vec<f64>,
+    rolled_l: Vec<f64>,
+    rolled_r: Vec<f64>,
+    slip_l: Vec<f64>,
+    slip_r: Vec<f64>,
+    /// Index of each Create's next command-period boundary.
+    next_boundary: Vec<u64>,
+    ignore_until_s: Vec<f64>,
+    bumper: Vec<bool>,
+    bumper_before: Vec<bool>,
+    radios: Vec<Radio>,
+    encoder_rng: Vec<Stream>,
+    slip_rng: Vec<Stream>,
+    // Pipeline stages and their buffers.
+    grid: Grid,
+    pairs: Pairs,
+    solver: Solver,
+    touches: events::Touches,
+    states: Vec<RobotState>,
+    // Run totals.
+    contacts: u64,
+    min_separation2: f64,
+    max_overlap_m: f64,
+    stats: StepStats,
+}
+
+impl World {
+    /// A world with `robots` at their start poses, at rest, integrating at
+    /// `physics_hz` (raised to [`MIN_PHYSICS_HZ`] if lower; NaN gives 1000 Hz).
+    ///
+    /// Robot parameters are clamped, not rejected: negative or non-finite
+    /// lengths, speeds, periods and noise become 0, except that a non-positive
+    /// or non-finite acceleration limit means no limit and a speed limit of 0
+    /// (or less) stops the wheels. The walls are the edges of `field`
+    /// (reversed bounds swapped; a non-finite bound is no wall).
+    pub fn new(seed: u64, field: &Field, robots: &[RobotSpec], physics_hz: f64) -> World {
+        let hz = if physics_hz.is_nan() {
+            1000.0
+        } else {
+            physics_hz.clamp(MIN_PHYSICS_HZ, 1e9)
+        };
+        let h = 1.0 / hz;
+        let n = robots.len();
+        let model: Vec<Model> = robots
+            .iter()
+            .map(|r| {
+                let p = &r.params;
+                let accel = p.max_wheel_accel_m_s2;
+                Model {
+                    ideal: p.kind == RobotKind::Ideal,
+                    wheel_base_m: non_negative(p.wheel_base_m),
+                    max_wheel_speed_m_s: non_negative(p.max_wheel_speed_m_s),
+                    max_wheel_delta_m_s: if accel.is_finite() && accel > 0.0 {
+                        accel * h
+                    } else {
+                        f64::INFINITY
+                    },
+                    command_period_s: non_negative(p.command_period_s),
+                    counts_per_m: encoder::counts_per_m(p.counts_per_rev, p.wheel_diameter_m),
+                    encoder_noise: non_negative(p.encoder_noise),
+                    wheel_slip: non_negative(p.wheel_slip).min(1.0),
+                    bump_ignore_s: non_negative(p.bump_ignore_s),
+                }
+            })
+            .collect();
+        let body: Vec<bool> = model.iter().map(|m| !m.ideal).collect();
+        let radius: Vec<f64> = robots
+            .iter()
+            .zip(&body)
+            .map(|(r, &b)| {
+                if b {
+                    non_negative(r.params.body_radius_m)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+        let x: Vec<f64> = robots.iter().map(|r| finite(r.start.x)).collect();
+        let y: Vec<f64> = robots.iter().map(|r| finite(r.start.y)).collect();
+        let heading: Vec<(f64, f64)> = robots
+            .iter()
+            .map(|r| {
+                let (s, c) = finite(r.start_heading_rad).sin_cos();
+                (c, s)
+            })
+            .collect();
+        let walls = Walls::new(field);
+        let max_radius = radius.iter().copied().fold(0.0, f64::max);
+        let (grid_min, grid_max) = grid_extent(&walls, &x, &y);
+        let grid = Grid::new(grid_min, grid_max, 2.0 * max_radius + SKIN_M, n);
+        let stream = |use_: &str, id: u32| Stream::new(seed, "world", &format!("{use_}/{id}"));
+        let zeros = vec![0.0; n];
+        let mut world = World {
+            hz,
+            h,
+            steps: 0,
+            owed_steps: 0.0,
+            walls,
+            ids: robots.iter().map(|r| r.id).collect(),
+            body,
+            radius,
+            px: x.clone(),
+            py: y.clone(),
+            x,
+            y,
+            c: heading.iter().map(|h| h.0).collect(),
+            s: heading.iter().map(|h| h.1).collect(),
+            omega: zeros.clone(),
+            wheel_l: zeros.clone(),
+            wheel_r: zeros.clone(),
+            target_l: zeros.clone(),
+            target_r: zeros.clone(),
+            ideal_cmd: vec![Command::Stop; n],
+            counts_l: zeros.clone(),
+            counts_r: zeros.clone(),
+            rolled_l: zeros.clone(),
+            rolled_r: zeros.clone(),
+            slip_l: zeros.clone(),
+            slip_r: zeros,
+            next_boundary: vec![0; n],
+            ignore_until_s: vec![f64::NEG_INFINITY; n],
+            bumper: vec![false; n],
+            bumper_before: vec![false; n],
+            radios: robots
+                .iter()
+                .map(|r| Radio::new(&r.params.radio, stream("radio", r.id)))
+                .collect(),
+            encoder_rng: robots.iter().map(|r| stream("encoder", r.id)).collect(),
+            slip_rng: robots.iter().map(|r| stream("slip", r.id)).collect(),
+            model,
+            grid,
+            pairs: Pairs::default(),
+            solver: Solver::default(),
+            touches: events::Touches::new(n),
+            states: Vec::with_capacity(n),
+            contacts: 0,
+            min_separation2: f64::INFINITY,
+            max_overlap_m: 0.0,
+            stats: StepStats::default(),
+        };
+        world.publish();
+        world
+    }
+
+    /// Number of robots.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Whether there are no robots.
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// The index of the robot with this id.
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.ids.iter().position(|&i| i == id)
+    }
+
+    /// The physics rate in use.
+    pub fn physics_hz(&self) -> f64 {
+        self.hz
+    }
+
+    /// Sends `cmd` to robot `index` at the current time. A Create's command goes
+    /// through its radio link (maybe lost, else delayed) and takes effect on its
+    /// first command-period boundary after arrival, the latest arrived command
+    /// winning; an ideal robot's takes effect at once. An index past the end is
+    /// ignored.
+    pub fn command(&mut self, index: usize, cmd: Command) {
+        if index >= self.len() {
+            return;
+        }
+        let cmd = cmd.sanitised();
+        if self.model[index].ideal {
+            self.ideal_cmd[index] = cmd;
+        } else {
+            let now = self.time_s();
+            self.radios[index].send(now, cmd);
+        }
+    }
+
+    /// The world itself stops robot `index` (no agent drives it): the wheels
+    /// go to zero under the acceleration limit, whatever is in flight is
+    /// dropped. A later [`command`](Self::command) drives it again. An index
+    /// past the end is ignored.
+    pub fn stop(&mut self, index: usize) {
+        if index >= self.len() {
+            return;
+        }
+        self.ideal_cmd[index] = Command::Stop;
+        self.radios[index].clear();
+        self.target_l[index] = 0.0;
+        self.target_r[index] = 0.0;
+    }
+
+    /// Puts robot `index` at `pose` (to restore a saved state), keeping its
+    /// wheel speeds. A body is pushed out of walls and other bodies at the next
+    /// substep. A non-finite pose or an index past the end is ignored.
+    pub fn set_pose(&mut self, index: usize, pose: Isometry2<f64>) {
+        let t = pose.translation.vector;
+        let (c, s) = (pose.rotation.cos_angle(), pose.rotation.sin_angle());
+        if index >= self.len()
+            || !(t.x.is_finite() && t.y.is_finite() && c.is_finite() && s.is_finite())
+        {
+            return;
+        }
+        self.x[index] = t.x;
+        self.y[index] = t.y;
+        self.px[index] = t.x;
+        self.py[index] = t.y;
+        let norm = c.hypot(s);
+        (self.c[index], self.s[index]) = if norm > 0.0 {
+            (c / norm, s / norm)
+        } else {
+            (1.0, 0.0)
+        };
+        self.states[index] = self.state(index);
+    }
+
+    /// Integrates `dt_s` of time in whole substeps; the fraction of a substep
+    /// left over is carried to the next call, so any `dt_s` may be passed and a
+    /// multiple of the substep advances exactly that many. Non-positive or
+    /// non-finite `dt_s` does nothing.
+    pub fn advance(&mut self, dt_s: f64) {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return;
+        }
+        self.owed_steps += dt_s * self.hz;
+        let whole = (self.owed_steps + 1e-9).floor();
+        self.owed_steps -= whole;
+        if self.owed_steps < 1e-9 {
+            self.owed_steps = 0.0;
+        }
+        for _ in 0..whole as u64 {
+            self.substep();
+        }
+        if whole >= 1.0 {
+            self.publish();
+        }
+    }
+
+    /// Simulated time: the number of substeps run times the substep.
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 / self.hz
+    }
+
+    /// Every robot's true state after the last substep, in the order given to
+    /// [`new`](Self::new).
+    pub fn poses(&self) -> &[RobotState] {
+        &self.states
+    }
+
+    /// What robot `index`'s own sensors report, or `None` past the end.
+    pub fn odometry(&self, index: usize) -> Option<Odometry> {
+        if index >= self.len() {
+            return None;
+        }
+        Some(Odometry {
+            left_counts: encoder::reading(self.counts_l[index]),
+            right_counts: encoder::reading(self.counts_r[index]),
+            bumper: self.bumper[index],
+            odom: if self.model[index].ideal {
+                self.pose(index)
+            } else {
+                Isometry2::identity()
+            },
+        })
+    }
+
+    /// Touches begun so far: a robot pair or a robot and a wall coming into
+    /// contact counts once, however long it lasts.
+    pub fn contacts(&self) -> u64 {
+        self.contacts
+    }
+
+    /// The smallest centre distance between two robots at any substep so far
+    /// (ideal robots included; infinite with fewer than two robots).
+    pub fn min_separation_m(&self) -> f64 {
+        self.min_separation2.sqrt()
+    }
+
+    /// The largest overlap of two bodies, or of a body and a wall, left after
+    /// the solver at any substep so far (0 if none).
+    pub fn max_overlap_m(&self) -> f64 {
+        self.max_overlap_m
+    }
+
+    /// Figures about the last substep.
+    pub fn last_step(&self) -> StepStats {
+        self.stats
+    }
+
+    fn pose(&self, i: usize) -> Isometry2<f64> {
+        Isometry2::from_parts(
+            Vector2::new(self.x[i], self.y[i]).into(),
+            UnitComplex::from_cos_sin_unchecked(self.c[i], self.s[i]),
+        )
+    }
+
+    fn state(&self, i: usize) -> RobotState {
+        let heading = Vector2::new(self.c[i], self.s[i]);
+        let velocity = match (self.model[i].ideal, self.ideal_cmd[i]) {
+            (true, Command::Velocity { v }) => v,
+            (true, Command::Wheels { .. }) => heading * self.ideal_speed(i),
+            (true, Command::Stop) => Vector2::zeros(),
+            (false, _) => Vector2::new(self.x[i] - self.px[i], self.y[i] - self.py[i]) * self.hz,
+        };
+        RobotState {
+            id: self.ids[i],
+            pose: self.pose(i),
+            v_m_s: velocity.dot(&heading),
+            omega_rad_s: self.omega[i],
+            velocity_m_s: velocity,
+        }
+    }
+
+    fn ideal_speed(&self, i: usize) -> f64 {
+        0.5 * (self.wheel_l[i] + self.wheel_r[i])
+    }
+
+    fn publish(&mut self) {
+        self.states.clear();
+        for i in 0..self.len() {
+            let st = self.state(i);
+            self.states.push(st);
+        }
+    }
+
+    /// One substep through the whole pipeline.
+    fn substep(&mut self) {
+        let t = self.time_s();
+        self.intake(t);
+        self.drive();
+        // Broad and narrow phase, then the solver, on the grid's sorted copies.
+        self.grid.build(&self.x, &self.y, &self.radius, &self.body);
+        self.pairs.collect(&self.grid);
+        let mut bodies = Bodies {
+            x: &mut self.grid.x,
+            y: &mut self.grid.y,
+            radius: &self.grid.radius,
+        };
+        self.solver
+            .solve(&mut bodies, &self.pairs.contacts, &self.walls);
+        for (k, &i) in self.grid.order.iter().enumerate() {
+            let i = i as usize;
+            if self.body[i] {
+                self.x[i] = self.grid.x[k];
+                self.y[i] = self.grid.y[k];
+            }
+        }
+        self.measure_separation();
+        self.events(t + self.h);
+        self.steps += 1;
+    }
+
+    /// Intake: each Create on a command-period boundary draws its encoder noise
+    /// for the period that ended and its slip for the one starting, and takes
+    /// the latest command that has arrived (unless a bump has it ignoring).
+    fn intake(&mut self, t: f64) {
+        for i in 0..self.len() {
+            let m = self.model[i];
+            if m.ideal {
+                continue;
+            }
+            let boundary = self.next_boundary[i] as f64 * m.command_period_s;
+            if t + TIME_EPS_S < boundary {
+                continue;
+            }
+            self.next_boundary[i] = if m.command_period_s > 0.0 {
+                ((t + TIME_EPS_S) / m.command_period_s).floor() as u64 + 1
+            } else {
+                0
+            };
+            let enc = &mut self.encoder_rng[i];
+            self.counts_l[i] +=
+                encoder::noise_m(enc, m.encoder_noise, self.rolled_l[i]) * m.counts_per_m;
+            self.counts_r[i] +=
+                encoder::noise_m(enc, m.encoder_noise, self.rolled_r[i]) * m.counts_per_m;
+            self.rolled_l[i] = 0.0;
+            self.rolled_r[i] = 0.0;
+            let slip = &mut self.slip_rng[i];
+            self.slip_l[i] = encoder::slip_draw(slip, m.wheel_slip);
+            self.slip_r[i] = encoder::slip_draw(slip, m.wheel_slip);
+            let Some(cmd) = self.radios[i].take_latest(t) else {
+                continue;
+            };
+            if t < self.ignore_until_s[i] {
+                continue;
+            }
+            let (l, r) = match cmd {
+                Command::Wheels {
+                    left_m_s,
+                    right_m_s,
+                } => (left_m_s, right_m_s),
+                Command::Velocity { v } => {
+                    let ahead = v.x * self.c[i] + v.y * self.s[i];
+                    (ahead, ahead)
+                }
+                Command::Stop => (0.0, 0.0),
+            };
+            self.target_l[i] = drive::saturate(l, m.max_wheel_speed_m_s);
+            self.target_r[i] = drive::saturate(r, m.max_wheel_speed_m_s);
+        }
+    }
+
+    /// Drive: wheels, encoders, slip and the arc, then the walls.
+    fn drive(&mut self) {
+        let h = self.h;
+        for i in 0..self.len() {
+            let m = self.model[i];
+            self.px[i] = self.x[i];
+            self.py[i] = self.y[i];
+            let (rolled_l, rolled_r, ground_l, ground_r) = if m.ideal {
+                match self.ideal_cmd[i] {
+                    Command::Velocity { v } => {
+                        self.x[i] += v.x * h;
+                        self.y[i] += v.y * h;
+                        self.wheel_l[i] = 0.0;
+                        self.wheel_r[i] = 0.0;
+                        self.omega[i] = 0.0;
+                        continue;
+                    }
+                    Command::Wheels {
+                        left_m_s,
+                        right_m_s,
+                    } => {
+                        self.wheel_l[i] = left_m_s;
+                        self.wheel_r[i] = right_m_s;
+                    }
+                    Command::Stop => {
+                        self.wheel_l[i] = 0.0;
+                        self.wheel_r[i] = 0.0;
+                    }
+                }
+                let (l, r) = (self.wheel_l[i] * h, self.wheel_r[i] * h);
+                (l, r, l, r)
+            } else {
+                let wl = drive::approach(self.wheel_l[i], self.target_l[i], m.max_wheel_delta_m_s);
+                let wr = drive::approach(self.wheel_r[i], self.target_r[i], m.max_wheel_delta_m_s);
+                self.wheel_l[i] = wl;
+                self.wheel_r[i] = wr;
+                let (l, r) = (wl * h, wr * h);
+                (l, r, l * (1.0 - self.slip_l[i]), r * (1.0 - self.slip_r[i]))
+            };
+            self.counts_l[i] += rolled_l * m.counts_per_m;
+            self.counts_r[i] += rolled_r * m.counts_per_m;
+            self.rolled_l[i] += rolled_l.abs();
+            self.rolled_r[i] += rolled_r.abs();
+            let turn = if m.wheel_base_m > 0.0 {
+                (ground_r - ground_l) / m.wheel_base_m
+            } else {
+                0.0
+            };
+            self.omega[i] = turn * self.hz;
+            let (x, y, c, s) = drive::arc_step(
+                self.x[i],
+                self.y[i],
+                self.c[i],
+                self.s[i],
+                0.5 * (ground_l + ground_r),
+                turn,
+            );
+            (self.c[i], self.s[i]) = (c, s);
+            (self.x[i], self.y[i]) = if m.ideal {
+                (x, y)
+            } else {
+                self.walls.clamp(x, y, self.radius[i])
+            };
+        }
+    }
+
+    /// The closest approach: pairs within a grid cell are all among the
+    /// contacts and near pairs; only while no two robots have ever come that
+    /// close does it take the ring search.
+    fn measure_separation(&mut self) {
+        let g = &self.grid;
+        let mut best2 = self.min_separation2;
+        for &[a, b] in self.pairs.contacts.iter().chain(&self.pairs.near) {
+            let (a, b) = (a as usize, b as usize);
+            let (dx, dy) = (g.x[b] - g.x[a], g.y[b] - g.y[a]);
+            best2 = best2.min(dx * dx + dy * dy);
+        }
+        let cell2 = g.cell_m() * g.cell_m();
+        if best2 >= cell2 && self.len() >= 2 {
+            // No pair within a cell, so no contacts: the solver moved nothing
+            // and the grid's copy is the final state.
+            best2 = g.closest_pair_d2(best2);
+        }
+        self.min_separation2 = best2;
+    }
+
+    /// Events: touches, bumpers, the overlap left, and bump-ignore windows.
+    fn events(&mut self, t_end: f64) {
+        std::mem::swap(&mut self.bumper, &mut self.bumper_before);
+        let scene = events::Scene {
+            contacts: &self.pairs.contacts,
+            gaps: &self.solver.gaps,
+            order: &self.grid.order,
+            x: &self.x,
+            y: &self.y,
+            radius: &self.radius,
+            body: &self.body,
+            walls: &self.walls,
+        };
+        let began = self.touches.update(&scene, &mut self.bumper);
+        self.contacts += began;
+        let mut overlap = self.solver.gaps.iter().fold(0.0f64, |o, &g| o.max(-g));
+        for i in 0..self.len() {
+            if self.body[i] {
+                let gaps = self.walls.gaps(self.x[i], self.y[i], self.radius[i]);
+                overlap = gaps.iter().fold(overlap, |o, &g| o.max(-g));
+                if self.bumper[i] && !self.bumper_before[i] && self.model[i].bump_ignore_s > 0.0 {
+                    self.ignore_until_s[i] = t_end + self.model[i].bump_ignore_s;
+                }
+            }
+        }
+        self.max_overlap_m = self.max_overlap_m.max(overlap);
+        self.stats = StepStats {
+            contact_pairs: self.pairs.contacts.len(),
+            touching_pairs: self.touches.pairs,
+            wall_touches: self.touches.wall_touches,
+            solver_passes: self.solver.passes,
+            began,
+        };
+    }
+}
+
+/// The rectangle the broad-phase grid covers: the walls where they exist,
+/// else the start positions' extent, with a margin.
+fn grid_extent(
+    walls: &Walls,
+    x: &[f64],
+    y: &[f64],
+) -> (nalgebra::Point2<f64>, nalgebra::Point2<f64>) {
+    let span = |lo: f64, hi: f64, v: &[f64]| {
+        let vmin = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let vmax = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let lo = if lo.is_finite() {
+            lo
+        } else if vmin.is_finite() {
+            vmin - 1.0
+        } else {
+            0.0
+        };
+        let hi = if hi.is_finite() {
+            hi
+        } else if vmax.is_finite() {
+            vmax + 1.0
+        } else {
+            lo + 1.0
+        };
+        (lo, hi.max(lo))
+    };
+    let (x0, x1) = span(walls.min_x, walls.max_x, x);
+    let (y0, y1) = span(walls.min_y, walls.max_y, y);
+    (nalgebra::Point2::new(x0, y0), nalgebra::Point2::new(x1, y1))
+}
+
+#[cfg(test)]
+mod tests;
