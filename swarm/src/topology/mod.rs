@@ -1,20 +1,181 @@
 //! The topology file: one TOML file that says everything about a run.
 //!
-//! `load` reads and checks a file and gives the SI [`Topology`]; every error names
-//! the file, line and column.
+//! [`load`] reads a file and [`parse`] its text; both check everything and give the SI
+//! [`Topology`] (metres, seconds, radians, whatever units the file is written in), or a
+//! [`TopologyError`] listing every problem found, each a [`Diagnostic`] that names the
+//! file, line and column like a compiler:
+//!
+//! ```text
+//! thesis.toml:12:49: robot 3: radius must be positive, got -200 mm
+//!    |
+//! 12 | region = { circle = { center = [1, 2], radius = -200 } }
+//!    |                                                 ^^^^
+//! ```
+//!
+//! Things that are legal but probably not meant (a graph with no spanning tree, a
+//! directed graph that is unbalanced, a parameter the chosen law does not use) are
+//! warnings in [`Topology::warnings`], each `file:line:col: warning: ...`.
+//!
+//! How the pieces fit: `raw` is serde's view of the file (every value with its byte
+//! span), `check` turns it into the model of `model` and reports what is wrong, `graph`
+//! makes and analyses neighbour graphs, `defaults` holds the robot and camera defaults
+//! with their sources, and `error` turns byte spans into lines and columns.
+//!
+//! # The format
+//!
+//! Keys are snake_case; keyword values (`"zone-offset"`) are as shown. An unknown key
+//! anywhere is an error. Every length and speed is in the file's `units` (speeds in
+//! units per second, accelerations per second squared); times are in seconds; angles
+//! are in degrees, in keys ending in `_deg`.
+//!
+//! ```toml
+//! name = "thesis-avoidance"   # required; letters, digits, '-', '_', '.': names the run's directory
+//! seed = 7                    # default 0; every random draw is keyed by it
+//! units = "mm"                # required: "m" | "mm" | "in"
+//!
+//! [time]                      # required
+//! mode = "lockstep"           # required: "lockstep" | "realtime"
+//! duration = 60               # required: simulated seconds, > 0
+//! rate = 1.0                  # realtime only: simulated seconds per wall second (default 1)
+//! control_period = 0.015      # default: the robot model's command_period (ideal: 0.01 s)
+//! physics_hz = 1000           # default 1000; at least 500
+//! lockstep_timeout = 2.0      # default 2 s
+//!
+//! [field]                     # required: size = [w, h] from the origin, or min + size, or min + max
+//! size = [4000, 3000]
+//!
+//! [robot_model]               # required
+//! kind = "create"             # required: "create" | "ideal"
+//! max_wheel_speed = 500       # any override of the kind's defaults (see below)
+//! radio = { delay = 0.02, jitter = 0.005, loss = 0.01 }
+//!
+//! [camera]                    # optional: default the C600 for Creates, a perfect camera for ideal robots
+//! enabled = true              # false: no camera, agents run on odometry alone
+//! perfect = false             # true: start from a perfect camera instead of the C600
+//! # height, position = [x, y], resolution = [1600, 1200], focal_px = 1400 (or [fx, fy]),
+//! # principal_px = [cx, cy], distortion = [k1, k2, p1, p2, k3], tilt_deg = [roll, pitch],
+//! # pixel_noise_px, marker_size, frame_rate_hz, latency, exposure, dropout_base,
+//! # blur_limit_px, lights_off = [[t0, t1], ...]: each overrides the starting camera
+//!
+//! [algorithm]                 # required
+//! law = "avoidance"           # required: "principal" (2.1) | "scaled" (2.11) | "zone-offset" (3.1) | "avoidance" (3.2)
+//! alpha = 100                 # required: weight of the signum term, a speed
+//! beta = 0.1                  # 1/s, 0 < beta <= 1; required except for "principal", where it is 1
+//! lookahead = 170             # L of the unicycle conversion; default the body radius (ideal: 0.1 m)
+//! vision_radius = 2000        # R: avoidance only, required there
+//! safe_distance = 1000        # d_ij < R: avoidance only, required there
+//! boundary_layer = 5          # optional: sgn(e) becomes e / width for |e| < width
+//!
+//! [[robot]]                   # one table per robot, at least one
+//! id = 1                      # required: 0 to 65535 (it names the robot's marker), unique
+//! start = [500, 500]          # required; the whole body inside the field, no overlap
+//! heading_deg = 0             # default 0
+//! region = { circle = { center = [3000, 2500], radius = 300 } }   # required, one of:
+//! #   { ellipse = { center = [x, y], a = .., b = .., orientation_deg = 0 } }
+//! #   { box = { min = [x, y], max = [x, y] } }
+//! #   { polygon = { vertices = [[x, y], ...] } }   convex, counter-clockwise
+//! offset = [20, 0]            # zone offset h_i (zone-offset law), default [0, 0]
+//! model = { max_wheel_speed = 400 }   # this robot's overrides of [robot_model] (not `kind`)
+//!
+//! [graph]                     # required: `shape` or `edges`
+//! shape = "chain"             # "chain" | "ring" | "star" (with center = id) | "complete" | "disk" (with radius)
+//! directed = false            # shapes: default false (both ways); true orients chain, ring, star
+//! # edges = [[1, 2], [2, 1]]  # (from, to): `to` hears `from`; directed = false adds each reverse
+//! ```
+//!
+//! Chains and rings take the robots in increasing order of id; a directed chain's robot
+//! hears the one before it, a directed star's robots hear the centre. A disk graph
+//! links robots whose start positions are at most `radius` apart, once, at the start.
+//!
+//! Robot model overrides (in `[robot_model]` or a robot's `model`): `body_radius`,
+//! `wheel_base`, `wheel_diameter` (lengths), `max_wheel_speed` (speed), `max_wheel_accel`
+//! (acceleration), `command_period`, `bump_ignore` (s), `counts_per_rev`,
+//! `encoder_noise`, `wheel_slip` (fractions), `radio = { delay, jitter, loss }` (s, s,
+//! probability). The defaults and their sources are in [`RobotParams::create`],
+//! [`RobotParams::ideal`], [`CameraParams::logitech_c600`] and [`CameraParams::perfect`].
 
+mod check;
+mod defaults;
+mod error;
+pub mod graph;
 mod model;
+mod raw;
+
+pub use check::{MAX_ROBOTS, MAX_ROBOT_ID, MIN_PHYSICS_HZ};
+pub use defaults::{field_centre, CAMERA_MARGIN, IDEAL_CONTROL_PERIOD_S};
+pub use error::{Diagnostic, TopologyError};
 pub use model::*;
 
-/// Reads and checks a topology file.
-pub fn load(path: &std::path::Path) -> Result<Topology, TopologyError> {
-    let _ = path;
-    unimplemented!("filled in by the topology work")
+use std::path::Path;
+
+/// Reads and checks the topology file at `path`. Errors name the file as `path` shows.
+pub fn load(path: &Path) -> Result<Topology, TopologyError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| TopologyError {
+        diagnostics: vec![Diagnostic {
+            file: file.clone(),
+            line: 0,
+            column: 0,
+            message: format!("cannot read the topology file: {e}"),
+            source_line: String::new(),
+            width: 0,
+        }],
+    })?;
+    match std::str::from_utf8(&bytes) {
+        Ok(text) => parse(text, &file),
+        Err(e) => {
+            // Point at the first bad byte: everything before it is valid text.
+            let good = std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or("");
+            let map = error::SourceMap::new(&file, good);
+            let end = good.len();
+            let mut d = map.diagnostic(&(end..end), "the file is not valid UTF-8 text".into());
+            d.width = 1;
+            Err(TopologyError {
+                diagnostics: vec![d],
+            })
+        }
+    }
 }
 
-/// What is wrong with a topology file, and where.
-#[derive(Debug, thiserror::Error)]
-#[error("{message}")]
-pub struct TopologyError {
-    pub message: String,
+/// Checks the text of a topology file; `file_name` names it in messages. Never panics.
+///
+/// ```
+/// let text = r#"
+/// name = "two"
+/// units = "mm"
+/// [time]
+/// mode = "lockstep"
+/// duration = 10
+/// [field]
+/// size = [2000, 2000]
+/// [robot_model]
+/// kind = "ideal"
+/// [algorithm]
+/// law = "scaled"
+/// alpha = 200
+/// beta = 0.5
+/// [[robot]]
+/// id = 1
+/// start = [500, 500]
+/// region = { circle = { center = [1500, 1500], radius = 200 } }
+/// [[robot]]
+/// id = 2
+/// start = [1500, 500]
+/// region = { box = { min = [0, 1000], max = [400, 2000] } }
+/// [graph]
+/// shape = "chain"
+/// "#;
+/// let t = swarm::topology::parse(text, "two.toml").unwrap();
+/// assert_eq!(t.field.max.x, 2.0);
+/// assert_eq!(t.graph.in_neighbours(2), vec![1]);
+///
+/// let bad = text.replace("radius = 200", "radius = -200");
+/// let e = swarm::topology::parse(&bad, "two.toml").unwrap_err();
+/// assert_eq!(
+///     e.diagnostics[0].headline(),
+///     "two.toml:18:55: robot 1: radius must be positive, got -200 mm"
+/// );
+/// ```
+pub fn parse(text: &str, file_name: &str) -> Result<Topology, TopologyError> {
+    check::parse(text, file_name)
 }

@@ -1,0 +1,2092 @@
+//! From the file's text to the checked SI [`Topology`]: parse, read each table, check
+//! every value, convert to SI, and collect every problem found with its position.
+//!
+//! Each top-level table and each `[[robot]]` is read by serde on its own, so that a
+//! problem in one does not hide problems in the others; a table that cannot be read is
+//! left out of the checks that need it, so that one mistake is reported once.
+
+use super::defaults::IDEAL_CONTROL_PERIOD_S;
+use super::error::{Diagnostic, SourceMap, TopologyError};
+use super::graph::Shape;
+use super::model::*;
+use super::raw::*;
+use crate::geometry::Region;
+use nalgebra::{Point2, Vector2};
+use serde::Deserialize;
+use std::ops::Range;
+use toml::de::{DeTable, DeValue, ValueDeserializer};
+
+/// At most this many robots: each is an operating-system process of its own.
+pub const MAX_ROBOTS: usize = 1024;
+
+/// Robot ids name their fiducial markers, which carry 16-bit numbers.
+pub const MAX_ROBOT_ID: i64 = u16::MAX as i64;
+
+/// The physics rate below which the world's integration is too coarse for the Create's
+/// 15 ms command period and wheel accelerations.
+pub const MIN_PHYSICS_HZ: f64 = 500.0;
+
+/// Above this many robots the consensus weights of an unbalanced graph are not computed
+/// (an SVD of the n x n Laplacian).
+const MAX_ROBOTS_FOR_WEIGHTS: usize = 256;
+
+const TOP_KEYS: &[&str] = &[
+    "name",
+    "seed",
+    "units",
+    "time",
+    "field",
+    "robot_model",
+    "camera",
+    "algorithm",
+    "robot",
+    "graph",
+];
+
+type Span = Range<usize>;
+type Tree<'i> = toml::Spanned<DeValue<'i>>;
+
+/// Parses and checks the text of a topology file named `file`.
+pub(crate) fn parse(text: &str, file: &str) -> Result<Topology, TopologyError> {
+    let src = SourceMap::new(file, text);
+    let mut c = Checker {
+        src: &src,
+        errors: Vec::new(),
+        warnings: Vec::new(),
+        unit: Unit::M,
+    };
+    let topology = c.document();
+    c.finish(topology)
+}
+
+struct Checker<'a> {
+    src: &'a SourceMap<'a>,
+    errors: Vec<Diagnostic>,
+    warnings: Vec<Diagnostic>,
+    /// The file's unit of length (metres until `units` is read).
+    unit: Unit,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Rule {
+    Finite,
+    Positive,
+    NonNegative,
+    /// In [0, 1].
+    Fraction,
+}
+
+/// What kind of quantity a number is, for its unit in messages and its scale to SI.
+#[derive(Clone, Copy, PartialEq)]
+enum Dim {
+    /// Seconds, hertz, pixels, counts, fractions: no conversion.
+    Plain(&'static str),
+    Length,
+    Speed,
+    Accel,
+}
+
+/// The top-level tables, as found.
+#[derive(Default)]
+struct Sections<'i> {
+    name: Option<Tree<'i>>,
+    seed: Option<Tree<'i>>,
+    units: Option<Tree<'i>>,
+    time: Option<Tree<'i>>,
+    field: Option<Tree<'i>>,
+    robot_model: Option<Tree<'i>>,
+    camera: Option<Tree<'i>>,
+    algorithm: Option<Tree<'i>>,
+    robot: Option<Tree<'i>>,
+    graph: Option<Tree<'i>>,
+}
+
+/// A robot as read, before the checks that involve other robots.
+struct Robot {
+    spec: RobotSpec,
+    id_span: Span,
+    start_span: Span,
+    offset_span: Option<Span>,
+}
+
+impl<'a> Checker<'a> {
+    // ---------- reporting ----------
+
+    fn err(&mut self, span: &Span, message: impl Into<String>) {
+        let d = self.src.diagnostic(span, message.into());
+        self.errors.push(d);
+    }
+
+    fn warn(&mut self, span: &Span, message: impl Into<String>) {
+        let d = self.src.diagnostic(span, message.into());
+        self.warnings.push(d);
+    }
+
+    fn finish(mut self, topology: Option<Topology>) -> Result<Topology, TopologyError> {
+        self.errors.sort_by_key(|d| (d.line, d.column));
+        self.warnings.sort_by_key(|d| (d.line, d.column));
+        match topology {
+            Some(mut t) if self.errors.is_empty() => {
+                t.warnings = self
+                    .warnings
+                    .iter()
+                    .map(|d| format!("{}:{}:{}: warning: {}", d.file, d.line, d.column, d.message))
+                    .collect();
+                Ok(t)
+            }
+            _ => {
+                if self.errors.is_empty() {
+                    // Every piece that fails to build reports why; this is a safety net.
+                    self.err(&(0..0), "internal error: the topology is incomplete");
+                }
+                Err(TopologyError {
+                    diagnostics: self.errors,
+                })
+            }
+        }
+    }
+
+    /// The value's text as written, with its unit: "-200 mm".
+    fn got(&self, span: &Span, unit: &str) -> String {
+        let text = self.src.slice(span).trim();
+        if unit.is_empty() {
+            text.to_string()
+        } else {
+            format!("{text} {unit}")
+        }
+    }
+
+    fn unit_name(&self, dim: Dim) -> &'static str {
+        let u = match self.unit {
+            Unit::M => 0,
+            Unit::Mm => 1,
+            Unit::In => 2,
+        };
+        match dim {
+            Dim::Plain(s) => s,
+            Dim::Length => ["m", "mm", "in"][u],
+            Dim::Speed => ["m/s", "mm/s", "in/s"][u],
+            Dim::Accel => ["m/s^2", "mm/s^2", "in/s^2"][u],
+        }
+    }
+
+    fn scale(&self, dim: Dim) -> f64 {
+        match dim {
+            Dim::Plain(_) => 1.0,
+            _ => self.unit.metres(),
+        }
+    }
+
+    /// A length in SI shown in the file's unit, for messages.
+    fn show_len(&self, metres: f64) -> String {
+        format!(
+            "{} {}",
+            show(metres / self.unit.metres()),
+            self.unit_name(Dim::Length)
+        )
+    }
+
+    // ---------- reading values ----------
+
+    /// Checks a number against `rule` and converts it to SI. `what` names it in messages.
+    fn num(&mut self, v: &S<f64>, what: &str, dim: Dim, rule: Rule) -> Option<f64> {
+        let x = *v.get_ref();
+        let problem = if !x.is_finite() {
+            Some("must be a finite number")
+        } else {
+            match rule {
+                Rule::Positive if x <= 0.0 => Some("must be positive"),
+                Rule::NonNegative if x < 0.0 => Some("must not be negative"),
+                Rule::Fraction if !(0.0..=1.0).contains(&x) => Some("must be between 0 and 1"),
+                _ => None,
+            }
+        };
+        match problem {
+            Some(p) => {
+                let got = self.got(&v.span(), self.unit_name(dim));
+                self.err(&v.span(), format!("{what} {p}, got {got}"));
+                None
+            }
+            None => Some(x * self.scale(dim)),
+        }
+    }
+
+    fn opt_num(
+        &mut self,
+        v: &Option<S<f64>>,
+        what: &str,
+        dim: Dim,
+        rule: Rule,
+    ) -> Option<Option<f64>> {
+        match v {
+            None => Some(None),
+            Some(v) => self.num(v, what, dim, rule).map(Some),
+        }
+    }
+
+    /// A finite `[x, y]` in the file's length unit, in metres.
+    fn point(&mut self, v: &S<Pair<f64>>, what: &str) -> Option<Point2<f64>> {
+        let x = self.num(
+            &v.get_ref().0,
+            &format!("{what} x"),
+            Dim::Length,
+            Rule::Finite,
+        );
+        let y = self.num(
+            &v.get_ref().1,
+            &format!("{what} y"),
+            Dim::Length,
+            Rule::Finite,
+        );
+        Some(Point2::new(x?, y?))
+    }
+
+    /// Reads `tree` as `T` with serde. On failure, reports serde's complaint in words,
+    /// naming the key by its path (`prefix` then the keys inside `tree`).
+    fn de<'i, T: Deserialize<'i>>(
+        &mut self,
+        tree: &Tree<'i>,
+        ctx: &str,
+        prefix: &str,
+    ) -> Option<S<T>> {
+        match S::<T>::deserialize(ValueDeserializer::from(tree.clone())) {
+            Ok(x) => Some(x),
+            Err(e) => {
+                let span = e.span().unwrap_or_else(|| tree.span());
+                let (path, is_key) = find_path(tree, &span).unwrap_or_default();
+                let mut path = path;
+                let key = if is_key { path.pop() } else { None };
+                let path = join_path(prefix, &path);
+                let message = humanise(e.message(), &path, key.as_deref());
+                self.err(&span, format!("{ctx}{message}"));
+                None
+            }
+        }
+    }
+
+    /// A keyword value (`units = "mm"`), one of `choices`.
+    fn keyword<T: Copy>(&mut self, v: &S<String>, what: &str, choices: &[(&str, T)]) -> Option<T> {
+        let word = v.get_ref().as_str();
+        if let Some((_, t)) = choices.iter().find(|(name, _)| *name == word) {
+            return Some(*t);
+        }
+        let names: Vec<&str> = choices.iter().map(|(n, _)| *n).collect();
+        let hint = match suggest(word, &names) {
+            Some(s) => format!(" (did you mean \"{s}\"?)"),
+            None => String::new(),
+        };
+        self.err(
+            &v.span(),
+            format!(
+                "unknown {what} \"{word}\"{hint}; expected {}",
+                or_list(&names, "\"")
+            ),
+        );
+        None
+    }
+
+    // ---------- the document ----------
+
+    fn document(&mut self) -> Option<Topology> {
+        let text = self.src.text;
+        let (root, syntax) = DeTable::parse_recoverable(text);
+        if !syntax.is_empty() {
+            // What follows a syntax error is guesswork: report the syntax alone.
+            for e in &syntax {
+                let span = e.span().unwrap_or(0..0);
+                self.err(&span, format!("TOML syntax: {}", e.message()));
+            }
+            return None;
+        }
+        let mut s = Sections::default();
+        for (k, v) in root.into_inner() {
+            let slot = match k.get_ref().as_ref() {
+                "name" => &mut s.name,
+                "seed" => &mut s.seed,
+                "units" => &mut s.units,
+                "time" => &mut s.time,
+                "field" => &mut s.field,
+                "robot_model" => &mut s.robot_model,
+                "camera" => &mut s.camera,
+                "algorithm" => &mut s.algorithm,
+                "robot" => &mut s.robot,
+                "graph" => &mut s.graph,
+                other => {
+                    let msg = unknown_key_message(other, "the top level", TOP_KEYS);
+                    self.err(&k.span(), msg);
+                    continue;
+                }
+            };
+            *slot = Some(v);
+        }
+        self.build(s)
+    }
+
+    fn require<'t, 'i>(&mut self, v: &'t Option<Tree<'i>>, what: &str) -> Option<&'t Tree<'i>> {
+        if v.is_none() {
+            self.err(&(0..0), format!("missing {what}"));
+        }
+        v.as_ref()
+    }
+
+    fn build(&mut self, s: Sections<'_>) -> Option<Topology> {
+        let name = self
+            .require(
+                &s.name,
+                "`name = \"...\"`: the run's name, which names its directory",
+            )
+            .and_then(|t| self.name(t));
+        let seed = match &s.seed {
+            None => Some(0),
+            Some(t) => self.seed(t),
+        };
+        let units = self
+            .require(
+                &s.units,
+                "`units = \"m\"` (or \"mm\", \"in\"): the unit of every length in the file",
+            )
+            .and_then(|t| self.units(t));
+        if let Some(u) = units {
+            self.unit = u;
+        }
+        // A bad unit is reported; the rest is still checked, as if in metres.
+
+        let time: Option<S<RawTime>> = self
+            .require(
+                &s.time,
+                "[time] table: it needs at least `mode` and `duration`",
+            )
+            .and_then(|t| self.de(t, "", "time"));
+        let field = self
+            .require(&s.field, "[field] table: `size = [width, height]`")
+            .and_then(|t| self.de::<RawField>(t, "", "field"))
+            .and_then(|f| self.field(&f));
+        let model: Option<S<RawModel>> = self
+            .require(
+                &s.robot_model,
+                "[robot_model] table: `kind = \"create\"` or `kind = \"ideal\"`",
+            )
+            .and_then(|t| self.de(t, "", "robot_model"));
+        let kind = model.as_ref().and_then(|m| self.kind(m));
+
+        // The ideal robots' command period is the control period, which defaults to the
+        // robot model's command period: read the given control period first.
+        let given_period = match time
+            .as_ref()
+            .and_then(|t| t.get_ref().control_period.as_ref())
+        {
+            Some(p) => self.num(p, "time.control_period", Dim::Plain("s"), Rule::Positive),
+            None => None,
+        };
+        let base = match (&model, kind) {
+            (Some(m), Some(kind)) => {
+                let mut p =
+                    RobotParams::defaults(kind, given_period.unwrap_or(IDEAL_CONTROL_PERIOD_S));
+                self.overrides(&mut p, m.get_ref(), "robot_model.", "")
+                    .then_some(p)
+            }
+            _ => None,
+        };
+        let timing = time.as_ref().and_then(|t| {
+            let default_period = base.as_ref().map(|b| b.command_period_s);
+            self.timing(t, given_period, default_period)
+        });
+
+        let camera_raw: Option<S<RawCamera>> =
+            s.camera.as_ref().and_then(|t| self.de(t, "", "camera"));
+        let camera_ok = s.camera.is_none() || camera_raw.is_some();
+        let camera = match (&field, &timing, kind, camera_ok) {
+            (Some(f), Some(t), Some(k), true) => self.camera(camera_raw.as_ref(), k, f, t),
+            _ => None,
+        };
+
+        let algorithm_raw: Option<S<RawAlgorithm>> = self
+            .require(
+                &s.algorithm,
+                "[algorithm] table: it needs at least `law` and `alpha`",
+            )
+            .and_then(|t| self.de(t, "", "algorithm"));
+        let algorithm = match (&algorithm_raw, &base) {
+            (Some(a), Some(b)) => self.algorithm(a, b),
+            _ => None,
+        };
+
+        let robots = self.robots(s.robot.as_ref(), base.as_ref());
+        if let (Some(robots), Some(f)) = (&robots, &field) {
+            self.robots_in_field(robots, f);
+        }
+        if let (Some(robots), Some(a)) = (&robots, &algorithm) {
+            self.unused_per_robot(robots, a);
+        }
+
+        let graph = match (
+            self.require(
+                &s.graph,
+                "[graph] table: `shape = \"...\"` or `edges = [[from, to], ...]`",
+            ),
+            &robots,
+        ) {
+            (Some(t), Some(r)) => self
+                .de::<RawGraph>(t, "", "graph")
+                .and_then(|g| self.graph(&g, r)),
+            // Without every robot read, checking ids in the graph would only repeat errors.
+            (Some(t), None) => {
+                let _ = self.de::<RawGraph>(t, "", "graph");
+                None
+            }
+            _ => None,
+        };
+
+        Some(Topology {
+            name: name?,
+            seed: seed?,
+            units: units?,
+            timing: timing?,
+            field: field?,
+            camera: camera?,
+            algorithm: algorithm?,
+            robots: {
+                let mut r: Vec<RobotSpec> = robots?.into_iter().map(|r| r.spec).collect();
+                r.sort_by_key(|r| r.id);
+                r
+            },
+            graph: graph?,
+            warnings: Vec::new(),
+        })
+    }
+
+    // ---------- top-level scalars ----------
+
+    fn name(&mut self, t: &Tree<'_>) -> Option<String> {
+        let v: S<String> = self.de(t, "", "name")?;
+        let n = v.get_ref();
+        let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
+        if n.is_empty() || n.len() > 100 || !n.chars().all(ok_char) || n.starts_with('.') {
+            self.err(
+                &v.span(),
+                format!(
+                    "name must be 1 to 100 letters, digits, '-', '_' or '.' (not first), as it names the run's directory; got {}",
+                    self.got(&v.span(), "")
+                ),
+            );
+            return None;
+        }
+        Some(n.clone())
+    }
+
+    fn seed(&mut self, t: &Tree<'_>) -> Option<u64> {
+        let v: S<i64> = self.de(t, "", "seed")?;
+        match u64::try_from(*v.get_ref()) {
+            Ok(s) => Some(s),
+            Err(_) => {
+                self.err(
+                    &v.span(),
+                    format!("seed must not be negative, got {}", v.get_ref()),
+                );
+                None
+            }
+        }
+    }
+
+    fn units(&mut self, t: &Tree<'_>) -> Option<Unit> {
+        let v: S<String> = self.de(t, "", "units")?;
+        self.keyword(
+            &v,
+            "unit",
+            &[("m", Unit::M), ("mm", Unit::Mm), ("in", Unit::In)],
+        )
+    }
+
+    // ---------- [time] ----------
+
+    fn timing(
+        &mut self,
+        t: &S<RawTime>,
+        control_period: Option<f64>,
+        default_period: Option<f64>,
+    ) -> Option<Timing> {
+        let r = t.get_ref();
+        let mode = match &r.mode {
+            Some(m) => self.keyword(
+                m,
+                "time mode",
+                &[("lockstep", Mode::Lockstep), ("realtime", Mode::Realtime)],
+            ),
+            None => {
+                self.err(
+                    &t.span(),
+                    "time: missing `mode = \"lockstep\"` or `mode = \"realtime\"`",
+                );
+                None
+            }
+        };
+        let duration = match &r.duration {
+            Some(d) => self.num(d, "time.duration", Dim::Plain("s"), Rule::Positive),
+            None => {
+                self.err(
+                    &t.span(),
+                    "time: missing `duration`, the simulated seconds to run",
+                );
+                None
+            }
+        };
+        let rate = self.opt_num(&r.rate, "time.rate", Dim::Plain(""), Rule::Positive);
+        let physics_hz = self.opt_num(
+            &r.physics_hz,
+            "time.physics_hz",
+            Dim::Plain("Hz"),
+            Rule::Positive,
+        );
+        let timeout = self.opt_num(
+            &r.lockstep_timeout,
+            "time.lockstep_timeout",
+            Dim::Plain("s"),
+            Rule::Positive,
+        );
+        let physics_hz = physics_hz?.unwrap_or(1000.0);
+        if let Some(p) = &r.physics_hz {
+            if physics_hz < MIN_PHYSICS_HZ {
+                self.err(
+                    &p.span(),
+                    format!(
+                        "time.physics_hz must be at least {MIN_PHYSICS_HZ}, got {}",
+                        self.got(&p.span(), "Hz")
+                    ),
+                );
+                return None;
+            }
+        }
+        let period = match (r.control_period.as_ref(), control_period) {
+            (Some(_), None) => return None, // reported when it was read
+            (_, Some(p)) => p,
+            (None, None) => default_period?,
+        };
+        let span = r.control_period.as_ref().map_or(t.span(), |p| p.span());
+        let steps = period * physics_hz;
+        if steps < 1.0 - 1e-9 {
+            self.err(
+                &span,
+                format!(
+                    "time.control_period {} s is shorter than one physics step (1/{} s)",
+                    show(period),
+                    show(physics_hz)
+                ),
+            );
+            return None;
+        }
+        if (steps - steps.round()).abs() > 1e-6 * steps {
+            self.warn(
+                &span,
+                format!(
+                    "time.control_period {} s is not a whole number of physics steps (1/{} s)",
+                    show(period),
+                    show(physics_hz)
+                ),
+            );
+        }
+        let mode = mode?;
+        if let (Mode::Lockstep, Some(v)) = (mode, &r.rate) {
+            self.warn(
+                &v.span(),
+                "time.rate applies only to realtime mode; a lockstep run goes as fast as it can",
+            );
+        }
+        if let (Mode::Realtime, Some(v)) = (mode, &r.lockstep_timeout) {
+            self.warn(
+                &v.span(),
+                "time.lockstep_timeout applies only to lockstep mode",
+            );
+        }
+        Some(Timing {
+            mode,
+            duration_s: duration?,
+            rate: rate?.unwrap_or(1.0),
+            control_period_s: period,
+            physics_hz,
+            lockstep_timeout_s: timeout?.unwrap_or(2.0),
+        })
+    }
+
+    // ---------- [field] ----------
+
+    fn field(&mut self, f: &S<RawField>) -> Option<Field> {
+        let r = f.get_ref();
+        let size = match &r.size {
+            Some(s) => {
+                let w = self.num(&s.get_ref().0, "field width", Dim::Length, Rule::Positive);
+                let h = self.num(&s.get_ref().1, "field height", Dim::Length, Rule::Positive);
+                Some(Vector2::new(w?, h?))
+            }
+            None => None,
+        };
+        let min = match &r.min {
+            Some(p) => Some(self.point(p, "field.min")?),
+            None => None,
+        };
+        let max = match &r.max {
+            Some(p) => Some(self.point(p, "field.max")?),
+            None => None,
+        };
+        let (min, max) = match (min, max, size) {
+            (None, None, Some(s)) => (Point2::origin(), Point2::origin() + s),
+            (Some(lo), None, Some(s)) => (lo, lo + s),
+            (Some(lo), Some(hi), None) => (lo, hi),
+            _ => {
+                self.err(
+                    &f.span(),
+                    "field: give `size = [width, height]` (from the origin), `min` and `size`, or `min` and `max`",
+                );
+                return None;
+            }
+        };
+        if !(max.x > min.x && max.y > min.y) {
+            let span = r.max.as_ref().map_or(f.span(), |m| m.span());
+            self.err(
+                &span,
+                "field.max must be greater than field.min in both x and y",
+            );
+            return None;
+        }
+        Some(Field { min, max })
+    }
+
+    // ---------- [robot_model] and per-robot overrides ----------
+
+    fn kind(&mut self, m: &S<RawModel>) -> Option<RobotKind> {
+        match &m.get_ref().kind {
+            Some(k) => self.keyword(
+                k,
+                "robot kind",
+                &[("create", RobotKind::Create), ("ideal", RobotKind::Ideal)],
+            ),
+            None => {
+                self.err(
+                    &m.span(),
+                    "robot_model: missing `kind = \"create\"` or `kind = \"ideal\"`",
+                );
+                None
+            }
+        }
+    }
+
+    /// Applies the overrides of `r` to `p`; false if any was bad. `prefix` names the table
+    /// in messages, `ctx` the robot.
+    fn overrides(&mut self, p: &mut RobotParams, r: &RawModel, prefix: &str, ctx: &str) -> bool {
+        let mut ok = true;
+        let mut set =
+            |c: &mut Self, v: &Option<S<f64>>, key: &str, dim: Dim, rule: Rule, out: &mut f64| {
+                if let Some(v) = v {
+                    match c.num(v, &format!("{ctx}{prefix}{key}"), dim, rule) {
+                        Some(x) => *out = x,
+                        None => ok = false,
+                    }
+                }
+            };
+        set(
+            self,
+            &r.body_radius,
+            "body_radius",
+            Dim::Length,
+            Rule::NonNegative,
+            &mut p.body_radius_m,
+        );
+        set(
+            self,
+            &r.wheel_base,
+            "wheel_base",
+            Dim::Length,
+            Rule::Positive,
+            &mut p.wheel_base_m,
+        );
+        set(
+            self,
+            &r.max_wheel_speed,
+            "max_wheel_speed",
+            Dim::Speed,
+            Rule::Positive,
+            &mut p.max_wheel_speed_m_s,
+        );
+        set(
+            self,
+            &r.max_wheel_accel,
+            "max_wheel_accel",
+            Dim::Accel,
+            Rule::Positive,
+            &mut p.max_wheel_accel_m_s2,
+        );
+        set(
+            self,
+            &r.command_period,
+            "command_period",
+            Dim::Plain("s"),
+            Rule::Positive,
+            &mut p.command_period_s,
+        );
+        set(
+            self,
+            &r.counts_per_rev,
+            "counts_per_rev",
+            Dim::Plain(""),
+            Rule::Positive,
+            &mut p.counts_per_rev,
+        );
+        set(
+            self,
+            &r.wheel_diameter,
+            "wheel_diameter",
+            Dim::Length,
+            Rule::Positive,
+            &mut p.wheel_diameter_m,
+        );
+        set(
+            self,
+            &r.encoder_noise,
+            "encoder_noise",
+            Dim::Plain(""),
+            Rule::NonNegative,
+            &mut p.encoder_noise,
+        );
+        set(
+            self,
+            &r.wheel_slip,
+            "wheel_slip",
+            Dim::Plain(""),
+            Rule::Fraction,
+            &mut p.wheel_slip,
+        );
+        set(
+            self,
+            &r.bump_ignore,
+            "bump_ignore",
+            Dim::Plain("s"),
+            Rule::NonNegative,
+            &mut p.bump_ignore_s,
+        );
+        if let Some(radio) = &r.radio {
+            let rr = radio.get_ref();
+            set(
+                self,
+                &rr.delay,
+                "radio.delay",
+                Dim::Plain("s"),
+                Rule::NonNegative,
+                &mut p.radio.delay_s,
+            );
+            set(
+                self,
+                &rr.jitter,
+                "radio.jitter",
+                Dim::Plain("s"),
+                Rule::NonNegative,
+                &mut p.radio.jitter_s,
+            );
+            set(
+                self,
+                &rr.loss,
+                "radio.loss",
+                Dim::Plain(""),
+                Rule::Fraction,
+                &mut p.radio.loss,
+            );
+        }
+        ok
+    }
+
+    // ---------- [camera] ----------
+
+    fn camera(
+        &mut self,
+        raw: Option<&S<RawCamera>>,
+        kind: RobotKind,
+        field: &Field,
+        timing: &Timing,
+    ) -> Option<CameraParams> {
+        let Some(raw) = raw else {
+            return Some(match kind {
+                RobotKind::Ideal => CameraParams::perfect(field, timing.control_period_s),
+                RobotKind::Create => CameraParams::logitech_c600(field),
+            });
+        };
+        let r = raw.get_ref();
+        let perfect = r.perfect.as_ref().is_some_and(|p| *p.get_ref());
+        let mut c = if perfect {
+            CameraParams::perfect(field, timing.control_period_s)
+        } else {
+            CameraParams::logitech_c600(field)
+        };
+        c.enabled = r.enabled.as_ref().is_none_or(|e| *e.get_ref());
+        let mut ok = true;
+        let mut set =
+            |me: &mut Self, v: &Option<S<f64>>, key: &str, dim: Dim, rule: Rule, out: &mut f64| {
+                if let Some(v) = v {
+                    match me.num(v, &format!("camera.{key}"), dim, rule) {
+                        Some(x) => *out = x,
+                        None => ok = false,
+                    }
+                }
+            };
+        set(
+            self,
+            &r.height,
+            "height",
+            Dim::Length,
+            Rule::Positive,
+            &mut c.height_m,
+        );
+        set(
+            self,
+            &r.pixel_noise_px,
+            "pixel_noise_px",
+            Dim::Plain("px"),
+            Rule::NonNegative,
+            &mut c.pixel_noise_px,
+        );
+        set(
+            self,
+            &r.marker_size,
+            "marker_size",
+            Dim::Length,
+            Rule::Positive,
+            &mut c.marker_size_m,
+        );
+        set(
+            self,
+            &r.frame_rate_hz,
+            "frame_rate_hz",
+            Dim::Plain("Hz"),
+            Rule::Positive,
+            &mut c.frame_rate_hz,
+        );
+        set(
+            self,
+            &r.latency,
+            "latency",
+            Dim::Plain("s"),
+            Rule::NonNegative,
+            &mut c.latency_s,
+        );
+        set(
+            self,
+            &r.exposure,
+            "exposure",
+            Dim::Plain("s"),
+            Rule::NonNegative,
+            &mut c.exposure_s,
+        );
+        set(
+            self,
+            &r.dropout_base,
+            "dropout_base",
+            Dim::Plain(""),
+            Rule::Fraction,
+            &mut c.dropout_base,
+        );
+        set(
+            self,
+            &r.blur_limit_px,
+            "blur_limit_px",
+            Dim::Plain("px"),
+            Rule::Positive,
+            &mut c.blur_limit_px,
+        );
+        if let Some(p) = &r.position {
+            match self.point(p, "camera.position") {
+                Some(p) => c.position = p,
+                None => ok = false,
+            }
+        }
+        if let Some(res) = &r.resolution {
+            let px = |me: &mut Self, v: &S<i64>, what: &str| -> Option<u32> {
+                match u32::try_from(*v.get_ref()) {
+                    Ok(n) if (1..=100_000).contains(&n) => Some(n),
+                    _ => {
+                        me.err(
+                            &v.span(),
+                            format!(
+                                "camera.resolution {what} must be 1 to 100000 pixels, got {}",
+                                v.get_ref()
+                            ),
+                        );
+                        None
+                    }
+                }
+            };
+            let w = px(self, &res.get_ref().0, "width");
+            let h = px(self, &res.get_ref().1, "height");
+            match (w, h) {
+                (Some(w), Some(h)) => {
+                    c.width_px = w;
+                    c.height_px = h;
+                    // The principal point follows the image's centre unless given.
+                    c.cx_px = f64::from(w) / 2.0;
+                    c.cy_px = f64::from(h) / 2.0;
+                }
+                _ => ok = false,
+            }
+        }
+        if let Some(f) = &r.focal_px {
+            let (fx, fy) = match f.get_ref() {
+                Focal::Both(x) => {
+                    let s = S::new(f.span(), *x);
+                    let v = self.num(&s, "camera.focal_px", Dim::Plain("px"), Rule::Positive);
+                    (v, v)
+                }
+                Focal::Each(x, y) => (
+                    self.num(x, "camera.focal_px fx", Dim::Plain("px"), Rule::Positive),
+                    self.num(y, "camera.focal_px fy", Dim::Plain("px"), Rule::Positive),
+                ),
+            };
+            match (fx, fy) {
+                (Some(fx), Some(fy)) => {
+                    c.fx_px = fx;
+                    c.fy_px = fy;
+                }
+                _ => ok = false,
+            }
+        }
+        if let Some(p) = &r.principal_px {
+            let cx = self.num(
+                &p.get_ref().0,
+                "camera.principal_px cx",
+                Dim::Plain("px"),
+                Rule::Finite,
+            );
+            let cy = self.num(
+                &p.get_ref().1,
+                "camera.principal_px cy",
+                Dim::Plain("px"),
+                Rule::Finite,
+            );
+            match (cx, cy) {
+                (Some(cx), Some(cy))
+                    if cx > 0.0
+                        && cx < f64::from(c.width_px)
+                        && cy > 0.0
+                        && cy < f64::from(c.height_px) =>
+                {
+                    c.cx_px = cx;
+                    c.cy_px = cy;
+                }
+                (Some(_), Some(_)) => {
+                    self.err(
+                        &p.span(),
+                        format!(
+                            "camera.principal_px must lie inside the {}x{} image",
+                            c.width_px, c.height_px
+                        ),
+                    );
+                    ok = false;
+                }
+                _ => ok = false,
+            }
+        }
+        if let Some(d) = &r.distortion {
+            let ks = d.get_ref();
+            if ks.len() != 5 {
+                self.err(
+                    &d.span(),
+                    format!(
+                        "camera.distortion must be [k1, k2, p1, p2, k3], got {} values",
+                        ks.len()
+                    ),
+                );
+                ok = false;
+            } else {
+                let v: Vec<Option<f64>> = ks
+                    .iter()
+                    .map(|k| {
+                        self.num(
+                            k,
+                            "camera.distortion coefficient",
+                            Dim::Plain(""),
+                            Rule::Finite,
+                        )
+                    })
+                    .collect();
+                if let [Some(k1), Some(k2), Some(p1), Some(p2), Some(k3)] = v[..] {
+                    (c.k1, c.k2, c.p1, c.p2, c.k3) = (k1, k2, p1, p2, k3);
+                } else {
+                    ok = false;
+                }
+            }
+        }
+        if let Some(t) = &r.tilt_deg {
+            let angle = |me: &mut Self, v: &S<f64>, what: &str| -> Option<f64> {
+                let x = me.num(
+                    v,
+                    &format!("camera.tilt_deg {what}"),
+                    Dim::Plain("deg"),
+                    Rule::Finite,
+                )?;
+                if x.abs() >= 45.0 {
+                    me.err(&v.span(), format!("camera.tilt_deg {what} must be less than 45 degrees either way, got {}", me.got(&v.span(), "deg")));
+                    return None;
+                }
+                Some(x.to_radians())
+            };
+            let roll = angle(self, &t.get_ref().0, "roll");
+            let pitch = angle(self, &t.get_ref().1, "pitch");
+            match (roll, pitch) {
+                (Some(a), Some(b)) => (c.tilt_roll_rad, c.tilt_pitch_rad) = (a, b),
+                _ => ok = false,
+            }
+        }
+        if let Some(l) = &r.lights_off {
+            c.lights_off.clear();
+            for iv in l.get_ref() {
+                let t0 = self.num(
+                    &iv.get_ref().0,
+                    "camera.lights_off start",
+                    Dim::Plain("s"),
+                    Rule::NonNegative,
+                );
+                let t1 = self.num(
+                    &iv.get_ref().1,
+                    "camera.lights_off end",
+                    Dim::Plain("s"),
+                    Rule::NonNegative,
+                );
+                match (t0, t1) {
+                    (Some(a), Some(b)) if b > a => c.lights_off.push((a, b)),
+                    (Some(_), Some(_)) => {
+                        self.err(&iv.span(), "camera.lights_off interval must end after it starts: [t0, t1] with t1 > t0");
+                        ok = false;
+                    }
+                    _ => ok = false,
+                }
+            }
+        }
+        if !ok {
+            return None;
+        }
+        if c.exposure_s > 0.0 && c.exposure_s >= 1.0 / c.frame_rate_hz {
+            let span = r
+                .exposure
+                .as_ref()
+                .or(r.frame_rate_hz.as_ref())
+                .map_or(raw.span(), |v| v.span());
+            self.err(
+                &span,
+                format!(
+                    "camera.exposure ({} s) must be shorter than a frame (1/frame_rate_hz = {} s)",
+                    show(c.exposure_s),
+                    show(1.0 / c.frame_rate_hz)
+                ),
+            );
+            return None;
+        }
+        if r.height.is_none() {
+            c.height_m = c.height_to_see(field);
+        }
+        Some(c)
+    }
+
+    // ---------- [algorithm] ----------
+
+    fn algorithm(&mut self, a: &S<RawAlgorithm>, base: &RobotParams) -> Option<Algorithm> {
+        let r = a.get_ref();
+        let law = match &r.law {
+            Some(l) => self.keyword(
+                l,
+                "law",
+                &[
+                    ("principal", Law::Principal),
+                    ("scaled", Law::Scaled),
+                    ("zone-offset", Law::ZoneOffset),
+                    ("avoidance", Law::Avoidance),
+                ],
+            ),
+            None => {
+                self.err(&a.span(), "algorithm: missing `law` (\"principal\", \"scaled\", \"zone-offset\" or \"avoidance\")");
+                None
+            }
+        };
+        let alpha = match &r.alpha {
+            Some(v) => self.num(v, "algorithm.alpha", Dim::Speed, Rule::Positive),
+            None => {
+                self.err(
+                    &a.span(),
+                    "algorithm: missing `alpha`, the weight of the signum term (a speed)",
+                );
+                None
+            }
+        };
+        let lookahead = self.opt_num(
+            &r.lookahead,
+            "algorithm.lookahead",
+            Dim::Length,
+            Rule::Positive,
+        );
+        let boundary = self.opt_num(
+            &r.boundary_layer,
+            "algorithm.boundary_layer",
+            Dim::Length,
+            Rule::Positive,
+        );
+        let vision = self.opt_num(
+            &r.vision_radius,
+            "algorithm.vision_radius",
+            Dim::Length,
+            Rule::Positive,
+        );
+        let safe = self.opt_num(
+            &r.safe_distance,
+            "algorithm.safe_distance",
+            Dim::Length,
+            Rule::Positive,
+        );
+        let law = law?;
+        let beta = match (law, &r.beta) {
+            (Law::Principal, None) => Some(1.0),
+            (Law::Principal, Some(b)) => {
+                if *b.get_ref() == 1.0 {
+                    Some(1.0)
+                } else {
+                    self.err(
+                        &b.span(),
+                        format!(
+                            "algorithm.beta must be 1 for the principal law (2.1), got {}; use law = \"scaled\" (2.11) for another beta",
+                            self.got(&b.span(), "1/s")
+                        ),
+                    );
+                    None
+                }
+            }
+            (_, None) => {
+                self.err(&a.span(), format!("algorithm: missing `beta`, the weight of the projection term (1/s), 0 < beta <= 1, required by the {} law", law_name(law)));
+                None
+            }
+            (_, Some(b)) => {
+                let x = self.num(b, "algorithm.beta", Dim::Plain("1/s"), Rule::Positive)?;
+                if x > 1.0 {
+                    self.err(
+                        &b.span(),
+                        format!(
+                            "algorithm.beta must be in (0, 1] (thesis 2.11), got {}",
+                            self.got(&b.span(), "1/s")
+                        ),
+                    );
+                    None
+                } else {
+                    Some(x)
+                }
+            }
+        };
+        let (vision, safe) = (vision?, safe?);
+        let (vision_radius_m, safe_distance_m) = if law == Law::Avoidance {
+            match (vision, safe) {
+                (Some(v), Some(s)) if s < v => (v, s),
+                (Some(_), Some(_)) => {
+                    let span = r.safe_distance.as_ref().map_or(a.span(), |v| v.span());
+                    self.err(&span, "algorithm.safe_distance (d_ij) must be less than vision_radius (R): the potential acts in the band between them");
+                    return None;
+                }
+                _ => {
+                    self.err(&a.span(), "algorithm: the avoidance law (3.2) needs `vision_radius` (R) and `safe_distance` (d_ij)");
+                    return None;
+                }
+            }
+        } else {
+            for (key, v) in [
+                ("vision_radius", &r.vision_radius),
+                ("safe_distance", &r.safe_distance),
+            ] {
+                if let Some(v) = v {
+                    self.warn(
+                        &v.span(),
+                        format!(
+                            "algorithm.{key} is used only by the avoidance law, not the {} law",
+                            law_name(law)
+                        ),
+                    );
+                }
+            }
+            (vision.unwrap_or(0.0), safe.unwrap_or(0.0))
+        };
+        if law == Law::Avoidance && safe_distance_m < 2.0 * base.body_radius_m {
+            if let Some(v) = &r.safe_distance {
+                self.warn(
+                    &v.span(),
+                    format!(
+                        "algorithm.safe_distance {} is less than two body radii ({}): robots touch before the potential keeps them apart",
+                        self.show_len(safe_distance_m),
+                        self.show_len(2.0 * base.body_radius_m)
+                    ),
+                );
+            }
+        }
+        // The look-ahead point defaults to the front of the body; a point robot needs no
+        // unicycle conversion, so any positive value serves.
+        let default_lookahead = if base.body_radius_m > 0.0 {
+            base.body_radius_m
+        } else {
+            0.1
+        };
+        Some(Algorithm {
+            law,
+            alpha_m_s: alpha?,
+            beta_per_s: beta?,
+            lookahead_m: lookahead?.unwrap_or(default_lookahead),
+            vision_radius_m,
+            safe_distance_m,
+            boundary_layer_m: boundary?,
+        })
+    }
+
+    // ---------- [[robot]] ----------
+
+    fn robots(&mut self, t: Option<&Tree<'_>>, base: Option<&RobotParams>) -> Option<Vec<Robot>> {
+        let Some(t) = t else {
+            self.err(&(0..0), "no robots: add a [[robot]] table for each robot");
+            return None;
+        };
+        let items = match t.get_ref() {
+            DeValue::Array(a) => a,
+            DeValue::Table(_) => {
+                self.err(&t.span(), "`robot` must be an array of tables: write [[robot]] (double brackets) before each robot");
+                return None;
+            }
+            other => {
+                self.err(
+                    &t.span(),
+                    format!(
+                        "`robot` must be an array of tables ([[robot]]), got {}",
+                        other.type_str()
+                    ),
+                );
+                return None;
+            }
+        };
+        if items.is_empty() {
+            self.err(&t.span(), "no robots: the robot list is empty");
+            return None;
+        }
+        if items.len() > MAX_ROBOTS {
+            self.err(
+                &items[MAX_ROBOTS].span(),
+                format!("too many robots: at most {MAX_ROBOTS}, as each is its own process"),
+            );
+            return None;
+        }
+        let mut out = Vec::new();
+        let mut ok = base.is_some();
+        for (i, item) in items.iter().enumerate() {
+            let ctx = robot_ctx(item, i);
+            let raw: Option<S<RawRobot>> = self.de(item, &ctx, "");
+            match (raw, base) {
+                (Some(raw), Some(base)) => match self.robot(&raw, &ctx, base) {
+                    Some(r) => out.push(r),
+                    None => ok = false,
+                },
+                (Some(raw), None) => {
+                    // Still check what can be checked without the model.
+                    let _ = self.robot(&raw, &ctx, &RobotParams::ideal(1.0));
+                }
+                _ => ok = false,
+            }
+        }
+        // Duplicates, among those read.
+        for (j, b) in out.iter().enumerate() {
+            if let Some(a) = out[..j].iter().find(|a| a.spec.id == b.spec.id) {
+                let (line, _) = self.src.position(a.id_span.start);
+                self.err(
+                    &b.id_span,
+                    format!(
+                        "robot id {} is used twice (first on line {line})",
+                        b.spec.id
+                    ),
+                );
+                ok = false;
+            }
+        }
+        if !ok {
+            return None;
+        }
+        // Bodies overlapping at the start.
+        let mut overlap = false;
+        for (j, b) in out.iter().enumerate() {
+            for a in &out[..j] {
+                let d = (a.spec.start - b.spec.start).norm();
+                let need = a.spec.params.body_radius_m + b.spec.params.body_radius_m;
+                if d < need {
+                    self.err(
+                        &b.start_span,
+                        format!(
+                            "robot {}: starts overlapping robot {} (centres {} apart, bodies need {})",
+                            b.spec.id,
+                            a.spec.id,
+                            self.show_len(d),
+                            self.show_len(need)
+                        ),
+                    );
+                    overlap = true;
+                }
+            }
+        }
+        (!overlap).then_some(out)
+    }
+
+    fn robot(&mut self, raw: &S<RawRobot>, ctx: &str, base: &RobotParams) -> Option<Robot> {
+        let r = raw.get_ref();
+        let id = match &r.id {
+            Some(v) => {
+                let id = *v.get_ref();
+                if (0..=MAX_ROBOT_ID).contains(&id) {
+                    Some(id as u32)
+                } else {
+                    self.err(&v.span(), format!("{ctx}id must be 0 to {MAX_ROBOT_ID} (it names the robot's marker), got {id}"));
+                    None
+                }
+            }
+            None => {
+                self.err(&raw.span(), format!("{ctx}missing `id`"));
+                None
+            }
+        };
+        let start = match &r.start {
+            Some(p) => self.point(p, &format!("{ctx}start")),
+            None => {
+                self.err(&raw.span(), format!("{ctx}missing `start = [x, y]`"));
+                None
+            }
+        };
+        let heading = match &r.heading_deg {
+            Some(h) => self
+                .num(
+                    h,
+                    &format!("{ctx}heading_deg"),
+                    Dim::Plain("deg"),
+                    Rule::Finite,
+                )
+                .map(f64::to_radians),
+            None => Some(0.0),
+        };
+        let region = match &r.region {
+            Some(g) => self.region(g, ctx),
+            None => {
+                self.err(&raw.span(), format!("{ctx}missing `region`, like region = {{ circle = {{ center = [x, y], radius = r }} }}"));
+                None
+            }
+        };
+        let offset = match &r.offset {
+            Some(p) => self.point(p, &format!("{ctx}offset")).map(|p| p.coords),
+            None => Some(Vector2::zeros()),
+        };
+        let mut params = base.clone();
+        let params_ok = match &r.model {
+            Some(m) => {
+                if let Some(k) = &m.get_ref().kind {
+                    self.err(&k.span(), format!("{ctx}model.kind cannot be set per robot: the kind is the team's, in [robot_model]"));
+                    false
+                } else {
+                    self.overrides(&mut params, m.get_ref(), "model.", ctx)
+                }
+            }
+            None => true,
+        };
+        if !params_ok {
+            return None;
+        }
+        Some(Robot {
+            spec: RobotSpec {
+                id: id?,
+                start: start?,
+                start_heading_rad: heading?,
+                region: region?,
+                offset: offset?,
+                params,
+            },
+            id_span: r.id.as_ref()?.span(),
+            start_span: r.start.as_ref()?.span(),
+            offset_span: r.offset.as_ref().map(|o| o.span()),
+        })
+    }
+
+    fn region(&mut self, g: &S<RawRegion>, ctx: &str) -> Option<Region> {
+        match g.get_ref() {
+            RawRegion::Circle { center, radius } => {
+                let c = self.point(center, &format!("{ctx}circle center"));
+                let r = self.num(radius, &format!("{ctx}radius"), Dim::Length, Rule::Positive);
+                Some(Region::Circle {
+                    center: c?,
+                    radius: r?,
+                })
+            }
+            RawRegion::Ellipse {
+                center,
+                a,
+                b,
+                orientation_deg,
+            } => {
+                let c = self.point(center, &format!("{ctx}ellipse center"));
+                let a = self.num(a, &format!("{ctx}semi-axis a"), Dim::Length, Rule::Positive);
+                let b = self.num(b, &format!("{ctx}semi-axis b"), Dim::Length, Rule::Positive);
+                let o = match orientation_deg {
+                    Some(o) => self
+                        .num(
+                            o,
+                            &format!("{ctx}orientation_deg"),
+                            Dim::Plain("deg"),
+                            Rule::Finite,
+                        )
+                        .map(f64::to_radians),
+                    None => Some(0.0),
+                };
+                Some(Region::Ellipse {
+                    center: c?,
+                    a: a?,
+                    b: b?,
+                    orientation_rad: o?,
+                })
+            }
+            RawRegion::Box { min, max } => {
+                let lo = self.point(min, &format!("{ctx}box min"))?;
+                let hi = self.point(max, &format!("{ctx}box max"))?;
+                if !(hi.x > lo.x && hi.y > lo.y) {
+                    self.err(
+                        &max.span(),
+                        format!("{ctx}box max must be greater than min in both x and y"),
+                    );
+                    return None;
+                }
+                Some(Region::Box { min: lo, max: hi })
+            }
+            RawRegion::Polygon { vertices } => {
+                let mut vs = Vec::new();
+                for (i, v) in vertices.get_ref().iter().enumerate() {
+                    vs.push(self.point(v, &format!("{ctx}polygon vertex {}", i + 1)));
+                }
+                let vs: Vec<Point2<f64>> = vs.into_iter().collect::<Option<_>>()?;
+                if let Some(problem) = polygon_problem(&vs) {
+                    self.err(&vertices.span(), format!("{ctx}{problem}"));
+                    return None;
+                }
+                Some(Region::Polygon { vertices: vs })
+            }
+        }
+    }
+
+    /// Starts inside the field (the whole body), and regions that touch it.
+    fn robots_in_field(&mut self, robots: &[Robot], f: &Field) {
+        for r in robots {
+            let p = r.spec.start;
+            let rad = r.spec.params.body_radius_m;
+            let inside = p.x - rad >= f.min.x
+                && p.x + rad <= f.max.x
+                && p.y - rad >= f.min.y
+                && p.y + rad <= f.max.y;
+            if !inside {
+                let s = 1.0 / self.unit.metres();
+                let body = if rad > 0.0 {
+                    format!(" with its body (radius {})", self.show_len(rad))
+                } else {
+                    String::new()
+                };
+                self.err(
+                    &r.start_span,
+                    format!(
+                        "robot {}: start [{}, {}] {} is not inside the field{body}: [{}, {}] x [{}, {}] {}",
+                        r.spec.id,
+                        show(p.x * s),
+                        show(p.y * s),
+                        self.unit_name(Dim::Length),
+                        show(f.min.x * s),
+                        show(f.max.x * s),
+                        show(f.min.y * s),
+                        show(f.max.y * s),
+                        self.unit_name(Dim::Length)
+                    ),
+                );
+            }
+            let (lo, hi) = bounding_box(&r.spec.region);
+            if hi.x < f.min.x || lo.x > f.max.x || hi.y < f.min.y || lo.y > f.max.y {
+                self.warn(&r.start_span, format!("robot {}: its region lies entirely outside the field, where the robot cannot go", r.spec.id));
+            }
+        }
+    }
+
+    fn unused_per_robot(&mut self, robots: &[Robot], a: &Algorithm) {
+        if a.law == Law::ZoneOffset {
+            return;
+        }
+        for r in robots {
+            if let Some(span) = &r.offset_span {
+                if r.spec.offset != Vector2::zeros() {
+                    self.warn(
+                        span,
+                        format!(
+                            "robot {}: offset is used only by the zone-offset law, not the {} law",
+                            r.spec.id,
+                            law_name(a.law)
+                        ),
+                    );
+                }
+            }
+        }
+    }
+
+    // ---------- [graph] ----------
+
+    fn graph(&mut self, g: &S<RawGraph>, robots: &[Robot]) -> Option<Graph> {
+        let r = g.get_ref();
+        let ids: Vec<u32> = robots.iter().map(|r| r.spec.id).collect();
+        let known = |id: i64| u32::try_from(id).ok().filter(|i| ids.contains(i));
+        let directed = r.directed.as_ref().map(|d| *d.get_ref());
+        let graph = match (&r.shape, &r.edges) {
+            (Some(_), Some(e)) => {
+                self.err(&e.span(), "graph: give either `shape` or `edges`, not both");
+                return None;
+            }
+            (None, None) => {
+                self.err(&g.span(), "graph: missing `shape` (\"chain\", \"ring\", \"star\", \"complete\", \"disk\") or `edges = [[from, to], ...]`");
+                return None;
+            }
+            (None, Some(e)) => {
+                if let Some(c) = &r.center {
+                    self.err(&c.span(), "graph.center applies only to shape = \"star\"");
+                }
+                if let Some(c) = &r.radius {
+                    self.err(&c.span(), "graph.radius applies only to shape = \"disk\"");
+                }
+                let mut edges = Vec::new();
+                let mut ok = true;
+                for pair in e.get_ref() {
+                    let (a, b) = (&pair.get_ref().0, &pair.get_ref().1);
+                    let end = |me: &mut Self, v: &S<i64>| -> Option<u32> {
+                        let id = known(*v.get_ref());
+                        if id.is_none() {
+                            me.err(
+                                &v.span(),
+                                format!(
+                                    "graph edge names robot {}, which is not in the file",
+                                    v.get_ref()
+                                ),
+                            );
+                        }
+                        id
+                    };
+                    let from = end(self, a);
+                    let to = end(self, b);
+                    let (Some(from), Some(to)) = (from, to) else {
+                        ok = false;
+                        continue;
+                    };
+                    if from == to {
+                        self.err(&pair.span(), format!("graph edge [{from}, {to}] is a self-loop: a robot always knows its own pose"));
+                        ok = false;
+                        continue;
+                    }
+                    if edges.contains(&(from, to)) {
+                        self.warn(
+                            &pair.span(),
+                            format!("graph edge [{from}, {to}] is listed twice"),
+                        );
+                    }
+                    edges.push((from, to));
+                    if directed == Some(false) {
+                        edges.push((to, from));
+                    }
+                }
+                if !ok {
+                    return None;
+                }
+                edges.sort_unstable();
+                edges.dedup();
+                Graph { edges }
+            }
+            (Some(shape), None) => {
+                let kind = self.keyword(
+                    shape,
+                    "graph shape",
+                    &[
+                        ("chain", 0),
+                        ("ring", 1),
+                        ("star", 2),
+                        ("complete", 3),
+                        ("disk", 4),
+                    ],
+                )?;
+                if kind != 2 {
+                    if let Some(c) = &r.center {
+                        self.err(&c.span(), "graph.center applies only to shape = \"star\"");
+                        return None;
+                    }
+                }
+                if kind != 4 {
+                    if let Some(c) = &r.radius {
+                        self.err(&c.span(), "graph.radius applies only to shape = \"disk\"");
+                        return None;
+                    }
+                }
+                if kind >= 3 && directed == Some(true) {
+                    let span = r.directed.as_ref().map_or(g.span(), |d| d.span());
+                    self.err(
+                        &span,
+                        format!(
+                            "a {} graph has no direction: remove `directed`",
+                            self.src.slice(&shape.span()).trim_matches('"')
+                        ),
+                    );
+                    return None;
+                }
+                let shape = match kind {
+                    0 => Shape::Chain,
+                    1 => Shape::Ring,
+                    2 => {
+                        let Some(c) = &r.center else {
+                            self.err(&g.span(), "graph: a star needs `center = <robot id>`");
+                            return None;
+                        };
+                        let Some(center) = known(*c.get_ref()) else {
+                            self.err(
+                                &c.span(),
+                                format!(
+                                    "graph.center names robot {}, which is not in the file",
+                                    c.get_ref()
+                                ),
+                            );
+                            return None;
+                        };
+                        Shape::Star { center }
+                    }
+                    3 => Shape::Complete,
+                    _ => {
+                        let Some(rad) = &r.radius else {
+                            self.err(
+                                &g.span(),
+                                "graph: a disk graph needs `radius`, the link distance",
+                            );
+                            return None;
+                        };
+                        Shape::Disk {
+                            radius_m: self.num(rad, "graph.radius", Dim::Length, Rule::Positive)?,
+                        }
+                    }
+                };
+                let specs: Vec<RobotSpec> = robots.iter().map(|r| r.spec.clone()).collect();
+                Graph::from_shape(shape, &specs, directed.unwrap_or(false))
+            }
+        };
+        self.graph_warnings(&graph, &ids, &g.span());
+        Some(graph)
+    }
+
+    fn graph_warnings(&mut self, graph: &Graph, ids: &[u32], span: &Span) {
+        if !graph.has_spanning_tree(ids) {
+            let groups: Vec<String> = graph
+                .isolated_groups(ids)
+                .iter()
+                .map(|g| {
+                    format!(
+                        "{{{}}}",
+                        g.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")
+                    )
+                })
+                .collect();
+            self.warn(
+                span,
+                format!(
+                    "the graph has no spanning tree: no robot's pose reaches all the others (following edges from -> to), so the team need not meet at one point; these groups hear no one outside themselves: {}",
+                    groups.join(", ")
+                ),
+            );
+        }
+        let unbalanced = graph.unbalanced(ids);
+        if !unbalanced.is_empty() {
+            let mut who: Vec<String> = unbalanced
+                .iter()
+                .take(6)
+                .map(|(id, hears, heard)| {
+                    format!("robot {id} hears {hears} but is heard by {heard}")
+                })
+                .collect();
+            if unbalanced.len() > 6 {
+                who.push(format!("and {} more", unbalanced.len() - 6));
+            }
+            let weights = if ids.len() > MAX_ROBOTS_FOR_WEIGHTS {
+                format!(
+                    "the weights are not computed for more than {MAX_ROBOTS_FOR_WEIGHTS} robots"
+                )
+            } else {
+                match graph.consensus_weights(ids) {
+                    Some(w) => {
+                        let mut sorted = ids.to_vec();
+                        sorted.sort_unstable();
+                        let list: Vec<String> = sorted
+                            .iter()
+                            .zip(&w)
+                            .map(|(id, w)| format!("{id}: {}", show3(*w)))
+                            .collect();
+                        format!(
+                            "weights (the left Perron eigenvector of the Laplacian) {}",
+                            list.join(", ")
+                        )
+                    }
+                    None => {
+                        "the weights are not defined, as the graph has no spanning tree".to_string()
+                    }
+                }
+            };
+            self.warn(
+                span,
+                format!(
+                    "the graph is directed and unbalanced ({}): the team minimises a weighted sum of squared distances to the regions, not the plain sum; {weights}",
+                    who.join("; ")
+                ),
+            );
+        }
+    }
+}
+
+// ---------- helpers ----------
+
+fn law_name(law: Law) -> &'static str {
+    match law {
+        Law::Principal => "principal",
+        Law::Scaled => "scaled",
+        Law::ZoneOffset => "zone-offset",
+        Law::Avoidance => "avoidance",
+    }
+}
+
+/// "robot 3: " when the table's id can be read, else "[[robot]] #2: ".
+fn robot_ctx(item: &Tree<'_>, index: usize) -> String {
+    let id = match item.get_ref() {
+        DeValue::Table(t) => t
+            .get("id")
+            .and_then(|v| i64::deserialize(ValueDeserializer::from(v.clone())).ok()),
+        _ => None,
+    };
+    match id {
+        Some(id) => format!("robot {id}: "),
+        None => format!("[[robot]] #{}: ", index + 1),
+    }
+}
+
+/// The path of keys (and `[i]` indices) from `tree` to the value or key spanning `span`,
+/// and whether it is a key.
+fn find_path(tree: &Tree<'_>, span: &Span) -> Option<(Vec<String>, bool)> {
+    fn walk(v: &Tree<'_>, span: &Span, path: &mut Vec<String>) -> Option<bool> {
+        match v.get_ref() {
+            DeValue::Table(t) => {
+                for (k, val) in t.iter() {
+                    path.push(k.get_ref().to_string());
+                    if k.span() == *span {
+                        return Some(true);
+                    }
+                    if val.span() == *span {
+                        return Some(false);
+                    }
+                    if let Some(is_key) = walk(val, span, path) {
+                        return Some(is_key);
+                    }
+                    path.pop();
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, val) in a.iter().enumerate() {
+                    path.push(format!("[{i}]"));
+                    if val.span() == *span {
+                        return Some(false);
+                    }
+                    if let Some(is_key) = walk(val, span, path) {
+                        return Some(is_key);
+                    }
+                    path.pop();
+                }
+            }
+            _ => {}
+        }
+        None
+    }
+    let mut path = Vec::new();
+    walk(tree, span, &mut path).map(|k| (path, k))
+}
+
+fn join_path(prefix: &str, path: &[String]) -> String {
+    let mut s = prefix.to_string();
+    for p in path {
+        if !p.starts_with('[') && !s.is_empty() {
+            s.push('.');
+        }
+        s.push_str(p);
+    }
+    s
+}
+
+/// The words between backticks in a message.
+fn backticked(m: &str) -> Vec<&str> {
+    m.split('`').skip(1).step_by(2).collect()
+}
+
+fn unknown_key_message(key: &str, place: &str, expected: &[&str]) -> String {
+    match suggest(key, expected) {
+        Some(s) => format!("unknown key `{key}` in {place} (did you mean `{s}`?)"),
+        None => format!(
+            "unknown key `{key}` in {place}; expected {}",
+            or_list(expected, "`")
+        ),
+    }
+}
+
+/// serde's and toml's complaints, in the file's words.
+fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
+    let place = if path.is_empty() {
+        "this table".to_string()
+    } else {
+        format!("[{path}]")
+    };
+    if let Some(key) = key {
+        if m.starts_with("unknown field") {
+            let words = backticked(m);
+            return unknown_key_message(key, &place, words.get(1..).unwrap_or(&[]));
+        }
+        if let Some(rest) = m.strip_prefix("unexpected keys in table: ") {
+            let available: Vec<&str> = rest
+                .split_once("available keys: ")
+                .map(|(_, a)| a.split(", ").collect())
+                .unwrap_or_default();
+            return unknown_key_message(key, &place, &available);
+        }
+    }
+    let what = if path.is_empty() {
+        "value".to_string()
+    } else {
+        path.to_string()
+    };
+    if let Some(field) = m.strip_prefix("missing field `") {
+        let field = field.trim_end_matches('`');
+        return format!("{place}: missing key `{field}`");
+    }
+    if let Some(rest) = m.strip_prefix("invalid type: ") {
+        if let Some((got, exp)) = rest.rsplit_once(", expected ") {
+            return format!("{what} must be {}, got {got}", expected_words(exp));
+        }
+    }
+    if let Some(rest) = m.strip_prefix("invalid length ") {
+        if let Some((n, exp)) = rest.split_once(", expected ") {
+            return format!("{what} must be {}, got {n} values", expected_words(exp));
+        }
+    }
+    if m.starts_with("unknown variant") {
+        let words = backticked(m);
+        let shapes = ["circle", "ellipse", "box", "polygon"];
+        let word = words.first().copied().unwrap_or("");
+        let hint =
+            suggest(word, &shapes).map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+        return format!(
+            "{what}: unknown region shape `{word}`{hint}; expected {}",
+            or_list(&shapes, "`")
+        );
+    }
+    if m.contains("exactly 1 e") || m.contains("wanted string or table") {
+        return format!(
+            "{what} must hold exactly one shape: {{ circle = {{ center, radius }} }}, {{ ellipse = {{ center, a, b, orientation_deg }} }}, {{ box = {{ min, max }} }} or {{ polygon = {{ vertices }} }}"
+        );
+    }
+    format!("{what}: {m}")
+}
+
+fn expected_words(exp: &str) -> String {
+    match exp {
+        "f64" => "a number".into(),
+        "i64" => "an integer".into(),
+        "a sequence" => "an array".into(),
+        e if e.starts_with("struct ") => "a table".into(),
+        e if e.starts_with("enum ") => {
+            "a table like { circle = { center = [x, y], radius = r } }".into()
+        }
+        e => e.into(),
+    }
+}
+
+/// "`a`, `b` or `c`"
+fn or_list(words: &[&str], quote: &str) -> String {
+    let q: Vec<String> = words.iter().map(|w| format!("{quote}{w}{quote}")).collect();
+    match q.len() {
+        0 => "nothing here".into(),
+        1 => q[0].clone(),
+        n => format!("{} or {}", q[..n - 1].join(", "), q[n - 1]),
+    }
+}
+
+/// The candidate nearest to `word`, if it is near enough to be a slip of the keyboard
+/// (or differs only in case and `-`/`_`).
+fn suggest<'c>(word: &str, candidates: &[&'c str]) -> Option<&'c str> {
+    let norm = |s: &str| s.to_ascii_lowercase().replace('-', "_");
+    let w = norm(word);
+    let limit = if w.chars().count() < 4 { 1 } else { 2 };
+    candidates
+        .iter()
+        .map(|c| (edit_distance(&w, &norm(c)), *c))
+        .filter(|(d, _)| *d <= limit)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+/// A number for messages: up to 6 decimals, trailing zeros dropped.
+fn show(x: f64) -> String {
+    let s = format!("{x:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
+fn show3(x: f64) -> String {
+    let s = format!("{x:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// What is wrong with a polygon region, if anything: it must have three or more distinct
+/// vertices, enclose an area, be convex and go counter-clockwise (as `Region` requires).
+fn polygon_problem(v: &[Point2<f64>]) -> Option<String> {
+    let n = v.len();
+    if n < 3 {
+        return Some(format!("a polygon needs at least 3 vertices, got {n}"));
+    }
+    for i in 0..n {
+        if v[i] == v[(i + 1) % n] {
+            return Some(format!(
+                "polygon vertices {} and {} are the same point",
+                i + 1,
+                (i + 1) % n + 1
+            ));
+        }
+    }
+    let area2: f64 = (0..n)
+        .map(|i| v[i].coords.perp(&v[(i + 1) % n].coords))
+        .sum();
+    let scale: f64 = v
+        .iter()
+        .map(|p| p.coords.norm_squared())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    if area2.abs() <= 1e-12 * scale {
+        return Some("the polygon encloses no area (its vertices are on one line)".into());
+    }
+    // Each vertex's turn; a convex polygon turns one way only, once around in total.
+    let turns: Vec<f64> = (0..n)
+        .map(|i| {
+            let e1 = v[i] - v[(i + n - 1) % n];
+            let e2 = v[(i + 1) % n] - v[i];
+            e1.perp(&e2).atan2(e1.dot(&e2))
+        })
+        .collect();
+    let total: f64 = turns.iter().sum();
+    let tau = std::f64::consts::TAU;
+    let eps = 1e-9;
+    if turns.iter().all(|&t| t >= -eps) && (total - tau).abs() < 1e-6 {
+        return None;
+    }
+    if turns.iter().all(|&t| t <= eps) && (total + tau).abs() < 1e-6 {
+        return Some("the polygon's vertices go clockwise: list them counter-clockwise (reverse their order)".into());
+    }
+    let ccw = area2 > 0.0;
+    match turns
+        .iter()
+        .position(|&t| if ccw { t < -eps } else { t > eps })
+    {
+        Some(i) => Some(format!("the polygon is not convex (at vertex {})", i + 1)),
+        None => Some("the polygon is not convex (it winds around more than once)".into()),
+    }
+}
+
+/// The axis-aligned box around a region.
+fn bounding_box(r: &Region) -> (Point2<f64>, Point2<f64>) {
+    match r {
+        Region::Circle { center, radius } => {
+            let d = Vector2::new(*radius, *radius);
+            (center - d, center + d)
+        }
+        Region::Ellipse {
+            center,
+            a,
+            b,
+            orientation_rad,
+        } => {
+            let (s, c) = orientation_rad.sin_cos();
+            let d = Vector2::new((a * c).hypot(b * s), (a * s).hypot(b * c));
+            (center - d, center + d)
+        }
+        Region::Box { min, max } => (*min, *max),
+        Region::Polygon { vertices } => {
+            let mut lo = vertices.first().copied().unwrap_or_else(Point2::origin);
+            let mut hi = lo;
+            for p in vertices {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+            (lo, hi)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn polygons() {
+        let p = |v: &[(f64, f64)]| {
+            polygon_problem(
+                &v.iter()
+                    .map(|&(x, y)| Point2::new(x, y))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        assert_eq!(p(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]), None);
+        // A collinear extra vertex is still convex.
+        assert_eq!(
+            p(&[(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]),
+            None
+        );
+        assert!(p(&[(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0)])
+            .unwrap()
+            .contains("clockwise"));
+        assert!(
+            p(&[(0.0, 0.0), (2.0, 0.0), (1.0, 0.5), (2.0, 2.0), (0.0, 2.0)])
+                .unwrap()
+                .contains("not convex (at vertex 3)")
+        );
+        assert!(p(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)])
+            .unwrap()
+            .contains("no area"));
+        // A pentagram turns left at every vertex but winds twice.
+        let star: Vec<(f64, f64)> = (0..5)
+            .map(|k| {
+                let a = (k as f64) * 4.0 * std::f64::consts::PI / 5.0;
+                (a.cos(), a.sin())
+            })
+            .collect();
+        assert!(p(&star).unwrap().contains("more than once"));
+    }
+
+    #[test]
+    fn suggestions() {
+        assert_eq!(suggest("heigth", &["height", "position"]), Some("height"));
+        assert_eq!(
+            suggest("zone_offset", &["zone-offset", "scaled"]),
+            Some("zone-offset")
+        );
+        assert_eq!(suggest("banana", &["height", "position"]), None);
+    }
+}

@@ -1,0 +1,167 @@
+//! The defaults a topology file starts from, and where each number comes from.
+//!
+//! "Thesis" is the UC Riverside rendezvous thesis (seed 001); "assumption" marks a number
+//! the thesis does not give, chosen to be plausible for the hardware and to be tuned.
+
+use super::model::{CameraParams, Field, RadioParams, RobotKind, RobotParams};
+use nalgebra::Point2;
+
+/// Control period of ideal robots when the file gives none (they have no command period
+/// of their own). An assumption: fast enough that a point's steps are small.
+pub const IDEAL_CONTROL_PERIOD_S: f64 = 0.01;
+
+/// The camera's default height leaves this fraction of the image free at each side of
+/// the field (the field fills 80% of the image's narrower half-extent).
+pub const CAMERA_MARGIN: f64 = 0.1;
+
+impl RobotParams {
+    /// An iRobot Create.
+    pub fn create() -> Self {
+        RobotParams {
+            kind: RobotKind::Create,
+            // The body is about 34 cm across. Body, wheel base, counts and wheel diameter
+            // are the iRobot Create 2 Open Interface specification's figures: the thesis
+            // gives none for its (original) Create.
+            body_radius_m: 0.17,
+            wheel_base_m: 0.235,
+            // Thesis 4.1.2: velocity range -500 to 500 mm/s.
+            max_wheel_speed_m_s: 0.5,
+            // Assumption: the thesis gives no acceleration limit.
+            max_wheel_accel_m_s2: 1.0,
+            // Thesis 4.1.2: commands refresh rate 15 ms.
+            command_period_s: 0.015,
+            counts_per_rev: 508.8,
+            wheel_diameter_m: 0.072,
+            // Assumptions: thesis 4.1.4 says only that the encoders are "inefficient".
+            encoder_noise: 0.01,
+            wheel_slip: 0.01,
+            // Assumption: thesis 4.1.4 says a bumped robot takes no new commands, not for how
+            // long; 0 keeps that fault off unless a file asks for it.
+            bump_ignore_s: 0.0,
+            // Thesis 4.2.2 names the Bluetooth delay; the numbers are assumptions.
+            radio: RadioParams {
+                delay_s: 0.02,
+                jitter_s: 0.005,
+                loss: 0.01,
+            },
+        }
+    }
+
+    /// An ideal point robot (`x' = u`): no body, no limits, no noise. It takes a command
+    /// every `command_period_s` (the run's control period).
+    pub fn ideal(command_period_s: f64) -> Self {
+        let create = RobotParams::create();
+        RobotParams {
+            kind: RobotKind::Ideal,
+            body_radius_m: 0.0,
+            max_wheel_speed_m_s: f64::INFINITY,
+            max_wheel_accel_m_s2: f64::INFINITY,
+            command_period_s,
+            encoder_noise: 0.0,
+            wheel_slip: 0.0,
+            bump_ignore_s: 0.0,
+            radio: RadioParams {
+                delay_s: 0.0,
+                jitter_s: 0.0,
+                loss: 0.0,
+            },
+            // Irrelevant to a point, but finite so that odometry arithmetic stays finite.
+            ..create
+        }
+    }
+
+    /// The defaults of a robot kind (`command_period_s` is used by ideal robots only).
+    pub fn defaults(kind: RobotKind, command_period_s: f64) -> Self {
+        match kind {
+            RobotKind::Create => RobotParams::create(),
+            RobotKind::Ideal => RobotParams::ideal(command_period_s),
+        }
+    }
+}
+
+impl CameraParams {
+    /// The lab's Logitech C600 webcam (thesis 4.3), over the centre of `field` and high
+    /// enough to see all of it with a margin.
+    ///
+    /// Thesis 4.3.2 gives the 1600x1200 resolution; 4.3.3 lists the error sources (lighting,
+    /// skew from a badly fixed mount, limited view, frame lag, blur) without numbers, so
+    /// every other value is an assumption for a webcam of that class.
+    pub fn logitech_c600(field: &Field) -> Self {
+        let mut c = CameraParams {
+            enabled: true,
+            position: field_centre(field),
+            height_m: 1.0, // set below
+            width_px: 1600,
+            height_px: 1200,
+            // About 60 degrees horizontal field of view.
+            fx_px: 1400.0,
+            fy_px: 1400.0,
+            cx_px: 800.0,
+            cy_px: 600.0,
+            // Mild barrel distortion.
+            k1: -0.05,
+            k2: 0.01,
+            k3: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            // "Skewed due to improper fixture" (4.3.3): a degree or so.
+            tilt_roll_rad: 1f64.to_radians(),
+            tilt_pitch_rad: 0.5f64.to_radians(),
+            pixel_noise_px: 0.5,
+            // A printed ArToolkit pattern (figure 4.1) that fits on a Create's lid.
+            marker_size_m: 0.15,
+            frame_rate_hz: 15.0,
+            latency_s: 0.1,
+            exposure_s: 0.02,
+            dropout_base: 0.02,
+            blur_limit_px: 12.0,
+            lights_off: Vec::new(),
+        };
+        c.height_m = c.height_to_see(field);
+        c
+    }
+
+    /// A camera with no errors: no noise, latency, distortion, tilt, blur or dropouts, a
+    /// frame every control period, and the whole field in view (C600 intrinsics).
+    pub fn perfect(field: &Field, control_period_s: f64) -> Self {
+        CameraParams {
+            k1: 0.0,
+            k2: 0.0,
+            k3: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            tilt_roll_rad: 0.0,
+            tilt_pitch_rad: 0.0,
+            pixel_noise_px: 0.0,
+            frame_rate_hz: 1.0 / control_period_s,
+            latency_s: 0.0,
+            exposure_s: 0.0,
+            dropout_base: 0.0,
+            blur_limit_px: f64::INFINITY,
+            ..CameraParams::logitech_c600(field)
+        }
+    }
+
+    /// The height at which this camera, at its `position` and with its intrinsics, sees
+    /// all of `field` with [`CAMERA_MARGIN`] to spare (pinhole model, no tilt).
+    /// Infinite if the principal point is on or outside the image's edge.
+    pub fn height_to_see(&self, field: &Field) -> f64 {
+        let dx = (field.max.x - self.position.x)
+            .abs()
+            .max((self.position.x - field.min.x).abs());
+        let dy = (field.max.y - self.position.y)
+            .abs()
+            .max((self.position.y - field.min.y).abs());
+        let room_x = self.cx_px.min(f64::from(self.width_px) - self.cx_px) * (1.0 - CAMERA_MARGIN);
+        let room_y = self.cy_px.min(f64::from(self.height_px) - self.cy_px) * (1.0 - CAMERA_MARGIN);
+        if room_x <= 0.0 || room_y <= 0.0 {
+            return f64::INFINITY;
+        }
+        (dx * self.fx_px / room_x).max(dy * self.fy_px / room_y)
+    }
+}
+
+/// The centre of a field.
+pub fn field_centre(field: &Field) -> Point2<f64> {
+    nalgebra::center(&field.min, &field.max)
+}
