@@ -26,6 +26,9 @@ pub const MAX_ROBOT_ID: i64 = u16::MAX as i64;
 /// 15 ms command period and wheel accelerations.
 pub const MIN_PHYSICS_HZ: f64 = 500.0;
 
+/// At most this many errors (and as many warnings) are kept; the rest are counted.
+pub const MAX_DIAGNOSTICS: usize = 100;
+
 /// Above this many robots the consensus weights of an unbalanced graph are not computed
 /// (an SVD of the n x n Laplacian).
 const MAX_ROBOTS_FOR_WEIGHTS: usize = 256;
@@ -52,6 +55,7 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Topology, TopologyError> {
     let mut c = Checker {
         src: &src,
         errors: Vec::new(),
+        suppressed: 0,
         warnings: Vec::new(),
         unit: Unit::M,
     };
@@ -62,6 +66,8 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Topology, TopologyError> {
 struct Checker<'a> {
     src: &'a SourceMap<'a>,
     errors: Vec<Diagnostic>,
+    /// Errors beyond `MAX_DIAGNOSTICS`, counted but not kept.
+    suppressed: usize,
     warnings: Vec<Diagnostic>,
     /// The file's unit of length (metres until `units` is read).
     unit: Unit,
@@ -113,13 +119,19 @@ impl<'a> Checker<'a> {
     // ---------- reporting ----------
 
     fn err(&mut self, span: &Span, message: impl Into<String>) {
+        if self.errors.len() >= MAX_DIAGNOSTICS {
+            self.suppressed += 1;
+            return;
+        }
         let d = self.src.diagnostic(span, message.into());
         self.errors.push(d);
     }
 
     fn warn(&mut self, span: &Span, message: impl Into<String>) {
-        let d = self.src.diagnostic(span, message.into());
-        self.warnings.push(d);
+        if self.warnings.len() < MAX_DIAGNOSTICS {
+            let d = self.src.diagnostic(span, message.into());
+            self.warnings.push(d);
+        }
     }
 
     fn finish(mut self, topology: Option<Topology>) -> Result<Topology, TopologyError> {
@@ -141,6 +153,7 @@ impl<'a> Checker<'a> {
                 }
                 Err(TopologyError {
                     diagnostics: self.errors,
+                    suppressed: self.suppressed,
                 })
             }
         }
@@ -419,23 +432,15 @@ impl<'a> Checker<'a> {
             self.unused_per_robot(robots, a);
         }
 
-        let graph = match (
-            self.require(
+        // Without every robot read, the graph is still checked, but not its robot ids
+        // (which would only repeat the robots' errors).
+        let graph = self
+            .require(
                 &s.graph,
                 "[graph] table: `shape = \"...\"` or `edges = [[from, to], ...]`",
-            ),
-            &robots,
-        ) {
-            (Some(t), Some(r)) => self
-                .de::<RawGraph>(t, "", "graph")
-                .and_then(|g| self.graph(&g, r)),
-            // Without every robot read, checking ids in the graph would only repeat errors.
-            (Some(t), None) => {
-                let _ = self.de::<RawGraph>(t, "", "graph");
-                None
-            }
-            _ => None,
-        };
+            )
+            .and_then(|t| self.de::<RawGraph>(t, "", "graph"))
+            .and_then(|g| self.graph(&g, robots.as_deref()));
 
         Some(Topology {
             name: name?,
@@ -1215,7 +1220,8 @@ impl<'a> Checker<'a> {
                 );
             }
         }
-        // The look-ahead point defaults to the front of the body; a point robot needs no
+        // The look-ahead defaults to the body radius ("L is the radius of the robot",
+        // thesis 2.2); a point robot needs no
         // unicycle conversion, so any positive value serves.
         let default_lookahead = if base.body_radius_m > 0.0 {
             base.body_radius_m
@@ -1527,10 +1533,14 @@ impl<'a> Checker<'a> {
 
     // ---------- [graph] ----------
 
-    fn graph(&mut self, g: &S<RawGraph>, robots: &[Robot]) -> Option<Graph> {
+    fn graph(&mut self, g: &S<RawGraph>, robots: Option<&[Robot]>) -> Option<Graph> {
         let r = g.get_ref();
-        let ids: Vec<u32> = robots.iter().map(|r| r.spec.id).collect();
-        let known = |id: i64| u32::try_from(id).ok().filter(|i| ids.contains(i));
+        let ids: Option<Vec<u32>> = robots.map(|rs| rs.iter().map(|r| r.spec.id).collect());
+        // Unknown robots are reported only when all robots were read.
+        let known = |id: i64| -> Option<Option<u32>> {
+            let ids = ids.as_ref()?;
+            Some(u32::try_from(id).ok().filter(|i| ids.contains(i)))
+        };
         let directed = r.directed.as_ref().map(|d| *d.get_ref());
         let graph = match (&r.shape, &r.edges) {
             (Some(_), Some(e)) => {
@@ -1549,11 +1559,23 @@ impl<'a> Checker<'a> {
                     self.err(&c.span(), "graph.radius applies only to shape = \"disk\"");
                 }
                 let mut edges = Vec::new();
+                let mut listed = std::collections::HashSet::new();
                 let mut ok = true;
                 for pair in e.get_ref() {
                     let (a, b) = (&pair.get_ref().0, &pair.get_ref().1);
+                    if a.get_ref() == b.get_ref() {
+                        self.err(
+                            &pair.span(),
+                            format!(
+                                "graph edge [{0}, {0}] is a self-loop: a robot always knows its own pose",
+                                a.get_ref()
+                            ),
+                        );
+                        ok = false;
+                        continue;
+                    }
                     let end = |me: &mut Self, v: &S<i64>| -> Option<u32> {
-                        let id = known(*v.get_ref());
+                        let id = known(*v.get_ref())?;
                         if id.is_none() {
                             me.err(
                                 &v.span(),
@@ -1571,12 +1593,7 @@ impl<'a> Checker<'a> {
                         ok = false;
                         continue;
                     };
-                    if from == to {
-                        self.err(&pair.span(), format!("graph edge [{from}, {to}] is a self-loop: a robot always knows its own pose"));
-                        ok = false;
-                        continue;
-                    }
-                    if edges.contains(&(from, to)) {
+                    if !listed.insert((from, to)) {
                         self.warn(
                             &pair.span(),
                             format!("graph edge [{from}, {to}] is listed twice"),
@@ -1637,7 +1654,7 @@ impl<'a> Checker<'a> {
                             self.err(&g.span(), "graph: a star needs `center = <robot id>`");
                             return None;
                         };
-                        let Some(center) = known(*c.get_ref()) else {
+                        let Some(center) = known(*c.get_ref())? else {
                             self.err(
                                 &c.span(),
                                 format!(
@@ -1663,11 +1680,11 @@ impl<'a> Checker<'a> {
                         }
                     }
                 };
-                let specs: Vec<RobotSpec> = robots.iter().map(|r| r.spec.clone()).collect();
+                let specs: Vec<RobotSpec> = robots?.iter().map(|r| r.spec.clone()).collect();
                 Graph::from_shape(shape, &specs, directed.unwrap_or(false))
             }
         };
-        self.graph_warnings(&graph, &ids, &g.span());
+        self.graph_warnings(&graph, ids.as_deref()?, &g.span());
         Some(graph)
     }
 
@@ -1858,14 +1875,24 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
         let field = field.trim_end_matches('`');
         return format!("{place}: missing key `{field}`");
     }
+    let one_shape = || {
+        format!(
+            "{what} must hold exactly one shape: {{ circle = {{ center, radius }} }}, {{ ellipse = {{ center, a, b, orientation_deg }} }}, {{ box = {{ min, max }} }} or {{ polygon = {{ vertices }} }}"
+        )
+    };
     if let Some(rest) = m.strip_prefix("invalid type: ") {
         if let Some((got, exp)) = rest.rsplit_once(", expected ") {
+            // A region written as a bare word (`region = "circle"`) reads as an enum variant.
+            if got.contains("variant") {
+                return one_shape();
+            }
             return format!("{what} must be {}, got {got}", expected_words(exp));
         }
     }
     if let Some(rest) = m.strip_prefix("invalid length ") {
         if let Some((n, exp)) = rest.split_once(", expected ") {
-            return format!("{what} must be {}, got {n} values", expected_words(exp));
+            let values = if n == "1" { "value" } else { "values" };
+            return format!("{what} must be {}, got {n} {values}", expected_words(exp));
         }
     }
     if m.starts_with("unknown variant") {
@@ -1880,9 +1907,7 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
         );
     }
     if m.contains("exactly 1 e") || m.contains("wanted string or table") {
-        return format!(
-            "{what} must hold exactly one shape: {{ circle = {{ center, radius }} }}, {{ ellipse = {{ center, a, b, orientation_deg }} }}, {{ box = {{ min, max }} }} or {{ polygon = {{ vertices }} }}"
-        );
+        return one_shape();
     }
     format!("{what}: {m}")
 }

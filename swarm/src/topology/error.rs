@@ -18,8 +18,12 @@ pub struct Diagnostic {
     pub column: usize,
     /// What is wrong, without the position.
     pub message: String,
-    /// The offending line of the file, for the caret display (empty when there is no position).
+    /// The offending line of the file, for the caret display, or an excerpt of it around
+    /// the problem (marked with `...`) if the line is long; empty when there is no position.
     pub source_line: String,
+    /// 1-based character position in `source_line` where the caret starts (the column,
+    /// unless `source_line` is an excerpt).
+    pub caret: usize,
     /// How many characters the caret underlines (at least 1 when there is a position).
     pub width: usize,
 }
@@ -51,7 +55,7 @@ impl fmt::Display for Diagnostic {
         let indent: String = self
             .source_line
             .chars()
-            .take(self.column.saturating_sub(1))
+            .take(self.caret.saturating_sub(1))
             .map(|c| if c == '\t' { '\t' } else { ' ' })
             .collect();
         write!(
@@ -66,8 +70,11 @@ impl fmt::Display for Diagnostic {
 /// Everything wrong with a topology file (never empty), sorted by position.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TopologyError {
-    /// Each problem found, in the order of the file.
+    /// Each problem found, in the order of the file (at most
+    /// [`MAX_DIAGNOSTICS`](super::MAX_DIAGNOSTICS)).
     pub diagnostics: Vec<Diagnostic>,
+    /// How many more problems were found but not kept.
+    pub suppressed: usize,
 }
 
 impl TopologyError {
@@ -85,12 +92,12 @@ impl fmt::Display for TopologyError {
             }
             write!(f, "{d}")?;
         }
-        if self.diagnostics.len() > 1 {
-            write!(
-                f,
-                "\n{} problems in the topology file",
-                self.diagnostics.len()
-            )?;
+        let total = self.diagnostics.len() + self.suppressed;
+        if self.suppressed > 0 {
+            write!(f, "\n... and {} more", self.suppressed)?;
+        }
+        if total > 1 {
+            write!(f, "\n{total} problems in the topology file")?;
         }
         Ok(())
     }
@@ -174,15 +181,44 @@ impl<'a> SourceMap<'a> {
             .chars()
             .count()
             .max(1);
+        let (source_line, caret, width) = excerpt(source_line, column, width);
         Diagnostic {
             file: self.file.to_string(),
             line: line + 1,
             column,
             message,
-            source_line: source_line.to_string(),
+            source_line,
+            caret,
             width,
         }
     }
+}
+
+/// Lines longer than this are shown as an excerpt around the problem.
+const EXCERPT_CHARS: usize = 120;
+
+/// The part of `line` to show for a caret at `column` (1-based, in characters) that is
+/// `width` wide: all of it if short, else about `EXCERPT_CHARS` around the caret.
+/// Returns the text, the caret's position in it and the (possibly shortened) width.
+fn excerpt(line: &str, column: usize, width: usize) -> (String, usize, usize) {
+    let n = line.chars().count();
+    if n <= EXCERPT_CHARS {
+        return (line.to_string(), column, width);
+    }
+    let from = column.saturating_sub(1 + EXCERPT_CHARS / 2);
+    let to = (from + EXCERPT_CHARS).min(n);
+    let mut s = String::new();
+    let mut caret = column - from;
+    if from > 0 {
+        s.push_str("...");
+        caret += 3;
+    }
+    s.extend(line.chars().skip(from).take(to - from));
+    if to < n {
+        s.push_str("...");
+    }
+    let width = width.min(to.saturating_sub(column - 1)).max(1);
+    (s, caret, width)
 }
 
 #[cfg(test)]
@@ -217,5 +253,23 @@ mod tests {
             d.to_string(),
             "run.toml:2:12: duration must be positive\n  |\n2 | duration = -5\n  |            ^^"
         );
+    }
+
+    #[test]
+    fn long_lines_are_shown_as_an_excerpt_around_the_caret() {
+        let text = format!("x = [{}\"bad\"{}]", "1, ".repeat(500), ", 2".repeat(500));
+        let map = SourceMap::new("f.toml", &text);
+        let at = text.find("\"bad\"").unwrap();
+        let d = map.diagnostic(&(at..at + 5), "bad".into());
+        assert_eq!(d.column, at + 1);
+        assert!(d.source_line.len() < 130 + 6);
+        assert!(d.source_line.starts_with("...") && d.source_line.ends_with("..."));
+        let shown: String = d
+            .source_line
+            .chars()
+            .skip(d.caret - 1)
+            .take(d.width)
+            .collect();
+        assert_eq!(shown, "\"bad\"");
     }
 }

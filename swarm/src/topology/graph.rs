@@ -107,73 +107,102 @@ impl Graph {
         (ids, e)
     }
 
-    /// For each robot of `ids` (sorted), the set of robots its information reaches
-    /// following edges from -> to, itself included.
-    fn reach(&self, ids: &[u32]) -> (Vec<u32>, Vec<Vec<bool>>) {
+    /// The strongly connected components (groups of robots that all hear each other,
+    /// directly or not) of the graph over sorted `ids`, each sorted, in order of their
+    /// smallest id, and whether each is a source (hears no robot outside itself).
+    /// Kosaraju's algorithm, iterative: linear in robots plus edges.
+    fn components(&self, ids: &[u32]) -> (Vec<u32>, Vec<(Vec<u32>, bool)>) {
         let (ids, edges) = self.indexed(ids);
         let n = ids.len();
         let mut out = vec![Vec::new(); n];
+        let mut inc = vec![Vec::new(); n];
         for &(a, b) in &edges {
             out[a].push(b);
+            inc[b].push(a);
         }
-        let reach = (0..n)
-            .map(|s| {
-                let mut seen = vec![false; n];
-                let mut stack = vec![s];
-                seen[s] = true;
-                while let Some(v) = stack.pop() {
-                    for &w in &out[v] {
-                        if !seen[w] {
-                            seen[w] = true;
-                            stack.push(w);
-                        }
+        // Post-order of a depth-first search along the edges.
+        let mut order = Vec::with_capacity(n);
+        let mut seen = vec![false; n];
+        for s in 0..n {
+            if seen[s] {
+                continue;
+            }
+            seen[s] = true;
+            let mut stack = vec![(s, 0usize)];
+            while let Some(top) = stack.last_mut() {
+                let v = top.0;
+                if let Some(&w) = out[v].get(top.1) {
+                    top.1 += 1;
+                    if !seen[w] {
+                        seen[w] = true;
+                        stack.push((w, 0));
+                    }
+                } else {
+                    order.push(v);
+                    stack.pop();
+                }
+            }
+        }
+        // Against the edges, in reverse post-order: each search is one component.
+        let mut comp = vec![usize::MAX; n];
+        let mut count = 0;
+        for &s in order.iter().rev() {
+            if comp[s] != usize::MAX {
+                continue;
+            }
+            comp[s] = count;
+            let mut stack = vec![s];
+            while let Some(v) = stack.pop() {
+                for &w in &inc[v] {
+                    if comp[w] == usize::MAX {
+                        comp[w] = count;
+                        stack.push(w);
                     }
                 }
-                seen
-            })
-            .collect();
-        (ids, reach)
+            }
+            count += 1;
+        }
+        let mut members = vec![Vec::new(); count];
+        for (v, &c) in comp.iter().enumerate() {
+            members[c].push(ids[v]);
+        }
+        let mut source = vec![true; count];
+        for &(a, b) in &edges {
+            if comp[a] != comp[b] {
+                source[comp[b]] = false;
+            }
+        }
+        let mut groups: Vec<(Vec<u32>, bool)> = members.into_iter().zip(source).collect();
+        groups.sort_by_key(|(m, _)| m[0]); // ids are sorted, so m[0] is the smallest
+        (ids, groups)
     }
 
     /// The robots of `ids` whose information reaches all the others (the possible roots
     /// of a spanning tree), sorted. Empty when the graph has no spanning tree.
     pub fn roots(&self, ids: &[u32]) -> Vec<u32> {
-        let (ids, reach) = self.reach(ids);
-        ids.iter()
-            .zip(&reach)
-            .filter(|(_, r)| r.iter().all(|&x| x))
-            .map(|(&id, _)| id)
-            .collect()
+        let mut sources = self.isolated_groups(ids);
+        if sources.len() == 1 {
+            sources.pop().unwrap_or_default()
+        } else {
+            Vec::new()
+        }
     }
 
     /// Whether some robot's information reaches every other robot of `ids`.
     pub fn has_spanning_tree(&self, ids: &[u32]) -> bool {
-        ids.is_empty() || !self.roots(ids).is_empty()
+        ids.is_empty() || self.isolated_groups(ids).len() == 1
     }
 
     /// The groups of robots that hear nobody outside their group (the source strongly
     /// connected components), each sorted, in order of their smallest id. One group
-    /// exactly when the graph has a spanning tree.
+    /// exactly when the graph has a spanning tree; its robots are then the roots.
     pub fn isolated_groups(&self, ids: &[u32]) -> Vec<Vec<u32>> {
-        let (ids, reach) = self.reach(ids);
-        let n = ids.len();
-        let mut groups: Vec<Vec<u32>> = Vec::new();
-        let mut taken = vec![false; n];
-        for u in 0..n {
-            if taken[u] {
-                continue;
-            }
-            // u is in a source component iff everything that reaches u is reached by u.
-            let source = (0..n).all(|v| !reach[v][u] || reach[u][v]);
-            let members: Vec<usize> = (0..n).filter(|&v| reach[u][v] && reach[v][u]).collect();
-            for &m in &members {
-                taken[m] = true;
-            }
-            if source {
-                groups.push(members.iter().map(|&m| ids[m]).collect());
-            }
-        }
-        groups
+        self.components(ids)
+            .1
+            .into_iter()
+            .filter(|(_, source)| *source)
+            .map(|(m, _)| m)
+            .collect()
     }
 
     /// The robots of `ids` that hear a different number of robots than hear them
@@ -198,7 +227,8 @@ impl Graph {
     /// weighted mean `sum w_i x_i` that the consensus term keeps, so the team's meeting
     /// point minimises `sum_i w_i dist(x, X_i)^2`. All `1/n` for a balanced graph; zero
     /// for robots outside the root group. `None` when the graph has no spanning tree
-    /// (the weights are then not unique) or the decomposition fails.
+    /// (the weights are then not unique) or the decomposition fails. Cubic in the number
+    /// of robots (an SVD).
     pub fn consensus_weights(&self, ids: &[u32]) -> Option<Vec<f64>> {
         if !self.has_spanning_tree(ids) {
             return None;
@@ -293,6 +323,25 @@ mod tests {
         let w = star.consensus_weights(&[1, 2, 3]).unwrap();
         assert_eq!(w, vec![1.0, 0.0, 0.0]);
         assert_eq!(star.roots(&[1, 2, 3]), vec![1]);
+    }
+
+    #[test]
+    fn roots_are_the_source_component() {
+        // 1 <-> 2 feed 3, which feeds 4; 5 is on its own.
+        let gr = g(&[(1, 2), (2, 1), (2, 3), (3, 4)]);
+        assert_eq!(gr.roots(&[1, 2, 3, 4]), vec![1, 2]);
+        assert!(gr.has_spanning_tree(&[1, 2, 3, 4]));
+        assert!(!gr.has_spanning_tree(&[1, 2, 3, 4, 5]));
+        assert_eq!(
+            gr.isolated_groups(&[1, 2, 3, 4, 5]),
+            vec![vec![1, 2], vec![5]]
+        );
+        // A long directed chain (no recursion to overflow).
+        let chain = Graph {
+            edges: (0..100_000).map(|i| (i, i + 1)).collect(),
+        };
+        let ids: Vec<u32> = (0..=100_000).collect();
+        assert_eq!(chain.roots(&ids), vec![0]);
     }
 
     #[test]

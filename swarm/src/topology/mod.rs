@@ -101,7 +101,7 @@ pub mod graph;
 mod model;
 mod raw;
 
-pub use check::{MAX_ROBOTS, MAX_ROBOT_ID, MIN_PHYSICS_HZ};
+pub use check::{MAX_DIAGNOSTICS, MAX_ROBOTS, MAX_ROBOT_ID, MIN_PHYSICS_HZ};
 pub use defaults::{field_centre, CAMERA_MARGIN, IDEAL_CONTROL_PERIOD_S};
 pub use error::{Diagnostic, TopologyError};
 pub use model::*;
@@ -118,8 +118,10 @@ pub fn load(path: &Path) -> Result<Topology, TopologyError> {
             column: 0,
             message: format!("cannot read the topology file: {e}"),
             source_line: String::new(),
+            caret: 0,
             width: 0,
         }],
+        suppressed: 0,
     })?;
     match std::str::from_utf8(&bytes) {
         Ok(text) => parse(text, &file),
@@ -132,6 +134,7 @@ pub fn load(path: &Path) -> Result<Topology, TopologyError> {
             d.width = 1;
             Err(TopologyError {
                 diagnostics: vec![d],
+                suppressed: 0,
             })
         }
     }

@@ -1,0 +1,1244 @@
+//! The topology loader, from outside: bad files give the right line, column and
+//! problem; good files give the right SI values; graph shapes give the right edges;
+//! warnings fire when they should; and no input makes it panic.
+
+use nalgebra::{Point2, Vector2};
+use proptest::prelude::*;
+use swarm::geometry::Region;
+use swarm::topology::{
+    load, parse, CameraParams, Law, Mode, RobotKind, RobotParams, Topology, TopologyError, Unit,
+};
+
+/// A complete, valid file in millimetres that the bad files below are made from.
+const GOOD: &str = r#"name = "base"
+seed = 3
+units = "mm"
+
+[time]
+mode = "lockstep"
+duration = 60
+physics_hz = 1000
+
+[field]
+size = [4000, 3000]
+
+[robot_model]
+kind = "create"
+
+[algorithm]
+law = "scaled"
+alpha = 20
+beta = 0.1
+
+[[robot]]
+id = 1
+start = [500, 500]
+heading_deg = 90
+region = { circle = { center = [3000, 2500], radius = 300 } }
+
+[[robot]]
+id = 2
+start = [1000, 500]
+region = { ellipse = { center = [500, 2500], a = 400, b = 200, orientation_deg = 30 } }
+
+[[robot]]
+id = 3
+start = [1500, 500]
+region = { box = { min = [3000, 200], max = [3600, 800] } }
+
+[[robot]]
+id = 4
+start = [2000, 500]
+region = { polygon = { vertices = [[1800, 2000], [2200, 2000], [2000, 2400]] } }
+
+[graph]
+shape = "chain"
+"#;
+
+/// `GOOD` with `old` (which must occur exactly once) replaced by `new`.
+fn with(old: &str, new: &str) -> String {
+    with_in(GOOD, old, new)
+}
+
+fn with_in(text: &str, old: &str, new: &str) -> String {
+    assert_eq!(text.matches(old).count(), 1, "`{old}` must occur once");
+    text.replacen(old, new, 1)
+}
+
+fn ok(text: &str) -> Topology {
+    match parse(text, "test.toml") {
+        Ok(t) => t,
+        Err(e) => panic!("expected a good file, got:\n{e}"),
+    }
+}
+
+fn bad(text: &str) -> TopologyError {
+    match parse(text, "test.toml") {
+        Ok(_) => panic!("expected an error for:\n{text}"),
+        Err(e) => e,
+    }
+}
+
+/// 1-based line and column (in characters) of the first occurrence of `needle`,
+/// found by plain search so that it checks the loader's spans independently. An `@` in
+/// the needle marks the point meant inside it: `"b = @0"` is the `0` of `b = 0`.
+fn pos(text: &str, needle: &str) -> (usize, usize) {
+    let (pre, post) = needle.split_once('@').unwrap_or(("", needle));
+    let at = text
+        .find(&format!("{pre}{post}"))
+        .unwrap_or_else(|| panic!("`{needle}` not in text"))
+        + pre.len();
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let col = before[before.rfind('\n').map_or(0, |i| i + 1)..]
+        .chars()
+        .count()
+        + 1;
+    (line, col)
+}
+
+/// Asserts that the error has a diagnostic at `at` whose message contains every
+/// fragment, and that its headline is `test.toml:line:col: ...`.
+fn expect(e: &TopologyError, at: (usize, usize), fragments: &[&str]) {
+    let found = e
+        .diagnostics
+        .iter()
+        .find(|d| (d.line, d.column) == at && fragments.iter().all(|f| d.message.contains(f)));
+    assert!(
+        found.is_some(),
+        "no diagnostic at {}:{} containing {fragments:?}; got:\n{e}",
+        at.0,
+        at.1
+    );
+    let d = found.unwrap();
+    assert_eq!(d.file, "test.toml");
+    assert!(d
+        .headline()
+        .starts_with(&format!("test.toml:{}:{}: ", at.0, at.1)));
+}
+
+/// The file has exactly one problem, at the first occurrence of `needle` (in the bad
+/// text), and it says all of `fragments`.
+fn only(text: &str, needle: &str, fragments: &[&str]) {
+    let e = bad(text);
+    assert_eq!(e.diagnostics.len(), 1, "expected one problem, got:\n{e}");
+    expect(&e, pos(text, needle), fragments);
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()))
+}
+
+// ---------------------------------------------------------------- bad files
+
+#[test]
+fn base_file_is_good() {
+    let t = ok(GOOD);
+    assert!(t.warnings.is_empty(), "{:?}", t.warnings);
+}
+
+#[test]
+fn unknown_top_level_key_suggests_the_right_one() {
+    let text = with("seed = 3", "sede = 3");
+    only(
+        &text,
+        "sede",
+        &["unknown key `sede`", "did you mean `seed`?"],
+    );
+}
+
+#[test]
+fn unknown_key_in_a_table_names_it_and_its_table() {
+    let text = with("duration = 60\n", "duration = 60\ncontrol_perod = 0.02\n");
+    only(
+        &text,
+        "control_perod",
+        &[
+            "unknown key `control_perod` in [time]",
+            "did you mean `control_period`?",
+        ],
+    );
+}
+
+#[test]
+fn unknown_key_in_a_region_is_found_with_its_position() {
+    let text = with("radius = 300 }", "radius = 300, radius_mm = 3 }");
+    only(
+        &text,
+        "radius_mm",
+        &["robot 1: ", "unknown key `radius_mm`"],
+    );
+}
+
+#[test]
+fn unknown_key_without_a_near_match_lists_the_keys() {
+    let text = with("[algorithm]", "[camera]\nbanana = 1\n\n[algorithm]");
+    only(
+        &text,
+        "banana",
+        &[
+            "unknown key `banana` in [camera]",
+            "`height`",
+            "`lights_off`",
+        ],
+    );
+}
+
+#[test]
+fn wrong_type_says_what_was_expected_and_what_was_found() {
+    let text = with("duration = 60", "duration = \"sixty\"");
+    only(
+        &text,
+        "\"sixty\"",
+        &["time.duration must be a number", "string \"sixty\""],
+    );
+    let text = with("start = [500, 500]", "start = [500, \"a\"]");
+    only(&text, "\"a\"", &["robot 1: start[1] must be a number"]);
+    let text = with("start = [500, 500]", "start = [500, 500, 7]");
+    only(
+        &text,
+        "[500, 500, 7]",
+        &[
+            "robot 1: start must be an array of exactly two values",
+            "got 3",
+        ],
+    );
+}
+
+#[test]
+fn missing_required_keys_point_at_the_table_that_lacks_them() {
+    let text = with("duration = 60\n", "");
+    only(&text, "[time]", &["time: missing `duration`"]);
+
+    let text = with(
+        "region = { box = { min = [3000, 200], max = [3600, 800] } }\n",
+        "",
+    );
+    let e = bad(&text);
+    assert_eq!(e.diagnostics.len(), 1, "{e}");
+    // The third [[robot]] header.
+    let third = text.match_indices("[[robot]]").nth(2).unwrap().0;
+    let line = text[..third].matches('\n').count() + 1;
+    expect(&e, (line, 1), &["robot 3: missing `region`"]);
+
+    let text = with("id = 2\n", "");
+    let e = bad(&text);
+    let second = text.match_indices("[[robot]]").nth(1).unwrap().0;
+    let line = text[..second].matches('\n').count() + 1;
+    expect(&e, (line, 1), &["[[robot]] #2: missing `id`"]);
+
+    // A region shape without its radius: the inline table is pointed at.
+    let text = with(", radius = 300 }", " }");
+    only(&text, "{ center = [3000", &["missing key `radius`"]);
+
+    // A whole table missing: the start of the file.
+    let text = with(
+        "[time]\nmode = \"lockstep\"\nduration = 60\nphysics_hz = 1000\n",
+        "",
+    );
+    only(&text, "name", &["missing [time] table"]);
+}
+
+#[test]
+fn empty_robot_list() {
+    let start = GOOD.find("[[robot]]").unwrap();
+    let end = GOOD.find("[graph]").unwrap();
+    // Before any table: after one, `robot = []` would be a key of that table.
+    let text = format!("robot = []\n{}{}", &GOOD[..start], &GOOD[end..]);
+    only(&text, "[]", &["no robots"]);
+    // No robot at all.
+    let text = format!("{}{}", &GOOD[..start], &GOOD[end..]);
+    only(&text, "name", &["no robots"]);
+}
+
+#[test]
+fn single_brackets_for_a_robot_are_explained() {
+    let start = GOOD.find("[[robot]]").unwrap();
+    let end = GOOD.find("[graph]").unwrap();
+    let text = format!(
+        "{}[robot]\nid = 1\nstart = [500, 500]\nregion = {{ circle = {{ center = [0, 0], radius = 1 }} }}\n\n{}",
+        &GOOD[..start],
+        &GOOD[end..]
+    );
+    only(
+        &text,
+        "[robot]",
+        &["array of tables", "[[robot]] (double brackets)"],
+    );
+}
+
+#[test]
+fn duplicate_id_points_at_the_second() {
+    let text = with("id = 3", "id = 1");
+    let e = bad(&text);
+    assert_eq!(e.diagnostics.len(), 1, "{e}");
+    let second = text.match_indices("id = 1").nth(1).unwrap().0;
+    let line = text[..second].matches('\n').count() + 1;
+    let first_line = pos(&text, "id = 1").0;
+    expect(
+        &e,
+        (line, 6),
+        &[
+            "robot id 1 is used twice",
+            &format!("first on line {first_line}"),
+        ],
+    );
+}
+
+#[test]
+fn ids_must_fit_sixteen_bits_and_not_be_negative() {
+    only(
+        &with("id = 4", "id = 65536"),
+        "65536",
+        &["id must be 0 to 65535", "got 65536"],
+    );
+    only(&with("id = 4", "id = -1"), "-1", &["id must be 0 to 65535"]);
+    // The largest id is fine.
+    let t = ok(&with("id = 4", "id = 65535"));
+    assert!(t.robot(65535).is_some());
+}
+
+#[test]
+fn edges_and_star_centres_must_name_robots() {
+    let text = with("shape = \"chain\"", "edges = [[1, 2], [2, 9]]");
+    only(&text, "9]", &["names robot 9, which is not in the file"]);
+    let text = with("shape = \"chain\"", "shape = \"star\"\ncenter = 7");
+    only(&text, "7", &["graph.center names robot 7"]);
+    let text = with("shape = \"chain\"", "shape = \"star\"");
+    only(&text, "[graph]", &["a star needs `center"]);
+}
+
+#[test]
+fn self_loop_edge() {
+    let text = with("shape = \"chain\"", "edges = [[1, 2], [3, 3], [2, 1]]");
+    only(&text, "[3, 3]", &["[3, 3] is a self-loop"]);
+}
+
+#[test]
+fn radii_and_semi_axes_must_be_positive() {
+    // The brief's example, exactly.
+    let text = with("radius = 300", "radius = -200");
+    let e = bad(&text);
+    let (line, col) = pos(&text, "-200");
+    assert_eq!(
+        e.diagnostics[0].headline(),
+        format!("test.toml:{line}:{col}: robot 1: radius must be positive, got -200 mm")
+    );
+    let shown = e.to_string();
+    assert!(shown.contains("region = { circle = { center = [3000, 2500], radius = -200 } }"));
+    assert!(
+        shown.contains(&format!("{}^^^^", " ".repeat(col - 1))),
+        "{shown}"
+    );
+
+    only(
+        &with("b = 200", "b = 0"),
+        "b = @0",
+        &["robot 2: semi-axis b must be positive, got 0 mm"],
+    );
+    only(
+        &with("radius = 300", "radius = 0.0"),
+        "0.0",
+        &["radius must be positive"],
+    );
+}
+
+#[test]
+fn nan_and_infinity_are_refused() {
+    only(
+        &with("alpha = 20", "alpha = nan"),
+        "nan",
+        &["algorithm.alpha must be a finite number, got nan mm/s"],
+    );
+    only(
+        &with("start = [500, 500]", "start = [inf, 500]"),
+        "inf",
+        &["robot 1: start x must be a finite number"],
+    );
+    only(
+        &with("duration = 60", "duration = -inf"),
+        "-inf",
+        &["time.duration must be a finite number"],
+    );
+}
+
+#[test]
+fn unknown_keywords_are_named_with_the_choices() {
+    only(
+        &with("units = \"mm\"", "units = \"cm\""),
+        "\"cm\"",
+        &["unknown unit \"cm\"", "\"m\", \"mm\" or \"in\""],
+    );
+    only(
+        &with("law = \"scaled\"", "law = \"zone_offset\""),
+        "\"zone_offset\"",
+        &["unknown law", "did you mean \"zone-offset\"?"],
+    );
+    only(
+        &with("shape = \"chain\"", "shape = \"tree\""),
+        "\"tree\"",
+        &["unknown graph shape \"tree\"", "\"disk\""],
+    );
+    only(
+        &with("mode = \"lockstep\"", "mode = \"fast\""),
+        "\"fast\"",
+        &["unknown time mode \"fast\""],
+    );
+    only(
+        &with("kind = \"create\"", "kind = \"roomba\""),
+        "\"roomba\"",
+        &["unknown robot kind \"roomba\""],
+    );
+    only(
+        &with("region = { circle =", "region = { square ="),
+        "square",
+        &["unknown region shape `square`", "`circle`"],
+    );
+}
+
+#[test]
+fn beta_is_checked_against_the_law() {
+    only(
+        &with("beta = 0.1", "beta = 1.5"),
+        "1.5",
+        &["algorithm.beta must be in (0, 1]"],
+    );
+    only(
+        &with("beta = 0.1", "beta = 0"),
+        "beta = @0",
+        &["algorithm.beta must be positive"],
+    );
+    let principal = with("law = \"scaled\"", "law = \"principal\"");
+    only(
+        &principal,
+        "0.1",
+        &["beta must be 1 for the principal law", "law = \"scaled\""],
+    );
+    let t = ok(&with_in(&principal, "beta = 0.1\n", ""));
+    assert_eq!(t.algorithm.beta_per_s, 1.0);
+    let t = ok(&with_in(&principal, "beta = 0.1", "beta = 1"));
+    assert_eq!(t.algorithm.law, Law::Principal);
+    only(
+        &with("beta = 0.1\n", ""),
+        "[algorithm]",
+        &["missing `beta`", "scaled"],
+    );
+}
+
+#[test]
+fn start_must_keep_the_body_inside_the_field() {
+    // 100 mm from the wall with a 170 mm body: outside.
+    only(
+        &with("start = [500, 500]", "start = [100, 500]"),
+        "[100, 500]",
+        &[
+            "robot 1: start [100, 500] mm is not inside the field",
+            "radius 170 mm",
+            "[0, 4000] x [0, 3000] mm",
+        ],
+    );
+    // Exactly touching the wall: inside.
+    ok(&with("start = [500, 500]", "start = [170, 500]"));
+    // Ideal robots are points: right at the wall is inside, beyond it is not.
+    let ideal = with("kind = \"create\"", "kind = \"ideal\"");
+    ok(&with_in(&ideal, "start = [500, 500]", "start = [0, 500]"));
+    only(
+        &with_in(&ideal, "start = [500, 500]", "start = [-1, 500]"),
+        "[-1, 500]",
+        &["not inside the field"],
+    );
+}
+
+#[test]
+fn robots_must_not_overlap_at_the_start() {
+    // 300 mm apart, bodies need 340 mm.
+    let text = with("start = [1000, 500]", "start = [800, 500]");
+    only(
+        &text,
+        "[800, 500]",
+        &[
+            "robot 2: starts overlapping robot 1",
+            "300 mm apart",
+            "340 mm",
+        ],
+    );
+    // A smaller body per robot makes room.
+    let text = with_in(&text, "id = 2\n", "id = 2\nmodel = { body_radius = 120 }\n");
+    ok(&text);
+}
+
+#[test]
+fn polygons_must_be_convex_and_counter_clockwise() {
+    let cw = with(
+        "[[1800, 2000], [2200, 2000], [2000, 2400]]",
+        "[[1800, 2000], [2000, 2400], [2200, 2000]]",
+    );
+    only(&cw, "[[1800", &["robot 4: ", "clockwise", "reverse"]);
+    let dent = with(
+        "[[1800, 2000], [2200, 2000], [2000, 2400]]",
+        "[[1800, 2000], [2200, 2000], [2000, 2100], [2000, 2400]]",
+    );
+    only(
+        &dent,
+        "[[1800",
+        &["robot 4: the polygon is not convex (at vertex 3)"],
+    );
+    let two = with(
+        "[[1800, 2000], [2200, 2000], [2000, 2400]]",
+        "[[1800, 2000], [2200, 2000]]",
+    );
+    only(&two, "[[1800", &["at least 3 vertices, got 2"]);
+}
+
+#[test]
+fn box_min_must_be_below_max() {
+    only(
+        &with("max = [3600, 800]", "max = [3600, 100]"),
+        "[3600, 100]",
+        &["robot 3: box max must be greater than min"],
+    );
+}
+
+#[test]
+fn physics_rate_and_duration_limits() {
+    only(
+        &with("physics_hz = 1000", "physics_hz = 400"),
+        "400",
+        &["time.physics_hz must be at least 500, got 400 Hz"],
+    );
+    only(
+        &with("duration = 60", "duration = 0"),
+        "duration = @0",
+        &["time.duration must be positive, got 0 s"],
+    );
+    only(
+        &with("duration = 60", "duration = -5"),
+        "-5",
+        &["time.duration must be positive"],
+    );
+}
+
+#[test]
+fn syntax_errors_are_reported_with_their_position() {
+    let text = with("seed = 3", "seed = = 3");
+    let e = bad(&text);
+    let (line, _) = pos(&text, "seed = = 3");
+    assert!(
+        e.diagnostics
+            .iter()
+            .all(|d| d.message.starts_with("TOML syntax")),
+        "{e}"
+    );
+    assert_eq!(e.diagnostics[0].line, line, "{e}");
+    // A key given twice.
+    let text = with("seed = 3", "seed = 3\nseed = 4");
+    let e = bad(&text);
+    assert_eq!(e.diagnostics[0].line, pos(&text, "seed = 4").0, "{e}");
+}
+
+#[test]
+fn many_problems_are_reported_together_in_file_order() {
+    let text = with("seed = 3", "sede = 3");
+    let text = with_in(&text, "duration = 60", "duration = -1");
+    let text = with_in(&text, "radius = 300", "radius = -300");
+    let text = with_in(&text, "b = 200", "b = -2");
+    let text = with_in(&text, "shape = \"chain\"", "shape = \"chian\"");
+    let e = bad(&text);
+    let lines: Vec<usize> = e.diagnostics.iter().map(|d| d.line).collect();
+    assert_eq!(
+        lines,
+        vec![
+            pos(&text, "sede").0,
+            pos(&text, "duration").0,
+            pos(&text, "-300").0,
+            pos(&text, "b = -2").0,
+            pos(&text, "chian").0,
+        ],
+        "{e}"
+    );
+    assert!(e.to_string().ends_with("5 problems in the topology file"));
+    // Two structural problems in different robots are both found.
+    let text = with("heading_deg = 90", "heading_deg = \"north\"");
+    let text = with_in(&text, "start = [2000, 500]", "strat = [2000, 500]");
+    let e = bad(&text);
+    expect(
+        &e,
+        pos(&text, "\"north\""),
+        &["robot 1: heading_deg must be a number"],
+    );
+    expect(
+        &e,
+        pos(&text, "strat"),
+        &["robot 4: unknown key `strat`", "did you mean `start`?"],
+    );
+}
+
+#[test]
+fn a_flood_of_errors_is_capped_and_counted() {
+    let loops: Vec<String> = (0..300).map(|_| "[1, 1]".to_string()).collect();
+    let text = with(
+        "shape = \"chain\"",
+        &format!("edges = [{}]", loops.join(", ")),
+    );
+    let e = bad(&text);
+    assert_eq!(e.diagnostics.len(), swarm::topology::MAX_DIAGNOSTICS);
+    assert_eq!(e.diagnostics.len() + e.suppressed, 300);
+    assert!(e
+        .diagnostics
+        .iter()
+        .all(|d| d.message.contains("self-loop")));
+    // The 300-edge line is shown as an excerpt, with the caret on the right edge.
+    let d = &e.diagnostics[99];
+    assert!(d.source_line.chars().count() < 130, "{}", d.source_line);
+    let under: String = d
+        .source_line
+        .chars()
+        .skip(d.caret - 1)
+        .take(d.width)
+        .collect();
+    assert_eq!(under, "[1, 1]");
+    let shown = e.to_string();
+    let tail = &shown[shown.len() - 200..];
+    assert!(tail.ends_with("... and 200 more\n300 problems in the topology file"), "{tail}");
+}
+
+#[test]
+fn the_camera_is_checked() {
+    let text = with("[algorithm]", "[camera]\nheight = -3\n\n[algorithm]");
+    only(&text, "-3", &["camera.height must be positive, got -3 mm"]);
+    let text = with(
+        "[algorithm]",
+        "[camera]\ndistortion = [0.1, 0.2]\n\n[algorithm]",
+    );
+    only(&text, "[0.1", &["[k1, k2, p1, p2, k3]", "got 2 values"]);
+    let text = with("[algorithm]", "[camera]\nexposure = 0.1\n\n[algorithm]");
+    only(
+        &text,
+        "exposure = @0.1",
+        &["camera.exposure (0.1 s) must be shorter than a frame"],
+    );
+    let text = with(
+        "[algorithm]",
+        "[camera]\nlights_off = [[10, 5]]\n\n[algorithm]",
+    );
+    only(&text, "[10, 5]", &["must end after it starts"]);
+}
+
+#[test]
+fn unreadable_files() {
+    let e = load(std::path::Path::new("/no/such/dir/topology.toml")).unwrap_err();
+    let d = &e.diagnostics[0];
+    assert_eq!((d.line, d.column), (0, 0));
+    assert!(d
+        .headline()
+        .starts_with("/no/such/dir/topology.toml: cannot read"));
+
+    let dir = std::env::temp_dir().join(format!("swarm-topology-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("latin1.toml");
+    std::fs::write(&path, b"name = \"ok\"\nunits = \"mm\" # caf\xe9\n").unwrap();
+    let e = load(&path).unwrap_err();
+    let d = &e.diagnostics[0];
+    assert_eq!((d.line, d.column), (2, 19), "{e}");
+    assert!(d.message.contains("not valid UTF-8"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ---------------------------------------------------------------- good files
+
+#[test]
+fn millimetres_and_degrees_become_metres_and_radians() {
+    let t = ok(GOOD);
+    assert_eq!(t.name, "base");
+    assert_eq!(t.seed, 3);
+    assert_eq!(t.units, Unit::Mm);
+    assert_eq!(t.field.min, Point2::new(0.0, 0.0));
+    assert!(close(t.field.max.x, 4.0) && close(t.field.max.y, 3.0));
+    let r1 = t.robot(1).unwrap();
+    assert!(close(r1.start.x, 0.5) && close(r1.start.y, 0.5));
+    assert!(close(r1.start_heading_rad, std::f64::consts::FRAC_PI_2));
+    match &r1.region {
+        Region::Circle { center, radius } => {
+            assert!(close(center.x, 3.0) && close(center.y, 2.5) && close(*radius, 0.3));
+        }
+        other => panic!("{other:?}"),
+    }
+    match &t.robot(2).unwrap().region {
+        Region::Ellipse {
+            center,
+            a,
+            b,
+            orientation_rad,
+        } => {
+            assert!(close(center.x, 0.5) && close(*a, 0.4) && close(*b, 0.2));
+            assert!(close(*orientation_rad, std::f64::consts::PI / 6.0));
+        }
+        other => panic!("{other:?}"),
+    }
+    match &t.robot(3).unwrap().region {
+        Region::Box { min, max } => {
+            assert!(
+                close(min.x, 3.0) && close(min.y, 0.2) && close(max.x, 3.6) && close(max.y, 0.8)
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    match &t.robot(4).unwrap().region {
+        Region::Polygon { vertices } => {
+            assert_eq!(vertices.len(), 3);
+            assert!(close(vertices[2].x, 2.0) && close(vertices[2].y, 2.4));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(close(t.algorithm.alpha_m_s, 0.02));
+    assert!(close(t.algorithm.beta_per_s, 0.1));
+    // Look-ahead defaults to the Create's body radius.
+    assert!(close(t.algorithm.lookahead_m, 0.17));
+    assert_eq!(t.algorithm.boundary_layer_m, None);
+    // Defaults of [time].
+    assert_eq!(t.timing.mode, Mode::Lockstep);
+    assert_eq!(t.timing.duration_s, 60.0);
+    assert_eq!(t.timing.control_period_s, 0.015);
+    assert_eq!(t.timing.physics_hz, 1000.0);
+    assert_eq!(t.timing.lockstep_timeout_s, 2.0);
+    assert_eq!(t.timing.rate, 1.0);
+    // Every robot has the Create's defaults, and the C600 looks at the field.
+    for r in &t.robots {
+        assert_eq!(r.params, RobotParams::create());
+        assert_eq!(r.offset, Vector2::zeros());
+    }
+    assert_eq!(t.camera, CameraParams::logitech_c600(&t.field));
+    assert_eq!(
+        t.robots.iter().map(|r| r.id).collect::<Vec<_>>(),
+        vec![1, 2, 3, 4]
+    );
+}
+
+#[test]
+fn inches_become_metres() {
+    let text = with("units = \"mm\"", "units = \"in\"")
+        .replace("size = [4000, 3000]", "size = [160, 120]")
+        .replace("start = [500, 500]", "start = [10, 10]")
+        .replace("start = [1000, 500]", "start = [30, 10]")
+        .replace("start = [1500, 500]", "start = [50, 10]")
+        .replace("start = [2000, 500]", "start = [70, 10]")
+        .replace("[3000, 2500], radius = 300", "[100, 100], radius = 10");
+    let t = ok(&text);
+    assert!(close(t.field.max.x, 160.0 * 0.0254));
+    assert!(close(t.robot(1).unwrap().start.x, 0.254));
+    match &t.robot(1).unwrap().region {
+        Region::Circle { radius, .. } => assert!(close(*radius, 0.254)),
+        other => panic!("{other:?}"),
+    }
+    assert!(close(t.algorithm.alpha_m_s, 20.0 * 0.0254));
+}
+
+#[test]
+fn overrides_apply_in_file_units_team_wide_then_per_robot() {
+    let text = with(
+        "kind = \"create\"",
+        "kind = \"create\"\nmax_wheel_speed = 400\nmax_wheel_accel = 2000\nradio = { delay = 0.05 }\nencoder_noise = 0.02",
+    );
+    let text = with_in(
+        &text,
+        "id = 3\n",
+        "id = 3\nmodel = { max_wheel_speed = 250, body_radius = 150, radio = { loss = 0.2 } }\n",
+    );
+    let t = ok(&text);
+    let p1 = &t.robot(1).unwrap().params;
+    assert!(close(p1.max_wheel_speed_m_s, 0.4));
+    assert!(close(p1.max_wheel_accel_m_s2, 2.0));
+    assert!(close(p1.radio.delay_s, 0.05));
+    assert_eq!(p1.radio.loss, 0.01);
+    assert_eq!(p1.encoder_noise, 0.02);
+    let p3 = &t.robot(3).unwrap().params;
+    assert!(close(p3.max_wheel_speed_m_s, 0.25));
+    assert!(close(p3.body_radius_m, 0.15));
+    assert_eq!(p3.radio.loss, 0.2);
+    assert!(close(p3.radio.delay_s, 0.05), "team overrides stay");
+    // Per-robot `kind` is refused.
+    let text = with("id = 3\n", "id = 3\nmodel = { kind = \"ideal\" }\n");
+    only(&text, "\"ideal\"", &["model.kind cannot be set per robot"]);
+    // Bad overrides point at the value.
+    only(
+        &with("kind = \"create\"", "kind = \"create\"\nwheel_slip = 1.5"),
+        "1.5",
+        &["robot_model.wheel_slip must be between 0 and 1"],
+    );
+}
+
+#[test]
+fn ideal_robots_get_ideal_defaults_and_a_perfect_camera() {
+    let text = with("kind = \"create\"", "kind = \"ideal\"");
+    let t = ok(&text);
+    let p = &t.robot(1).unwrap().params;
+    assert_eq!(p.kind, RobotKind::Ideal);
+    assert_eq!(p.body_radius_m, 0.0);
+    assert_eq!(p.max_wheel_speed_m_s, f64::INFINITY);
+    assert_eq!(p.max_wheel_accel_m_s2, f64::INFINITY);
+    assert_eq!(p.encoder_noise, 0.0);
+    assert_eq!(p.radio.delay_s, 0.0);
+    assert!(p.counts_per_rev.is_finite() && p.wheel_diameter_m.is_finite());
+    // Ideal: control period 0.01 s, and the robots take a command every control period.
+    assert_eq!(t.timing.control_period_s, 0.01);
+    assert_eq!(p.command_period_s, 0.01);
+    assert_eq!(t.camera, CameraParams::perfect(&t.field, 0.01));
+    assert_eq!(t.camera.frame_rate_hz, 100.0);
+    assert_eq!(t.camera.latency_s, 0.0);
+    // A given control period is the ideal robots' command period too.
+    let t = ok(&with_in(
+        &text,
+        "duration = 60",
+        "duration = 60\ncontrol_period = 0.002",
+    ));
+    assert_eq!(t.robot(2).unwrap().params.command_period_s, 0.002);
+    assert_eq!(t.camera.frame_rate_hz, 500.0);
+}
+
+#[test]
+fn camera_defaults_overrides_and_the_perfect_switch() {
+    let t = ok(GOOD);
+    let c = &t.camera;
+    assert!(c.enabled);
+    assert_eq!((c.width_px, c.height_px), (1600, 1200));
+    assert_eq!((c.cx_px, c.cy_px), (800.0, 600.0));
+    assert_eq!(c.position, Point2::new(2.0, 1.5));
+    // The whole 4 x 3 m field is in view with the margin: 2 m * 1400 / (0.9 * 800) px.
+    assert!(close(c.height_m, 2.0 * 1400.0 / (0.9 * 800.0)));
+    assert!(close(c.tilt_roll_rad, 1f64.to_radians()));
+
+    let text = with(
+        "[algorithm]",
+        "[camera]\nheight = 3000\nresolution = [800, 600]\nfocal_px = [700, 710]\ntilt_deg = [2, -1]\nmarker_size = 100\nlights_off = [[10, 12.5]]\n\n[algorithm]",
+    );
+    let c = ok(&text).camera;
+    assert!(close(c.height_m, 3.0));
+    assert_eq!((c.width_px, c.cx_px, c.cy_px), (800, 400.0, 300.0));
+    assert_eq!((c.fx_px, c.fy_px), (700.0, 710.0));
+    assert!(close(c.tilt_pitch_rad, -(1f64.to_radians())));
+    assert!(close(c.marker_size_m, 0.1));
+    assert_eq!(c.lights_off, vec![(10.0, 12.5)]);
+
+    let text = with(
+        "[algorithm]",
+        "[camera]\nperfect = true\npixel_noise_px = 0.3\n\n[algorithm]",
+    );
+    let c = ok(&text).camera;
+    assert_eq!(c.pixel_noise_px, 0.3, "an override on top of perfect");
+    assert_eq!((c.latency_s, c.k1, c.tilt_roll_rad), (0.0, 0.0, 0.0));
+    assert!(close(c.frame_rate_hz, 1.0 / 0.015));
+
+    let text = with("[algorithm]", "[camera]\nenabled = false\n\n[algorithm]");
+    assert!(!ok(&text).camera.enabled);
+}
+
+#[test]
+fn field_forms() {
+    let t = ok(&with(
+        "size = [4000, 3000]",
+        "min = [-100, -200]\nsize = [4000, 3000]",
+    ));
+    assert!(close(t.field.min.x, -0.1) && close(t.field.max.y, 2.8));
+    let t = ok(&with(
+        "size = [4000, 3000]",
+        "min = [0, 0]\nmax = [4000, 3000]",
+    ));
+    assert!(close(t.field.max.x, 4.0));
+    only(
+        &with("size = [4000, 3000]", "max = [4000, 3000]"),
+        "[field]",
+        &["give `size"],
+    );
+    only(
+        &with("size = [4000, 3000]", "size = [4000, -3]"),
+        "-3",
+        &["field height must be positive"],
+    );
+}
+
+#[test]
+fn timing_in_realtime_and_unused_keys() {
+    let text = with(
+        "mode = \"lockstep\"",
+        "mode = \"realtime\"\nrate = 2.5\ncontrol_period = 0.03",
+    );
+    let t = ok(&text);
+    assert_eq!(t.timing.mode, Mode::Realtime);
+    assert_eq!(t.timing.rate, 2.5);
+    assert_eq!(t.timing.control_period_s, 0.03);
+    assert!(t.warnings.is_empty(), "{:?}", t.warnings);
+    let t = ok(&with(
+        "mode = \"lockstep\"",
+        "mode = \"lockstep\"\nrate = 2",
+    ));
+    assert_eq!(t.warnings.len(), 1);
+    assert!(t.warnings[0].contains("time.rate applies only to realtime"));
+    only(
+        &with("duration = 60", "duration = 60\ncontrol_period = 0.0001"),
+        "0.0001",
+        &["shorter than one physics step"],
+    );
+}
+
+#[test]
+fn avoidance_parameters() {
+    let text = with("law = \"scaled\"\nalpha = 20\nbeta = 0.1", "law = \"avoidance\"\nalpha = 100\nbeta = 0.1\nvision_radius = 2000\nsafe_distance = 1000\nboundary_layer = 5\nlookahead = 100");
+    let a = ok(&text).algorithm;
+    assert_eq!(a.law, Law::Avoidance);
+    assert!(close(a.vision_radius_m, 2.0) && close(a.safe_distance_m, 1.0));
+    assert_eq!(a.boundary_layer_m.map(|b| (b * 1e3).round()), Some(5.0));
+    assert!(close(a.lookahead_m, 0.1));
+    only(
+        &with_in(&text, "safe_distance = 1000", "safe_distance = 2500"),
+        "2500",
+        &["must be less than vision_radius"],
+    );
+    only(
+        &with_in(&text, "vision_radius = 2000\n", ""),
+        "[algorithm]",
+        &["needs `vision_radius`"],
+    );
+    // Given to another law: a warning, not an error.
+    let t = ok(&with("beta = 0.1", "beta = 0.1\nvision_radius = 2000"));
+    assert!(
+        t.warnings
+            .iter()
+            .any(|w| w.contains("vision_radius is used only by the avoidance law")),
+        "{:?}",
+        t.warnings
+    );
+}
+
+#[test]
+fn zone_offsets_convert_and_warn_when_unused() {
+    let text = with("law = \"scaled\"", "law = \"zone-offset\"");
+    let text = with_in(&text, "id = 2\n", "id = 2\noffset = [20, -20]\n");
+    let t = ok(&text);
+    assert!(
+        close(t.robot(2).unwrap().offset.x, 0.02) && close(t.robot(2).unwrap().offset.y, -0.02)
+    );
+    assert!(t.warnings.is_empty());
+    let t = ok(&with("id = 2\n", "id = 2\noffset = [20, -20]\n"));
+    assert_eq!(t.warnings.len(), 1);
+    assert!(t.warnings[0].contains("offset is used only by the zone-offset law"));
+}
+
+// ---------------------------------------------------------------- graphs
+
+fn edges_of(graph: &str) -> Vec<(u32, u32)> {
+    ok(&with("shape = \"chain\"", graph)).graph.edges
+}
+
+#[test]
+fn every_shape_gives_the_right_edges() {
+    let both = |pairs: &[(u32, u32)]| {
+        let mut v: Vec<(u32, u32)> = pairs.iter().flat_map(|&(a, b)| [(a, b), (b, a)]).collect();
+        v.sort_unstable();
+        v
+    };
+    assert_eq!(
+        edges_of("shape = \"chain\""),
+        both(&[(1, 2), (2, 3), (3, 4)])
+    );
+    assert_eq!(
+        edges_of("shape = \"chain\"\ndirected = true"),
+        vec![(1, 2), (2, 3), (3, 4)]
+    );
+    assert_eq!(
+        edges_of("shape = \"ring\""),
+        both(&[(1, 2), (2, 3), (3, 4), (4, 1)])
+    );
+    assert_eq!(
+        edges_of("shape = \"ring\"\ndirected = true"),
+        vec![(1, 2), (2, 3), (3, 4), (4, 1)]
+    );
+    assert_eq!(
+        edges_of("shape = \"star\"\ncenter = 3"),
+        both(&[(3, 1), (3, 2), (3, 4)])
+    );
+    assert_eq!(
+        edges_of("shape = \"star\"\ncenter = 3\ndirected = true"),
+        vec![(3, 1), (3, 2), (3, 4)]
+    );
+    let complete = edges_of("shape = \"complete\"");
+    assert_eq!(complete.len(), 12);
+    assert_eq!(
+        complete,
+        both(&[(1, 2), (1, 3), (1, 4), (2, 3), (2, 4), (3, 4)])
+    );
+    // Starts are 500 mm apart along a line: 600 mm links neighbours, 1000 mm also the next.
+    assert_eq!(
+        edges_of("shape = \"disk\"\nradius = 600"),
+        both(&[(1, 2), (2, 3), (3, 4)])
+    );
+    assert_eq!(
+        edges_of("shape = \"disk\"\nradius = 1000"),
+        both(&[(1, 2), (1, 3), (2, 3), (2, 4), (3, 4)])
+    );
+    // Explicit edges are (from, to), directed unless told otherwise.
+    assert_eq!(
+        edges_of("edges = [[2, 1], [1, 2], [3, 2], [4, 3], [1, 4]]"),
+        vec![(1, 2), (1, 4), (2, 1), (3, 2), (4, 3)]
+    );
+    assert_eq!(
+        edges_of("edges = [[1, 2], [2, 3], [3, 4]]\ndirected = false"),
+        both(&[(1, 2), (2, 3), (3, 4)])
+    );
+    // A chain goes by id, not by file order.
+    let text = with("id = 1\n", "id = 9\n");
+    assert_eq!(ok(&text).graph.in_neighbours(9), vec![4]);
+}
+
+#[test]
+fn graph_keys_that_do_not_fit_the_shape() {
+    only(
+        &with("shape = \"chain\"", "shape = \"chain\"\ncenter = 1"),
+        "center = @1",
+        &["center applies only to shape = \"star\""],
+    );
+    only(
+        &with("shape = \"chain\"", "shape = \"ring\"\nradius = 3"),
+        "\nradius = @3",
+        &["radius applies only to shape = \"disk\""],
+    );
+    only(
+        &with("shape = \"chain\"", "shape = \"complete\"\ndirected = true"),
+        "true",
+        &["has no direction"],
+    );
+    only(
+        &with("shape = \"chain\"", "shape = \"disk\""),
+        "[graph]",
+        &["needs `radius`"],
+    );
+    only(
+        &with("shape = \"chain\"", "shape = \"chain\"\nedges = [[1, 2]]"),
+        "[[1, 2]]",
+        &["either `shape` or `edges`"],
+    );
+    only(
+        &with("shape = \"chain\"", "directed = true"),
+        "[graph]",
+        &["missing `shape`"],
+    );
+}
+
+fn warnings_of(graph: &str) -> Vec<String> {
+    ok(&with("shape = \"chain\"", graph)).warnings
+}
+
+#[test]
+fn no_spanning_tree_warns_at_the_graph_table() {
+    let text = with(
+        "shape = \"chain\"",
+        "edges = [[1, 2], [2, 1], [3, 4], [4, 3]]",
+    );
+    let w = ok(&text).warnings;
+    assert_eq!(w.len(), 1, "{w:?}");
+    let (line, col) = pos(&text, "[graph]");
+    assert!(
+        w[0].starts_with(&format!(
+            "test.toml:{line}:{col}: warning: the graph has no spanning tree"
+        )),
+        "{}",
+        w[0]
+    );
+    assert!(w[0].contains("{1, 2}, {3, 4}"), "{}", w[0]);
+    // A directed chain has a spanning tree (rooted at 1) and is unbalanced only at its ends.
+    let w = warnings_of("shape = \"chain\"\ndirected = true");
+    assert!(w.iter().all(|w| !w.contains("spanning tree")), "{w:?}");
+    // Two robots heard by no one else's chain: 1 -> 2 <- 3 has no root.
+    let w = warnings_of("edges = [[1, 2], [3, 2], [2, 4]]");
+    assert!(
+        w.iter()
+            .any(|w| w.contains("no spanning tree") && w.contains("{1}, {3}")),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn unbalanced_directed_graphs_warn_with_weights() {
+    // The four-robot graph of the thesis's figure 4.2 as the scenario file reads it.
+    let w = warnings_of("edges = [[2, 1], [3, 1], [1, 2], [3, 2], [4, 3], [2, 4], [3, 4]]");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("directed and unbalanced"), "{}", w[0]);
+    assert!(w[0].contains("weighted sum"), "{}", w[0]);
+    assert!(w[0].contains("left Perron eigenvector"), "{}", w[0]);
+    assert!(
+        w[0].contains("robot 1 hears 2 but is heard by 1"),
+        "{}",
+        w[0]
+    );
+    // A directed chain: robot 1 is the only root, so it carries all the weight.
+    let w = warnings_of("shape = \"chain\"\ndirected = true");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("1: 1, 2: 0, 3: 0, 4: 0"), "{}", w[0]);
+    // Balanced graphs, directed or not, and every undirected shape: no warning.
+    for g in [
+        "shape = \"chain\"",
+        "shape = \"ring\"\ndirected = true",
+        "shape = \"star\"\ncenter = 2",
+        "shape = \"complete\"",
+        "shape = \"disk\"\nradius = 600",
+        "edges = [[1, 2], [2, 3], [3, 1], [1, 4], [4, 1]]",
+    ] {
+        assert!(warnings_of(g).is_empty(), "{g}: {:?}", warnings_of(g));
+    }
+}
+
+// ---------------------------------------------------------------- scenario files
+
+#[test]
+fn every_scenario_file_loads() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../topologies");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    names.sort();
+    for want in [
+        "ideal-rendezvous.toml",
+        "thesis-avoidance.toml",
+        "thesis-circles.toml",
+        "thesis-ellipses.toml",
+        "thesis-zone-offset.toml",
+    ] {
+        assert!(names.iter().any(|p| p.ends_with(want)), "{want} missing");
+    }
+    for path in &names {
+        let t = load(path).unwrap_or_else(|e| panic!("{e}"));
+        let stem = path.file_stem().unwrap().to_str().unwrap();
+        assert_eq!(t.name, stem, "the name matches the file");
+        assert!(t.robots.len() >= 4);
+        // Only the ellipses' graph is unbalanced (by design: the thesis's figure 4.2).
+        if stem == "thesis-ellipses" {
+            assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
+        } else {
+            assert!(t.warnings.is_empty(), "{stem}: {:?}", t.warnings);
+        }
+    }
+}
+
+#[test]
+fn scenario_values() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../topologies");
+    let t = load(&dir.join("ideal-rendezvous.toml")).unwrap();
+    assert_eq!(t.algorithm.law, Law::Scaled);
+    assert_eq!((t.algorithm.alpha_m_s, t.algorithm.beta_per_s), (0.5, 0.5));
+    assert_eq!(t.timing.control_period_s, 0.001);
+    assert_eq!(t.timing.mode, Mode::Lockstep);
+    assert_eq!(t.robots[0].params.kind, RobotKind::Ideal);
+    assert_eq!(t.camera.pixel_noise_px, 0.0);
+
+    let t = load(&dir.join("thesis-avoidance.toml")).unwrap();
+    assert!(close(t.algorithm.alpha_m_s, 0.1) && close(t.algorithm.vision_radius_m, 2.0));
+    assert!(close(t.algorithm.safe_distance_m, 1.0));
+
+    let t = load(&dir.join("thesis-ellipses.toml")).unwrap();
+    assert_eq!(
+        t.graph.in_neighbours(1),
+        vec![2, 3],
+        "client 1 hears 1 (itself), 2 and 3, not 4"
+    );
+}
+
+// ---------------------------------------------------------------- never panics
+
+/// A few hand-made nasty inputs.
+#[test]
+fn nasty_inputs_do_not_panic() {
+    let deep_arrays = format!("x = {}{}", "[".repeat(10_000), "]".repeat(10_000));
+    let deep_tables = format!("x = {}{}", "{a = ".repeat(5_000), "}".repeat(5_000));
+    let long_key = format!("{} = 1", "a.".repeat(5_000) + "b");
+    for text in [
+        "",
+        "\u{feff}",
+        "\0",
+        "[[robot]]\n[[robot]]\n[robot]",
+        "robot = 1",
+        "robot = [1, 2]",
+        "units = 5\n[field]\nsize = 3",
+        "graph = { edges = [[1, 2, 3]] }",
+        "time = { duration = 1e400 }",
+        "seed = 99999999999999999999999",
+        "[camera]\nfocal_px = {a = 1}",
+        deep_arrays.as_str(),
+        deep_tables.as_str(),
+        long_key.as_str(),
+    ] {
+        let _ = parse(text, "nasty.toml");
+    }
+}
+
+/// Edits of the good file: each replaces a random range by a random piece of text
+/// chosen to produce near-misses (numbers, keywords, brackets, quotes).
+fn mutate(text: &str, edits: &[(usize, usize, usize)]) -> String {
+    const PIECES: &[&str] = &[
+        "",
+        "0",
+        "-1",
+        "nan",
+        "inf",
+        "1e308",
+        "\"",
+        "[",
+        "]",
+        "{",
+        "}",
+        ",",
+        "=",
+        "\n",
+        "[[robot]]\n",
+        "id = 1\n",
+        "\"ideal\"",
+        "[graph]\n",
+        "1.5",
+        "-0.0",
+        "true",
+        "é",
+        "#",
+        "'",
+        "radius",
+        "[[1, 1]]",
+        "9999999999",
+    ];
+    let mut s: Vec<char> = text.chars().collect();
+    for &(at, len, piece) in edits {
+        let at = at % (s.len() + 1);
+        let end = (at + len % 8).min(s.len());
+        let piece: Vec<char> = PIECES[piece % PIECES.len()].chars().collect();
+        s.splice(at..end, piece);
+    }
+    s.into_iter().collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_good_files_never_panic(edits in prop::collection::vec((any::<usize>(), any::<usize>(), any::<usize>()), 1..6)) {
+        let text = mutate(GOOD, &edits);
+        match parse(&text, "m.toml") {
+            Ok(t) => prop_assert!(!t.robots.is_empty()),
+            Err(e) => {
+                prop_assert!(!e.diagnostics.is_empty());
+                for d in &e.diagnostics {
+                    prop_assert!(d.line >= 1 && d.column >= 1, "{}", d);
+                    prop_assert!(d.line <= text.lines().count().max(1) + 1, "{}", d);
+                }
+                let _ = e.to_string();
+            }
+        }
+    }
+
+    #[test]
+    fn random_text_never_panics(text in "\\PC{0,300}") {
+        let _ = parse(&text, "r.toml");
+    }
+
+    #[test]
+    fn random_toml_shaped_text_never_panics(text in "([a-z_\\[\\]{}=,.\"0-9 -]{0,20}\n){0,20}") {
+        let _ = parse(&text, "r.toml");
+    }
+}
