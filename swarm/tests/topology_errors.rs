@@ -599,7 +599,10 @@ fn a_flood_of_errors_is_capped_and_counted() {
     assert_eq!(under, "[1, 1]");
     let shown = e.to_string();
     let tail = &shown[shown.len() - 200..];
-    assert!(tail.ends_with("... and 200 more\n300 problems in the topology file"), "{tail}");
+    assert!(
+        tail.ends_with("... and 200 more\n300 problems in the topology file"),
+        "{tail}"
+    );
 }
 
 #[test]
@@ -785,6 +788,25 @@ fn ideal_robots_get_ideal_defaults_and_a_perfect_camera() {
     assert_eq!(t.camera, CameraParams::perfect(&t.field, 0.01));
     assert_eq!(t.camera.frame_rate_hz, 100.0);
     assert_eq!(t.camera.latency_s, 0.0);
+    // A [camera] table for ideal robots still starts from the perfect camera...
+    let c = ok(&with_in(
+        &text,
+        "[algorithm]",
+        "[camera]\nlights_off = [[5, 6]]\n\n[algorithm]",
+    ))
+    .camera;
+    assert_eq!(
+        (c.pixel_noise_px, c.lights_off.clone()),
+        (0.0, vec![(5.0, 6.0)])
+    );
+    // ...unless told otherwise.
+    let c = ok(&with_in(
+        &text,
+        "[algorithm]",
+        "[camera]\nperfect = false\n\n[algorithm]",
+    ))
+    .camera;
+    assert_eq!(c.pixel_noise_px, 0.5);
     // A given control period is the ideal robots' command period too.
     let t = ok(&with_in(
         &text,
@@ -1213,6 +1235,60 @@ fn mutate(text: &str, edits: &[(usize, usize, usize)]) -> String {
     s.into_iter().collect()
 }
 
+/// Line edits of the good file that keep it valid TOML more often than not, to reach
+/// the checks behind the parser: replace a value, delete or repeat a line.
+fn mutate_lines(text: &str, edits: &[(usize, usize, usize)]) -> String {
+    const VALUES: &[&str] = &[
+        "0",
+        "-1",
+        "1",
+        "2",
+        "3",
+        "65536",
+        "nan",
+        "-inf",
+        "1e300",
+        "0.5",
+        "\"chain\"",
+        "\"ideal\"",
+        "\"x\"",
+        "true",
+        "[]",
+        "[0, 0]",
+        "[1, 1]",
+        "[-5, 5]",
+        "[[1, 2], [2, 1]]",
+        "[[1, 1]]",
+        "{}",
+        "{ circle = { center = [0, 0], radius = 1 } }",
+        "{ box = { min = [1, 1], max = [0, 0] } }",
+        "{ polygon = { vertices = [[0, 0], [0, 1], [1, 0]] } }",
+        "1979-05-27",
+    ];
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    for &(line, op, value) in edits {
+        if lines.is_empty() {
+            break;
+        }
+        let i = line % lines.len();
+        match op % 4 {
+            0 | 1 => {
+                if let Some((key, _)) = lines[i].split_once(" = ") {
+                    lines[i] = format!("{key} = {}", VALUES[value % VALUES.len()]);
+                }
+            }
+            2 => {
+                lines.remove(i);
+            }
+            _ => {
+                let copy = lines[i].clone();
+                lines.insert(value % (lines.len() + 1), copy);
+            }
+        }
+    }
+    lines.join("\n")
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
 
@@ -1229,6 +1305,18 @@ proptest! {
                 }
                 let _ = e.to_string();
             }
+        }
+    }
+
+    #[test]
+    fn line_edits_of_good_files_never_panic(edits in prop::collection::vec((any::<usize>(), any::<usize>(), any::<usize>()), 1..5)) {
+        let text = mutate_lines(GOOD, &edits);
+        if let Err(e) = parse(&text, "m.toml") {
+            prop_assert!(!e.diagnostics.is_empty());
+            for d in &e.diagnostics {
+                prop_assert!(d.line >= 1 && d.column >= 1, "{}", d);
+            }
+            let _ = e.to_string();
         }
     }
 

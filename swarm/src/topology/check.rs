@@ -325,7 +325,7 @@ impl<'a> Checker<'a> {
                 "robot" => &mut s.robot,
                 "graph" => &mut s.graph,
                 other => {
-                    let msg = unknown_key_message(other, "the top level", TOP_KEYS);
+                    let msg = unknown_key_message(other, "at the top level", TOP_KEYS);
                     self.err(&k.span(), msg);
                     continue;
                 }
@@ -813,7 +813,11 @@ impl<'a> Checker<'a> {
             });
         };
         let r = raw.get_ref();
-        let perfect = r.perfect.as_ref().is_some_and(|p| *p.get_ref());
+        // An empty [camera] is the same as none: ideal robots get a perfect camera.
+        let perfect = r
+            .perfect
+            .as_ref()
+            .map_or(kind == RobotKind::Ideal, |p| *p.get_ref());
         let mut c = if perfect {
             CameraParams::perfect(field, timing.control_period_s)
         } else {
@@ -1838,9 +1842,9 @@ fn backticked(m: &str) -> Vec<&str> {
 
 fn unknown_key_message(key: &str, place: &str, expected: &[&str]) -> String {
     match suggest(key, expected) {
-        Some(s) => format!("unknown key `{key}` in {place} (did you mean `{s}`?)"),
+        Some(s) => format!("unknown key `{key}` {place} (did you mean `{s}`?)"),
         None => format!(
-            "unknown key `{key}` in {place}; expected {}",
+            "unknown key `{key}` {place}; expected {}",
             or_list(expected, "`")
         ),
     }
@@ -1856,14 +1860,14 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
     if let Some(key) = key {
         if m.starts_with("unknown field") {
             let words = backticked(m);
-            return unknown_key_message(key, &place, words.get(1..).unwrap_or(&[]));
+            return unknown_key_message(key, &format!("in {place}"), words.get(1..).unwrap_or(&[]));
         }
         if let Some(rest) = m.strip_prefix("unexpected keys in table: ") {
             let available: Vec<&str> = rest
                 .split_once("available keys: ")
                 .map(|(_, a)| a.split(", ").collect())
                 .unwrap_or_default();
-            return unknown_key_message(key, &place, &available);
+            return unknown_key_message(key, &format!("in {place}"), &available);
         }
     }
     let what = if path.is_empty() {

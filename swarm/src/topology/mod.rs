@@ -49,9 +49,10 @@
 //! max_wheel_speed = 500       # any override of the kind's defaults (see below)
 //! radio = { delay = 0.02, jitter = 0.005, loss = 0.01 }
 //!
-//! [camera]                    # optional: default the C600 for Creates, a perfect camera for ideal robots
+//! [camera]                    # optional: none is the same as an empty table
 //! enabled = true              # false: no camera, agents run on odometry alone
-//! perfect = false             # true: start from a perfect camera instead of the C600
+//! perfect = false             # start from a perfect camera (true) or the C600 (false);
+//!                             # default true for ideal robots, false for Creates
 //! # height, position = [x, y], resolution = [1600, 1200], focal_px = 1400 (or [fx, fy]),
 //! # principal_px = [cx, cy], distortion = [k1, k2, p1, p2, k3], tilt_deg = [roll, pitch],
 //! # pixel_noise_px, marker_size, frame_rate_hz, latency, exposure, dropout_base,
