@@ -405,13 +405,33 @@ impl<'a> Checker<'a> {
             self.timing(t, given_period, default_period)
         });
 
-        let camera_raw: Option<S<RawCamera>> =
-            s.camera.as_ref().and_then(|t| self.de(t, "", "camera"));
-        let camera_ok = s.camera.is_none() || camera_raw.is_some();
-        let camera = match (&field, &timing, kind, camera_ok) {
-            (Some(f), Some(t), Some(k), true) => self.camera(camera_raw.as_ref(), k, f, t),
-            _ => None,
+        // The camera and the algorithm are checked even when what they depend on is
+        // broken (with stand-ins), so that their own errors are reported too; the
+        // topology is then not built, so the stand-ins never leave this function.
+        let stand_in_field = Field {
+            min: Point2::origin(),
+            max: Point2::new(1.0, 1.0),
         };
+        let stand_in_timing = Timing {
+            mode: Mode::Lockstep,
+            duration_s: 1.0,
+            rate: 1.0,
+            control_period_s: IDEAL_CONTROL_PERIOD_S,
+            physics_hz: 1000.0,
+            lockstep_timeout_s: 2.0,
+        };
+        let camera = match &s.camera {
+            Some(t) => self.de::<RawCamera>(t, "", "camera").map(Some),
+            None => Some(None),
+        }
+        .and_then(|raw| {
+            self.camera(
+                raw.as_ref(),
+                kind.unwrap_or(RobotKind::Create),
+                field.as_ref().unwrap_or(&stand_in_field),
+                timing.as_ref().unwrap_or(&stand_in_timing),
+            )
+        });
 
         let algorithm_raw: Option<S<RawAlgorithm>> = self
             .require(
@@ -419,10 +439,10 @@ impl<'a> Checker<'a> {
                 "[algorithm] table: it needs at least `law` and `alpha`",
             )
             .and_then(|t| self.de(t, "", "algorithm"));
-        let algorithm = match (&algorithm_raw, &base) {
-            (Some(a), Some(b)) => self.algorithm(a, b),
-            _ => None,
-        };
+        let algorithm = algorithm_raw.as_ref().and_then(|a| {
+            let stand_in = RobotParams::create();
+            self.algorithm(a, base.as_ref().unwrap_or(&stand_in))
+        });
 
         let robots = self.robots(s.robot.as_ref(), base.as_ref());
         if let (Some(robots), Some(f)) = (&robots, &field) {

@@ -10,8 +10,9 @@ use nalgebra::Point2;
 /// of their own). An assumption: fast enough that a point's steps are small.
 pub const IDEAL_CONTROL_PERIOD_S: f64 = 0.01;
 
-/// The camera's default height leaves this fraction of the image free at each side of
-/// the field (the field fills 80% of the image's narrower half-extent).
+/// The camera's default height keeps the field's farthest edge at most this fraction
+/// short of the image's edge: it reaches 90% of the way from the principal point to the
+/// nearer image border, in x and in y.
 pub const CAMERA_MARGIN: f64 = 0.1;
 
 impl RobotParams {
