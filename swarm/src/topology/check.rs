@@ -26,6 +26,9 @@ pub const MAX_ROBOT_ID: i64 = u16::MAX as i64;
 /// 15 ms command period and wheel accelerations.
 pub const MIN_PHYSICS_HZ: f64 = 500.0;
 
+/// At most this many errors (and as many warnings) are kept; the rest are counted.
+pub const MAX_DIAGNOSTICS: usize = 100;
+
 /// Above this many robots the consensus weights of an unbalanced graph are not computed
 /// (an SVD of the n x n Laplacian).
 const MAX_ROBOTS_FOR_WEIGHTS: usize = 256;
@@ -52,6 +55,7 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Topology, TopologyError> {
     let mut c = Checker {
         src: &src,
         errors: Vec::new(),
+        suppressed: 0,
         warnings: Vec::new(),
         unit: Unit::M,
     };
@@ -62,6 +66,8 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Topology, TopologyError> {
 struct Checker<'a> {
     src: &'a SourceMap<'a>,
     errors: Vec<Diagnostic>,
+    /// Errors beyond `MAX_DIAGNOSTICS`, counted but not kept.
+    suppressed: usize,
     warnings: Vec<Diagnostic>,
     /// The file's unit of length (metres until `units` is read).
     unit: Unit,
@@ -113,13 +119,19 @@ impl<'a> Checker<'a> {
     // ---------- reporting ----------
 
     fn err(&mut self, span: &Span, message: impl Into<String>) {
+        if self.errors.len() >= MAX_DIAGNOSTICS {
+            self.suppressed += 1;
+            return;
+        }
         let d = self.src.diagnostic(span, message.into());
         self.errors.push(d);
     }
 
     fn warn(&mut self, span: &Span, message: impl Into<String>) {
-        let d = self.src.diagnostic(span, message.into());
-        self.warnings.push(d);
+        if self.warnings.len() < MAX_DIAGNOSTICS {
+            let d = self.src.diagnostic(span, message.into());
+            self.warnings.push(d);
+        }
     }
 
     fn finish(mut self, topology: Option<Topology>) -> Result<Topology, TopologyError> {
@@ -141,6 +153,7 @@ impl<'a> Checker<'a> {
                 }
                 Err(TopologyError {
                     diagnostics: self.errors,
+                    suppressed: self.suppressed,
                 })
             }
         }
@@ -312,7 +325,7 @@ impl<'a> Checker<'a> {
                 "robot" => &mut s.robot,
                 "graph" => &mut s.graph,
                 other => {
-                    let msg = unknown_key_message(other, "the top level", TOP_KEYS);
+                    let msg = unknown_key_message(other, "at the top level", TOP_KEYS);
                     self.err(&k.span(), msg);
                     continue;
                 }
@@ -392,13 +405,33 @@ impl<'a> Checker<'a> {
             self.timing(t, given_period, default_period)
         });
 
-        let camera_raw: Option<S<RawCamera>> =
-            s.camera.as_ref().and_then(|t| self.de(t, "", "camera"));
-        let camera_ok = s.camera.is_none() || camera_raw.is_some();
-        let camera = match (&field, &timing, kind, camera_ok) {
-            (Some(f), Some(t), Some(k), true) => self.camera(camera_raw.as_ref(), k, f, t),
-            _ => None,
+        // The camera and the algorithm are checked even when what they depend on is
+        // broken (with stand-ins), so that their own errors are reported too; the
+        // topology is then not built, so the stand-ins never leave this function.
+        let stand_in_field = Field {
+            min: Point2::origin(),
+            max: Point2::new(1.0, 1.0),
         };
+        let stand_in_timing = Timing {
+            mode: Mode::Lockstep,
+            duration_s: 1.0,
+            rate: 1.0,
+            control_period_s: IDEAL_CONTROL_PERIOD_S,
+            physics_hz: 1000.0,
+            lockstep_timeout_s: 2.0,
+        };
+        let camera = match &s.camera {
+            Some(t) => self.de::<RawCamera>(t, "", "camera").map(Some),
+            None => Some(None),
+        }
+        .and_then(|raw| {
+            self.camera(
+                raw.as_ref(),
+                kind.unwrap_or(RobotKind::Create),
+                field.as_ref().unwrap_or(&stand_in_field),
+                timing.as_ref().unwrap_or(&stand_in_timing),
+            )
+        });
 
         let algorithm_raw: Option<S<RawAlgorithm>> = self
             .require(
@@ -406,10 +439,10 @@ impl<'a> Checker<'a> {
                 "[algorithm] table: it needs at least `law` and `alpha`",
             )
             .and_then(|t| self.de(t, "", "algorithm"));
-        let algorithm = match (&algorithm_raw, &base) {
-            (Some(a), Some(b)) => self.algorithm(a, b),
-            _ => None,
-        };
+        let algorithm = algorithm_raw.as_ref().and_then(|a| {
+            let stand_in = RobotParams::create();
+            self.algorithm(a, base.as_ref().unwrap_or(&stand_in))
+        });
 
         let robots = self.robots(s.robot.as_ref(), base.as_ref());
         if let (Some(robots), Some(f)) = (&robots, &field) {
@@ -419,23 +452,15 @@ impl<'a> Checker<'a> {
             self.unused_per_robot(robots, a);
         }
 
-        let graph = match (
-            self.require(
+        // Without every robot read, the graph is still checked, but not its robot ids
+        // (which would only repeat the robots' errors).
+        let graph = self
+            .require(
                 &s.graph,
                 "[graph] table: `shape = \"...\"` or `edges = [[from, to], ...]`",
-            ),
-            &robots,
-        ) {
-            (Some(t), Some(r)) => self
-                .de::<RawGraph>(t, "", "graph")
-                .and_then(|g| self.graph(&g, r)),
-            // Without every robot read, checking ids in the graph would only repeat errors.
-            (Some(t), None) => {
-                let _ = self.de::<RawGraph>(t, "", "graph");
-                None
-            }
-            _ => None,
-        };
+            )
+            .and_then(|t| self.de::<RawGraph>(t, "", "graph"))
+            .and_then(|g| self.graph(&g, robots.as_deref()));
 
         Some(Topology {
             name: name?,
@@ -808,7 +833,11 @@ impl<'a> Checker<'a> {
             });
         };
         let r = raw.get_ref();
-        let perfect = r.perfect.as_ref().is_some_and(|p| *p.get_ref());
+        // An empty [camera] is the same as none: ideal robots get a perfect camera.
+        let perfect = r
+            .perfect
+            .as_ref()
+            .map_or(kind == RobotKind::Ideal, |p| *p.get_ref());
         let mut c = if perfect {
             CameraParams::perfect(field, timing.control_period_s)
         } else {
@@ -1215,7 +1244,8 @@ impl<'a> Checker<'a> {
                 );
             }
         }
-        // The look-ahead point defaults to the front of the body; a point robot needs no
+        // The look-ahead defaults to the body radius ("L is the radius of the robot",
+        // thesis 2.2); a point robot needs no
         // unicycle conversion, so any positive value serves.
         let default_lookahead = if base.body_radius_m > 0.0 {
             base.body_radius_m
@@ -1527,10 +1557,14 @@ impl<'a> Checker<'a> {
 
     // ---------- [graph] ----------
 
-    fn graph(&mut self, g: &S<RawGraph>, robots: &[Robot]) -> Option<Graph> {
+    fn graph(&mut self, g: &S<RawGraph>, robots: Option<&[Robot]>) -> Option<Graph> {
         let r = g.get_ref();
-        let ids: Vec<u32> = robots.iter().map(|r| r.spec.id).collect();
-        let known = |id: i64| u32::try_from(id).ok().filter(|i| ids.contains(i));
+        let ids: Option<Vec<u32>> = robots.map(|rs| rs.iter().map(|r| r.spec.id).collect());
+        // Unknown robots are reported only when all robots were read.
+        let known = |id: i64| -> Option<Option<u32>> {
+            let ids = ids.as_ref()?;
+            Some(u32::try_from(id).ok().filter(|i| ids.contains(i)))
+        };
         let directed = r.directed.as_ref().map(|d| *d.get_ref());
         let graph = match (&r.shape, &r.edges) {
             (Some(_), Some(e)) => {
@@ -1549,11 +1583,23 @@ impl<'a> Checker<'a> {
                     self.err(&c.span(), "graph.radius applies only to shape = \"disk\"");
                 }
                 let mut edges = Vec::new();
+                let mut listed = std::collections::HashSet::new();
                 let mut ok = true;
                 for pair in e.get_ref() {
                     let (a, b) = (&pair.get_ref().0, &pair.get_ref().1);
+                    if a.get_ref() == b.get_ref() {
+                        self.err(
+                            &pair.span(),
+                            format!(
+                                "graph edge [{0}, {0}] is a self-loop: a robot always knows its own pose",
+                                a.get_ref()
+                            ),
+                        );
+                        ok = false;
+                        continue;
+                    }
                     let end = |me: &mut Self, v: &S<i64>| -> Option<u32> {
-                        let id = known(*v.get_ref());
+                        let id = known(*v.get_ref())?;
                         if id.is_none() {
                             me.err(
                                 &v.span(),
@@ -1571,12 +1617,7 @@ impl<'a> Checker<'a> {
                         ok = false;
                         continue;
                     };
-                    if from == to {
-                        self.err(&pair.span(), format!("graph edge [{from}, {to}] is a self-loop: a robot always knows its own pose"));
-                        ok = false;
-                        continue;
-                    }
-                    if edges.contains(&(from, to)) {
+                    if !listed.insert((from, to)) {
                         self.warn(
                             &pair.span(),
                             format!("graph edge [{from}, {to}] is listed twice"),
@@ -1637,7 +1678,7 @@ impl<'a> Checker<'a> {
                             self.err(&g.span(), "graph: a star needs `center = <robot id>`");
                             return None;
                         };
-                        let Some(center) = known(*c.get_ref()) else {
+                        let Some(center) = known(*c.get_ref())? else {
                             self.err(
                                 &c.span(),
                                 format!(
@@ -1663,11 +1704,11 @@ impl<'a> Checker<'a> {
                         }
                     }
                 };
-                let specs: Vec<RobotSpec> = robots.iter().map(|r| r.spec.clone()).collect();
+                let specs: Vec<RobotSpec> = robots?.iter().map(|r| r.spec.clone()).collect();
                 Graph::from_shape(shape, &specs, directed.unwrap_or(false))
             }
         };
-        self.graph_warnings(&graph, &ids, &g.span());
+        self.graph_warnings(&graph, ids.as_deref()?, &g.span());
         Some(graph)
     }
 
@@ -1821,9 +1862,9 @@ fn backticked(m: &str) -> Vec<&str> {
 
 fn unknown_key_message(key: &str, place: &str, expected: &[&str]) -> String {
     match suggest(key, expected) {
-        Some(s) => format!("unknown key `{key}` in {place} (did you mean `{s}`?)"),
+        Some(s) => format!("unknown key `{key}` {place} (did you mean `{s}`?)"),
         None => format!(
-            "unknown key `{key}` in {place}; expected {}",
+            "unknown key `{key}` {place}; expected {}",
             or_list(expected, "`")
         ),
     }
@@ -1839,14 +1880,14 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
     if let Some(key) = key {
         if m.starts_with("unknown field") {
             let words = backticked(m);
-            return unknown_key_message(key, &place, words.get(1..).unwrap_or(&[]));
+            return unknown_key_message(key, &format!("in {place}"), words.get(1..).unwrap_or(&[]));
         }
         if let Some(rest) = m.strip_prefix("unexpected keys in table: ") {
             let available: Vec<&str> = rest
                 .split_once("available keys: ")
                 .map(|(_, a)| a.split(", ").collect())
                 .unwrap_or_default();
-            return unknown_key_message(key, &place, &available);
+            return unknown_key_message(key, &format!("in {place}"), &available);
         }
     }
     let what = if path.is_empty() {
@@ -1858,14 +1899,24 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
         let field = field.trim_end_matches('`');
         return format!("{place}: missing key `{field}`");
     }
+    let one_shape = || {
+        format!(
+            "{what} must hold exactly one shape: {{ circle = {{ center, radius }} }}, {{ ellipse = {{ center, a, b, orientation_deg }} }}, {{ box = {{ min, max }} }} or {{ polygon = {{ vertices }} }}"
+        )
+    };
     if let Some(rest) = m.strip_prefix("invalid type: ") {
         if let Some((got, exp)) = rest.rsplit_once(", expected ") {
+            // A region written as a bare word (`region = "circle"`) reads as an enum variant.
+            if got.contains("variant") {
+                return one_shape();
+            }
             return format!("{what} must be {}, got {got}", expected_words(exp));
         }
     }
     if let Some(rest) = m.strip_prefix("invalid length ") {
         if let Some((n, exp)) = rest.split_once(", expected ") {
-            return format!("{what} must be {}, got {n} values", expected_words(exp));
+            let values = if n == "1" { "value" } else { "values" };
+            return format!("{what} must be {}, got {n} {values}", expected_words(exp));
         }
     }
     if m.starts_with("unknown variant") {
@@ -1880,9 +1931,7 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
         );
     }
     if m.contains("exactly 1 e") || m.contains("wanted string or table") {
-        return format!(
-            "{what} must hold exactly one shape: {{ circle = {{ center, radius }} }}, {{ ellipse = {{ center, a, b, orientation_deg }} }}, {{ box = {{ min, max }} }} or {{ polygon = {{ vertices }} }}"
-        );
+        return one_shape();
     }
     format!("{what}: {m}")
 }
