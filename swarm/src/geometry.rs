@@ -139,10 +139,12 @@ const POLYGON_REL_TOL: f64 = 1e-12;
 impl Region {
     /// The point of the region closest to `p` (`p` itself, bit for bit, when inside).
     ///
-    /// Exact up to rounding for every shape; the ellipse uses Eberly's bisection
-    /// ("Distance from a point to an ellipse, an ellipsoid, or a hyperellipsoid"),
-    /// robust for points on the axes, at the centre and for very flat ellipses.
-    /// Never NaN for finite input.
+    /// Exact up to rounding for every shape. The ellipse uses Eberly's
+    /// formulation ("Distance from a point to an ellipse, an ellipsoid, or a
+    /// hyperellipsoid") in its own frame, reflected to the first quadrant, with its
+    /// root bracketed and found by safeguarded Newton steps: robust for points on
+    /// or near the axes, at the centre, and for very flat ellipses. Never NaN for
+    /// finite input (differences that overflow are redone at a smaller scale).
     ///
     /// Malformed regions are clamped, not rejected: a negative or NaN radius or
     /// semi-axis counts as zero (a disc shrinks to its centre, an ellipse to a
@@ -397,11 +399,9 @@ fn project_polygon(vertices: &[Point2<f64>], p: &Point2<f64>) -> Projection {
     for (a, b) in edges() {
         let e = b - a;
         let len2 = e.norm_squared();
-        let t = if len2 > 0.0 {
-            ((p - a).dot(&e) / len2).max(0.0).min(1.0)
-        } else {
-            0.0
-        };
+        let t = (p - a).dot(&e) / len2;
+        // NaN (a zero-length edge, or overflow) means the edge's first vertex.
+        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
         let q = a + e * t;
         let d2 = (p - q).norm_squared();
         if best.as_ref().is_none_or(|(bd, _)| d2 < *bd) {
@@ -555,10 +555,15 @@ fn project_segment_local(
 /// Closest point of the ellipse `(x0/e0)^2 + (x1/e1)^2 = 1` to `(y0, y1)`, for
 /// `e0 >= e1 > 0`, `y0, y1 >= 0` and `(y0, y1)` outside the ellipse.
 ///
-/// The closest point is `(r0 y0 / (s + r0), y1 / (s + 1))` with `r0 = (e0/e1)^2`
-/// and `s` the root of `F(s) = (r0 z0/(s + r0))^2 + (z1/(s + 1))^2 - 1`, where
-/// `z = y / e`; `F` decreases on `s > -1` and `F(0) > 0` outside, so the root is
-/// positive and bisection from `[max(0, z1 - 1), |(r0 z0, z1)| - 1]` finds it.
+/// Eberly's formulation: the closest point is `(r0 y0 / (s + r0), y1 / (s + 1))`
+/// with `r0 = (e0/e1)^2` and `s` the root of
+/// `F(s) = (r0 z0/(s + r0))^2 + (z1/(s + 1))^2 - 1`, `z = y / e`. `F` is convex and
+/// decreasing on `s > -1` and `F(0) > 0` outside, so the root is positive and
+/// bracketed by `[max(0, z1 - 1, r0 z0 - r0), |(r0 z0, z1)| - 1]` (each term alone
+/// bounds it). Eberly bisects the bracket; here Newton steps from its left end,
+/// which by convexity stay left of the root and converge to it monotonically,
+/// take the place of the midpoint when they fall inside the bracket (a handful of
+/// steps instead of ~60 halvings), and bisection remains the fallback.
 fn ellipse_closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
     if y1 == 0.0 {
         // Outside on the major axis: the vertex (the evolute case is inside).
@@ -571,25 +576,35 @@ fn ellipse_closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f
     let ratio = e0 / e1;
     let r0 = ratio * ratio;
     let n0 = ratio * (y0 / e1); // r0 * z0 without overflowing first
-    let mut s0 = (z1 - 1.0).max(0.0);
-    let mut s1 = n0.hypot(z1) - 1.0;
-    let f = |s: f64| {
-        let (q0, q1) = (n0 / (s + r0), z1 / (s + 1.0));
-        q0 * q0 + q1 * q1 - 1.0
+    let value_and_slope = |s: f64| {
+        let (d0, d1) = (s + r0, s + 1.0);
+        let (q0, q1) = (n0 / d0, z1 / d1);
+        let (q0, q1) = (q0 * q0, q1 * q1);
+        (q0 + q1 - 1.0, -2.0 * (q0 / d0 + q1 / d1))
     };
-    let mut s = s0;
-    // 2200 halvings cover the whole double range; the width test ends far sooner.
+    let mut lo = (z1 - 1.0).max(n0 - r0).max(0.0);
+    let mut hi = n0.hypot(z1) - 1.0;
+    let mut s = lo;
+    // Halving alone would end within ~2100 steps over the whole double range.
     for _ in 0..2200 {
-        s = 0.5 * (s0 + s1);
-        if s == s0 || s == s1 || s1 - s0 <= 0.5 * f64::EPSILON * (1.0 + s) {
+        let (g, slope) = value_and_slope(s);
+        if g > 0.0 {
+            lo = s;
+        } else if g < 0.0 {
+            hi = s;
+        } else {
             break;
         }
-        let g = f(s);
-        if g > 0.0 {
-            s0 = s;
-        } else if g < 0.0 {
-            s1 = s;
+        let newton = s - g / slope;
+        let next = if newton > lo && newton < hi {
+            newton
         } else {
+            0.5 * (lo + hi)
+        };
+        let resolution = 0.5 * f64::EPSILON * (1.0 + next);
+        let done = (next - s).abs() <= resolution || hi - lo <= resolution;
+        s = next;
+        if done {
             break;
         }
     }
@@ -618,6 +633,8 @@ pub struct TeamOptimum {
 const GRADIENT_REL_TOL: f64 = 1e-13;
 /// Cap on Newton iterations; well-posed instances take fewer than 20.
 const MAX_ITERATIONS: usize = 200;
+/// Rounds of Newton iterations, each but the first after a flat-direction search.
+const POLISH_ROUNDS: usize = 4;
 
 /// `argmin_x sum_i w_i dist(x, X_i)^2` (all weights 1 when `weights` is `None`).
 ///
@@ -639,12 +656,20 @@ pub fn team_optimum(regions: &[Region], weights: Option<&[f64]>) -> Point2<f64> 
 /// curvature. The solver starts from the weighted mean of the regions' centroids
 /// and takes semismooth Newton steps with a backtracking line search, falling back
 /// to the fixed-point step `x <- sum_i w_i P_i(x) / W` (gradient descent with the
-/// safe step `1/2W`), and stops once the gradient is at rounding level, or no step
-/// improves it, or after 200 iterations. The error in the point is about
-/// `gradient_norm / mu`, `mu` the objective's curvature at the optimum: below 1e-9 m
-/// for metre-scale regions unless they are nearly tangent, where the optimum itself
-/// is ill-determined in floating point (the objective then varies like the fourth
-/// power of the offset along the tangent).
+/// safe step `1/2W`). It goes on until the gradient is exactly zero (inside every
+/// region) or no step improves the objective or the gradient any more, then, if
+/// the objective is not zero, searches along the Hessian's flattest direction by
+/// objective values (see `flat_direction_search`) and resumes, at most 4 times and
+/// 200 Newton iterations in all; most instances take 2 to 6.
+///
+/// Accuracy: the error in the point is about `gradient_norm / mu`, `mu` the
+/// objective's curvature at the optimum, and `gradient_norm` ends at rounding
+/// level, ~`2W S eps`. That is far below 1e-9 m for metre-scale regions except
+/// when two of them are nearly tangent: for a gap `g` the curvature along the
+/// common tangent is only ~`2W k g` (`k` the boundaries' curvature), and a rounding
+/// of the data by `eps S` already moves the optimum by `eps S / (k g)`, about
+/// 1e-9 m for `g` = 1e-6 m, `k` = 1/m, `S` = 5 m. Where regions overlap, the
+/// result is in all of them (to rounding), even for overlaps of a nanometre.
 ///
 /// A region with non-finite numbers gives an unspecified result (possibly NaN);
 /// call [`Region::validate`] first.
@@ -676,21 +701,33 @@ pub fn solve_team_optimum(regions: &[Region], weights: Option<&[f64]>) -> TeamOp
         })
         .fold(f64::MIN_POSITIVE, f64::max);
     let tol = 2.0 * total * scale * GRADIENT_REL_TOL;
-    // Rounding level of the gradient: each projection is good to a few ulps of `scale`.
-    let floor = 2.0 * total * scale * 64.0 * f64::EPSILON;
 
     let start: Vector2<f64> = terms.iter().map(|(r, w)| r.centroid().coords * *w).sum();
     let mut x = Point2::from(start / total);
     let mut e = evaluate(&terms, &x);
     let mut iterations = 0;
-    while iterations < MAX_ITERATIONS && e.gradient.norm() > floor {
-        iterations += 1;
-        match next_iterate(&terms, total, &x, &e) {
-            Some((xn, en)) if xn != x => {
+    for _ in 0..POLISH_ROUNDS {
+        // Iterate on below `tol` while steps still pay: where regions barely
+        // overlap, more steps land inside all of them, where the gradient is 0.
+        while iterations < MAX_ITERATIONS && e.gradient != Vector2::zeros() {
+            iterations += 1;
+            match next_iterate(&terms, total, scale, &x, &e) {
+                Some((xn, en)) if xn != x => {
+                    x = xn;
+                    e = en;
+                }
+                _ => break,
+            }
+        }
+        if e.objective == 0.0 {
+            break;
+        }
+        match flat_direction_search(&terms, total, scale, &x, &e) {
+            Some((xn, en)) => {
                 x = xn;
                 e = en;
             }
-            _ => break,
+            None => break,
         }
     }
     let gradient_norm = e.gradient.norm();
@@ -730,15 +767,17 @@ fn evaluate(terms: &[(&Region, f64)], x: &Point2<f64>) -> Evaluation {
 fn next_iterate(
     terms: &[(&Region, f64)],
     total: f64,
+    scale: f64,
     x: &Point2<f64>,
     e: &Evaluation,
 ) -> Option<(Point2<f64>, Evaluation)> {
     let g = &e.gradient;
     let gn = g.norm();
     // Once the objective's decrease is below its rounding, Armijo cannot see it:
-    // accept a step that does not raise the objective beyond rounding and halves
-    // the gradient.
-    let slack = e.objective * 8.0 * f64::EPSILON;
+    // then accept a step that does not raise the objective beyond rounding and
+    // halves the gradient. Each distance d_i is good to a few ulps of `scale`, so
+    // the objective to 2 sum_i w_i d_i * 4 eps scale <= 8 eps scale sqrt(W f).
+    let slack = 8.0 * f64::EPSILON * (e.objective + scale * (total * e.objective).sqrt());
     let acceptable = |en: &Evaluation, slope: f64| {
         en.objective <= e.objective + 1e-4 * slope
             || (en.objective <= e.objective + slack && en.gradient.norm() <= 0.5 * gn)
@@ -760,22 +799,78 @@ fn next_iterate(
     improves.then_some((xn, en))
 }
 
+/// Eigenvalues and unit eigenvectors of the symmetric part of a 2x2 matrix, the
+/// larger first.
+fn symmetric_eigen(h: &Matrix2<f64>) -> [(f64, Vector2<f64>); 2] {
+    let (p, q, r) = (h[(0, 0)], 0.5 * (h[(0, 1)] + h[(1, 0)]), h[(1, 1)]);
+    let phi = 0.5 * (2.0 * q).atan2(p - r);
+    let (s, c) = phi.sin_cos();
+    // Rayleigh quotients rather than the closed form: no cancellation for the small one.
+    let rayleigh = |v: Vector2<f64>| (p * v.x * v.x + 2.0 * q * v.x * v.y + r * v.y * v.y, v);
+    [rayleigh(Vector2::new(c, s)), rayleigh(Vector2::new(-s, c))]
+}
+
 /// `-H^+ g` on the well-conditioned eigen-directions of the 2x2 PSD `H`, and the
 /// safe gradient step `-g / 2W` on the others (where `H` is singular, the
 /// objective is locally flat or kinked and the Newton model says nothing).
 fn newton_direction(h: &Matrix2<f64>, g: &Vector2<f64>, total: f64) -> Vector2<f64> {
-    let (p, q, r) = (h[(0, 0)], 0.5 * (h[(0, 1)] + h[(1, 0)]), h[(1, 1)]);
-    let phi = 0.5 * (2.0 * q).atan2(p - r);
-    let (s, c) = phi.sin_cos();
     let cutoff = 2.0 * total * 1e-12;
-    [Vector2::new(c, s), Vector2::new(-s, c)]
+    symmetric_eigen(h)
         .iter()
-        .map(|v| {
-            let lambda = p * v.x * v.x + 2.0 * q * v.x * v.y + r * v.y * v.y;
-            let lambda = if lambda > cutoff { lambda } else { 2.0 * total };
+        .map(|(lambda, v)| {
+            let lambda = if *lambda > cutoff {
+                *lambda
+            } else {
+                2.0 * total
+            };
             v * (-v.dot(g) / lambda)
         })
         .sum()
+}
+
+/// When the gradient is lost in rounding but the objective is not zero, a search
+/// along the flattest direction of the Hessian by objective values alone.
+///
+/// This is the case of regions that barely overlap: from just outside the tip of
+/// their thin lens of intersection the residuals `x - P_i(x)` nearly cancel, so the
+/// gradient (of order `d theta`, `theta` the angle at the tip) drowns in the
+/// rounding of the projections, while the objective (of order `d^2`) is still
+/// exact to many digits and falls to zero inside the lens. Steps double from
+/// `1e-12 scale` along both senses of the direction; the first that lowers the
+/// objective beyond rounding is kept and pushed on while it keeps doing so.
+fn flat_direction_search(
+    terms: &[(&Region, f64)],
+    total: f64,
+    scale: f64,
+    x: &Point2<f64>,
+    e: &Evaluation,
+) -> Option<(Point2<f64>, Evaluation)> {
+    let slack = 8.0 * f64::EPSILON * (e.objective + scale * (total * e.objective).sqrt());
+    let [_, (_, flat)] = symmetric_eigen(&e.hessian);
+    for dir in [flat, -flat] {
+        let mut best: Option<(Point2<f64>, Evaluation)> = None;
+        let mut h = 1e-12 * scale;
+        // 2^50 * 1e-12 > 1000: well past any region of the problem.
+        for _ in 0..50 {
+            let xn = x + dir * h;
+            let en = evaluate(terms, &xn);
+            let f_best = best.as_ref().map_or(e.objective, |(_, b)| b.objective);
+            if en.objective < f_best - slack {
+                let done = en.objective == 0.0;
+                best = Some((xn, en));
+                if done {
+                    break;
+                }
+            } else if best.is_some() {
+                break;
+            }
+            h *= 2.0;
+        }
+        if best.is_some() {
+            return best;
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -917,7 +1012,12 @@ mod tests {
     fn round_ellipse_is_the_circle() {
         let e = ellipse(1.0, 1.0, 2.0, 2.0, 0.7);
         let c = circle(1.0, 1.0, 2.0);
-        for p in [pt(5.0, 1.0), pt(1.0, -7.0), pt(-3.0, 4.0), pt(1.0, 3.0 + 1e-12)] {
+        for p in [
+            pt(5.0, 1.0),
+            pt(1.0, -7.0),
+            pt(-3.0, 4.0),
+            pt(1.0, 3.0 + 1e-12),
+        ] {
             assert!(close(e.project(&p), c.project(&p), 1e-14), "{p}");
         }
     }
@@ -1112,14 +1212,8 @@ mod tests {
                     second: 3,
                 },
             ),
-            (
-                poly(&[(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)]),
-                E::ZeroArea,
-            ),
-            (
-                poly(&[(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)]),
-                E::Clockwise,
-            ),
+            (poly(&[(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)]), E::ZeroArea),
+            (poly(&[(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)]), E::Clockwise),
             (
                 poly(&[(0.0, 0.0), (2.0, 0.0), (1.0, 0.5), (2.0, 2.0), (0.0, 2.0)]),
                 E::NotConvex { index: 2 },
@@ -1160,7 +1254,11 @@ mod tests {
             assert!(sol.converged);
         }
         // A short weight slice: the missing weight is 1.
-        assert!(close(team_optimum(&discs, Some(&[3.0])), pt(-1.0, 0.0), 1e-12));
+        assert!(close(
+            team_optimum(&discs, Some(&[3.0])),
+            pt(-1.0, 0.0),
+            1e-12
+        ));
     }
 
     #[test]
@@ -1200,11 +1298,17 @@ mod tests {
         // Separated by a 1 µm gap: the optimum is the middle of the gap, where the
         // objective's curvature across the line of centres is only ~1e-6.
         let gap = 1e-6;
-        let discs = [circle(-1.0 - gap / 2.0, 0.3, 1.0), circle(1.0 + gap / 2.0, 0.3, 1.0)];
+        let discs = [
+            circle(-1.0 - gap / 2.0, 0.3, 1.0),
+            circle(1.0 + gap / 2.0, 0.3, 1.0),
+        ];
         let sol = solve_team_optimum(&discs, None);
         assert!(close(sol.point, pt(0.0, 0.3), 1e-9), "{sol:?}");
         // Overlapping by 1 nm: any point of the thin lens is optimal.
-        let discs = [circle(-1.0 + 5e-10, 0.3, 1.0), circle(1.0 - 5e-10, 0.3, 1.0)];
+        let discs = [
+            circle(-1.0 + 5e-10, 0.3, 1.0),
+            circle(1.0 - 5e-10, 0.3, 1.0),
+        ];
         let sol = solve_team_optimum(&discs, None);
         assert!(sol.objective <= 1e-24, "{sol:?}");
         for d in &discs {
