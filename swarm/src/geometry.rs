@@ -1294,6 +1294,23 @@ mod tests {
     }
 
     #[test]
+    fn optimum_of_exactly_tangent_regions_is_the_touching_point() {
+        // A disc resting on an ellipse at parameter t. The objective grows only like
+        // the fourth power of the offset along the tangent, and a rounding of the
+        // data by eps (overlap or gap of 1e-16) moves the touching point by
+        // ~sqrt(1e-16): the result is in both regions to rounding, and within 1e-6
+        // of the touching point.
+        for t in [0.3f64, 1.1, 2.0, 4.0] {
+            let e = ellipse(0.0, 0.0, 2.0, 1.0, 0.0);
+            let (z, centre) = ellipse_point_and_offset(&e, t, 0.5);
+            let c = circle(centre.x, centre.y, 0.5);
+            let sol = solve_team_optimum(&[e.clone(), c.clone()], Some(&[1.0, 3.0]));
+            assert!(e.distance(&sol.point) < 1e-14 && c.distance(&sol.point) < 1e-14);
+            assert!(close(sol.point, z, 1e-6), "t={t}: {sol:?} vs {z}");
+        }
+    }
+
+    #[test]
     fn optimum_of_nearly_tangent_discs() {
         // Separated by a 1 µm gap: the optimum is the middle of the gap, where the
         // objective's curvature across the line of centres is only ~1e-6.

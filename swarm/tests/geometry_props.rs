@@ -431,7 +431,7 @@ fn curvature(regions: &[Region], w: &[f64], x: &Point2<f64>, step: f64) -> f64 {
         .fold(lambda, f64::min)
 }
 
-/// Moves a region so that the point `at` of it lands on `target`.
+/// The region moved by `by`.
 fn translate(r: &Region, by: Vector2<f64>) -> Region {
     match r.clone() {
         Region::Circle { center, radius } => Region::Circle {
