@@ -16,7 +16,8 @@ use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology};
 #[derive(Debug, Clone, Copy)]
 struct Heard {
     seq: u64,
-    position: Point2<f64>,
+    /// The newest valid position (a neighbour may answer before it has an estimate).
+    position: Option<Point2<f64>>,
 }
 
 /// One robot's mind.
@@ -114,38 +115,43 @@ impl Brain {
 
     /// A pose published by in-neighbour `j`.
     pub fn on_neighbour(&mut self, j: u32, p: &PoseMsg) {
-        if p.x_m.is_finite() && p.y_m.is_finite() && self.neighbour_ids.contains(&j) {
-            let newer = self.neighbours.get(&j).is_none_or(|h| p.header.seq >= h.seq);
-            if newer {
-                self.neighbours.insert(
-                    j,
-                    Heard {
-                        seq: p.header.seq,
-                        position: Point2::new(p.x_m, p.y_m),
-                    },
-                );
+        if !self.neighbour_ids.contains(&j) {
+            return;
+        }
+        let heard = self.neighbours.entry(j).or_insert(Heard {
+            seq: p.header.seq,
+            position: None,
+        });
+        if p.header.seq >= heard.seq {
+            heard.seq = p.header.seq;
+            if p.valid != 0 && p.x_m.is_finite() && p.y_m.is_finite() {
+                heard.position = Some(Point2::new(p.x_m, p.y_m));
             }
         }
     }
 
-    /// True when every in-neighbour's pose of step `k` (or later) is in.
+    /// True when every in-neighbour has answered step `k` (or a later one).
     pub fn neighbours_at(&self, k: u64) -> bool {
         self.neighbour_ids
             .iter()
             .all(|j| self.neighbours.get(j).is_some_and(|h| h.seq >= k))
     }
 
-    /// The pose message of step/cycle `seq`, once there is an estimate.
-    pub fn pose_msg(&self, seq: u64, now_ns: u64) -> Option<PoseMsg> {
-        let pose = self.estimator.pose()?;
+    /// The pose message of step/cycle `seq` (marked invalid while there is no estimate).
+    pub fn pose_msg(&self, seq: u64, now_ns: u64) -> PoseMsg {
         let now = ns_to_s(now_ns);
-        Some(PoseMsg {
+        let mut msg = PoseMsg {
             header: Header::new(seq, now_ns, self.id),
-            x_m: pose.translation.vector.x,
-            y_m: pose.translation.vector.y,
-            heading_rad: pose.rotation.angle(),
             since_fix_s: self.last_fix_s.map_or(f64::INFINITY, |t| (now - t).max(0.0)),
-        })
+            ..Default::default()
+        };
+        if let Some(pose) = self.estimator.pose() {
+            msg.x_m = pose.translation.vector.x;
+            msg.y_m = pose.translation.vector.y;
+            msg.heading_rad = pose.rotation.angle();
+            msg.valid = 1;
+        }
+        msg
     }
 
     /// The law's velocity command now, or `None` without a pose estimate.
@@ -155,10 +161,12 @@ impl Brain {
         let neighbours: Vec<Peer> = self
             .neighbours
             .iter()
-            .map(|(&id, h)| Peer {
-                id,
-                position: h.position,
-                offset: offset_of(id),
+            .filter_map(|(&id, h)| {
+                h.position.map(|position| Peer {
+                    id,
+                    position,
+                    offset: offset_of(id),
+                })
             })
             .collect();
         let others: Vec<Peer> = self

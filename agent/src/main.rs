@@ -148,9 +148,7 @@ fn sense(
     ports.odometry.for_each(|o| brain.on_odometry(&o))?;
     frames.collect(&ports.frames)?;
     frames.release(now_ns, brain);
-    if let Some(p) = brain.pose_msg(seq, now_ns) {
-        ports.pose.send(p)?;
-    }
+    ports.pose.send(brain.pose_msg(seq, now_ns))?;
     Ok(())
 }
 

@@ -48,6 +48,9 @@ enum Cmd {
         /// Realtime: simulated seconds per wall-clock second (default: the file's).
         #[arg(long)]
         rate: Option<f64>,
+        /// Seed of every random draw (default: the file's).
+        #[arg(long)]
+        seed: Option<u64>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -68,12 +71,14 @@ fn main() -> ExitCode {
             mode,
             run_dir,
             rate,
+            seed,
             quiet,
         } => {
             let overrides = Overrides {
                 duration_s: duration,
                 lockstep: mode.map(|m| matches!(m, ModeArg::Lockstep)),
                 rate,
+                seed,
             };
             run(&file, overrides, run_dir, quiet)
         }
@@ -412,7 +417,7 @@ fn drive(bus: &Bus, watch: &Watch, topo: &Topology, procs: &mut [Proc], quiet: b
             }
         }
         for p in procs.iter_mut() {
-            if p.reap() && p.name != "world" {
+            if p.reap() && p.name != "world" && !p.exit.is_some_and(|s| s.success()) {
                 let status = p.exit.expect("just reaped");
                 bar.suspend(|| {
                     eprintln!(

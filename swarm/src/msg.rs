@@ -183,7 +183,7 @@ pub struct Detection {
 
 /// `robot/{id}/pose`: the agent's estimate of its own pose.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::PoseMsg/1")]
+#[type_name("swarm::PoseMsg/2")]
 #[repr(C)]
 pub struct PoseMsg {
     /// `header.seq` is the step (lockstep) or the agent's cycle.
@@ -193,6 +193,10 @@ pub struct PoseMsg {
     pub heading_rad: f64,
     /// Seconds since the last camera fix was fused (infinity: never).
     pub since_fix_s: f64,
+    /// 0 while the agent has no estimate yet (the pose fields are then meaningless):
+    /// it still answers every step, so that lockstep neighbours need not wait.
+    pub valid: u32,
+    pub reserved: u32,
 }
 
 /// Phases an agent reports on `robot/{id}/status`.

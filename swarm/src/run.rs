@@ -38,6 +38,8 @@ pub struct Overrides {
     pub lockstep: Option<bool>,
     /// `--rate`.
     pub rate: Option<f64>,
+    /// `--seed`.
+    pub seed: Option<u64>,
 }
 
 impl Overrides {
@@ -52,6 +54,9 @@ impl Overrides {
         }
         if let Some(r) = self.rate {
             topo.timing.rate = r;
+        }
+        if let Some(s) = self.seed {
+            topo.seed = s;
         }
     }
 }

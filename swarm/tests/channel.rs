@@ -38,6 +38,7 @@ fn messages_and_slices_cross_and_the_run_leaves_no_shared_memory() {
                 y_m: -2.0,
                 heading_rad: 0.25,
                 since_fix_s: 0.0,
+                ..Default::default()
             })
             .unwrap();
         assert_eq!(wait(&ws, Duration::from_secs(5)).unwrap(), Wake::Ready);

@@ -127,10 +127,14 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool) -> Result<()> {
         last: u32::from(last),
         reserved: 0,
     };
-    let truth = world.truth();
-    ports.state.send_with(header, truth.len(), |i| truth[i])?;
+    let truth = world.poses();
+    ports
+        .state
+        .send_with(header, truth.len(), |i| robot_truth(world, i))?;
     for (i, p) in ports.odometry.iter().enumerate() {
-        let o = world.odometry(i);
+        let Some(o) = world.odometry(i) else {
+            continue;
+        };
         p.send(Odometry {
             header: Header::new(step, t_ns, truth[i].id),
             left_counts: o.left_counts,
@@ -142,6 +146,21 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool) -> Result<()> {
         })?;
     }
     Ok(())
+}
+
+/// The truth of robot `i` as `world/state` carries it.
+fn robot_truth(world: &World, i: usize) -> RobotTruth {
+    let r = &world.poses()[i];
+    let bumper = world.odometry(i).is_some_and(|o| o.bumper);
+    RobotTruth {
+        id: r.id,
+        bumper: u32::from(bumper),
+        x_m: r.pose.translation.vector.x,
+        y_m: r.pose.translation.vector.y,
+        heading_rad: r.pose.rotation.angle(),
+        v_m_s: r.v_m_s,
+        omega_rad_s: r.omega_rad_s,
+    }
 }
 
 /// A wheel command as the world's model takes it; `None` when malformed.
@@ -317,9 +336,8 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
 
 /// `world.json` in the run directory: the final truth, for the supervisor's summary.
 fn write_final(spec: &RunSpec, topo: &Topology, world: &World, outcome: &Outcome) -> Result<()> {
-    let robots: Vec<serde_json::Value> = world
-        .truth()
-        .iter()
+    let robots: Vec<serde_json::Value> = (0..world.len())
+        .map(|i| robot_truth(world, i))
         .map(|r| {
             serde_json::json!({
                 "id": r.id, "x_m": r.x_m, "y_m": r.y_m, "heading_rad": r.heading_rad,
