@@ -75,9 +75,8 @@ impl Brain {
     /// An odometry reading of this robot.
     pub fn on_odometry(&mut self, o: &Odometry) {
         self.clock_ns = self.clock_ns.max(o.header.sim_time_ns);
-        let exact = (self.params.kind == RobotKind::Ideal).then(|| {
-            Isometry2::new(Vector2::new(o.odom_x_m, o.odom_y_m), o.odom_heading_rad)
-        });
+        let exact = (self.params.kind == RobotKind::Ideal)
+            .then(|| Isometry2::new(Vector2::new(o.odom_x_m, o.odom_y_m), o.odom_heading_rad));
         let reading = estimate::Odometry {
             t_s: o.header.sim_time_s(),
             left_counts: o.left_counts,
@@ -107,7 +106,8 @@ impl Brain {
                     }
                     Err(_) => self.refused += 1,
                 }
-            } else if !self.neighbour_ids.contains(&d.id) && d.x_m.is_finite() && d.y_m.is_finite() {
+            } else if !self.neighbour_ids.contains(&d.id) && d.x_m.is_finite() && d.y_m.is_finite()
+            {
                 self.seen.insert(d.id, Point2::new(d.x_m, d.y_m));
             }
         }
@@ -142,7 +142,9 @@ impl Brain {
         let now = ns_to_s(now_ns);
         let mut msg = PoseMsg {
             header: Header::new(seq, now_ns, self.id),
-            since_fix_s: self.last_fix_s.map_or(f64::INFINITY, |t| (now - t).max(0.0)),
+            since_fix_s: self
+                .last_fix_s
+                .map_or(f64::INFINITY, |t| (now - t).max(0.0)),
             ..Default::default()
         };
         if let Some(pose) = self.estimator.pose() {
@@ -157,7 +159,12 @@ impl Brain {
     /// The law's velocity command now, or `None` without a pose estimate.
     pub fn law(&self) -> Option<Vector2<f64>> {
         let pose = self.estimator.pose()?;
-        let offset_of = |id: u32| self.offsets.get(&id).copied().unwrap_or_else(Vector2::zeros);
+        let offset_of = |id: u32| {
+            self.offsets
+                .get(&id)
+                .copied()
+                .unwrap_or_else(Vector2::zeros)
+        };
         let neighbours: Vec<Peer> = self
             .neighbours
             .iter()
@@ -213,7 +220,11 @@ impl Brain {
             }
             RobotKind::Create => {
                 let uni = unicycle(&u, pose.rotation.angle(), self.algorithm.lookahead_m);
-                let w = wheel_speeds(&uni, self.params.wheel_base_m, self.params.max_wheel_speed_m_s);
+                let w = wheel_speeds(
+                    &uni,
+                    self.params.wheel_base_m,
+                    self.params.max_wheel_speed_m_s,
+                );
                 cmd.kind = cmd_kind::WHEELS;
                 cmd.left_m_s = w.left_m_s;
                 cmd.right_m_s = w.right_m_s;

@@ -122,8 +122,12 @@ impl FrameQueue {
     /// Takes every frame that arrived on the channel.
     fn collect(&mut self, frames: &SliceSub<Detection, FrameHeader>) -> Result<()> {
         frames.for_each(|h, d| {
-            self.queue
-                .push_back((h.header.sim_time_ns, h.exposure_sim_ns, h.exposure_mono_ns, d.to_vec()));
+            self.queue.push_back((
+                h.header.sim_time_ns,
+                h.exposure_sim_ns,
+                h.exposure_mono_ns,
+                d.to_vec(),
+            ));
         })?;
         Ok(())
     }

@@ -19,7 +19,10 @@ fn a_missing_run_directory_is_a_clear_error() {
 fn an_id_that_is_not_in_the_topology_names_the_ids_there() {
     let dir = std::env::temp_dir().join(format!("agent-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let topo = concat!(env!("CARGO_MANIFEST_DIR"), "/../topologies/thesis-circles.toml");
+    let topo = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../topologies/thesis-circles.toml"
+    );
     std::fs::copy(topo, dir.join(TOPOLOGY_FILE)).unwrap();
     let run = RunSpec::create(&dir, Default::default()).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_agent"))

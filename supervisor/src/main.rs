@@ -18,7 +18,10 @@ use swarm::run::{Overrides, RunSpec};
 use swarm::topology::{Mode, Topology};
 
 #[derive(Parser)]
-#[command(version, about = "Starts, watches and stops a swarm of robot processes")]
+#[command(
+    version,
+    about = "Starts, watches and stops a swarm of robot processes"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
@@ -133,8 +136,9 @@ fn bin_dir() -> Result<PathBuf> {
     ) {
         let release = dir.file_name().is_some_and(|n| n == "release");
         let mut cmd = std::process::Command::new(cargo);
-        cmd.current_dir(manifest)
-            .args(["build", "--quiet", "-p", "world", "-p", "camera", "-p", "agent"]);
+        cmd.current_dir(manifest).args([
+            "build", "--quiet", "-p", "world", "-p", "camera", "-p", "agent",
+        ]);
         if release {
             cmd.arg("--release");
         }
@@ -191,7 +195,12 @@ struct Watch {
     goal: Pub<Goal>,
 }
 
-fn run(file: &Path, overrides: Overrides, run_dir: Option<PathBuf>, quiet: bool) -> Result<ExitCode> {
+fn run(
+    file: &Path,
+    overrides: Overrides,
+    run_dir: Option<PathBuf>,
+    quiet: bool,
+) -> Result<ExitCode> {
     let wall_start = Instant::now();
     let mut topo = load(file)?;
     overrides.apply(&mut topo);
@@ -235,7 +244,10 @@ fn supervise(
         statuses.push(("camera".to_string(), bus.subscriber(names::CAMERA_STATUS)?));
     }
     for r in &topo.robots {
-        statuses.push((format!("agent-{}", r.id), bus.subscriber(&names::status(r.id))?));
+        statuses.push((
+            format!("agent-{}", r.id),
+            bus.subscriber(&names::status(r.id))?,
+        ));
     }
     let watch = Watch {
         state: bus.slice_subscriber(names::WORLD_STATE)?,
@@ -261,7 +273,11 @@ fn supervise(
         start("camera", "camera", &[])?;
     }
     for r in &topo.robots {
-        start(&format!("agent-{}", r.id), "agent", &["--id".into(), r.id.to_string()])?;
+        start(
+            &format!("agent-{}", r.id),
+            "agent",
+            &["--id".into(), r.id.to_string()],
+        )?;
     }
     eprintln!(
         "started {} processes for {} ({} robots, {:?}); run directory {}",
@@ -290,7 +306,12 @@ fn supervise(
     for p in &procs {
         if let Some(s) = p.exit {
             if !s.success() {
-                eprintln!("{} {}; last lines of {}:", p.name, describe(&s), p.log.display());
+                eprintln!(
+                    "{} {}; last lines of {}:",
+                    p.name,
+                    describe(&s),
+                    p.log.display()
+                );
                 for line in p.log_tail(5).lines() {
                     eprintln!("  | {line}");
                 }
@@ -298,14 +319,20 @@ fn supervise(
         }
     }
     let ended = result?;
-    let world: WorldReport = read_json(&spec.run_dir.join("world.json"))
-        .context("the world wrote no final report")?;
+    let world: WorldReport =
+        read_json(&spec.run_dir.join("world.json")).context("the world wrote no final report")?;
     let camera: CameraReport = if topo.camera.enabled {
         read_json(&spec.run_dir.join("camera.json")).unwrap_or_default()
     } else {
         CameraReport::default()
     };
-    let s = summary::build(topo, &world, &camera, wall_start.elapsed().as_secs_f64(), exits);
+    let s = summary::build(
+        topo,
+        &world,
+        &camera,
+        wall_start.elapsed().as_secs_f64(),
+        exits,
+    );
     let path = spec.run_dir.join("summary.json");
     std::fs::write(&path, serde_json::to_string_pretty(&s)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;
@@ -329,7 +356,13 @@ enum Ended {
 }
 
 /// Waits for every process to be ready, starts the swarm, follows it to the end.
-fn drive(bus: &Bus, watch: &Watch, topo: &Topology, procs: &mut [Proc], quiet: bool) -> Result<Ended> {
+fn drive(
+    bus: &Bus,
+    watch: &Watch,
+    topo: &Topology,
+    procs: &mut [Proc],
+    quiet: bool,
+) -> Result<Ended> {
     let poll = Duration::from_millis(20);
     let ready_deadline = Instant::now() + Duration::from_secs(60);
     let mut ready = vec![false; watch.statuses.len()];
@@ -386,7 +419,10 @@ fn drive(bus: &Bus, watch: &Watch, topo: &Topology, procs: &mut [Proc], quiet: b
     let mut last_progress = Instant::now();
     let mut last_sim = 0u64;
     let stall = Duration::from_secs(60);
-    let world_index = procs.iter().position(|p| p.name == "world").expect("world started");
+    let world_index = procs
+        .iter()
+        .position(|p| p.name == "world")
+        .expect("world started");
     loop {
         let mut latest: Option<(f64, Vec<FinalPose>)> = None;
         watch.state.for_each(|h, robots| {

@@ -88,10 +88,7 @@ pub fn merit(optimum: Point2<f64>, poses: &[FinalPose]) -> (Point2<f64>, f64, f6
     let n = pts.len() as f64;
     let mean = Point2::from(pts.iter().map(|p| p.coords).sum::<nalgebra::Vector2<f64>>() / n);
     let mean_error = (mean - optimum).norm();
-    let max_error = pts
-        .iter()
-        .map(|p| (p - optimum).norm())
-        .fold(0.0, f64::max);
+    let max_error = pts.iter().map(|p| (p - optimum).norm()).fold(0.0, f64::max);
     let mut disagreement: f64 = 0.0;
     for (i, a) in pts.iter().enumerate() {
         for b in &pts[i + 1..] {
@@ -154,7 +151,12 @@ mod tests {
 
     #[test]
     fn merit_of_a_square_around_the_optimum() {
-        let poses = [pose(1, 1.0, 1.0), pose(2, -1.0, 1.0), pose(3, -1.0, -1.0), pose(4, 1.0, -1.0)];
+        let poses = [
+            pose(1, 1.0, 1.0),
+            pose(2, -1.0, 1.0),
+            pose(3, -1.0, -1.0),
+            pose(4, 1.0, -1.0),
+        ];
         let (mean, mean_err, max_err, dis) = merit(Point2::new(0.0, 0.0), &poses);
         assert!(mean.coords.norm() < 1e-15);
         assert!(mean_err < 1e-15);

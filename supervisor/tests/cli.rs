@@ -18,7 +18,12 @@ fn every_shipped_scenario_checks() {
         if path.extension().is_some_and(|x| x == "toml") {
             let out = supervisor(&["check", path.to_str().unwrap()]);
             let stdout = String::from_utf8_lossy(&out.stdout);
-            assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.status.success(),
+                "{}: {}",
+                path.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
             assert!(stdout.contains("robots"), "{stdout}");
             n += 1;
         }

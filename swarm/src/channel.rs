@@ -321,9 +321,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
             .write_payload(value)
             .send()
             .map_err(|e| err(&self.channel, e))?;
-        self.notifier
-            .notify()
-            .map_err(|e| err(&self.channel, e))?;
+        self.notifier.notify().map_err(|e| err(&self.channel, e))?;
         Ok(())
     }
 
@@ -411,9 +409,7 @@ where
         *sample.user_header_mut() = header;
         let sample = sample.write_from_fn(fill);
         sample.send().map_err(|e| err(&self.channel, e))?;
-        self.notifier
-            .notify()
-            .map_err(|e| err(&self.channel, e))?;
+        self.notifier.notify().map_err(|e| err(&self.channel, e))?;
         Ok(())
     }
 }

@@ -96,10 +96,17 @@ impl RunSpec {
     pub fn load(run_dir: &Path) -> io::Result<RunSpec> {
         let path = run_dir.join(RUN_FILE);
         let text = std::fs::read_to_string(&path).map_err(|e| {
-            io::Error::new(e.kind(), format!("{}: {e} (is this a run directory?)", path.display()))
+            io::Error::new(
+                e.kind(),
+                format!("{}: {e} (is this a run directory?)", path.display()),
+            )
         })?;
-        serde_json::from_str(&text)
-            .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, format!("{}: {e}", path.display())))
+        serde_json::from_str(&text).map_err(|e| {
+            io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("{}: {e}", path.display()),
+            )
+        })
     }
 
     /// The run's topology: the copy in the run directory with the overrides applied.
@@ -119,7 +126,8 @@ impl RunSpec {
         if !root.ends_with('/') {
             root.push('/');
         }
-        let root = IoxPath::new(root.as_bytes()).map_err(|e| format!("run root {root:?}: {e:?}"))?;
+        let root =
+            IoxPath::new(root.as_bytes()).map_err(|e| format!("run root {root:?}: {e:?}"))?;
         config.global.set_root_path(&root);
         Ok(config)
     }

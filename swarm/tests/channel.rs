@@ -68,7 +68,10 @@ fn messages_and_slices_cross_and_the_run_leaves_no_shared_memory() {
             })
             .unwrap();
         assert_eq!(seen, vec![10, 11, 12, 13, 14]);
-        assert!(!run.shared_memory_files().is_empty(), "the run uses /dev/shm");
+        assert!(
+            !run.shared_memory_files().is_empty(),
+            "the run uses /dev/shm"
+        );
     }
     run.remove_shared_memory();
     assert!(

@@ -206,7 +206,10 @@ pub fn assert_nothing_left(dir: &Path) {
         std::thread::sleep(Duration::from_millis(20));
         alive = processes_naming(&needle);
     }
-    assert!(alive.is_empty(), "processes of the run still alive: {alive:?}");
+    assert!(
+        alive.is_empty(),
+        "processes of the run still alive: {alive:?}"
+    );
     if let Ok(text) = std::fs::read_to_string(dir.join("run.json")) {
         let run: serde_json::Value = serde_json::from_str(&text).expect("run.json is JSON");
         let prefix = run["prefix"].as_str().expect("a prefix").to_string();
@@ -220,6 +223,9 @@ pub fn assert_nothing_left(dir: &Path) {
             .unwrap_or_default();
         assert!(left.is_empty(), "left in /dev/shm: {left:?}");
         let root = run["root"].as_str().expect("a root");
-        assert!(!Path::new(root).exists(), "iceoryx2 root {root} left behind");
+        assert!(
+            !Path::new(root).exists(),
+            "iceoryx2 root {root} left behind"
+        );
     }
 }

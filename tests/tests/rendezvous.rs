@@ -20,7 +20,12 @@ fn all_exited_cleanly(s: &serde_json::Value) {
 
 #[test]
 fn ideal_robots_meet_at_the_optimum_in_lockstep() {
-    let done = run_scenario("ideal", "ideal-rendezvous.toml", &["--mode", "lockstep"], LIMIT);
+    let done = run_scenario(
+        "ideal",
+        "ideal-rendezvous.toml",
+        &["--mode", "lockstep"],
+        LIMIT,
+    );
     assert!(done.status.success(), "{}", done.stderr);
     let s = done.summary();
     all_exited_cleanly(&s);
@@ -32,14 +37,22 @@ fn ideal_robots_meet_at_the_optimum_in_lockstep() {
 
 #[test]
 fn creates_with_avoidance_never_touch_and_meet_near_the_optimum() {
-    let done = run_scenario("avoid", "thesis-avoidance.toml", &["--mode", "lockstep"], LIMIT);
+    let done = run_scenario(
+        "avoid",
+        "thesis-avoidance.toml",
+        &["--mode", "lockstep"],
+        LIMIT,
+    );
     assert!(done.status.success(), "{}", done.stderr);
     let s = done.summary();
     all_exited_cleanly(&s);
     assert_eq!(s["contacts"], 0, "{s:#}");
     assert!(f(&s, "min_separation_m") >= 0.34, "{s:#}");
     assert!(f(&s, "mean_error_m") <= 0.05, "{s:#}");
-    assert!(f(&s, "camera_frames") > 0.0 && f(&s, "detections") > 0.0, "{s:#}");
+    assert!(
+        f(&s, "camera_frames") > 0.0 && f(&s, "detections") > 0.0,
+        "{s:#}"
+    );
     assert_eq!(s["missed_commands"], 0, "{s:#}");
 }
 
@@ -51,9 +64,24 @@ fn without_wall_clock(mut s: serde_json::Value) -> serde_json::Value {
 
 #[test]
 fn lockstep_runs_repeat_bit_for_bit() {
-    let a = run_scenario("repeat-a", "thesis-ellipses.toml", &["--mode", "lockstep", "--duration", "20"], LIMIT);
-    let b = run_scenario("repeat-b", "thesis-ellipses.toml", &["--mode", "lockstep", "--duration", "20"], LIMIT);
-    assert!(a.status.success() && b.status.success(), "{}\n{}", a.stderr, b.stderr);
+    let a = run_scenario(
+        "repeat-a",
+        "thesis-ellipses.toml",
+        &["--mode", "lockstep", "--duration", "20"],
+        LIMIT,
+    );
+    let b = run_scenario(
+        "repeat-b",
+        "thesis-ellipses.toml",
+        &["--mode", "lockstep", "--duration", "20"],
+        LIMIT,
+    );
+    assert!(
+        a.status.success() && b.status.success(),
+        "{}\n{}",
+        a.stderr,
+        b.stderr
+    );
     let (sa, sb) = (a.summary(), b.summary());
     // Final poses are printed with shortest round-trip formatting: equal text is equal bits.
     assert_eq!(sa["final_poses"], sb["final_poses"]);
@@ -62,7 +90,12 @@ fn lockstep_runs_repeat_bit_for_bit() {
 
 #[test]
 fn creates_in_realtime_converge_within_the_duration() {
-    let done = run_scenario("circles-rt", "thesis-circles.toml", &["--mode", "realtime", "--rate", "1"], LIMIT);
+    let done = run_scenario(
+        "circles-rt",
+        "thesis-circles.toml",
+        &["--mode", "realtime", "--rate", "1"],
+        LIMIT,
+    );
     assert!(done.status.success(), "{}", done.stderr);
     let s = done.summary();
     all_exited_cleanly(&s);
@@ -79,8 +112,16 @@ fn a_bad_topology_file_is_refused_with_its_line_and_column() {
         "name = \"bad\"\nseed = 1\nunits = \"mm\"\n[time]\nmode = \"lockstep\"\nduration = 10\n[field]\nsize = [4000, 4000]\n[robot_model]\nkind = \"create\"\n[algorithm]\nlaw = \"scaled\"\nalpha = 20\nbeta = 0.1\nlookahead = 170\n[[robot]]\nid = 1\nstart = [500, 500]\nregion = { circle = { center = [3000, 3000], radius = -300 } }\n[graph]\nshape = \"ring\"\n",
     )
     .unwrap();
-    let done = Supervisor::start(&["run", file.to_str().unwrap(), "--run-dir", dir.join("run").to_str().unwrap()], &dir)
-        .wait(Duration::from_secs(60));
+    let done = Supervisor::start(
+        &[
+            "run",
+            file.to_str().unwrap(),
+            "--run-dir",
+            dir.join("run").to_str().unwrap(),
+        ],
+        &dir,
+    )
+    .wait(Duration::from_secs(60));
     assert_eq!(done.status.code(), Some(2), "{}", done.stderr);
     assert!(done.stderr.contains("bad.toml:19:"), "{}", done.stderr);
     assert!(done.stderr.contains("radius"), "{}", done.stderr);
@@ -93,7 +134,15 @@ fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
     let dir = run_dir("sigint");
     let file = e2e::workspace().join("topologies/thesis-circles.toml");
     let sup = Supervisor::start(
-        &["run", file.to_str().unwrap(), "--run-dir", dir.to_str().unwrap(), "--quiet", "--mode", "realtime"],
+        &[
+            "run",
+            file.to_str().unwrap(),
+            "--run-dir",
+            dir.to_str().unwrap(),
+            "--quiet",
+            "--mode",
+            "realtime",
+        ],
         &dir,
     );
     // Wait until the swarm runs: the world has published and agents are alive.

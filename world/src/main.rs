@@ -69,12 +69,7 @@ fn run(args: &Args) -> Result<()> {
         status: bus.publisher(names::WORLD_STATUS)?,
         goal: bus.subscriber(names::DRIVER_GOAL)?,
     };
-    let mut world = World::new(
-        topo.seed,
-        &topo.field,
-        &topo.robots,
-        topo.timing.physics_hz,
-    );
+    let mut world = World::new(topo.seed, &topo.field, &topo.robots, topo.timing.physics_hz);
     ports.status.send(Status {
         header: Header::new(0, 0, msg::SENDER_WORLD),
         phase: msg::phase::READY,
@@ -208,7 +203,7 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
     if dt_ns == 0 {
         bail!("control period {dt} s is too short");
     }
-    let steps = (s_to_ns(topo.timing.duration_s) + dt_ns - 1) / dt_ns;
+    let steps = s_to_ns(topo.timing.duration_s).div_ceil(dt_ns);
     let n = topo.robots.len();
     let camera = topo.camera.enabled;
     let timeout = Duration::from_secs_f64(topo.timing.lockstep_timeout_s.max(0.001));
@@ -285,9 +280,9 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
                 return Ok(outcome);
             }
         }
-        for i in 0..n {
-            match pending[i] {
-                Some(c) => apply(world, topo, i, &c, &mut outcome),
+        for (i, p) in pending.iter().enumerate() {
+            match p {
+                Some(c) => apply(world, topo, i, c, &mut outcome),
                 None => world.stop(i),
             }
         }
