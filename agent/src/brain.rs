@@ -6,18 +6,32 @@ use crate::drive::{unicycle, wheel_speeds};
 use crate::estimate::{self, Estimator};
 use crate::laws::{control, LawInputs, Peer, ZoneOffsetReading};
 use nalgebra::{Isometry2, Point2, Vector2};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use swarm::geometry::Region;
 use swarm::msg::{cmd_kind, Detection, Header, Odometry, PoseMsg, WheelCmd};
 use swarm::time::ns_to_s;
 use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology};
 
-/// A neighbour's latest published pose.
-#[derive(Debug, Clone, Copy)]
+/// What a neighbour published lately: its newest step, and its last few valid
+/// positions by step (lockstep may ask for the one of an earlier step).
+#[derive(Debug, Clone, Default)]
 struct Heard {
     seq: u64,
-    /// The newest valid position (a neighbour may answer before it has an estimate).
-    position: Option<Point2<f64>>,
+    positions: VecDeque<(u64, Point2<f64>)>,
+}
+
+/// Valid positions kept per neighbour.
+const HEARD_KEPT: usize = 4;
+
+impl Heard {
+    /// The newest valid position published at step `limit` or before.
+    fn at_or_before(&self, limit: u64) -> Option<Point2<f64>> {
+        self.positions
+            .iter()
+            .rev()
+            .find(|(seq, _)| *seq <= limit)
+            .map(|(_, p)| *p)
+    }
 }
 
 /// One robot's mind.
@@ -118,14 +132,16 @@ impl Brain {
         if !self.neighbour_ids.contains(&j) {
             return;
         }
-        let heard = self.neighbours.entry(j).or_insert(Heard {
-            seq: p.header.seq,
-            position: None,
-        });
+        let heard = self.neighbours.entry(j).or_default();
         if p.header.seq >= heard.seq {
             heard.seq = p.header.seq;
             if p.valid != 0 && p.x_m.is_finite() && p.y_m.is_finite() {
-                heard.position = Some(Point2::new(p.x_m, p.y_m));
+                if heard.positions.len() == HEARD_KEPT {
+                    heard.positions.pop_front();
+                }
+                heard
+                    .positions
+                    .push_back((p.header.seq, Point2::new(p.x_m, p.y_m)));
             }
         }
     }
@@ -156,8 +172,10 @@ impl Brain {
         msg
     }
 
-    /// The law's velocity command now, or `None` without a pose estimate.
-    pub fn law(&self) -> Option<Vector2<f64>> {
+    /// The law's velocity command now, or `None` without a pose estimate. The
+    /// neighbours' positions are their newest published at step `limit` or before
+    /// (`u64::MAX`: their newest).
+    pub fn law(&self, limit: u64) -> Option<Vector2<f64>> {
         let pose = self.estimator.pose()?;
         let offset_of = |id: u32| {
             self.offsets
@@ -169,7 +187,7 @@ impl Brain {
             .neighbours
             .iter()
             .filter_map(|(&id, h)| {
-                h.position.map(|position| Peer {
+                h.at_or_before(limit).map(|position| Peer {
                     id,
                     position,
                     offset: offset_of(id),
@@ -198,15 +216,16 @@ impl Brain {
         Some(control(&inputs))
     }
 
-    /// The wheel command of step/cycle `seq`: stop while not `running` or not localised.
-    pub fn command(&self, seq: u64, now_ns: u64, running: bool) -> WheelCmd {
+    /// The wheel command of step/cycle `seq`, from neighbours' poses of step `limit`
+    /// or before: stop while not `running` or not localised.
+    pub fn command(&self, seq: u64, limit: u64, now_ns: u64, running: bool) -> WheelCmd {
         let mut cmd = WheelCmd {
             header: Header::new(seq, now_ns, self.id),
             kind: cmd_kind::STOP,
             exposure_mono_ns: self.exposure_mono_ns,
             ..Default::default()
         };
-        let (Some(u), Some(pose), true) = (self.law(), self.estimator.pose(), running) else {
+        let (Some(u), Some(pose), true) = (self.law(limit), self.estimator.pose(), running) else {
             return cmd;
         };
         if !(u.x.is_finite() && u.y.is_finite()) {

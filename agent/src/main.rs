@@ -79,8 +79,8 @@ fn run(args: &Args) -> Result<()> {
         Capacity::for_robots(topo.robots.len()),
     )?;
     let ports = Ports {
-        odometry: bus.subscriber(&names::odometry(id))?,
-        frames: bus.slice_subscriber(names::CAMERA_FRAME)?,
+        odometry: bus.polled_subscriber(&names::odometry(id))?,
+        frames: bus.polled_slice_subscriber(names::CAMERA_FRAME)?,
         neighbours: topo
             .graph
             .in_neighbours(id)
@@ -88,7 +88,7 @@ fn run(args: &Args) -> Result<()> {
             .map(|j| bus.subscriber(&names::pose(j)).map(|s| (j, s)))
             .collect::<Result<_, _>>()?,
         tick: bus.subscriber(names::CLOCK_TICK)?,
-        goal: bus.subscriber(names::DRIVER_GOAL)?,
+        goal: bus.polled_subscriber(names::DRIVER_GOAL)?,
         pose: bus.publisher(&names::pose(id))?,
         cmd: bus.publisher(&names::cmd(id))?,
         status: bus.publisher(&names::status(id))?,
@@ -156,20 +156,28 @@ fn sense(
     Ok(())
 }
 
-fn act(ports: &Ports, brain: &mut Brain, seq: u64, now_ns: u64, running: bool) -> Result<()> {
-    let cmd = brain.command(seq, now_ns, running);
+fn act(
+    ports: &Ports,
+    brain: &mut Brain,
+    seq: u64,
+    limit: u64,
+    now_ns: u64,
+    running: bool,
+) -> Result<()> {
+    let cmd = brain.command(seq, limit, now_ns, running);
     ports.cmd.send(cmd)?;
     Ok(())
 }
 
 fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Result<()> {
     let timeout = Duration::from_secs_f64(topo.timing.lockstep_timeout_s.max(0.001));
+    let lag = topo.timing.neighbour_lag_steps;
     let tick_ws = bus.waitset()?;
-    let _tg = tick_ws.attach_notification(ports.tick.listener())?;
+    let _tg = ports.tick.attach(&tick_ws)?;
     let nb_ws = bus.waitset()?;
     let mut nb_guards = Vec::new();
     for (_, s) in &ports.neighbours {
-        nb_guards.push(nb_ws.attach_notification(s.listener())?);
+        nb_guards.push(s.attach(&nb_ws)?);
     }
     let mut frames = FrameQueue::new();
     let mut next_step: Option<u64> = None;
@@ -190,13 +198,20 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         }
         let now_ns = t.header.sim_time_ns;
         sense(ports, brain, &mut frames, k, now_ns)?;
-        // Synchronous semantics: the law uses the neighbours' poses of this same step.
+        // same-step: the law reads the neighbours' poses of this very step, as a
+        // synchronous discrete-time simulation would; previous-step: those of step
+        // k - 1, which the world's barrier guarantees are in, so no wait.
+        let Some(limit) = k.checked_sub(lag) else {
+            act(ports, brain, k, 0, now_ns, false)?;
+            next_step = Some(k + 1);
+            continue;
+        };
         let deadline = Instant::now() + timeout;
         loop {
             for (j, s) in &ports.neighbours {
                 s.for_each(|p| brain.on_neighbour(*j, &p))?;
             }
-            if brain.neighbours_at(k) {
+            if brain.neighbours_at(limit) {
                 break;
             }
             let now = Instant::now();
@@ -210,7 +225,7 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         if let Some(g) = ports.goal.latest()? {
             running = g.kind == msg::goal_kind::RUN;
         }
-        act(ports, brain, k, now_ns, running)?;
+        act(ports, brain, k, limit, now_ns, running)?;
         next_step = Some(k + 1);
     }
 }
@@ -232,7 +247,7 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         if let Some(g) = ports.goal.latest()? {
             running = g.kind == msg::goal_kind::RUN;
         }
-        act(ports, brain, cycle, now_ns, running)?;
+        act(ports, brain, cycle, u64::MAX, now_ns, running)?;
         cycle += 1;
         let next = start + wall.mul_f64(cycle as f64);
         let now = Instant::now();

@@ -67,7 +67,7 @@ fn run(args: &Args) -> Result<()> {
     })?;
 
     let ws = bus.waitset()?;
-    let _g = ws.attach_notification(state.listener())?;
+    let _g = state.attach(&ws)?;
     let mut pending: VecDeque<(Frame, u64)> = VecDeque::new();
     let mut totals = Totals::default();
     let mut robots: Vec<TrueRobot> = Vec::with_capacity(n);

@@ -156,3 +156,15 @@ pub fn stop_all(procs: &mut [Proc], grace: Duration) {
         }
     }
 }
+
+/// The run's processes; dropping it (also on a panic) stops and reaps every one.
+#[derive(Default)]
+pub struct Swarm {
+    pub procs: Vec<Proc>,
+}
+
+impl Drop for Swarm {
+    fn drop(&mut self) {
+        stop_all(&mut self.procs, Duration::from_secs(2));
+    }
+}

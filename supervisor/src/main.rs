@@ -5,7 +5,7 @@ mod children;
 mod summary;
 
 use anyhow::{anyhow, bail, Context, Result};
-use children::{describe, spawn, stop_all, Proc};
+use children::{describe, spawn, stop_all, Proc, Swarm};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -221,14 +221,22 @@ fn run(
     std::fs::copy(file, run_dir.join(swarm::run::TOPOLOGY_FILE))
         .with_context(|| format!("copying {} into the run directory", file.display()))?;
     let spec = RunSpec::create(&run_dir, overrides)?;
-    let outcome = supervise(&spec, &topo, &bins, quiet, wall_start);
-    let removed = spec.remove_shared_memory();
-    let left = spec.shared_memory_files();
-    if !left.is_empty() {
-        eprintln!("warning: shared memory still present: {left:?}");
+    let _cleanup = Cleanup(&spec);
+    supervise(&spec, &topo, &bins, quiet, wall_start)
+}
+
+/// Removes the run's shared memory when the run ends, however it ends (a panic
+/// included: printing to a closed pipe, say), once every child has been reaped.
+struct Cleanup<'a>(&'a RunSpec);
+
+impl Drop for Cleanup<'_> {
+    fn drop(&mut self) {
+        self.0.remove_shared_memory();
+        let left = self.0.shared_memory_files();
+        if !left.is_empty() {
+            eprintln!("warning: shared memory still present: {left:?}");
+        }
     }
-    let _ = removed;
-    outcome
 }
 
 fn supervise(
@@ -239,18 +247,24 @@ fn supervise(
     wall_start: Instant,
 ) -> Result<ExitCode> {
     let bus = Bus::open(spec, "supervisor", Capacity::for_robots(topo.robots.len()))?;
-    let mut statuses = vec![("world".to_string(), bus.subscriber(names::WORLD_STATUS)?)];
+    let mut statuses = vec![(
+        "world".to_string(),
+        bus.polled_subscriber(names::WORLD_STATUS)?,
+    )];
     if topo.camera.enabled {
-        statuses.push(("camera".to_string(), bus.subscriber(names::CAMERA_STATUS)?));
+        statuses.push((
+            "camera".to_string(),
+            bus.polled_subscriber(names::CAMERA_STATUS)?,
+        ));
     }
     for r in &topo.robots {
         statuses.push((
             format!("agent-{}", r.id),
-            bus.subscriber(&names::status(r.id))?,
+            bus.polled_subscriber(&names::status(r.id))?,
         ));
     }
     let watch = Watch {
-        state: bus.slice_subscriber(names::WORLD_STATE)?,
+        state: bus.polled_slice_subscriber(names::WORLD_STATE)?,
         statuses,
         goal: bus.publisher(names::DRIVER_GOAL)?,
     };
@@ -261,11 +275,13 @@ fn supervise(
     })?;
 
     let run_arg = spec.run_dir.to_string_lossy().into_owned();
-    let mut procs: Vec<Proc> = Vec::new();
+    let mut swarm = Swarm::default();
     let mut start = |name: &str, bin: &str, extra: &[String]| -> Result<()> {
         let mut args = vec!["--run".to_string(), run_arg.clone()];
         args.extend_from_slice(extra);
-        procs.push(spawn(name, &bins.join(bin), &args, &spec.run_dir)?);
+        swarm
+            .procs
+            .push(spawn(name, &bins.join(bin), &args, &spec.run_dir)?);
         Ok(())
     };
     start("world", "world", &[])?;
@@ -281,15 +297,16 @@ fn supervise(
     }
     eprintln!(
         "started {} processes for {} ({} robots, {:?}); run directory {}",
-        procs.len(),
+        swarm.procs.len(),
         topo.name,
         topo.robots.len(),
         topo.timing.mode,
         spec.run_dir.display()
     );
 
-    let result = drive(&bus, &watch, topo, &mut procs, quiet);
-    stop_all(&mut procs, Duration::from_secs(2));
+    let result = drive(&bus, &watch, topo, &mut swarm.procs, quiet);
+    stop_all(&mut swarm.procs, Duration::from_secs(2));
+    let procs = &swarm.procs;
     drop(watch);
     drop(bus);
     let exits: Vec<ExitStatus> = procs
@@ -303,7 +320,7 @@ fn supervise(
             }
         })
         .collect();
-    for p in &procs {
+    for p in procs {
         if let Some(s) = p.exit {
             if !s.success() {
                 eprintln!(

@@ -188,11 +188,28 @@ impl Bus {
         })
     }
 
-    /// A subscriber of fixed-size messages `T` on `channel`. It asks for the channel's
-    /// history (the last message), so that a late joiner sees the latest state.
+    /// A subscriber of fixed-size messages `T` on `channel` with a listener, to wait
+    /// on in a WaitSet. It asks for the channel's history (the last message), so that
+    /// a late joiner sees the latest state.
     pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         channel: &str,
+    ) -> Result<Sub<T>, ChannelError> {
+        self.subscriber_with(channel, true)
+    }
+
+    /// A subscriber that is only polled: no listener, so publishers send it no wake-ups.
+    pub fn polled_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        channel: &str,
+    ) -> Result<Sub<T>, ChannelError> {
+        self.subscriber_with(channel, false)
+    }
+
+    fn subscriber_with<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        channel: &str,
+        waitable: bool,
     ) -> Result<Sub<T>, ChannelError> {
         let c = self.capacity;
         let service = self
@@ -215,7 +232,7 @@ impl Bus {
             .map_err(|e| err(channel, e))?;
         Ok(Sub {
             subscriber,
-            listener: self.listener(channel)?,
+            listener: waitable.then(|| self.listener(channel)).transpose()?,
             channel: channel.to_string(),
         })
     }
@@ -257,8 +274,32 @@ impl Bus {
         })
     }
 
-    /// A subscriber of `H` plus a slice of `T` on `channel`.
+    /// A subscriber of `H` plus a slice of `T` on `channel`, with a listener.
     pub fn slice_subscriber<T, H>(&self, channel: &str) -> Result<SliceSub<T, H>, ChannelError>
+    where
+        T: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    {
+        self.slice_subscriber_with(channel, true)
+    }
+
+    /// A subscriber of `H` plus a slice of `T` that is only polled (no listener).
+    pub fn polled_slice_subscriber<T, H>(
+        &self,
+        channel: &str,
+    ) -> Result<SliceSub<T, H>, ChannelError>
+    where
+        T: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    {
+        self.slice_subscriber_with(channel, false)
+    }
+
+    fn slice_subscriber_with<T, H>(
+        &self,
+        channel: &str,
+        waitable: bool,
+    ) -> Result<SliceSub<T, H>, ChannelError>
     where
         T: Debug + ZeroCopySend + Copy + 'static,
         H: Debug + ZeroCopySend + Copy + Default + 'static,
@@ -285,10 +326,19 @@ impl Bus {
             .map_err(|e| err(channel, e))?;
         Ok(SliceSub {
             subscriber,
-            listener: self.listener(channel)?,
+            listener: waitable.then(|| self.listener(channel)).transpose()?,
             channel: channel.to_string(),
         })
     }
+}
+
+fn attach<'w, 'a>(
+    ws: &'w WaitSet<Ipc>,
+    listener: Option<&'a Listener<Ipc>>,
+    channel: &str,
+) -> Result<WaitSetGuard<'w, 'a, Ipc>, ChannelError> {
+    let l = listener.ok_or_else(|| err(channel, "a polled subscriber cannot be waited on"))?;
+    ws.attach_notification(l).map_err(|e| err(channel, e))
 }
 
 /// Waits in `ws` up to `timeout` (`Duration::MAX`: forever).
@@ -334,19 +384,29 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
 /// Receives fixed-size messages.
 pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
     subscriber: Subscriber<Ipc, T, ()>,
-    listener: Listener<Ipc>,
+    listener: Option<Listener<Ipc>>,
     channel: String,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
-    /// The listener to attach to a WaitSet.
-    pub fn listener(&self) -> &Listener<Ipc> {
-        &self.listener
+    /// The listener to attach to a WaitSet (`None` for a polled subscriber).
+    pub fn listener(&self) -> Option<&Listener<Ipc>> {
+        self.listener.as_ref()
+    }
+
+    /// Attaches this subscriber's listener to `ws`, to be woken by new messages.
+    pub fn attach<'w, 'a>(
+        &'a self,
+        ws: &'w WaitSet<Ipc>,
+    ) -> Result<WaitSetGuard<'w, 'a, Ipc>, ChannelError> {
+        attach(ws, self.listener.as_ref(), &self.channel)
     }
 
     /// Consumes pending wake-ups (call before `receive`).
     pub fn drain_events(&self) {
-        let _ = self.listener.try_wait(|_| {});
+        if let Some(l) = &self.listener {
+            let _ = l.try_wait(|_| {});
+        }
     }
 
     /// The next queued message, copied out of shared memory.
@@ -417,7 +477,7 @@ where
 /// Receives a user header and a slice of records, read in place.
 pub struct SliceSub<T: Debug + ZeroCopySend + Copy + 'static, H: Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<Ipc, [T], H>,
-    listener: Listener<Ipc>,
+    listener: Option<Listener<Ipc>>,
     channel: String,
 }
 
@@ -426,15 +486,25 @@ where
     T: Debug + ZeroCopySend + Copy + 'static,
     H: Debug + ZeroCopySend + Copy + Default + 'static,
 {
-    /// The listener to attach to a WaitSet.
-    pub fn listener(&self) -> &Listener<Ipc> {
-        &self.listener
+    /// The listener to attach to a WaitSet (`None` for a polled subscriber).
+    pub fn listener(&self) -> Option<&Listener<Ipc>> {
+        self.listener.as_ref()
+    }
+
+    /// Attaches this subscriber's listener to `ws`, to be woken by new messages.
+    pub fn attach<'w, 'a>(
+        &'a self,
+        ws: &'w WaitSet<Ipc>,
+    ) -> Result<WaitSetGuard<'w, 'a, Ipc>, ChannelError> {
+        attach(ws, self.listener.as_ref(), &self.channel)
     }
 
     /// Drains events and calls `f(header, records)` on every queued sample, oldest
     /// first, reading the records where they lie in shared memory.
     pub fn for_each(&self, mut f: impl FnMut(&H, &[T])) -> Result<usize, ChannelError> {
-        let _ = self.listener.try_wait(|_| {});
+        if let Some(l) = &self.listener {
+            let _ = l.try_wait(|_| {});
+        }
         let mut n = 0;
         loop {
             match self.subscriber.receive() {

@@ -78,7 +78,14 @@ impl RunSpec {
     pub fn create(run_dir: &Path, overrides: Overrides) -> io::Result<RunSpec> {
         let prefix = unique_prefix();
         let root = Path::new(RUNS_ROOT).join(prefix.trim_end_matches('_'));
-        std::fs::create_dir_all(&root)?;
+        // The root appears with its owner file already in it (made under a staging
+        // name, then renamed), so that another run's `clear_stale_runs` never takes
+        // it for the leftover of a dead run.
+        let staging =
+            Path::new(RUNS_ROOT).join(format!(".staging-{}", prefix.trim_end_matches('_')));
+        std::fs::create_dir_all(&staging)?;
+        std::fs::write(staging.join("owner"), owner_stamp(std::process::id()))?;
+        std::fs::rename(&staging, &root)?;
         let spec = RunSpec {
             prefix,
             root,
@@ -86,7 +93,6 @@ impl RunSpec {
             owner_pid: std::process::id(),
             overrides,
         };
-        std::fs::write(spec.root.join("owner"), owner_stamp(spec.owner_pid))?;
         let json = serde_json::to_string_pretty(&spec).map_err(io::Error::other)?;
         std::fs::write(run_dir.join(RUN_FILE), json)?;
         Ok(spec)
@@ -196,7 +202,8 @@ pub fn clear_stale_runs() -> Vec<String> {
     for entry in dir.filter_map(|e| e.ok()) {
         let root = entry.path();
         let stamp = std::fs::read_to_string(root.join("owner")).unwrap_or_default();
-        if owner_alive(&stamp) {
+        let staging = entry.file_name().to_string_lossy().starts_with(".staging-");
+        if owner_alive(&stamp) || (staging && stamp.is_empty()) {
             continue;
         }
         let prefix = format!("{}_", entry.file_name().to_string_lossy());

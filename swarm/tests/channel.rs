@@ -29,7 +29,7 @@ fn messages_and_slices_cross_and_the_run_leaves_no_shared_memory() {
             .unwrap();
 
         let ws = b.waitset().unwrap();
-        let _g = ws.attach_notification(pose_sub.listener()).unwrap();
+        let _g = pose_sub.attach(&ws).unwrap();
 
         pose_pub
             .send(PoseMsg {

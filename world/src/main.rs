@@ -89,7 +89,7 @@ fn run(args: &Args) -> Result<()> {
 /// Waits for the supervisor's `driver/goal` RUN; false on a termination signal.
 fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
     let ws = bus.waitset()?;
-    let _g = ws.attach_notification(ports.goal.listener())?;
+    let _g = ports.goal.attach(&ws)?;
     loop {
         if let Some(g) = ports.goal.latest()? {
             if g.kind == msg::goal_kind::RUN {
@@ -211,9 +211,9 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
     let ws = bus.waitset()?;
     let mut guards = Vec::with_capacity(n + 1);
     for c in &ports.cmds {
-        guards.push(ws.attach_notification(c.listener())?);
+        guards.push(c.attach(&ws)?);
     }
-    guards.push(ws.attach_notification(ports.ack.listener())?);
+    guards.push(ports.ack.attach(&ws)?);
 
     let mut outcome = Outcome::default();
     let mut absent = vec![false; n];

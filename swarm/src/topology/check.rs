@@ -419,6 +419,7 @@ impl<'a> Checker<'a> {
             control_period_s: IDEAL_CONTROL_PERIOD_S,
             physics_hz: 1000.0,
             lockstep_timeout_s: 2.0,
+            neighbour_lag_steps: 0,
         };
         let camera = match &s.camera {
             Some(t) => self.de::<RawCamera>(t, "", "camera").map(Some),
@@ -568,6 +569,14 @@ impl<'a> Checker<'a> {
             Dim::Plain("s"),
             Rule::Positive,
         );
+        let neighbour_lag = match &r.neighbour_poses {
+            Some(v) => self.keyword(
+                v,
+                "neighbour pose timing",
+                &[("same-step", 0u64), ("previous-step", 1u64)],
+            ),
+            None => Some(0),
+        };
         let physics_hz = physics_hz?.unwrap_or(1000.0);
         if let Some(p) = &r.physics_hz {
             if physics_hz < MIN_PHYSICS_HZ {
@@ -629,6 +638,7 @@ impl<'a> Checker<'a> {
             control_period_s: period,
             physics_hz,
             lockstep_timeout_s: timeout?.unwrap_or(2.0),
+            neighbour_lag_steps: neighbour_lag?,
         })
     }
 

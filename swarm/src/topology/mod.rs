@@ -40,6 +40,8 @@
 //! control_period = 0.015      # default: the robot model's command_period (ideal: 0.01 s)
 //! physics_hz = 1000           # default 1000; at least 500
 //! lockstep_timeout = 2.0      # default 2 s
+//! neighbour_poses = "same-step"  # lockstep: the law at step k reads the neighbours' poses
+//!                             # of step k ("same-step", default) or k-1 ("previous-step")
 //!
 //! [field]                     # required: size = [w, h] from the origin, or min + size, or min + max
 //! size = [4000, 3000]

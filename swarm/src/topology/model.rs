@@ -194,6 +194,11 @@ pub struct Timing {
     pub physics_hz: f64,
     /// Lockstep: how long the world waits for a missing agent's command before stopping its robot.
     pub lockstep_timeout_s: f64,
+    /// Lockstep: the law at step k uses the neighbours' poses of step k - this
+    /// (0: `same-step`, synchronous as in a discrete-time simulation; 1:
+    /// `previous-step`, one control period of communication delay and one wake-up
+    /// less per step).
+    pub neighbour_lag_steps: u64,
 }
 
 /// The neighbour graph: `in_neighbours[i]` lists the robot ids robot `robots[i]` hears.

@@ -91,6 +91,7 @@ pub(crate) struct RawTime {
     pub control_period: Option<S<f64>>,
     pub physics_hz: Option<S<f64>>,
     pub lockstep_timeout: Option<S<f64>>,
+    pub neighbour_poses: Option<S<String>>,
 }
 
 /// `[field]`
