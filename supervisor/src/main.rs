@@ -99,7 +99,7 @@ fn main() -> ExitCode {
 fn load(file: &Path) -> Result<Topology> {
     let topo = swarm::topology::load(file).map_err(|e| anyhow!("{e}"))?;
     for w in &topo.warnings {
-        eprintln!("warning: {w}");
+        eprintln!("{w}");
     }
     Ok(topo)
 }
@@ -107,15 +107,21 @@ fn load(file: &Path) -> Result<Topology> {
 fn check(file: &Path) -> Result<ExitCode> {
     let topo = load(file)?;
     let opt = summary::optimum(&topo);
+    let mode = match topo.timing.mode {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    };
     println!(
-        "{}: {} robots, {:?}, {} s, optimum at ({:.4}, {:.4}) m",
+        "{}: {} robots, {mode}, {} s, optimum at ({:.4}, {:.4}) m",
         topo.name,
         topo.robots.len(),
-        topo.timing.mode,
         topo.timing.duration_s,
         opt.x,
         opt.y
     );
+    if let Some(w) = summary::weighted_optimum(&topo) {
+        println!("  the graph is unbalanced: weighted optimum at ({:.4}, {:.4}) m", w.x, w.y);
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -142,6 +148,7 @@ fn bin_dir() -> Result<PathBuf> {
         if release {
             cmd.arg("--release");
         }
+        eprintln!("building world, camera and agent (cargo build -p world -p camera -p agent)");
         let status = cmd.status().context("building the swarm's processes")?;
         if !status.success() {
             bail!("building world, camera and agent failed");
@@ -201,7 +208,6 @@ fn run(
     run_dir: Option<PathBuf>,
     quiet: bool,
 ) -> Result<ExitCode> {
-    let wall_start = Instant::now();
     let mut topo = load(file)?;
     overrides.apply(&mut topo);
     if !(topo.timing.duration_s > 0.0 && topo.timing.duration_s.is_finite()) {
@@ -211,6 +217,7 @@ fn run(
         bail!("rate must be positive, got {}", topo.timing.rate);
     }
     let bins = bin_dir()?;
+    let wall_start = Instant::now();
     for stale in swarm::run::clear_stale_runs() {
         eprintln!("cleared shared memory left by a dead run ({stale})");
     }
@@ -516,6 +523,12 @@ fn print_summary(s: &summary::Summary, path: &Path) {
         "  optimum ({:.4}, {:.4}) m, team mean ({:.4}, {:.4}) m: error {:.4} m, worst robot {:.4} m, spread {:.4} m",
         s.optimum[0], s.optimum[1], s.final_mean[0], s.final_mean[1], s.mean_error_m, s.max_robot_error_m, s.disagreement_m
     );
+    if let Some(w) = s.weighted_optimum {
+        println!(
+            "  (the graph is unbalanced: the consensus-weighted optimum is ({:.4}, {:.4}) m)",
+            w[0], w[1]
+        );
+    }
     println!(
         "  closest approach {}, contacts {}, missed commands {}",
         s.min_separation_m

@@ -54,6 +54,8 @@ pub struct Summary {
     pub wall_time_s: f64,
     pub robots: usize,
     pub optimum: [f64; 2],
+    /// Directed unbalanced graphs only: the optimum of the consensus-weighted sum.
+    pub weighted_optimum: Option<[f64; 2]>,
     pub final_mean: [f64; 2],
     pub mean_error_m: f64,
     pub max_robot_error_m: f64,
@@ -71,11 +73,23 @@ pub struct Summary {
     pub exits: Vec<ExitStatus>,
 }
 
-/// The optimum of the team in the topology (plain sum: the graph's weights, if it is
-/// unbalanced, are reported as a warning by the loader).
+/// The optimum of the team: `argmin_x sum_i dist(x, X_i)^2`.
 pub fn optimum(topo: &Topology) -> Point2<f64> {
     let regions: Vec<_> = topo.robots.iter().map(|r| r.region.clone()).collect();
     team_optimum(&regions, None)
+}
+
+/// For a directed, unbalanced graph: the optimum of the sum weighted by the left
+/// Perron eigenvector of the graph's Laplacian, which linear consensus would reach.
+/// `None` when the graph is balanced (the weights are then equal) or has no spanning tree.
+pub fn weighted_optimum(topo: &Topology) -> Option<Point2<f64>> {
+    let ids: Vec<u32> = topo.robots.iter().map(|r| r.id).collect();
+    if topo.graph.unbalanced(&ids).is_empty() {
+        return None;
+    }
+    let weights = topo.graph.consensus_weights(&ids)?;
+    let regions: Vec<_> = topo.robots.iter().map(|r| r.region.clone()).collect();
+    Some(team_optimum(&regions, Some(&weights)))
 }
 
 /// The figures of merit of a set of final positions against `optimum`:
@@ -116,6 +130,7 @@ pub fn build(
         wall_time_s,
         robots: topo.robots.len(),
         optimum: [opt.x, opt.y],
+        weighted_optimum: weighted_optimum(topo).map(|p| [p.x, p.y]),
         final_mean: [mean.x, mean.y],
         mean_error_m: mean_error,
         max_robot_error_m: max_error,
