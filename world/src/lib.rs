@@ -78,9 +78,9 @@ use swarm::rng::Stream;
 use swarm::topology::{Field, RobotKind, RobotSpec};
 
 use broad_phase::Grid;
-use narrow_phase::{Pairs, Walls, SKIN_M};
+use narrow_phase::{Contacts, Walls, SKIN_M};
 use radio::Radio;
-use solver::{Bodies, Solver};
+use solver::{Bodies, Constraints, Solver};
 
 /// The lowest physics rate the world runs at.
 pub const MIN_PHYSICS_HZ: f64 = 500.0;
@@ -161,10 +161,12 @@ pub struct RobotState {
 }
 
 /// Figures about the last substep, for benchmarks and diagnostics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepStats {
-    /// Body pairs the narrow phase handed to the solver.
+    /// Body pairs in the contact list the solver works through.
     pub contact_pairs: usize,
+    /// Whether the broad and narrow phase rebuilt the contact list.
+    pub rebuilt: bool,
     /// Robot-robot pairs touching after the substep.
     pub touching_pairs: usize,
     /// Robot-wall touches after the substep.
@@ -173,6 +175,8 @@ pub struct StepStats {
     pub solver_passes: u32,
     /// Touches that began.
     pub began: u64,
+    /// The largest overlap left after the substep.
+    pub overlap_m: f64,
 }
 
 /// One robot's constants, sanitised.
@@ -243,7 +247,11 @@ pub struct World {
     slip_rng: Vec<Stream>,
     // Pipeline stages and their buffers.
     grid: Grid,
-    pairs: Pairs,
+    list: Contacts,
+    /// Positions when the contact list was built, and whether it must be again.
+    anchor_x: Vec<f64>,
+    anchor_y: Vec<f64>,
+    rebuild: bool,
     solver: Solver,
     touches: events::Touches,
     states: Vec<RobotState>,
@@ -360,7 +368,10 @@ impl World {
             slip_rng: robots.iter().map(|r| stream("slip", r.id)).collect(),
             model,
             grid,
-            pairs: Pairs::default(),
+            list: Contacts::new(n),
+            anchor_x: vec![0.0; n],
+            anchor_y: vec![0.0; n],
+            rebuild: true,
             solver: Solver::default(),
             touches: events::Touches::new(n),
             states: Vec::with_capacity(n),
@@ -447,6 +458,7 @@ impl World {
             (1.0, 0.0)
         };
         self.states[index] = self.state(index);
+        self.rebuild = true;
     }
 
     /// Integrates `dt_s` of time in whole substeps; the fraction of a substep
@@ -563,26 +575,40 @@ impl World {
         let t = self.time_s();
         self.intake(t);
         self.drive();
-        // Broad and narrow phase, then the solver, on the grid's sorted copies.
-        self.grid.build(&self.x, &self.y, &self.radius, &self.body);
-        self.pairs.collect(&self.grid);
+        // Broad and narrow phase only when the contact list may have gone stale.
+        let rebuilt = self.rebuild || self.drift2() > (0.25 * SKIN_M).powi(2);
+        if rebuilt {
+            self.grid.build(&self.x, &self.y, &self.radius, &self.body);
+            self.list.rebuild(&self.grid, &self.walls, &self.radius);
+            self.anchor_x.copy_from_slice(&self.x);
+            self.anchor_y.copy_from_slice(&self.y);
+            self.rebuild = false;
+        }
         let mut bodies = Bodies {
-            x: &mut self.grid.x,
-            y: &mut self.grid.y,
-            radius: &self.grid.radius,
+            x: &mut self.x,
+            y: &mut self.y,
+            radius: &self.radius,
+            walled: &self.list.walled,
+        };
+        let mut constraints = Constraints {
+            pairs: &self.list.pairs,
+            reach: &self.list.reach,
+            push: &mut self.list.push,
         };
         self.solver
-            .solve(&mut bodies, &self.pairs.contacts, &self.walls);
-        for (k, &i) in self.grid.order.iter().enumerate() {
-            let i = i as usize;
-            if self.body[i] {
-                self.x[i] = self.grid.x[k];
-                self.y[i] = self.grid.y[k];
-            }
-        }
-        self.measure_separation();
-        self.events(t + self.h);
+            .solve(&mut bodies, &mut constraints, &self.walls);
+        self.events(t + self.h, rebuilt);
         self.steps += 1;
+    }
+
+    /// Largest squared distance a robot has moved since the contact list was built.
+    fn drift2(&self) -> f64 {
+        let mut worst = 0.0f64;
+        for i in 0..self.len() {
+            let (dx, dy) = (self.x[i] - self.anchor_x[i], self.y[i] - self.anchor_y[i]);
+            worst = worst.max(dx * dx + dy * dy);
+        }
+        worst
     }
 
     /// Intake: each Create on a command-period boundary draws its encoder noise
@@ -701,59 +727,61 @@ impl World {
         }
     }
 
-    /// The closest approach: pairs within a grid cell are all among the
-    /// contacts and near pairs; only while no two robots have ever come that
-    /// close does it take the ring search.
-    fn measure_separation(&mut self) {
-        let g = &self.grid;
-        let mut best2 = self.min_separation2;
-        for &[a, b] in self.pairs.contacts.iter().chain(&self.pairs.near) {
-            let (a, b) = (a as usize, b as usize);
-            let (dx, dy) = (g.x[b] - g.x[a], g.y[b] - g.y[a]);
-            best2 = best2.min(dx * dx + dy * dy);
-        }
-        let cell2 = g.cell_m() * g.cell_m();
-        if best2 >= cell2 && self.len() >= 2 {
-            // No pair within a cell, so no contacts: the solver moved nothing
-            // and the grid's copy is the final state.
-            best2 = g.closest_pair_d2(best2);
-        }
-        self.min_separation2 = best2;
-    }
-
-    /// Events: touches, bumpers, the overlap left, and bump-ignore windows.
-    fn events(&mut self, t_end: f64) {
+    /// Events: touches, bumpers, the overlap left, bump-ignore windows and the
+    /// closest approach.
+    fn events(&mut self, t_end: f64, rebuilt: bool) {
         std::mem::swap(&mut self.bumper, &mut self.bumper_before);
         let scene = events::Scene {
-            contacts: &self.pairs.contacts,
-            gaps: &self.solver.gaps,
-            order: &self.grid.order,
+            pairs: &self.list.pairs,
+            reach: &self.list.reach,
             x: &self.x,
             y: &self.y,
             radius: &self.radius,
             body: &self.body,
             walls: &self.walls,
         };
-        let began = self.touches.update(&scene, &mut self.bumper);
-        self.contacts += began;
-        let mut overlap = self.solver.gaps.iter().fold(0.0f64, |o, &g| o.max(-g));
+        let out = self
+            .touches
+            .update(&scene, &mut self.list.touching, &mut self.bumper);
+        self.contacts += out.began;
+        self.max_overlap_m = self.max_overlap_m.max(out.overlap_m);
         for i in 0..self.len() {
-            if self.body[i] {
-                let gaps = self.walls.gaps(self.x[i], self.y[i], self.radius[i]);
-                overlap = gaps.iter().fold(overlap, |o, &g| o.max(-g));
-                if self.bumper[i] && !self.bumper_before[i] && self.model[i].bump_ignore_s > 0.0 {
-                    self.ignore_until_s[i] = t_end + self.model[i].bump_ignore_s;
-                }
+            let ignore = self.model[i].bump_ignore_s;
+            if ignore > 0.0 && self.bumper[i] && !self.bumper_before[i] {
+                self.ignore_until_s[i] = t_end + ignore;
             }
         }
-        self.max_overlap_m = self.max_overlap_m.max(overlap);
+        self.measure_separation(out.closest2);
         self.stats = StepStats {
-            contact_pairs: self.pairs.contacts.len(),
+            contact_pairs: self.list.pairs.len(),
+            rebuilt,
             touching_pairs: self.touches.pairs,
             wall_touches: self.touches.wall_touches,
             solver_passes: self.solver.passes,
-            began,
+            began: out.began,
+            overlap_m: out.overlap_m,
         };
+    }
+
+    /// The closest approach. Every pair within a grid cell at the last rebuild
+    /// is in the contact or near list; one that is not has closed in by at most
+    /// twice the largest drift since. Only when no listed pair is that close
+    /// (robots far apart) does it take the ring search over a fresh grid.
+    fn measure_separation(&mut self, contacts_closest2: f64) {
+        let mut best2 = self.min_separation2.min(contacts_closest2);
+        for &[i, j] in &self.list.near {
+            let (i, j) = (i as usize, j as usize);
+            let (dx, dy) = (self.x[j] - self.x[i], self.y[j] - self.y[i]);
+            best2 = best2.min(dx * dx + dy * dy);
+        }
+        if self.len() >= 2 {
+            let unlisted = (self.grid.cell_m() - 2.0 * self.drift2().sqrt()).max(0.0);
+            if best2 >= unlisted * unlisted {
+                self.grid.build(&self.x, &self.y, &self.radius, &self.body);
+                best2 = self.grid.closest_pair_d2(best2);
+            }
+        }
+        self.min_separation2 = best2;
     }
 }
 

@@ -1,18 +1,26 @@
-//! Narrow phase: the exact disc-disc test on the broad phase's candidate pairs,
-//! and the walls.
+//! Narrow phase: the exact disc-disc test on the broad phase's candidate
+//! pairs, the persistent contact list, and the walls.
 //!
-//! Out of it come two lists of sorted-slot pairs: the *contacts*, bodies within
-//! `r_a + r_b + skin` of each other, which the solver keeps apart; and the
-//! *near* pairs, any other two robots (ideal points too) within a grid cell,
-//! which only count toward the closest approach. The skin makes a pair a
-//! contact before it touches, so that the solver sees a pair that one of its
-//! own pushes drives into overlap.
+//! [`Contacts::rebuild`] turns candidates into two lists of robot pairs: the
+//! *contacts*, bodies within `r_a + r_b + SKIN_M` of each other, which the
+//! solver keeps apart; and the *near* pairs, any other two robots (ideal
+//! points too) within a grid cell, which only count toward the closest
+//! approach. A pair that is in neither list was at least the skin from
+//! touching at the rebuild, so the lists stay complete until some robot has
+//! moved a quarter of the skin (the world then rebuilds them; the other
+//! quarter-skin of slack takes the solver's pushes). This is a Verlet list:
+//! the broad and narrow phase run every few substeps, not every one.
+//!
+//! What the solver and the events learn about a contact (its accumulated push,
+//! whether it touches) lives on its list entry, and is carried across a
+//! rebuild through the [`ContactCache`].
 
 use crate::broad_phase::Grid;
 use swarm::topology::Field;
 
-/// Contact distance margin: larger than any push the solver gives in a substep.
-pub(crate) const SKIN_M: f64 = 0.01;
+/// Contact margin: how much closer than touching a pair must get before the
+/// lists are rebuilt, and what sets how often that is.
+pub(crate) const SKIN_M: f64 = 0.03;
 
 /// The field's walls, as the interval a disc's centre must stay in.
 #[derive(Debug, Clone, Copy)]
@@ -73,37 +81,209 @@ impl Walls {
     }
 }
 
-/// The narrow phase's output buffers, reused every substep.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Pairs {
-    /// Body-body pairs within contact distance plus skin (sorted slots).
-    pub(crate) contacts: Vec<[u32; 2]>,
-    /// Every other pair within a grid cell (sorted slots).
+/// The contact and near lists, persistent between rebuilds.
+#[derive(Debug, Clone)]
+pub(crate) struct Contacts {
+    /// Body pairs within contact reach at the rebuild (robot indices, lower
+    /// first), in the grid's order so that neighbours follow each other.
+    pub(crate) pairs: Vec<[u32; 2]>,
+    /// Per contact: the centre distance at which it touches (`r_a + r_b`).
+    pub(crate) reach: Vec<f64>,
+    /// Per contact: the solver's accumulated push (its warm start).
+    pub(crate) push: Vec<f64>,
+    /// Per contact: whether it touched after the last substep.
+    pub(crate) touching: Vec<bool>,
+    /// Every other pair within a grid cell at the rebuild (robot indices).
     pub(crate) near: Vec<[u32; 2]>,
+    /// Per robot: a body within the skin of a wall at the rebuild. Only these
+    /// can reach a wall before the next one, so only these are clamped.
+    pub(crate) walled: Vec<bool>,
+    cache: ContactCache,
+    // Colouring scratch: per robot the colours its contacts have, per contact its colour.
+    colours_used: Vec<u64>,
+    colour: Vec<u8>,
+    colour_start: Vec<u32>,
+    uncoloured: Vec<[u32; 2]>,
 }
 
-impl Pairs {
-    /// Runs the disc tests on every broad-phase candidate of `grid`.
-    pub(crate) fn collect(&mut self, grid: &Grid) {
-        self.contacts.clear();
+impl Contacts {
+    /// Empty lists for `n` robots.
+    pub(crate) fn new(n: usize) -> Contacts {
+        Contacts {
+            pairs: Vec::new(),
+            reach: Vec::new(),
+            push: Vec::new(),
+            touching: Vec::new(),
+            near: Vec::new(),
+            walled: vec![false; n],
+            colours_used: vec![0; n],
+            colour: Vec::new(),
+            colour_start: vec![0; 65],
+            uncoloured: Vec::new(),
+            cache: ContactCache::new(n),
+        }
+    }
+
+    /// Rebuilds the lists from the broad phase's candidates in `grid` (built on
+    /// the current positions), keeping each surviving contact's push and touch.
+    /// `radius` is by robot index.
+    pub(crate) fn rebuild(&mut self, grid: &Grid, walls: &Walls, radius: &[f64]) {
+        for (p, &pair) in self.pairs.iter().enumerate() {
+            if self.push[p] > 0.0 || self.touching[p] {
+                self.cache.record(pair, self.push[p], self.touching[p]);
+            }
+        }
+        self.cache.commit();
+        self.pairs.clear();
         self.near.clear();
         let cell2 = grid.cell_m() * grid.cell_m();
-        let (x, y, r, body) = (&grid.x, &grid.y, &grid.radius, &grid.body);
+        let (x, y, r, body, order) = (&grid.x, &grid.y, &grid.radius, &grid.body, &grid.order);
+        let (pairs, near) = (&mut self.pairs, &mut self.near);
         grid.for_each_neighbour_pair(|a, b| {
-            let (ai, bi) = (a as usize, b as usize);
-            let dx = x[bi] - x[ai];
-            let dy = y[bi] - y[ai];
+            let (a, b) = (a as usize, b as usize);
+            let dx = x[b] - x[a];
+            let dy = y[b] - y[a];
             let d2 = dx * dx + dy * dy;
             if d2 >= cell2 {
                 return;
             }
-            let reach = r[ai] + r[bi] + SKIN_M;
-            if body[ai] && body[bi] && d2 < reach * reach {
-                self.contacts.push([a, b]);
+            let (i, j) = (order[a], order[b]);
+            let pair = [i.min(j), i.max(j)];
+            let reach = r[a] + r[b] + SKIN_M;
+            if body[a] && body[b] && d2 < reach * reach {
+                pairs.push(pair);
             } else {
-                self.near.push([a, b]);
+                near.push(pair);
             }
         });
+        self.colour_pairs();
+        self.reach.clear();
+        self.push.clear();
+        self.touching.clear();
+        for &[lo, hi] in &self.pairs {
+            let (push, touching) = self.cache.get(lo, hi).unwrap_or((0.0, false));
+            self.reach.push(radius[lo as usize] + radius[hi as usize]);
+            self.push.push(push);
+            self.touching.push(touching);
+        }
+        for (k, &i) in grid.order.iter().enumerate() {
+            let gaps = walls.gaps(x[k], y[k], r[k]);
+            self.walled[i as usize] = body[k] && gaps.iter().any(|&g| g < SKIN_M);
+        }
+    }
+}
+
+impl Contacts {
+    /// Orders the contacts by colour: a greedy colouring in which no two
+    /// contacts of one colour share a body (at most 64 colours; a disc has at
+    /// most six touching neighbours of its size, so 64 is never reached in
+    /// practice, and past it contacts just share the last colour). Within a
+    /// colour the Gauss-Seidel steps are independent, so the processor can
+    /// overlap them instead of waiting for each square root and store in turn;
+    /// within a colour the grid's order, and its locality, is kept.
+    fn colour_pairs(&mut self) {
+        self.colours_used.fill(0);
+        self.colour.clear();
+        self.colour_start.fill(0);
+        for &[i, j] in &self.pairs {
+            let used = self.colours_used[i as usize] | self.colours_used[j as usize];
+            let c = (!used).trailing_zeros().min(63);
+            self.colours_used[i as usize] |= 1 << c;
+            self.colours_used[j as usize] |= 1 << c;
+            self.colour.push(c as u8);
+            self.colour_start[c as usize + 1] += 1;
+        }
+        for c in 1..self.colour_start.len() {
+            self.colour_start[c] += self.colour_start[c - 1];
+        }
+        std::mem::swap(&mut self.pairs, &mut self.uncoloured);
+        self.pairs.clear();
+        self.pairs.resize(self.uncoloured.len(), [0, 0]);
+        for (&pair, &c) in self.uncoloured.iter().zip(&self.colour) {
+            let k = &mut self.colour_start[c as usize];
+            self.pairs[*k as usize] = pair;
+            *k += 1;
+        }
+    }
+}
+
+/// A contact's state across a rebuild of the lists: the solver's accumulated
+/// push and whether the pair touches. Kept by lower robot index in compressed
+/// rows, so that a lookup scans the few partners one disc can have, whatever
+/// order the new list comes in.
+#[derive(Debug, Clone)]
+pub(crate) struct ContactCache {
+    /// Partners of robot `i` (all `> i`) are at `start[i]..start[i + 1]`.
+    start: Vec<u32>,
+    partner: Vec<u32>,
+    push: Vec<f64>,
+    touching: Vec<bool>,
+    cursor: Vec<u32>,
+    next: Vec<([u32; 2], f64, bool)>,
+}
+
+impl ContactCache {
+    /// An empty cache for `n` robots.
+    pub(crate) fn new(n: usize) -> ContactCache {
+        ContactCache {
+            start: vec![0; n + 1],
+            partner: Vec::new(),
+            push: Vec::new(),
+            touching: Vec::new(),
+            cursor: vec![0; n],
+            next: Vec::new(),
+        }
+    }
+
+    /// Last substep's push and touch state of pair `lo < hi`.
+    #[inline]
+    pub(crate) fn get(&self, lo: u32, hi: u32) -> Option<(f64, bool)> {
+        let (s, e) = (
+            self.start[lo as usize] as usize,
+            self.start[lo as usize + 1] as usize,
+        );
+        self.partner[s..e]
+            .iter()
+            .position(|&p| p == hi)
+            .map(|k| (self.push[s + k], self.touching[s + k]))
+    }
+
+    /// Records pair `lo < hi` for the next substep (call [`Self::commit`] after the last).
+    #[inline]
+    pub(crate) fn record(&mut self, pair: [u32; 2], push: f64, touching: bool) {
+        self.next.push((pair, push, touching));
+    }
+
+    /// Replaces the cache with what was recorded since the last commit.
+    pub(crate) fn commit(&mut self) {
+        self.start.fill(0);
+        for &([lo, _], _, _) in &self.next {
+            self.start[lo as usize + 1] += 1;
+        }
+        for i in 1..self.start.len() {
+            self.start[i] += self.start[i - 1];
+        }
+        self.cursor
+            .copy_from_slice(&self.start[..self.start.len() - 1]);
+        let len = self.next.len();
+        self.partner.resize(len, 0);
+        self.push.resize(len, 0.0);
+        self.touching.resize(len, false);
+        for &([lo, hi], push, touching) in &self.next {
+            let k = &mut self.cursor[lo as usize];
+            let slot = *k as usize;
+            *k += 1;
+            self.partner[slot] = hi;
+            self.push[slot] = push;
+            self.touching[slot] = touching;
+        }
+        self.next.clear();
+    }
+
+    /// Pairs recorded at the last commit.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.partner.len()
     }
 }
 
@@ -144,31 +324,67 @@ mod tests {
     }
 
     #[test]
-    fn contacts_and_near_pairs_are_told_apart() {
+    fn contacts_and_near_pairs_are_told_apart_and_state_survives_rebuild() {
         let mut g = Grid::new(Point2::origin(), Point2::new(4.0, 4.0), 0.5, 4);
-        // 0-1 bodies 0.345 apart (contact, within skin), 1-2 bodies 0.45 apart
+        // 0-1 bodies 0.36 apart (contact, within skin), 1-2 bodies 0.45 apart
         // (near), 2-3 a body and an ideal point 0.1 apart (near).
-        let x = [1.0, 1.345, 1.795, 1.895];
-        g.build(
-            &x,
-            &[1.0; 4],
-            &[0.17, 0.17, 0.17, 0.0],
-            &[true, true, true, false],
-        );
-        let mut p = Pairs::default();
-        p.collect(&g);
-        let robots = |v: &Vec<[u32; 2]>| {
-            let mut v: Vec<(u32, u32)> = v
-                .iter()
-                .map(|[a, b]| {
-                    let (i, j) = (g.order[*a as usize], g.order[*b as usize]);
-                    (i.min(j), i.max(j))
-                })
-                .collect();
+        let x = [1.0, 1.36, 1.81, 1.91];
+        let (y, r, body) = ([1.0; 4], [0.17, 0.17, 0.17, 0.0], [true, true, true, false]);
+        g.build(&x, &y, &r, &body);
+        let walls = Walls::new(&Field {
+            min: Point2::new(0.0, 0.0),
+            max: Point2::new(4.0, 4.0),
+        });
+        let mut c = Contacts::new(4);
+        c.rebuild(&g, &walls, &r);
+        let sorted = |v: &Vec<[u32; 2]>| {
+            let mut v = v.clone();
             v.sort_unstable();
             v
         };
-        assert_eq!(robots(&p.contacts), vec![(0, 1)]);
-        assert_eq!(robots(&p.near), vec![(1, 2), (2, 3)]);
+        assert_eq!(c.pairs, vec![[0, 1]]);
+        assert_eq!(c.reach, vec![0.34]);
+        assert_eq!(
+            (c.push.clone(), c.touching.clone()),
+            (vec![0.0], vec![false])
+        );
+        assert_eq!(c.walled, vec![false; 4]);
+        assert_eq!(sorted(&c.near), vec![[1, 2], [2, 3]]);
+        // The solver and events wrote state; robot 2 moves next to robot 1.
+        c.push[0] = 0.25;
+        c.touching[0] = true;
+        // and the -x wall is within the skin of robot 0
+        let walls = Walls::new(&Field {
+            min: Point2::new(0.81, 0.0),
+            max: Point2::new(4.0, 4.0),
+        });
+        g.build(&[1.0, 1.36, 1.7, 1.91], &y, &r, &body);
+        c.rebuild(&g, &walls, &r);
+        assert_eq!(c.walled, vec![true, false, false, false]);
+        assert_eq!(sorted(&c.pairs), vec![[0, 1], [1, 2]]);
+        let k = c.pairs.iter().position(|p| *p == [0, 1]).unwrap();
+        assert_eq!((c.push[k], c.touching[k]), (0.25, true));
+        assert_eq!((c.push[1 - k], c.touching[1 - k]), (0.0, false));
+    }
+
+    #[test]
+    fn cache_finds_what_was_recorded_in_any_order() {
+        let mut c = ContactCache::new(5);
+        for (pair, push) in [([3, 4], 0.3), ([0, 2], 0.1), ([0, 1], 0.2), ([2, 3], 0.0)] {
+            c.record(pair, push, push > 0.0);
+        }
+        c.commit();
+        assert_eq!(c.len(), 4);
+        assert_eq!(c.get(0, 1), Some((0.2, true)));
+        assert_eq!(c.get(0, 2), Some((0.1, true)));
+        assert_eq!(c.get(2, 3), Some((0.0, false)));
+        assert_eq!(c.get(3, 4), Some((0.3, true)));
+        assert_eq!(c.get(1, 2), None);
+        c.commit();
+        assert_eq!(
+            c.get(0, 1),
+            None,
+            "a commit with nothing recorded empties it"
+        );
     }
 }

@@ -1,119 +1,186 @@
 //! Solver: position projection that keeps bodies apart and inside the walls.
 //!
-//! Gauss-Seidel over the narrow phase's contacts: a pair overlapping by more
-//! than [`SLOP_M`] is pushed apart along its normal until it just touches, each
-//! body taking half (the Creates have equal masses), and each pushed body is
-//! clamped back inside the walls at once. A full pass over all contacts is
-//! followed by passes over the *active* ones only (those within
-//! [`ACTIVE_MARGIN_M`] of touching in the full pass), since the far ones cannot
-//! be reached by the small pushes of one substep; the next full pass checks
-//! that. The solve ends with a full pass that moves nothing, whose gaps are
-//! then exact for the final positions.
+//! Projected Gauss-Seidel over the narrow phase's contact list, on the
+//! robots' positions in place. Each contact keeps
+//! an accumulated *push* `lambda >= 0`, the separation the solver has put
+//! between the pair along its normal (each body taking half: the Creates have
+//! equal masses; a body pushed into a wall is clamped back at once). A pass
+//! visits every contact and changes its push by `max(overlap, -lambda)`: an
+//! overlapping pair is pushed until it just touches, a pair pushed further
+//! than needed is let back, but never pulled together.
 //!
-//! The robots are kinematic: their wheels keep pushing. So the solver corrects
-//! positions only; the velocity a body is seen to have is its displacement
-//! over the substep, which is what lost its approaching normal component.
+//! Why accumulate: a crowd driving into itself is jammed, and every substep
+//! the wheels drive each body about a millimetre into its neighbours. Plain
+//! Gauss-Seidel moves a correction one contact per pass, so a jam `k` robots
+//! deep needs on the order of `k` passes every substep (800 for a crowd of
+//! 10 000, measured). Starting each contact from last substep's push (warm
+//! starting, as rigid-body engines do with impulses) puts the crowd back
+//! almost where the solution is, and a few passes finish it.
+//!
+//! After the first full pass only the *active* contacts (near touching or
+//! pushed) are visited; a final full pass measures the gaps. The robots are
+//! kinematic, their wheels keep pushing: so the solver corrects positions
+//! only, and the velocity a body is seen to have is its displacement over the
+//! substep, which has lost its approaching normal component.
 
 use crate::narrow_phase::Walls;
 
-/// Overlap the solver leaves alone: 0.1 mm, a tenth of the 1 mm allowed.
-pub(crate) const SLOP_M: f64 = 1e-4;
-/// Contacts this close to touching after a full pass stay in the active set.
+/// Passes stop once no contact's push changes by more than this: 0.1 mm,
+/// a tenth of the 1 mm overlap allowed.
+pub(crate) const TOLERANCE_M: f64 = 1e-4;
+/// Contacts this close to touching in a full pass stay in the active set.
 const ACTIVE_MARGIN_M: f64 = 2e-3;
-/// Passes over the active set between two full passes.
-const ACTIVE_PASSES: usize = 64;
-/// Full passes before giving up (then the overlap is reported as it is).
-const FULL_PASSES: usize = 32;
+/// Passes before giving up (then the overlap is reported as it is).
+const MAX_PASSES: u32 = 500;
 
 /// The solver's reusable buffers and the outcome of its last solve.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Solver {
     active: Vec<u32>,
-    /// Per contact: centre distance minus radii after the solve (negative: overlap).
-    pub(crate) gaps: Vec<f64>,
-    /// Passes the last solve took (full and active).
+    /// Passes the last solve took.
     pub(crate) passes: u32,
 }
 
-/// The sorted-slot state the solver moves.
+/// The state the solver moves, by robot index.
 pub(crate) struct Bodies<'a> {
     pub(crate) x: &'a mut [f64],
     pub(crate) y: &'a mut [f64],
     pub(crate) radius: &'a [f64],
+    /// Which bodies may reach a wall (the others are not clamped).
+    pub(crate) walled: &'a [bool],
+}
+
+/// The contact list the solver works through: robot pairs, their touching
+/// distance, and their accumulated pushes (read as the warm start, written).
+pub(crate) struct Constraints<'a> {
+    pub(crate) pairs: &'a [[u32; 2]],
+    pub(crate) reach: &'a [f64],
+    pub(crate) push: &'a mut [f64],
 }
 
 impl Bodies<'_> {
-    /// Pushes pair `a`, `b` apart if it overlaps by more than `SLOP_M`.
-    /// Returns the gap before the push and whether it pushed.
+    /// Moves `a` and `b` apart by `delta` (together if negative) along the unit
+    /// normal `n` from `a` to `b`, half each, keeping both inside the walls.
     #[inline]
-    fn resolve(&mut self, a: usize, b: usize, walls: &Walls) -> (f64, bool) {
-        let dx = self.x[b] - self.x[a];
-        let dy = self.y[b] - self.y[a];
-        let d2 = dx * dx + dy * dy;
-        let sum = self.radius[a] + self.radius[b];
-        let limit = sum - SLOP_M;
-        if limit <= 0.0 || d2 >= limit * limit {
-            return (d2.sqrt() - sum, false);
+    fn separate(&mut self, a: usize, b: usize, n: (f64, f64), delta: f64, walls: &Walls) {
+        let half = 0.5 * delta;
+        let (mut ax, mut ay) = (self.x[a] - half * n.0, self.y[a] - half * n.1);
+        let (mut bx, mut by) = (self.x[b] + half * n.0, self.y[b] + half * n.1);
+        if self.walled[a] {
+            (ax, ay) = walls.clamp(ax, ay, self.radius[a]);
         }
-        let d = d2.sqrt();
-        let overlap = sum - d;
-        // Coincident centres have no normal: any fixed one will do.
-        let (nx, ny) = if d > 1e-12 {
-            (dx / d, dy / d)
-        } else {
-            (1.0, 0.0)
-        };
-        let half = 0.5 * overlap;
-        let (ax, ay) = walls.clamp(self.x[a] - half * nx, self.y[a] - half * ny, self.radius[a]);
-        let (bx, by) = walls.clamp(self.x[b] + half * nx, self.y[b] + half * ny, self.radius[b]);
+        if self.walled[b] {
+            (bx, by) = walls.clamp(bx, by, self.radius[b]);
+        }
         self.x[a] = ax;
         self.y[a] = ay;
         self.x[b] = bx;
         self.y[b] = by;
-        (-overlap, true)
+    }
+
+    /// Unit normal from `a` to `b` (a fixed one for coincident centres) and
+    /// the centre distance.
+    #[inline]
+    fn normal(&self, a: usize, b: usize) -> ((f64, f64), f64) {
+        let dx = self.x[b] - self.x[a];
+        let dy = self.y[b] - self.y[a];
+        let d = (dx * dx + dy * dy).sqrt();
+        if d > 1e-12 {
+            ((dx / d, dy / d), d)
+        } else {
+            ((1.0, 0.0), d)
+        }
+    }
+
+    /// One Gauss-Seidel step on contact `a`-`b`. Returns whether it belongs in
+    /// the active set (near touching or pushed) and how much its push changed.
+    #[inline]
+    fn step(
+        &mut self,
+        a: usize,
+        b: usize,
+        reach: f64,
+        push: &mut f64,
+        walls: &Walls,
+    ) -> (bool, f64) {
+        let dx = self.x[b] - self.x[a];
+        let dy = self.y[b] - self.y[a];
+        let d2 = dx * dx + dy * dy;
+        if *push == 0.0 && d2 >= reach * reach {
+            // Apart and not pushed: nothing to do, and no square root to take.
+            let margin = reach + ACTIVE_MARGIN_M;
+            return (d2 < margin * margin, 0.0);
+        }
+        let d = d2.sqrt();
+        let delta = (reach - d).max(-*push);
+        if delta != 0.0 {
+            let n = if d > 1e-12 {
+                let inv = 1.0 / d;
+                (dx * inv, dy * inv)
+            } else {
+                (1.0, 0.0)
+            };
+            self.separate(a, b, n, delta, walls);
+            *push += delta;
+        }
+        (true, delta.abs())
     }
 }
 
 impl Solver {
-    /// Resolves `contacts` (pairs of slots into `bodies`), which must already be
-    /// inside the walls.
-    pub(crate) fn solve(&mut self, bodies: &mut Bodies<'_>, contacts: &[[u32; 2]], walls: &Walls) {
-        self.gaps.resize(contacts.len(), 0.0);
+    /// Resolves the contacts `c` between `bodies` (which must already be inside
+    /// the walls), warm-started from and leaving their accumulated pushes.
+    pub(crate) fn solve(
+        &mut self,
+        bodies: &mut Bodies<'_>,
+        c: &mut Constraints<'_>,
+        walls: &Walls,
+    ) {
         self.passes = 0;
-        for _ in 0..FULL_PASSES {
+        for (p, &[a, b]) in c.pairs.iter().enumerate() {
+            if c.push[p] > 0.0 {
+                let (n, _) = bodies.normal(a as usize, b as usize);
+                bodies.separate(a as usize, b as usize, n, c.push[p], walls);
+            }
+        }
+        while self.passes < MAX_PASSES {
             self.active.clear();
-            let mut pushed = false;
-            for (p, &[a, b]) in contacts.iter().enumerate() {
-                let (gap, moved) = bodies.resolve(a as usize, b as usize, walls);
-                self.gaps[p] = gap;
-                pushed |= moved;
-                if gap < ACTIVE_MARGIN_M {
+            let mut worst = 0.0f64;
+            for (p, &[a, b]) in c.pairs.iter().enumerate() {
+                let (active, change) =
+                    bodies.step(a as usize, b as usize, c.reach[p], &mut c.push[p], walls);
+                worst = worst.max(change);
+                if active {
                     self.active.push(p as u32);
                 }
             }
             self.passes += 1;
-            if !pushed {
-                return;
+            if worst <= TOLERANCE_M {
+                break;
             }
-            for _ in 0..ACTIVE_PASSES {
-                let mut pushed = false;
+            while self.passes < MAX_PASSES {
+                let mut worst = 0.0f64;
                 for &p in &self.active {
-                    let [a, b] = contacts[p as usize];
-                    pushed |= bodies.resolve(a as usize, b as usize, walls).1;
+                    let p = p as usize;
+                    let [a, b] = c.pairs[p];
+                    let (_, change) =
+                        bodies.step(a as usize, b as usize, c.reach[p], &mut c.push[p], walls);
+                    worst = worst.max(change);
                 }
                 self.passes += 1;
-                if !pushed {
+                if worst <= TOLERANCE_M {
                     break;
                 }
             }
         }
-        // Out of passes: measure what is left.
-        for (p, &[a, b]) in contacts.iter().enumerate() {
-            let (a, b) = (a as usize, b as usize);
-            let d = (bodies.x[b] - bodies.x[a]).hypot(bodies.y[b] - bodies.y[a]);
-            self.gaps[p] = d - bodies.radius[a] - bodies.radius[b];
-        }
     }
+}
+
+/// The gap of contact `a`-`b` (centre distance minus `reach`; negative: overlap).
+#[inline]
+pub(crate) fn gap(x: &[f64], y: &[f64], a: usize, b: usize, reach: f64) -> f64 {
+    let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+    (dx * dx + dy * dy).sqrt() - reach
 }
 
 #[cfg(test)]
@@ -122,75 +189,76 @@ mod tests {
     use nalgebra::Point2;
     use swarm::topology::Field;
 
-    fn walls() -> Walls {
-        Walls::new(&Field {
+    /// Solves one pair of Creates at `x` (y = 5) in a 10 m field, starting
+    /// from `push`: returns the new positions, push and passes.
+    fn solve_pair(x: [f64; 2], push: f64) -> ([f64; 2], f64, u32) {
+        let walls = Walls::new(&Field {
             min: Point2::new(0.0, 0.0),
             max: Point2::new(10.0, 10.0),
-        })
+        });
+        let (mut x, mut y) = (x, [5.0, 5.0]);
+        let walled = [x[0] < 0.5, x[1] < 0.5];
+        let mut bodies = Bodies {
+            x: &mut x,
+            y: &mut y,
+            radius: &[0.17, 0.17],
+            walled: &walled,
+        };
+        let mut push = [push];
+        let mut c = Constraints {
+            pairs: &[[0, 1]],
+            reach: &[0.34],
+            push: &mut push,
+        };
+        let mut s = Solver::default();
+        s.solve(&mut bodies, &mut c, &walls);
+        (x, push[0], s.passes)
     }
 
     #[test]
     fn overlapping_pair_is_split_evenly() {
-        let (mut x, mut y, r) = (vec![5.0, 5.3], vec![5.0, 5.0], vec![0.17, 0.17]);
-        let mut s = Solver::default();
-        let mut b = Bodies {
-            x: &mut x,
-            y: &mut y,
-            radius: &r,
-        };
-        s.solve(&mut b, &[[0, 1]], &walls());
+        let (x, push, _) = solve_pair([5.0, 5.3], 0.0);
         assert!((x[0] - (5.0 - 0.02)).abs() < 1e-12);
         assert!((x[1] - (5.3 + 0.02)).abs() < 1e-12);
-        assert!(s.gaps[0].abs() < 1e-12);
+        assert!((push - 0.04).abs() < 1e-12);
+        assert!(gap(&x, &[5.0, 5.0], 0, 1, 0.34).abs() < 1e-12);
     }
 
     #[test]
     fn pair_against_wall_ends_apart_and_inside() {
         // Robot 0 pressed against the -x wall, robot 1 overlapping it.
-        let (mut x, mut y, r) = (vec![0.17, 0.4], vec![5.0, 5.0], vec![0.17, 0.17]);
-        let mut s = Solver::default();
-        let mut b = Bodies {
-            x: &mut x,
-            y: &mut y,
-            radius: &r,
-        };
-        s.solve(&mut b, &[[0, 1]], &walls());
+        let (x, _, _) = solve_pair([0.17, 0.4], 0.0);
         assert_eq!(x[0], 0.17);
-        assert!(
-            x[1] - x[0] >= 0.34 - SLOP_M,
-            "overlap {}",
-            0.34 - (x[1] - x[0])
-        );
+        let overlap = 0.34 - (x[1] - x[0]);
+        assert!(overlap <= TOLERANCE_M, "overlap {overlap}");
     }
 
     #[test]
-    fn slight_overlap_is_left_alone() {
-        let (mut x, mut y, r) = (
-            vec![5.0, 5.34 - SLOP_M / 2.0],
-            vec![5.0, 5.0],
-            vec![0.17, 0.17],
-        );
-        let mut s = Solver::default();
-        let mut b = Bodies {
-            x: &mut x,
-            y: &mut y,
-            radius: &r,
-        };
-        s.solve(&mut b, &[[0, 1]], &walls());
-        assert_eq!(x, vec![5.0, 5.34 - SLOP_M / 2.0]);
-        assert_eq!(s.passes, 1);
+    fn warm_start_finishes_a_steady_contact_in_one_pass() {
+        // Robot 1 drove 1 mm into robot 0, which rests on the -x wall; last
+        // substep the same took a push of 2 mm (1 mm of it lost to the wall).
+        let (x, push, passes) = solve_pair([0.17, 0.509], 0.002);
+        assert_eq!(passes, 1);
+        assert!((x[1] - 0.51).abs() < 1e-12);
+        assert!((push - 0.002).abs() < 1e-12);
+        // The same without the warm start: the push has to be found again.
+        let (x, _, passes) = solve_pair([0.17, 0.509], 0.0);
+        assert!(passes > 3, "{passes}");
+        assert!(0.34 - (x[1] - x[0]) <= TOLERANCE_M);
+    }
+
+    #[test]
+    fn a_stale_push_is_taken_back_but_never_pulls() {
+        // Last substep's push would now over-separate a pair that is already
+        // 1 cm apart: the solver takes it all back and leaves them as they were.
+        let (x, push, _) = solve_pair([5.0, 5.35], 0.004);
+        assert_eq!(push, 0.0);
+        assert!((x[1] - x[0] - 0.35).abs() < 1e-12);
     }
 
     #[test]
     fn coincident_centres_separate() {
-        let (mut x, mut y, r) = (vec![5.0, 5.0], vec![5.0, 5.0], vec![0.17, 0.17]);
-        let mut s = Solver::default();
-        let mut b = Bodies {
-            x: &mut x,
-            y: &mut y,
-            radius: &r,
-        };
-        s.solve(&mut b, &[[0, 1]], &walls());
+        let (x, _, _) = solve_pair([5.0, 5.0], 0.0);
         assert!((x[1] - x[0] - 0.34).abs() < 1e-12);
     }
 }

@@ -425,6 +425,10 @@ fn crowd_pushed_into_a_corner_never_overlaps_more_than_a_millimetre() {
         "the crowd did crowd: {} contacts",
         w.contacts()
     );
+    // Jammed bodies rest at a gap of about zero for seconds: each touch counts
+    // once (about 280 here), not once per substep it lasts (17 000 without the
+    // release hysteresis).
+    assert!(w.contacts() < 5 * 80, "{} contacts", w.contacts());
     assert!(w.last_step().touching_pairs > 50, "{:?}", w.last_step());
     assert!(w.last_step().wall_touches > 5, "{:?}", w.last_step());
     // jammed: bodies pushed into each other at 0.5 m/s move far slower
