@@ -8,9 +8,6 @@
 
 use nalgebra::{Isometry2, UnitComplex, Vector2};
 
-/// Below this half-turn angle `sin(x)/x` is evaluated by its series.
-const SINC_SERIES_BELOW: f64 = 1e-4;
-
 /// The pose reached from `pose` by rolling `distance_m` along the body's heading
 /// while turning by `turn_rad`, on the arc of constant curvature that joins
 /// them (a straight segment when `turn_rad` is 0).
@@ -49,24 +46,43 @@ pub(crate) fn arc_step(
     turn_rad: f64,
 ) -> (f64, f64, f64, f64) {
     let half = 0.5 * turn_rad;
-    let (sh, ch) = half.sin_cos();
-    let sinc = if half.abs() < SINC_SERIES_BELOW {
-        // Next term is half^4 / 120 < 1e-18: below f64 resolution of 1.
-        1.0 - half * half / 6.0
-    } else {
-        sh / half
-    };
+    let (sh, ch, sinc) = half_turn(half);
     let chord = distance_m * sinc;
     // Heading turned by half: direction of the chord.
     let (mc, ms) = (c * ch - s * sh, s * ch + c * sh);
     let nx = x + chord * mc;
     let ny = y + chord * ms;
     // Turned by half again: the new heading; renormalised so that rounding in
-    // repeated products cannot make the heading drift off the unit circle.
+    // repeated products cannot make the heading drift off the unit circle. Its
+    // norm is 1 to within rounding, so one Newton step for 1/sqrt is exact.
     let (nc, ns) = (mc * ch - ms * sh, ms * ch + mc * sh);
-    let norm = (nc * nc + ns * ns).sqrt();
-    (nx, ny, nc / norm, ns / norm)
+    let k = 1.5 - 0.5 * (nc * nc + ns * ns);
+    (nx, ny, nc * k, ns * k)
 }
+
+/// `(sin x, cos x, sin(x) / x)`. A substep turns a Create by at most a few
+/// milliradians, where Taylor polynomials are exact to rounding and much cheaper
+/// than the library's general `sin` and `cos`.
+#[inline]
+fn half_turn(x: f64) -> (f64, f64, f64) {
+    let x2 = x * x;
+    if x.abs() < POLY_BELOW {
+        // Next terms x^11 / 11! and x^12 / 12! are below 1e-30 of x and 1.
+        let sinc = 1.0
+            - x2 / 6.0
+                * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0))));
+        let cos = 1.0
+            - x2 / 2.0
+                * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+        (x * sinc, cos, sinc)
+    } else {
+        let (s, c) = x.sin_cos();
+        (s, c, s / x)
+    }
+}
+
+/// Below this half-turn the polynomials of [`half_turn`] are used.
+const POLY_BELOW: f64 = 0.05;
 
 /// `current` moved toward `target` by at most `max_delta` (the acceleration
 /// limit over one substep; `f64::INFINITY` for none).
@@ -152,12 +168,9 @@ mod tests {
         assert!((p.translation.x - 2.0 * 0.3f64.cos()).abs() < 1e-15);
         assert!((p.translation.y - 2.0 * 0.3f64.sin()).abs() < 1e-15);
         assert_eq!(p.rotation.angle(), start.rotation.angle());
-        // Either side of the series switch the chord matches the textbook
-        // `R (sin(th + phi) - sin th)` form (which is still accurate to ~1e-12 here).
-        for phi in [
-            2.0 * SINC_SERIES_BELOW * 0.999,
-            2.0 * SINC_SERIES_BELOW * 1.001,
-        ] {
+        // Small turns and either side of the polynomial switch: the chord matches
+        // the textbook `R (sin(th + phi) - sin th)` form (accurate to ~1e-12 here).
+        for phi in [2e-4, 2.0 * POLY_BELOW * 0.999, 2.0 * POLY_BELOW * 1.001] {
             let p = arc(&start, 1.0, phi);
             let r = 1.0 / phi;
             let x = r * ((0.3 + phi).sin() - 0.3f64.sin());
@@ -173,6 +186,23 @@ mod tests {
                 p.translation.y - y
             );
         }
+    }
+
+    #[test]
+    fn half_turn_polynomials_match_the_library() {
+        for k in 0..=1000 {
+            let x = POLY_BELOW * (k as f64 / 1000.0) * if k % 2 == 0 { 1.0 } else { -1.0 };
+            let (s, c, sinc) = half_turn(x);
+            assert!(
+                (s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs(),
+                "sin {x}"
+            );
+            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "cos {x}");
+            if x != 0.0 {
+                assert!((sinc - x.sin() / x).abs() <= 4.0 * f64::EPSILON, "sinc {x}");
+            }
+        }
+        assert_eq!(half_turn(0.0), (0.0, 1.0, 1.0));
     }
 
     #[test]

@@ -11,7 +11,6 @@
 //! drifted from where the contact list was last built.
 
 use crate::narrow_phase::Walls;
-use crate::solver::gap;
 
 /// A gap at or below this (after the solve) begins a touch.
 pub(crate) const TOUCH_M: f64 = 1e-6;
@@ -24,11 +23,16 @@ pub(crate) struct Scene<'a> {
     /// Per contact: its robots and touching distance.
     pub(crate) pairs: &'a [[u32; 2]],
     pub(crate) reach: &'a [f64],
-    /// Per robot, by robot index: position, radius, whether it has a body.
+    /// Per robot, by robot index: position, radius.
     pub(crate) x: &'a [f64],
     pub(crate) y: &'a [f64],
     pub(crate) radius: &'a [f64],
-    pub(crate) body: &'a [bool],
+    /// The bodies that were within the skin of a wall at the last rebuild:
+    /// no other can touch one. `walled` flags them by robot index.
+    pub(crate) walled_list: &'a [u32],
+    pub(crate) walled: &'a [bool],
+    /// Whether the lists were rebuilt this substep.
+    pub(crate) rebuilt: bool,
     pub(crate) walls: &'a Walls,
 }
 
@@ -78,30 +82,48 @@ impl Touches {
         let mut closest2 = f64::INFINITY;
         self.pairs = 0;
         for (p, &[i, j]) in scene.pairs.iter().enumerate() {
-            let gap = gap(scene.x, scene.y, i as usize, j as usize, scene.reach[p]);
-            overlap = overlap.max(-gap);
-            let d = gap + scene.reach[p];
-            closest2 = closest2.min(d * d);
+            let (i, j) = (i as usize, j as usize);
+            let (dx, dy) = (scene.x[j] - scene.x[i], scene.y[j] - scene.y[i]);
+            let d2 = dx * dx + dy * dy;
+            let reach = scene.reach[p];
+            // By comparison, not `f64::min`/`max`, whose NaN handling costs in
+            // this loop; and without a branch on overlapping, which in a jam
+            // goes either way at random.
+            if d2 < closest2 {
+                closest2 = d2;
+            }
+            let o = reach - d2.sqrt();
+            overlap = if o > overlap { o } else { overlap };
             let was = touching[p];
-            let now = gap <= TOUCH_M || (was && gap <= RELEASE_M);
+            let limit = reach + if was { RELEASE_M } else { TOUCH_M };
+            let now = d2 <= limit * limit;
             touching[p] = now;
             if now {
                 began += u64::from(!was);
                 self.pairs += 1;
-                bumper[i as usize] = true;
-                bumper[j as usize] = true;
+                bumper[i] = true;
+                bumper[j] = true;
             }
         }
 
-        self.wall_touches = 0;
-        for (i, state) in self.walls.iter_mut().enumerate() {
-            if !scene.body[i] {
-                continue;
+        if scene.rebuilt {
+            // A body that left the walled set is far from every wall.
+            for (state, &walled) in self.walls.iter_mut().zip(scene.walled) {
+                if !walled {
+                    *state = 0;
+                }
             }
+        }
+        self.wall_touches = 0;
+        for &i in scene.walled_list {
+            let i = i as usize;
+            let state = &mut self.walls[i];
             let gaps = scene.walls.gaps(scene.x[i], scene.y[i], scene.radius[i]);
             let mut now = 0u8;
             for (w, &g) in gaps.iter().enumerate() {
-                overlap = overlap.max(-g);
+                if -g > overlap {
+                    overlap = -g;
+                }
                 let was = *state & (1 << w) != 0;
                 if g <= TOUCH_M || (was && g <= RELEASE_M) {
                     now |= 1 << w;
@@ -157,7 +179,9 @@ mod tests {
                 x: &[0.125 + wall0, 0.125 + wall0 + 0.25 + gap01],
                 y: &[5.0, 5.0],
                 radius: &[0.125, 0.125],
-                body: &[true, true],
+                walled_list: &[0, 1],
+                walled: &[true, true],
+                rebuilt: false,
                 walls: &walls,
             };
             let out = self

@@ -60,7 +60,8 @@
 //! let mut world = World::new(7, &field, &[robot], 1000.0);
 //! world.command(0, Command::Velocity { v: Vector2::new(0.1, 0.0) });
 //! world.advance(2.0);
-//! assert!((world.poses()[0].pose.translation.x - 1.2).abs() < 1e-12);
+//! let state = world.state(0).unwrap();
+//! assert!((state.pose.translation.x - 1.2).abs() < 1e-12);
 //! ```
 
 #![warn(missing_docs)]
@@ -254,7 +255,6 @@ pub struct World {
     rebuild: bool,
     solver: Solver,
     touches: events::Touches,
-    states: Vec<RobotState>,
     // Run totals.
     contacts: u64,
     min_separation2: f64,
@@ -329,7 +329,7 @@ impl World {
         let grid = Grid::new(grid_min, grid_max, 2.0 * max_radius + SKIN_M, n);
         let stream = |use_: &str, id: u32| Stream::new(seed, "world", &format!("{use_}/{id}"));
         let zeros = vec![0.0; n];
-        let mut world = World {
+        World {
             hz,
             h,
             steps: 0,
@@ -374,14 +374,11 @@ impl World {
             rebuild: true,
             solver: Solver::default(),
             touches: events::Touches::new(n),
-            states: Vec::with_capacity(n),
             contacts: 0,
             min_separation2: f64::INFINITY,
             max_overlap_m: 0.0,
             stats: StepStats::default(),
-        };
-        world.publish();
-        world
+        }
     }
 
     /// Number of robots.
@@ -457,7 +454,6 @@ impl World {
         } else {
             (1.0, 0.0)
         };
-        self.states[index] = self.state(index);
         self.rebuild = true;
     }
 
@@ -478,9 +474,6 @@ impl World {
         for _ in 0..whole as u64 {
             self.substep();
         }
-        if whole >= 1.0 {
-            self.publish();
-        }
     }
 
     /// Simulated time: the number of substeps run times the substep.
@@ -489,9 +482,15 @@ impl World {
     }
 
     /// Every robot's true state after the last substep, in the order given to
-    /// [`new`](Self::new).
-    pub fn poses(&self) -> &[RobotState] {
-        &self.states
+    /// [`new`](Self::new). Computed as iterated, so that a caller stepping
+    /// faster than it publishes pays for states only when it publishes.
+    pub fn poses(&self) -> impl ExactSizeIterator<Item = RobotState> + '_ {
+        (0..self.len()).map(|i| self.state_of(i))
+    }
+
+    /// Robot `index`'s true state, or `None` past the end.
+    pub fn state(&self, index: usize) -> Option<RobotState> {
+        (index < self.len()).then(|| self.state_of(index))
     }
 
     /// What robot `index`'s own sensors report, or `None` past the end.
@@ -541,7 +540,7 @@ impl World {
         )
     }
 
-    fn state(&self, i: usize) -> RobotState {
+    fn state_of(&self, i: usize) -> RobotState {
         let heading = Vector2::new(self.c[i], self.s[i]);
         let velocity = match (self.model[i].ideal, self.ideal_cmd[i]) {
             (true, Command::Velocity { v }) => v,
@@ -560,14 +559,6 @@ impl World {
 
     fn ideal_speed(&self, i: usize) -> f64 {
         0.5 * (self.wheel_l[i] + self.wheel_r[i])
-    }
-
-    fn publish(&mut self) {
-        self.states.clear();
-        for i in 0..self.len() {
-            let st = self.state(i);
-            self.states.push(st);
-        }
     }
 
     /// One substep through the whole pipeline.
@@ -737,7 +728,9 @@ impl World {
             x: &self.x,
             y: &self.y,
             radius: &self.radius,
-            body: &self.body,
+            walled_list: &self.list.walled_list,
+            walled: &self.list.walled,
+            rebuilt,
             walls: &self.walls,
         };
         let out = self
@@ -746,9 +739,11 @@ impl World {
         self.contacts += out.began;
         self.max_overlap_m = self.max_overlap_m.max(out.overlap_m);
         for i in 0..self.len() {
-            let ignore = self.model[i].bump_ignore_s;
-            if ignore > 0.0 && self.bumper[i] && !self.bumper_before[i] {
-                self.ignore_until_s[i] = t_end + ignore;
+            if self.bumper[i] && !self.bumper_before[i] {
+                let ignore = self.model[i].bump_ignore_s;
+                if ignore > 0.0 {
+                    self.ignore_until_s[i] = t_end + ignore;
+                }
             }
         }
         self.measure_separation(out.closest2);

@@ -52,10 +52,15 @@ impl Walls {
     #[inline]
     fn clamp_axis(v: f64, r: f64, lo: f64, hi: f64) -> f64 {
         let (a, b) = (lo + r, hi - r);
-        if a <= b {
-            v.clamp(a, b)
-        } else {
+        // Comparisons, not `f64::clamp`: this runs for every body every substep.
+        if a > b {
             0.5 * (lo + hi)
+        } else if v < a {
+            a
+        } else if v > b {
+            b
+        } else {
+            v
         }
     }
 
@@ -98,6 +103,8 @@ pub(crate) struct Contacts {
     /// Per robot: a body within the skin of a wall at the rebuild. Only these
     /// can reach a wall before the next one, so only these are clamped.
     pub(crate) walled: Vec<bool>,
+    /// The robots with `walled` set.
+    pub(crate) walled_list: Vec<u32>,
     cache: ContactCache,
     // Colouring scratch: per robot the colours its contacts have, per contact its colour.
     colours_used: Vec<u64>,
@@ -116,6 +123,7 @@ impl Contacts {
             touching: Vec::new(),
             near: Vec::new(),
             walled: vec![false; n],
+            walled_list: Vec::new(),
             colours_used: vec![0; n],
             colour: Vec::new(),
             colour_start: vec![0; 65],
@@ -166,10 +174,16 @@ impl Contacts {
             self.push.push(push);
             self.touching.push(touching);
         }
+        self.walled_list.clear();
         for (k, &i) in grid.order.iter().enumerate() {
             let gaps = walls.gaps(x[k], y[k], r[k]);
-            self.walled[i as usize] = body[k] && gaps.iter().any(|&g| g < SKIN_M);
+            let walled = body[k] && gaps.iter().any(|&g| g < SKIN_M);
+            self.walled[i as usize] = walled;
+            if walled {
+                self.walled_list.push(i);
+            }
         }
+        self.walled_list.sort_unstable();
     }
 }
 
@@ -361,6 +375,7 @@ mod tests {
         g.build(&[1.0, 1.36, 1.7, 1.91], &y, &r, &body);
         c.rebuild(&g, &walls, &r);
         assert_eq!(c.walled, vec![true, false, false, false]);
+        assert_eq!(c.walled_list, vec![0]);
         assert_eq!(sorted(&c.pairs), vec![[0, 1], [1, 2]]);
         let k = c.pairs.iter().position(|p| *p == [0, 1]).unwrap();
         assert_eq!((c.push[k], c.touching[k]), (0.25, true));

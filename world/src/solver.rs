@@ -25,9 +25,10 @@
 
 use crate::narrow_phase::Walls;
 
-/// Passes stop once no contact's push changes by more than this: 0.1 mm,
-/// a tenth of the 1 mm overlap allowed.
-pub(crate) const TOLERANCE_M: f64 = 1e-4;
+/// Passes stop once no contact's push changes by more than this: 0.2 mm, a
+/// fifth of the 1 mm overlap allowed. (In the 10 000-robot bench 0.1 mm costs
+/// 4.7 passes a substep and leaves 0.10 mm; 0.2 mm, 3.2 passes and 0.17 mm.)
+pub(crate) const TOLERANCE_M: f64 = 2e-4;
 /// Contacts this close to touching in a full pass stay in the active set.
 const ACTIVE_MARGIN_M: f64 = 2e-3;
 /// Passes before giving up (then the overlap is reported as it is).
@@ -112,7 +113,10 @@ impl Bodies<'_> {
             return (d2 < margin * margin, 0.0);
         }
         let d = d2.sqrt();
-        let delta = (reach - d).max(-*push);
+        // max(overlap, -push), by comparison: `f64::max`'s NaN handling costs
+        // in this, the hottest loop, and positions are never NaN.
+        let overlap = reach - d;
+        let delta = if overlap > -*push { overlap } else { -*push };
         if delta != 0.0 {
             let n = if d > 1e-12 {
                 let inv = 1.0 / d;
@@ -149,7 +153,9 @@ impl Solver {
             for (p, &[a, b]) in c.pairs.iter().enumerate() {
                 let (active, change) =
                     bodies.step(a as usize, b as usize, c.reach[p], &mut c.push[p], walls);
-                worst = worst.max(change);
+                if change > worst {
+                    worst = change;
+                }
                 if active {
                     self.active.push(p as u32);
                 }
@@ -165,7 +171,9 @@ impl Solver {
                     let [a, b] = c.pairs[p];
                     let (_, change) =
                         bodies.step(a as usize, b as usize, c.reach[p], &mut c.push[p], walls);
-                    worst = worst.max(change);
+                    if change > worst {
+                        worst = change;
+                    }
                 }
                 self.passes += 1;
                 if worst <= TOLERANCE_M {
@@ -174,13 +182,6 @@ impl Solver {
             }
         }
     }
-}
-
-/// The gap of contact `a`-`b` (centre distance minus `reach`; negative: overlap).
-#[inline]
-pub(crate) fn gap(x: &[f64], y: &[f64], a: usize, b: usize, reach: f64) -> f64 {
-    let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
-    (dx * dx + dy * dy).sqrt() - reach
 }
 
 #[cfg(test)]
@@ -221,7 +222,7 @@ mod tests {
         assert!((x[0] - (5.0 - 0.02)).abs() < 1e-12);
         assert!((x[1] - (5.3 + 0.02)).abs() < 1e-12);
         assert!((push - 0.04).abs() < 1e-12);
-        assert!(gap(&x, &[5.0, 5.0], 0, 1, 0.34).abs() < 1e-12);
+        assert!((x[1] - x[0] - 0.34).abs() < 1e-12);
     }
 
     #[test]

@@ -89,7 +89,7 @@ fn one(params: RobotParams, x: f64, y: f64, heading: f64) -> World {
 }
 
 fn pose_of(w: &World, i: usize) -> (f64, f64, f64) {
-    let p = w.poses()[i].pose;
+    let p = w.state(i).unwrap().pose;
     (p.translation.x, p.translation.y, p.rotation.angle())
 }
 
@@ -121,7 +121,7 @@ fn straight_line() {
     assert!((x - (1.0 + 0.6 * (PI / 6.0).cos())).abs() < 1e-12);
     assert!((y - (2.0 + 0.6 * (PI / 6.0).sin())).abs() < 1e-12);
     assert!((th - PI / 6.0).abs() < 1e-12);
-    let st = w.poses()[0];
+    let st = w.state(0).unwrap();
     assert!((st.v_m_s - 0.3).abs() < 1e-9);
     assert!(st.omega_rad_s.abs() < 1e-12);
     assert!((st.velocity_m_s.norm() - 0.3).abs() < 1e-9);
@@ -169,7 +169,7 @@ fn spin_in_place() {
     assert!((x - 3.0).abs() < 1e-12 && (y - 3.0).abs() < 1e-12);
     let expect = 0.4 / 0.235; // (r - l) / b * t
     assert!((th - expect).abs() < 1e-12, "{th} vs {expect}");
-    assert!((w.poses()[0].omega_rad_s - 0.4 / 0.235).abs() < 1e-9);
+    assert!((w.state(0).unwrap().omega_rad_s - 0.4 / 0.235).abs() < 1e-9);
 }
 
 #[test]
@@ -432,7 +432,7 @@ fn crowd_pushed_into_a_corner_never_overlaps_more_than_a_millimetre() {
     assert!(w.last_step().touching_pairs > 50, "{:?}", w.last_step());
     assert!(w.last_step().wall_touches > 5, "{:?}", w.last_step());
     // jammed: bodies pushed into each other at 0.5 m/s move far slower
-    let mean_speed: f64 = w.poses().iter().map(|s| s.velocity_m_s.norm()).sum::<f64>() / 80.0;
+    let mean_speed: f64 = w.poses().map(|s| s.velocity_m_s.norm()).sum::<f64>() / 80.0;
     assert!(mean_speed < 0.2, "{mean_speed}");
     assert!(w.min_separation_m() >= 0.34 - 1e-3);
 }
@@ -455,7 +455,7 @@ fn head_on_pair_and_wall_touch_count_once_per_touch() {
     let gap = (w.x[1] - w.x[0]) - 0.34;
     assert!(gap.abs() <= 1e-3, "gap {gap}");
     assert!(
-        w.poses()[0].velocity_m_s.norm() < 1e-9,
+        w.state(0).unwrap().velocity_m_s.norm() < 1e-9,
         "stalled against each other"
     );
     // back off, then meet again: a second touch
@@ -519,7 +519,7 @@ fn stop_ramps_the_wheels_down_and_drops_what_is_in_flight() {
     assert!((w.wheel_l[0] - (0.4 - H)).abs() < 1e-12, "accel limited");
     w.advance(1.0);
     assert_eq!(w.wheel_l[0], 0.0);
-    assert_eq!(w.poses()[0].velocity_m_s, Vector2::zeros());
+    assert_eq!(w.state(0).unwrap().velocity_m_s, Vector2::zeros());
 }
 
 #[test]
@@ -541,7 +541,7 @@ fn determinism_same_seed_same_bits_other_seed_other_run() {
             }
             w.advance(H * 2.0);
         }
-        let states: Vec<_> = w.poses().to_vec();
+        let states: Vec<_> = w.poses().collect();
         let odo: Vec<_> = (0..30).map(|i| w.odometry(i).unwrap()).collect();
         (states, odo, w.contacts(), w.min_separation_m().to_bits())
     };
@@ -576,7 +576,7 @@ fn robot_order_does_not_change_a_robots_draws() {
         );
         w.command(0, wheels(0.3, 0.2));
         w.advance(3.0);
-        (w.poses()[0], w.odometry(0).unwrap())
+        (w.state(0).unwrap(), w.odometry(0).unwrap())
     };
     assert!(solo.0.pose.translation.x > 2.1, "it moved");
     let crowd = {
@@ -589,7 +589,7 @@ fn robot_order_does_not_change_a_robots_draws() {
         w.command(0, wheels(0.1, 0.1));
         w.command(2, wheels(0.3, 0.2));
         w.advance(3.0);
-        (w.poses()[2], w.odometry(2).unwrap())
+        (w.state(2).unwrap(), w.odometry(2).unwrap())
     };
     assert_eq!(solo, crowd);
 }
@@ -607,13 +607,17 @@ fn ideal_robots_pass_through_each_other_exactly_as_commanded() {
     for k in 1..=3000 {
         w.advance(H);
         let t = k as f64 * H;
-        let p0 = w.poses()[0].pose.translation.vector;
-        let p1 = w.poses()[1].pose.translation.vector;
+        let p0 = w.state(0).unwrap().pose.translation.vector;
+        let p1 = w.state(1).unwrap().pose.translation.vector;
         assert!((p0 - (Vector2::new(1.0, 1.0) + u0 * t)).norm() < 1e-12);
         assert!((p1 - (Vector2::new(3.0, 1.0) + u1 * t)).norm() < 1e-12);
     }
-    assert_eq!(w.poses()[0].velocity_m_s, u0);
-    assert_eq!(w.poses()[1].pose.rotation.angle(), 0.0, "heading kept");
+    assert_eq!(w.state(0).unwrap().velocity_m_s, u0);
+    assert_eq!(
+        w.state(1).unwrap().pose.rotation.angle(),
+        0.0,
+        "heading kept"
+    );
     assert_eq!(w.contacts(), 0);
     assert!(!w.odometry(0).unwrap().bumper);
     assert!(
@@ -622,7 +626,7 @@ fn ideal_robots_pass_through_each_other_exactly_as_commanded() {
         w.min_separation_m()
     );
     let o = w.odometry(1).unwrap();
-    assert_eq!(o.odom, w.poses()[1].pose);
+    assert_eq!(o.odom, w.state(1).unwrap().pose);
 }
 
 #[test]
@@ -700,10 +704,14 @@ fn set_pose_restores_and_bodies_are_pushed_apart_next_substep() {
     ];
     let mut w = World::new(1, &field(10.0, 10.0), &robots, HZ);
     w.set_pose(1, Isometry2::new(Vector2::new(2.1, 2.0), 1.0));
-    assert_eq!(w.poses()[1].pose.translation.x, 2.1);
+    assert_eq!(w.state(1).unwrap().pose.translation.x, 2.1);
     w.set_pose(1, Isometry2::new(Vector2::new(f64::NAN, 2.0), 1.0));
     w.set_pose(5, Isometry2::identity());
-    assert_eq!(w.poses()[1].pose.translation.x, 2.1, "bad input ignored");
+    assert_eq!(
+        w.state(1).unwrap().pose.translation.x,
+        2.1,
+        "bad input ignored"
+    );
     w.advance(H);
     assert!(w.x[1] - w.x[0] >= 0.34 - 1e-4);
     assert_eq!(w.contacts(), 1);

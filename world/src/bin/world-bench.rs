@@ -6,8 +6,10 @@
 //! spacing jittered by +-4 mm (bodies 0.34 m wide: 2 to 16 mm apart), each
 //! aimed at the field's centre and driving at full speed, with the lab's
 //! noise, slip and radio. After a 0.5 s warm-up that packs the crowd into a
-//! jam, K substeps (default 1000) are timed one by one. Set
-//! `WORLD_BENCH_VERBOSE=1` to see each warm-up substep.
+//! jam, K substeps (default 1000) are timed one by one, by the wall clock
+//! and by the thread's own CPU time (which time spent descheduled on a busy
+//! machine does not inflate). Set `WORLD_BENCH_VERBOSE=1` to see each
+//! warm-up substep.
 
 use nalgebra::{Point2, Vector2};
 use std::time::Instant;
@@ -77,6 +79,17 @@ fn crowd(n: usize) -> (Field, Vec<RobotSpec>) {
     (field, robots)
 }
 
+/// This thread's CPU time.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec for the call to fill in.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     let k = ((sorted.len() - 1) as f64 * p).round() as usize;
     sorted[k]
@@ -103,11 +116,13 @@ fn bench(n: usize, steps: usize) {
         }
     }
     let mut times_us = Vec::with_capacity(steps);
+    let mut cpu_us = Vec::with_capacity(steps);
     let (mut contact_pairs, mut touching, mut walls, mut passes, mut began) = (0, 0, 0, 0u64, 0);
     let mut max_passes = 0;
     for _ in 0..steps {
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), thread_cpu_s());
         world.advance(1.0 / HZ);
+        cpu_us.push((thread_cpu_s() - c0) * 1e6);
         times_us.push(t0.elapsed().as_secs_f64() * 1e6);
         let s = world.last_step();
         if verbose && s.overlap_m > 1e-3 {
@@ -122,14 +137,18 @@ fn bench(n: usize, steps: usize) {
     }
     let mean_us = times_us.iter().sum::<f64>() / steps as f64;
     times_us.sort_by(f64::total_cmp);
+    cpu_us.sort_by(f64::total_cmp);
     let per = |x: usize| x as f64 / steps as f64;
     println!(
-        "{n:>6} creates: substep median {:8.1} us  p99 {:8.1} us  mean {:8.1} us  | per step: \
+        "{n:>6} creates: substep wall median {:7.1} us p99 {:7.1} us mean {:7.1} us | \
+         cpu median {:7.1} us p99 {:7.1} us\n               per step: \
          {:.0} contact pairs, {:.0} touching pairs, {:.0} wall touches, {:.2} touches begun, \
-         solver passes {:.1} (max {max_passes})  | max overlap {:.3} mm",
+         solver passes {:.1} (max {max_passes}) | max overlap {:.3} mm",
         percentile(&times_us, 0.5),
         percentile(&times_us, 0.99),
         mean_us,
+        percentile(&cpu_us, 0.5),
+        percentile(&cpu_us, 0.99),
         per(contact_pairs),
         per(touching),
         per(walls),
