@@ -1,7 +1,8 @@
 //! Events: which bodies touch, when a touch begins, and the bumpers.
 //!
 //! A pair (or a body and a wall) *begins* touching when its gap after the solve
-//! closes to [`TOUCH_M`], and stops only once the gap opens past [`RELEASE_M`].
+//! closes to [`TOUCH_M`] (0.5 mm), and stops only once the gap opens past
+//! [`RELEASE_M`] (2 mm).
 //! The hysteresis is what makes a touch one event: a robot pushing another
 //! rests at a gap of about zero, which rounding would otherwise flip in and out
 //! of contact every substep. A pair's touch state lives on its entry in the
@@ -12,8 +13,11 @@
 
 use crate::narrow_phase::Walls;
 
-/// A gap at or below this (after the solve) begins a touch.
-pub(crate) const TOUCH_M: f64 = 1e-6;
+/// A gap at or below this (after the solve) begins a touch: half a
+/// millimetre, a bumper's travel, and above the solver's tolerance, so that a
+/// body resting against another or a wall (its gap known to that tolerance)
+/// is seen to touch.
+pub(crate) const TOUCH_M: f64 = 5e-4;
 /// A touch ends when its gap exceeds this.
 pub(crate) const RELEASE_M: f64 = 2e-3;
 

@@ -448,6 +448,7 @@ impl World {
         self.y[index] = t.y;
         self.px[index] = t.x;
         self.py[index] = t.y;
+
         let norm = c.hypot(s);
         (self.c[index], self.s[index]) = if norm > 0.0 {
             (c / norm, s / norm)

@@ -15,7 +15,10 @@
 //! deep needs on the order of `k` passes every substep (800 for a crowd of
 //! 10 000, measured). Starting each contact from last substep's push (warm
 //! starting, as rigid-body engines do with impulses) puts the crowd back
-//! almost where the solution is, and a few passes finish it.
+//! almost where the solution is, and a few passes finish it. (Re-applying
+//! instead each body's whole last correction is cheaper, but wrong: what a
+//! wall clamped is owned by no push, is never taken back, and becomes a
+//! phantom velocity.)
 //!
 //! After the first full pass only the *active* contacts (near touching or
 //! pushed) are visited; a final full pass measures the gaps. The robots are

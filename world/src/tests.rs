@@ -430,6 +430,10 @@ fn crowd_pushed_into_a_corner_never_overlaps_more_than_a_millimetre() {
     // release hysteresis).
     assert!(w.contacts() < 5 * 80, "{} contacts", w.contacts());
     assert!(w.last_step().touching_pairs > 50, "{:?}", w.last_step());
+    // The crowd reaches the walls and is pressed against them. (A warm start
+    // that re-applied each body's whole last correction failed this: a wall's
+    // clamp, owned by no contact's push, was never taken back and became a
+    // phantom velocity that held the crowd 6 cm off the walls.)
     assert!(w.last_step().wall_touches > 5, "{:?}", w.last_step());
     // jammed: bodies pushed into each other at 0.5 m/s move far slower
     let mean_speed: f64 = w.poses().map(|s| s.velocity_m_s.norm()).sum::<f64>() / 80.0;

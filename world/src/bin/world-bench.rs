@@ -79,15 +79,33 @@ fn crowd(n: usize) -> (Field, Vec<RobotSpec>) {
     (field, robots)
 }
 
-/// This thread's CPU time.
+/// This thread's CPU time (Linux; elsewhere the wall clock).
+#[cfg(target_os = "linux")]
 fn thread_cpu_s() -> f64 {
-    let mut ts = libc::timespec {
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    extern "C" {
+        // In the C library std already links; declared here to spare a dependency.
+        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+    }
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut ts = Timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
-    // SAFETY: `ts` is a valid timespec for the call to fill in.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    // SAFETY: `ts` is a valid, writable timespec (64-bit Linux layout).
+    unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+#[cfg(not(target_os = "linux"))]
+fn thread_cpu_s() -> f64 {
+    use std::sync::OnceLock;
+    static START: OnceLock<Instant> = OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -139,7 +157,9 @@ fn bench(n: usize, steps: usize) {
     times_us.sort_by(f64::total_cmp);
     cpu_us.sort_by(f64::total_cmp);
     let per = |x: usize| x as f64 / steps as f64;
-    println!(
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stdout(),
         "{n:>6} creates: substep wall median {:7.1} us p99 {:7.1} us mean {:7.1} us | \
          cpu median {:7.1} us p99 {:7.1} us\n               per step: \
          {:.0} contact pairs, {:.0} touching pairs, {:.0} wall touches, {:.2} touches begun, \
