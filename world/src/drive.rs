@@ -3,7 +3,7 @@
 //! A differential-drive body whose wheels keep constant speeds over a substep
 //! rolls along a circular arc (or a straight segment). [`arc`] moves a pose
 //! along that arc exactly; the world's inner loop uses the scalar
-//! [`arc_step`] on its struct-of-arrays storage, with the heading kept as a
+//! `arc_step` on its struct-of-arrays storage, with the heading kept as a
 //! unit complex number so that one `sin_cos` per robot per substep suffices.
 
 use nalgebra::{Isometry2, UnitComplex, Vector2};

@@ -1,15 +1,15 @@
 //! Events: which bodies touch, when a touch begins, and the bumpers.
 //!
 //! A pair (or a body and a wall) *begins* touching when its gap after the solve
-//! closes to [`TOUCH_M`] (0.5 mm), and stops only once the gap opens past
-//! [`RELEASE_M`] (2 mm).
+//! closes to `TOUCH_M` (0.5 mm), and stops only once the gap opens past
+//! `RELEASE_M` (2 mm).
 //! The hysteresis is what makes a touch one event: a robot pushing another
 //! rests at a gap of about zero, which rounding would otherwise flip in and out
 //! of contact every substep. A pair's touch state lives on its entry in the
 //! narrow phase's contact list; a robot's wall touch state here.
 //!
-//! The same passes measure the closest approach and how far each robot has
-//! drifted from where the contact list was last built.
+//! The same pass measures the overlap the solver left (exactly, from the final
+//! positions) and the closest approach among the contacts.
 
 use crate::narrow_phase::Walls;
 

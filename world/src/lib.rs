@@ -14,15 +14,26 @@
 //! 3. **broad phase** ([`broad_phase`]): a counting sort of the robots into a
 //!    uniform grid yields the candidate pairs;
 //! 4. **narrow phase** ([`narrow_phase`]): exact disc tests turn candidates into
-//!    contacts;
-//! 5. **solver** ([`solver`]): Gauss-Seidel position projection pushes
-//!    overlapping bodies apart and back inside the walls;
+//!    a contact list (bodies within 5 cm of touching) and a near list (other
+//!    pairs, for the closest approach). The lists hold until some robot has
+//!    drifted a quarter of that margin, so stages 3 and 4 run every few dozen
+//!    substeps, not every one (a Verlet list);
+//! 5. **solver** ([`solver`]): projected Gauss-Seidel position projection,
+//!    warm-started from each contact's last push, pushes overlapping bodies
+//!    apart (half each) and back inside the walls, until no push changes by
+//!    more than 0.2 mm: overlaps stay far below the 1 mm allowed;
 //! 6. **events** ([`events`]): which pairs touch, when a touch begins (counted
-//!    once per touch), and the bumpers.
+//!    once per touch: a gap within 0.5 mm begins it, past 2 mm ends it), the
+//!    bumpers, the overlap left and the closest approach.
 //!
 //! Robot state is kept as a struct of arrays and every stage reuses its
 //! buffers, so a substep allocates nothing. Ideal robots are points that move
-//! exactly as commanded: no limits, no body, no radio, no noise.
+//! exactly as commanded: no limits, no body, no radio, no noise; they take part
+//! only in the closest approach.
+//!
+//! Cost: with 10 000 Creates packed and pushing, a substep takes about a
+//! millisecond on one core (see `src/bin/world-bench.rs`); 1 000, a tenth of
+//! that.
 //!
 //! All randomness comes from [`swarm::rng::Stream`]s keyed by the seed and the
 //! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
@@ -181,7 +192,7 @@ pub struct StepStats {
 }
 
 /// One robot's constants, sanitised.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Model {
     ideal: bool,
     wheel_base_m: f64,
@@ -213,7 +224,10 @@ pub struct World {
     /// Substeps owed by `advance` but not yet run (fractional).
     owed_steps: f64,
     walls: Walls,
-    model: Vec<Model>,
+    /// The distinct models (usually one or two), and each robot's: a small
+    /// table stays in cache where a copy per robot would be streamed every substep.
+    models: Vec<Model>,
+    model_of: Vec<u32>,
     ids: Vec<u32>,
     body: Vec<bool>,
     radius: Vec<f64>,
@@ -253,6 +267,8 @@ pub struct World {
     anchor_x: Vec<f64>,
     anchor_y: Vec<f64>,
     rebuild: bool,
+    /// Largest squared drift from the anchors after the last drive stage.
+    drift2: f64,
     solver: Solver,
     touches: events::Touches,
     // Run totals.
@@ -279,7 +295,7 @@ impl World {
         };
         let h = 1.0 / hz;
         let n = robots.len();
-        let model: Vec<Model> = robots
+        let per_robot: Vec<Model> = robots
             .iter()
             .map(|r| {
                 let p = &r.params;
@@ -301,7 +317,8 @@ impl World {
                 }
             })
             .collect();
-        let body: Vec<bool> = model.iter().map(|m| !m.ideal).collect();
+        let (models, model_of) = distinct(&per_robot);
+        let body: Vec<bool> = per_robot.iter().map(|m| !m.ideal).collect();
         let radius: Vec<f64> = robots
             .iter()
             .zip(&body)
@@ -366,7 +383,9 @@ impl World {
                 .collect(),
             encoder_rng: robots.iter().map(|r| stream("encoder", r.id)).collect(),
             slip_rng: robots.iter().map(|r| stream("slip", r.id)).collect(),
-            model,
+            models,
+            model_of,
+            drift2: 0.0,
             grid,
             list: Contacts::new(n),
             anchor_x: vec![0.0; n],
@@ -411,7 +430,7 @@ impl World {
             return;
         }
         let cmd = cmd.sanitised();
-        if self.model[index].ideal {
+        if self.model(index).ideal {
             self.ideal_cmd[index] = cmd;
         } else {
             let now = self.time_s();
@@ -503,7 +522,7 @@ impl World {
             left_counts: encoder::reading(self.counts_l[index]),
             right_counts: encoder::reading(self.counts_r[index]),
             bumper: self.bumper[index],
-            odom: if self.model[index].ideal {
+            odom: if self.model(index).ideal {
                 self.pose(index)
             } else {
                 Isometry2::identity()
@@ -534,6 +553,11 @@ impl World {
         self.stats
     }
 
+    #[inline]
+    fn model(&self, i: usize) -> &Model {
+        &self.models[self.model_of[i] as usize]
+    }
+
     fn pose(&self, i: usize) -> Isometry2<f64> {
         Isometry2::from_parts(
             Vector2::new(self.x[i], self.y[i]).into(),
@@ -543,7 +567,7 @@ impl World {
 
     fn state_of(&self, i: usize) -> RobotState {
         let heading = Vector2::new(self.c[i], self.s[i]);
-        let velocity = match (self.model[i].ideal, self.ideal_cmd[i]) {
+        let velocity = match (self.model(i).ideal, self.ideal_cmd[i]) {
             (true, Command::Velocity { v }) => v,
             (true, Command::Wheels { .. }) => heading * self.ideal_speed(i),
             (true, Command::Stop) => Vector2::zeros(),
@@ -568,7 +592,7 @@ impl World {
         self.intake(t);
         self.drive();
         // Broad and narrow phase only when the contact list may have gone stale.
-        let rebuilt = self.rebuild || self.drift2() > (0.25 * SKIN_M).powi(2);
+        let rebuilt = self.rebuild || self.drift2 > (0.25 * SKIN_M).powi(2);
         if rebuilt {
             self.grid.build(&self.x, &self.y, &self.radius, &self.body);
             self.list.rebuild(&self.grid, &self.walls, &self.radius);
@@ -608,7 +632,7 @@ impl World {
     /// the latest command that has arrived (unless a bump has it ignoring).
     fn intake(&mut self, t: f64) {
         for i in 0..self.len() {
-            let m = self.model[i];
+            let m = *self.model(i);
             if m.ideal {
                 continue;
             }
@@ -653,11 +677,13 @@ impl World {
         }
     }
 
-    /// Drive: wheels, encoders, slip and the arc, then the walls.
+    /// Drive: wheels, encoders, slip and the arc, then the walls. Also finds
+    /// how far the robots have drifted since the contact list was built.
     fn drive(&mut self) {
         let h = self.h;
+        let mut drift2 = 0.0f64;
         for i in 0..self.len() {
-            let m = self.model[i];
+            let m = *self.model(i);
             self.px[i] = self.x[i];
             self.py[i] = self.y[i];
             let (rolled_l, rolled_r, ground_l, ground_r) = if m.ideal {
@@ -668,6 +694,8 @@ impl World {
                         self.wheel_l[i] = 0.0;
                         self.wheel_r[i] = 0.0;
                         self.omega[i] = 0.0;
+                        let (dx, dy) = (self.x[i] - self.anchor_x[i], self.y[i] - self.anchor_y[i]);
+                        drift2 = drift2.max(dx * dx + dy * dy);
                         continue;
                     }
                     Command::Wheels {
@@ -711,12 +739,19 @@ impl World {
                 turn,
             );
             (self.c[i], self.s[i]) = (c, s);
-            (self.x[i], self.y[i]) = if m.ideal {
+            let (x, y) = if m.ideal {
                 (x, y)
             } else {
                 self.walls.clamp(x, y, self.radius[i])
             };
+            (self.x[i], self.y[i]) = (x, y);
+            let (dx, dy) = (x - self.anchor_x[i], y - self.anchor_y[i]);
+            let d2 = dx * dx + dy * dy;
+            if d2 > drift2 {
+                drift2 = d2;
+            }
         }
+        self.drift2 = drift2;
     }
 
     /// Events: touches, bumpers, the overlap left, bump-ignore windows and the
@@ -741,7 +776,7 @@ impl World {
         self.max_overlap_m = self.max_overlap_m.max(out.overlap_m);
         for i in 0..self.len() {
             if self.bumper[i] && !self.bumper_before[i] {
-                let ignore = self.model[i].bump_ignore_s;
+                let ignore = self.model(i).bump_ignore_s;
                 if ignore > 0.0 {
                     self.ignore_until_s[i] = t_end + ignore;
                 }
@@ -779,6 +814,24 @@ impl World {
         }
         self.min_separation2 = best2;
     }
+}
+
+/// The distinct models among `per_robot` and each robot's index into them.
+/// Past 64 distinct ones (robots overridden one by one) new ones are not
+/// looked up, only appended, to keep construction linear.
+fn distinct(per_robot: &[Model]) -> (Vec<Model>, Vec<u32>) {
+    let mut models: Vec<Model> = Vec::new();
+    let index = per_robot
+        .iter()
+        .map(|m| {
+            let found = models.iter().take(64).position(|d| d == m);
+            found.unwrap_or_else(|| {
+                models.push(*m);
+                models.len() - 1
+            }) as u32
+        })
+        .collect();
+    (models, index)
 }
 
 /// The rectangle the broad-phase grid covers: the walls where they exist,

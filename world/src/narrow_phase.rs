@@ -1,26 +1,29 @@
 //! Narrow phase: the exact disc-disc test on the broad phase's candidate
 //! pairs, the persistent contact list, and the walls.
 //!
-//! [`Contacts::rebuild`] turns candidates into two lists of robot pairs: the
+//! `Contacts::rebuild` turns candidates into two lists of robot pairs: the
 //! *contacts*, bodies within `r_a + r_b + SKIN_M` of each other, which the
 //! solver keeps apart; and the *near* pairs, any other two robots (ideal
 //! points too) within a grid cell, which only count toward the closest
-//! approach. A pair that is in neither list was at least the skin from
-//! touching at the rebuild, so the lists stay complete until some robot has
-//! moved a quarter of the skin (the world then rebuilds them; the other
-//! quarter-skin of slack takes the solver's pushes). This is a Verlet list:
-//! the broad and narrow phase run every few substeps, not every one.
+//! approach. A body pair missing from the contact list was at least the skin
+//! from touching at the rebuild. The world rebuilds once any robot has
+//! drifted a quarter of the skin from where it was then, so two robots close
+//! in by at most half the skin on their own; the other half is slack for the
+//! solver's pushes. This is a Verlet list: with a 5 cm skin and Creates at
+//! 0.5 m/s the broad and narrow phase run every 25 substeps or so, not every
+//! one.
 //!
 //! What the solver and the events learn about a contact (its accumulated push,
 //! whether it touches) lives on its list entry, and is carried across a
-//! rebuild through the [`ContactCache`].
+//! rebuild through the `ContactCache`.
 
 use crate::broad_phase::Grid;
 use swarm::topology::Field;
 
-/// Contact margin: how much closer than touching a pair must get before the
-/// lists are rebuilt, and what sets how often that is.
-pub(crate) const SKIN_M: f64 = 0.03;
+/// Contact margin: how far from touching a pair may be and still be in the
+/// contact list, which sets how often the lists are rebuilt. (At 10 000 robots
+/// 3 cm meant a rebuild every 14 substeps, 5 cm every 23, for the same list.)
+pub(crate) const SKIN_M: f64 = 0.05;
 
 /// The field's walls, as the interval a disc's centre must stay in.
 #[derive(Debug, Clone, Copy)]

@@ -408,12 +408,26 @@ fn crowd(n: usize, side: f64, seconds: f64, params: RobotParams) -> World {
         w.command(i, wheels(0.5, 0.5));
     }
     let steps = (seconds * HZ) as usize;
+    let mut closest2 = f64::INFINITY;
     for k in 0..steps {
         w.advance(H);
         let o = brute_force_overlap(&w);
         assert!(o <= 1e-3, "overlap {o} m at step {k}");
+        closest2 = closest2.min(brute_force_closest2(&w));
     }
+    assert_eq!(w.min_separation_m(), closest2.sqrt(), "closest approach");
     w
+}
+
+fn brute_force_closest2(w: &World) -> f64 {
+    let mut best = f64::INFINITY;
+    for i in 0..w.len() {
+        for j in i + 1..w.len() {
+            let (dx, dy) = (w.x[j] - w.x[i], w.y[j] - w.y[i]);
+            best = best.min(dx * dx + dy * dy);
+        }
+    }
+    best
 }
 
 #[test]
@@ -439,6 +453,58 @@ fn crowd_pushed_into_a_corner_never_overlaps_more_than_a_millimetre() {
     let mean_speed: f64 = w.poses().map(|s| s.velocity_m_s.norm()).sum::<f64>() / 80.0;
     assert!(mean_speed < 0.2, "{mean_speed}");
     assert!(w.min_separation_m() >= 0.34 - 1e-3);
+}
+
+#[test]
+fn the_lab_crowd_too_never_overlaps() {
+    // Noise, slip, a lossy jittery radio and bump-ignore do not break contacts.
+    let w = crowd(
+        60,
+        3.5,
+        6.0,
+        RobotParams {
+            bump_ignore_s: 0.5,
+            ..lab_create()
+        },
+    );
+    assert!(w.max_overlap_m() <= 1e-3);
+    assert!(w.contacts() > 50, "{}", w.contacts());
+}
+
+#[test]
+fn fast_robots_do_not_slip_through_the_contact_list() {
+    // 10 m/s: 2 cm a substep each, near the list's 5 cm skin. Head-on pairs
+    // and a row driven at a wall, checked by brute force every substep.
+    let fast = RobotParams {
+        max_wheel_speed_m_s: 10.0,
+        ..create()
+    };
+    let mut robots = Vec::new();
+    for k in 0..6 {
+        let y = 1.0 + 0.5 * k as f64;
+        robots.push(spec(2 * k, 1.0, y, 0.0, fast.clone()));
+        robots.push(spec(
+            2 * k + 1,
+            5.0 + 0.1 * k as f64,
+            y + 0.05 * k as f64,
+            PI,
+            fast.clone(),
+        ));
+    }
+    let mut w = World::new(1, &field(10.0, 5.0), &robots, HZ);
+    for i in 0..w.len() {
+        w.command(i, wheels(10.0, 10.0));
+    }
+    for k in 0..1000 {
+        w.advance(H);
+        let o = brute_force_overlap(&w);
+        assert!(o <= 1e-3, "overlap {o} m at step {k}");
+    }
+    assert!(
+        w.contacts() >= 12,
+        "pairs met and hit the walls: {}",
+        w.contacts()
+    );
 }
 
 #[test]

@@ -135,6 +135,7 @@ fn bench(n: usize, steps: usize) {
     }
     let mut times_us = Vec::with_capacity(steps);
     let mut cpu_us = Vec::with_capacity(steps);
+    let mut rebuilt_cpu = Vec::with_capacity(steps);
     let (mut contact_pairs, mut touching, mut walls, mut passes, mut began) = (0, 0, 0, 0u64, 0);
     let mut max_passes = 0;
     for _ in 0..steps {
@@ -143,6 +144,7 @@ fn bench(n: usize, steps: usize) {
         cpu_us.push((thread_cpu_s() - c0) * 1e6);
         times_us.push(t0.elapsed().as_secs_f64() * 1e6);
         let s = world.last_step();
+        rebuilt_cpu.push((s.rebuilt, *cpu_us.last().unwrap_or(&0.0)));
         if verbose && s.overlap_m > 1e-3 {
             eprintln!("overlap: {s:?}");
         }
@@ -157,11 +159,29 @@ fn bench(n: usize, steps: usize) {
     times_us.sort_by(f64::total_cmp);
     cpu_us.sort_by(f64::total_cmp);
     let per = |x: usize| x as f64 / steps as f64;
+    let median_of = |rebuilt: bool| {
+        let mut v: Vec<f64> = rebuilt_cpu
+            .iter()
+            .filter(|(r, _)| *r == rebuilt)
+            .map(|(_, t)| *t)
+            .collect();
+        v.sort_by(f64::total_cmp);
+        (
+            v.len(),
+            if v.is_empty() {
+                f64::NAN
+            } else {
+                percentile(&v, 0.5)
+            },
+        )
+    };
+    let ((n_rebuilt, rebuilt_us), (_, kept_us)) = (median_of(true), median_of(false));
     use std::io::Write;
     let _ = writeln!(
         std::io::stdout(),
         "{n:>6} creates: substep wall median {:7.1} us p99 {:7.1} us mean {:7.1} us | \
-         cpu median {:7.1} us p99 {:7.1} us\n               per step: \
+         cpu median {:7.1} us p99 {:7.1} us\n               cpu median {:7.1} us with the \
+         contact list kept, {:7.1} us in the {n_rebuilt} substeps that rebuilt it\n               per step: \
          {:.0} contact pairs, {:.0} touching pairs, {:.0} wall touches, {:.2} touches begun, \
          solver passes {:.1} (max {max_passes}) | max overlap {:.3} mm",
         percentile(&times_us, 0.5),
@@ -169,6 +189,8 @@ fn bench(n: usize, steps: usize) {
         mean_us,
         percentile(&cpu_us, 0.5),
         percentile(&cpu_us, 0.99),
+        kept_us,
+        rebuilt_us,
         per(contact_pairs),
         per(touching),
         per(walls),
