@@ -109,11 +109,14 @@ pub(crate) struct Contacts {
     /// The robots with `walled` set.
     pub(crate) walled_list: Vec<u32>,
     cache: ContactCache,
-    // Colouring scratch: per robot the colours its contacts have, per contact its colour.
+    // Colouring: per robot the colours its contacts have, per contact its
+    // colour, and where each colour's run of `pairs` starts.
     colours_used: Vec<u64>,
     colour: Vec<u8>,
     colour_start: Vec<u32>,
     uncoloured: Vec<[u32; 2]>,
+    row_start: Vec<u32>,
+    row_cursor: Vec<u32>,
 }
 
 impl Contacts {
@@ -131,6 +134,8 @@ impl Contacts {
             colour: Vec::new(),
             colour_start: vec![0; 65],
             uncoloured: Vec::new(),
+            row_start: Vec::new(),
+            row_cursor: Vec::new(),
             cache: ContactCache::new(n),
         }
     }
@@ -167,6 +172,7 @@ impl Contacts {
                 near.push(pair);
             }
         });
+        self.sort_pairs(radius.len());
         self.colour_pairs();
         self.reach.clear();
         self.push.clear();
@@ -191,13 +197,51 @@ impl Contacts {
 }
 
 impl Contacts {
+    /// Sorts the contacts by (lower, higher) robot index: a counting sort on the
+    /// lower, then each row (a disc's few partners) by insertion. The order
+    /// then depends only on which pairs there are, not on how the robots lay
+    /// in the grid, so a rebuild that keeps the same pairs keeps the solver's
+    /// order, and the warm-started solve goes on as if nothing happened. (With
+    /// the grid's order instead, the solve after a rebuild took 11 to 13 passes
+    /// against 4 or 5, as a new order redistributes the pushes of a jam.)
+    fn sort_pairs(&mut self, n: usize) {
+        self.row_start.clear();
+        self.row_start.resize(n + 1, 0);
+        for &[lo, _] in &self.pairs {
+            self.row_start[lo as usize + 1] += 1;
+        }
+        for i in 1..self.row_start.len() {
+            self.row_start[i] += self.row_start[i - 1];
+        }
+        std::mem::swap(&mut self.pairs, &mut self.uncoloured);
+        self.pairs.clear();
+        self.pairs.resize(self.uncoloured.len(), [0, 0]);
+        self.row_cursor.clear();
+        self.row_cursor.extend_from_slice(&self.row_start[..n]);
+        for &pair in &self.uncoloured {
+            let k = &mut self.row_cursor[pair[0] as usize];
+            self.pairs[*k as usize] = pair;
+            *k += 1;
+        }
+        for i in 0..n {
+            let row = &mut self.pairs[self.row_start[i] as usize..self.row_start[i + 1] as usize];
+            for a in 1..row.len() {
+                let mut b = a;
+                while b > 0 && row[b - 1][1] > row[b][1] {
+                    row.swap(b - 1, b);
+                    b -= 1;
+                }
+            }
+        }
+    }
+
     /// Orders the contacts by colour: a greedy colouring in which no two
     /// contacts of one colour share a body (at most 64 colours; a disc has at
     /// most six touching neighbours of its size, so 64 is never reached in
     /// practice, and past it contacts just share the last colour). Within a
     /// colour the Gauss-Seidel steps are independent, so the processor can
     /// overlap them instead of waiting for each square root and store in turn;
-    /// within a colour the grid's order, and its locality, is kept.
+    /// within a colour the sorted order is kept.
     fn colour_pairs(&mut self) {
         self.colours_used.fill(0);
         self.colour.clear();
@@ -216,8 +260,10 @@ impl Contacts {
         std::mem::swap(&mut self.pairs, &mut self.uncoloured);
         self.pairs.clear();
         self.pairs.resize(self.uncoloured.len(), [0, 0]);
+        self.row_cursor.clear();
+        self.row_cursor.extend_from_slice(&self.colour_start[..64]);
         for (&pair, &c) in self.uncoloured.iter().zip(&self.colour) {
-            let k = &mut self.colour_start[c as usize];
+            let k = &mut self.row_cursor[c as usize];
             self.pairs[*k as usize] = pair;
             *k += 1;
         }
@@ -383,6 +429,54 @@ mod tests {
         let k = c.pairs.iter().position(|p| *p == [0, 1]).unwrap();
         assert_eq!((c.push[k], c.touching[k]), (0.25, true));
         assert_eq!((c.push[1 - k], c.touching[1 - k]), (0.0, false));
+    }
+
+    #[test]
+    fn contact_order_is_sorted_coloured_and_independent_of_the_grid() {
+        // A jittered hexagonal patch of touching Creates, listed twice from
+        // grids of different cell sizes (so traversed in different orders).
+        let mut rng = swarm::rng::Stream::new(3, "test", "patch");
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for k in 0..200 {
+            let (c, r) = ((k % 20) as f64, (k / 20) as f64);
+            x.push(0.5 + 0.345 * (c + 0.5 * (r % 2.0)) + 0.003 * rng.uniform());
+            y.push(0.5 + 0.345 * 0.866 * r + 0.003 * rng.uniform());
+        }
+        let (r, body) = (vec![0.17; 200], vec![true; 200]);
+        let walls = Walls::new(&Field {
+            min: Point2::new(0.0, 0.0),
+            max: Point2::new(8.0, 5.0),
+        });
+        let list = |cell: f64| {
+            let mut g = Grid::new(Point2::origin(), Point2::new(8.0, 5.0), cell, 200);
+            g.build(&x, &y, &r, &body);
+            let mut c = Contacts::new(200);
+            c.rebuild(&g, &walls, &r);
+            c
+        };
+        let (a, b) = (list(0.39), list(0.8));
+        assert!(a.pairs.len() > 400, "{}", a.pairs.len());
+        assert_eq!(
+            a.pairs, b.pairs,
+            "the order is the pair set's, not the grid's"
+        );
+        // Each colour's run shares no body, and is sorted.
+        let runs = a.colour_start.windows(2).filter(|w| w[1] > w[0]).count();
+        assert!((3..=12).contains(&runs), "{runs} colours");
+        for w in a.colour_start.windows(2) {
+            let run = &a.pairs[w[0] as usize..w[1] as usize];
+            let mut bodies: Vec<u32> = run.iter().flatten().copied().collect();
+            bodies.sort_unstable();
+            assert!(
+                bodies.windows(2).all(|b| b[0] < b[1]),
+                "a body twice in a colour"
+            );
+            assert!(
+                run.windows(2).all(|p| p[0] < p[1]),
+                "unsorted within a colour"
+            );
+        }
+        assert_eq!(*a.colour_start.last().unwrap() as usize, a.pairs.len());
     }
 
     #[test]
