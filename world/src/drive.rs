@@ -60,14 +60,20 @@ pub(crate) fn arc_step(
     (nx, ny, nc * k, ns * k)
 }
 
-/// `(sin x, cos x, sin(x) / x)`. A substep turns a Create by at most a few
-/// milliradians, where Taylor polynomials are exact to rounding and much cheaper
-/// than the library's general `sin` and `cos`.
+/// `(sin x, cos x, sin(x) / x)`. A substep turns a Create by a few
+/// milliradians, where short Taylor polynomials are exact to rounding and much
+/// cheaper than the library's general `sin` and `cos`.
 #[inline]
 fn half_turn(x: f64) -> (f64, f64, f64) {
     let x2 = x * x;
-    if x.abs() < POLY_BELOW {
-        // Next terms x^11 / 11! and x^12 / 12! are below 1e-30 of x and 1.
+    let ax = x.abs();
+    if ax < SHORT_POLY_BELOW {
+        // Next terms x^8 / 9! and x^8 / 8! are below 1e-23.
+        let sinc = 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0));
+        let cos = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0));
+        (x * sinc, cos, sinc)
+    } else if ax < POLY_BELOW {
+        // Next terms x^12 / 13! and x^12 / 12! are below 1e-24.
         let sinc = 1.0
             - x2 / 6.0
                 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0))));
@@ -81,7 +87,11 @@ fn half_turn(x: f64) -> (f64, f64, f64) {
     }
 }
 
-/// Below this half-turn the polynomials of [`half_turn`] are used.
+/// Below this half-turn [`half_turn`] uses its short polynomials (a Create
+/// spinning at full wheel speed turns 8.5 mrad in a 2 ms substep: a half-turn
+/// of 4.3 mrad)...
+const SHORT_POLY_BELOW: f64 = 5e-3;
+/// ... and below this its long ones.
 const POLY_BELOW: f64 = 0.05;
 
 /// `current` moved toward `target` by at most `max_delta` (the acceleration
@@ -190,8 +200,9 @@ mod tests {
 
     #[test]
     fn half_turn_polynomials_match_the_library() {
-        for k in 0..=1000 {
-            let x = POLY_BELOW * (k as f64 / 1000.0) * if k % 2 == 0 { 1.0 } else { -1.0 };
+        for k in 0..=2000 {
+            // both polynomials and either side of each switch
+            let x = POLY_BELOW * (k as f64 / 2000.0).powi(2) * if k % 2 == 0 { 1.0 } else { -1.0 };
             let (s, c, sinc) = half_turn(x);
             assert!(
                 (s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs(),

@@ -195,7 +195,8 @@ pub struct StepStats {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Model {
     ideal: bool,
-    wheel_base_m: f64,
+    /// 1 / wheel base (0 for none: it cannot turn).
+    inv_wheel_base_per_m: f64,
     max_wheel_speed_m_s: f64,
     /// Largest wheel speed change in one substep.
     max_wheel_delta_m_s: f64,
@@ -302,7 +303,14 @@ impl World {
                 let accel = p.max_wheel_accel_m_s2;
                 Model {
                     ideal: p.kind == RobotKind::Ideal,
-                    wheel_base_m: non_negative(p.wheel_base_m),
+                    inv_wheel_base_per_m: {
+                        let b = non_negative(p.wheel_base_m);
+                        if b > 0.0 {
+                            1.0 / b
+                        } else {
+                            0.0
+                        }
+                    },
                     max_wheel_speed_m_s: non_negative(p.max_wheel_speed_m_s),
                     max_wheel_delta_m_s: if accel.is_finite() && accel > 0.0 {
                         accel * h
@@ -724,11 +732,7 @@ impl World {
             self.counts_r[i] += rolled_r * m.counts_per_m;
             self.rolled_l[i] += rolled_l.abs();
             self.rolled_r[i] += rolled_r.abs();
-            let turn = if m.wheel_base_m > 0.0 {
-                (ground_r - ground_l) / m.wheel_base_m
-            } else {
-                0.0
-            };
+            let turn = (ground_r - ground_l) * m.inv_wheel_base_per_m;
             self.omega[i] = turn * self.hz;
             let (x, y, c, s) = drive::arc_step(
                 self.x[i],
