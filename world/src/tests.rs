@@ -796,9 +796,26 @@ fn bad_input_is_clamped_or_ignored() {
     w.command(0, wheels(f64::NAN, f64::INFINITY));
     w.advance(1.0);
     assert_eq!(pose_of(&w, 0), (5.0, 5.0, 0.0));
-    let w = World::new(1, &field(1.0, 1.0), &[], f64::NAN);
+    let mut w = World::new(1, &field(1.0, 1.0), &[], f64::NAN);
     assert_eq!(w.physics_hz(), 1000.0);
     assert!(w.is_empty());
+    w.advance(0.1);
+    assert_eq!(w.poses().len(), 0);
+    assert_eq!(w.min_separation_m(), f64::INFINITY);
+    // A field with no walls at all, and robots outside any grid cell.
+    let open = Field {
+        min: Point2::new(f64::NEG_INFINITY, f64::NAN),
+        max: Point2::new(f64::INFINITY, f64::INFINITY),
+    };
+    let robots = [
+        spec(1, -1e6, 3.0, 0.0, create()),
+        spec(2, 1e6, 3.0, PI, create()),
+    ];
+    let mut w = World::new(1, &open, &robots, 10.0);
+    w.command(0, wheels(0.5, 0.5));
+    w.advance(1.0);
+    assert!((w.state(0).unwrap().pose.translation.x + 1e6 - 0.5).abs() < 1e-6);
+    assert!((w.min_separation_m() - (2e6 - 0.5)).abs() < 1e-6);
     let w = World::new(1, &field(1.0, 1.0), &[], 10.0);
     assert_eq!(w.physics_hz(), MIN_PHYSICS_HZ);
 }
