@@ -618,6 +618,7 @@ impl World {
             pairs: &self.list.pairs,
             reach: &self.list.reach,
             push: &mut self.list.push,
+            max_degree: self.list.max_degree,
         };
         self.solver
             .solve(&mut bodies, &mut constraints, &self.walls);

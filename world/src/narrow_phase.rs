@@ -108,6 +108,9 @@ pub(crate) struct Contacts {
     pub(crate) walled: Vec<bool>,
     /// The robots with `walled` set.
     pub(crate) walled_list: Vec<u32>,
+    /// The most contacts any one robot has.
+    pub(crate) max_degree: u32,
+    degree: Vec<u32>,
     cache: ContactCache,
     // Colouring: per robot the colours its contacts have, per contact its
     // colour, and where each colour's run of `pairs` starts.
@@ -130,6 +133,8 @@ impl Contacts {
             near: Vec::new(),
             walled: vec![false; n],
             walled_list: Vec::new(),
+            max_degree: 0,
+            degree: vec![0; n],
             colours_used: vec![0; n],
             colour: Vec::new(),
             colour_start: vec![0; 65],
@@ -174,6 +179,12 @@ impl Contacts {
         });
         self.sort_pairs(radius.len());
         self.colour_pairs();
+        self.degree.fill(0);
+        for &[i, j] in &self.pairs {
+            self.degree[i as usize] += 1;
+            self.degree[j as usize] += 1;
+        }
+        self.max_degree = self.degree.iter().copied().max().unwrap_or(0);
         self.reach.clear();
         self.push.clear();
         self.touching.clear();
@@ -407,6 +418,7 @@ mod tests {
         };
         assert_eq!(c.pairs, vec![[0, 1]]);
         assert_eq!(c.reach, vec![0.34]);
+        assert_eq!(c.max_degree, 1);
         assert_eq!(
             (c.push.clone(), c.touching.clone()),
             (vec![0.0], vec![false])

@@ -20,8 +20,10 @@
 //! wall clamped is owned by no push, is never taken back, and becomes a
 //! phantom velocity.)
 //!
-//! After the first full pass only the *active* contacts (near touching or
-//! pushed) are visited; a final full pass measures the gaps. The robots are
+//! After the first full pass only the *active* contacts (within 1 cm of
+//! touching, or pushed) are visited, until no push changes by more than the
+//! tolerance; then another full pass, unless the pushes since were too small
+//! to have closed any inactive contact's centimetre. The robots are
 //! kinematic, their wheels keep pushing: so the solver corrects positions
 //! only, and the velocity a body is seen to have is its displacement over the
 //! substep, which has lost its approaching normal component.
@@ -33,7 +35,7 @@ use crate::narrow_phase::Walls;
 /// 4.7 passes a substep and leaves 0.10 mm; 0.2 mm, 3.2 passes and 0.17 mm.)
 pub(crate) const TOLERANCE_M: f64 = 2e-4;
 /// Contacts this close to touching in a full pass stay in the active set.
-const ACTIVE_MARGIN_M: f64 = 2e-3;
+const ACTIVE_MARGIN_M: f64 = 1e-2;
 /// Passes before giving up (then the overlap is reported as it is).
 const MAX_PASSES: u32 = 500;
 
@@ -60,6 +62,8 @@ pub(crate) struct Constraints<'a> {
     pub(crate) pairs: &'a [[u32; 2]],
     pub(crate) reach: &'a [f64],
     pub(crate) push: &'a mut [f64],
+    /// The most contacts any one body has.
+    pub(crate) max_degree: u32,
 }
 
 impl Bodies<'_> {
@@ -167,6 +171,11 @@ impl Solver {
             if worst <= TOLERANCE_M {
                 break;
             }
+            // How far a body may have moved since its inactive contacts were
+            // checked: per pass, at most one push change (at most `worst`,
+            // half of it its own) per contact it has.
+            let per_change = 0.5 * c.max_degree as f64;
+            let mut moved = per_change * worst;
             while self.passes < MAX_PASSES {
                 let mut worst = 0.0f64;
                 for &p in &self.active {
@@ -179,9 +188,15 @@ impl Solver {
                     }
                 }
                 self.passes += 1;
+                moved += per_change * worst;
                 if worst <= TOLERANCE_M {
                     break;
                 }
+            }
+            if 2.0 * moved < ACTIVE_MARGIN_M {
+                // No inactive contact's two bodies can have closed its gap:
+                // a full pass to check them would find nothing to do.
+                break;
             }
         }
     }
@@ -213,6 +228,7 @@ mod tests {
             pairs: &[[0, 1]],
             reach: &[0.34],
             push: &mut push,
+            max_degree: 1,
         };
         let mut s = Solver::default();
         s.solve(&mut bodies, &mut c, &walls);
