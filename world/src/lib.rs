@@ -31,9 +31,10 @@
 //! exactly as commanded: no limits, no body, no radio, no noise; they take part
 //! only in the closest approach.
 //!
-//! Cost: with 10 000 Creates packed and pushing, a substep takes about a
-//! millisecond on one core (see `src/bin/world-bench.rs`); 1 000, a tenth of
-//! that.
+//! Cost (`cargo run --release -p world --bin world-bench`, one core of a busy
+//! 2-core Xeon VM): 10 000 Creates packed and pushing into a jam, a substep
+//! 0.9 ms median (2.3 ms for the one in ~23 that rebuilds the contact list);
+//! 1 000, 60 us.
 //!
 //! All randomness comes from [`swarm::rng::Stream`]s keyed by the seed and the
 //! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
