@@ -3,13 +3,10 @@
 //! A differential-drive body whose wheels keep constant speeds over a substep
 //! rolls along a circular arc (or a straight segment). [`arc`] moves a pose
 //! along that arc exactly; the world's inner loop uses the scalar
-//! [`arc_step`] on its struct-of-arrays storage, with the heading kept as a
+//! `arc_step` on its struct-of-arrays storage, with the heading kept as a
 //! unit complex number so that one `sin_cos` per robot per substep suffices.
 
 use nalgebra::{Isometry2, UnitComplex, Vector2};
-
-/// Below this half-turn angle `sin(x)/x` is evaluated by its series.
-const SINC_SERIES_BELOW: f64 = 1e-4;
 
 /// The pose reached from `pose` by rolling `distance_m` along the body's heading
 /// while turning by `turn_rad`, on the arc of constant curvature that joins
@@ -49,24 +46,53 @@ pub(crate) fn arc_step(
     turn_rad: f64,
 ) -> (f64, f64, f64, f64) {
     let half = 0.5 * turn_rad;
-    let (sh, ch) = half.sin_cos();
-    let sinc = if half.abs() < SINC_SERIES_BELOW {
-        // Next term is half^4 / 120 < 1e-18: below f64 resolution of 1.
-        1.0 - half * half / 6.0
-    } else {
-        sh / half
-    };
+    let (sh, ch, sinc) = half_turn(half);
     let chord = distance_m * sinc;
     // Heading turned by half: direction of the chord.
     let (mc, ms) = (c * ch - s * sh, s * ch + c * sh);
     let nx = x + chord * mc;
     let ny = y + chord * ms;
     // Turned by half again: the new heading; renormalised so that rounding in
-    // repeated products cannot make the heading drift off the unit circle.
+    // repeated products cannot make the heading drift off the unit circle. Its
+    // norm is 1 to within rounding, so one Newton step for 1/sqrt is exact.
     let (nc, ns) = (mc * ch - ms * sh, ms * ch + mc * sh);
-    let norm = (nc * nc + ns * ns).sqrt();
-    (nx, ny, nc / norm, ns / norm)
+    let k = 1.5 - 0.5 * (nc * nc + ns * ns);
+    (nx, ny, nc * k, ns * k)
 }
+
+/// `(sin x, cos x, sin(x) / x)`. A substep turns a Create by a few
+/// milliradians, where short Taylor polynomials are exact to rounding and much
+/// cheaper than the library's general `sin` and `cos`.
+#[inline]
+fn half_turn(x: f64) -> (f64, f64, f64) {
+    let x2 = x * x;
+    let ax = x.abs();
+    if ax < SHORT_POLY_BELOW {
+        // Next terms x^8 / 9! and x^8 / 8! are below 1e-23.
+        let sinc = 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0));
+        let cos = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0));
+        (x * sinc, cos, sinc)
+    } else if ax < POLY_BELOW {
+        // Next terms x^12 / 13! and x^12 / 12! are below 1e-24.
+        let sinc = 1.0
+            - x2 / 6.0
+                * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0))));
+        let cos = 1.0
+            - x2 / 2.0
+                * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+        (x * sinc, cos, sinc)
+    } else {
+        let (s, c) = x.sin_cos();
+        (s, c, s / x)
+    }
+}
+
+/// Below this half-turn [`half_turn`] uses its short polynomials (a Create
+/// spinning at full wheel speed turns 8.5 mrad in a 2 ms substep: a half-turn
+/// of 4.3 mrad)...
+const SHORT_POLY_BELOW: f64 = 5e-3;
+/// ... and below this its long ones.
+const POLY_BELOW: f64 = 0.05;
 
 /// `current` moved toward `target` by at most `max_delta` (the acceleration
 /// limit over one substep; `f64::INFINITY` for none).
@@ -152,12 +178,9 @@ mod tests {
         assert!((p.translation.x - 2.0 * 0.3f64.cos()).abs() < 1e-15);
         assert!((p.translation.y - 2.0 * 0.3f64.sin()).abs() < 1e-15);
         assert_eq!(p.rotation.angle(), start.rotation.angle());
-        // Either side of the series switch the chord matches the textbook
-        // `R (sin(th + phi) - sin th)` form (which is still accurate to ~1e-12 here).
-        for phi in [
-            2.0 * SINC_SERIES_BELOW * 0.999,
-            2.0 * SINC_SERIES_BELOW * 1.001,
-        ] {
+        // Small turns and either side of the polynomial switch: the chord matches
+        // the textbook `R (sin(th + phi) - sin th)` form (accurate to ~1e-12 here).
+        for phi in [2e-4, 2.0 * POLY_BELOW * 0.999, 2.0 * POLY_BELOW * 1.001] {
             let p = arc(&start, 1.0, phi);
             let r = 1.0 / phi;
             let x = r * ((0.3 + phi).sin() - 0.3f64.sin());
@@ -173,6 +196,24 @@ mod tests {
                 p.translation.y - y
             );
         }
+    }
+
+    #[test]
+    fn half_turn_polynomials_match_the_library() {
+        for k in 0..=2000 {
+            // both polynomials and either side of each switch
+            let x = POLY_BELOW * (k as f64 / 2000.0).powi(2) * if k % 2 == 0 { 1.0 } else { -1.0 };
+            let (s, c, sinc) = half_turn(x);
+            assert!(
+                (s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs(),
+                "sin {x}"
+            );
+            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "cos {x}");
+            if x != 0.0 {
+                assert!((sinc - x.sin() / x).abs() <= 4.0 * f64::EPSILON, "sinc {x}");
+            }
+        }
+        assert_eq!(half_turn(0.0), (0.0, 1.0, 1.0));
     }
 
     #[test]

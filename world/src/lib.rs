@@ -14,15 +14,27 @@
 //! 3. **broad phase** ([`broad_phase`]): a counting sort of the robots into a
 //!    uniform grid yields the candidate pairs;
 //! 4. **narrow phase** ([`narrow_phase`]): exact disc tests turn candidates into
-//!    contacts;
-//! 5. **solver** ([`solver`]): Gauss-Seidel position projection pushes
-//!    overlapping bodies apart and back inside the walls;
+//!    a contact list (bodies within 5 cm of touching) and a near list (other
+//!    pairs, for the closest approach). The lists hold until some robot has
+//!    drifted a quarter of that margin, so stages 3 and 4 run every few dozen
+//!    substeps, not every one (a Verlet list);
+//! 5. **solver** ([`solver`]): projected Gauss-Seidel position projection,
+//!    warm-started from each contact's last push, pushes overlapping bodies
+//!    apart (half each) and back inside the walls, until no push changes by
+//!    more than 0.2 mm: overlaps stay far below the 1 mm allowed;
 //! 6. **events** ([`events`]): which pairs touch, when a touch begins (counted
-//!    once per touch), and the bumpers.
+//!    once per touch: a gap within 0.5 mm begins it, past 2 mm ends it), the
+//!    bumpers, the overlap left and the closest approach.
 //!
 //! Robot state is kept as a struct of arrays and every stage reuses its
 //! buffers, so a substep allocates nothing. Ideal robots are points that move
-//! exactly as commanded: no limits, no body, no radio, no noise.
+//! exactly as commanded: no limits, no body, no radio, no noise; they take part
+//! only in the closest approach.
+//!
+//! Cost (`cargo run --release -p world --bin world-bench`, one core of a busy
+//! 2-core Xeon VM): 10 000 Creates packed and pushing into a jam, a substep
+//! 0.9 ms median (2.3 ms for the one in ~23 that rebuilds the contact list);
+//! 1 000, 60 us.
 //!
 //! All randomness comes from [`swarm::rng::Stream`]s keyed by the seed and the
 //! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
@@ -60,7 +72,8 @@
 //! let mut world = World::new(7, &field, &[robot], 1000.0);
 //! world.command(0, Command::Velocity { v: Vector2::new(0.1, 0.0) });
 //! world.advance(2.0);
-//! assert!((world.poses()[0].pose.translation.x - 1.2).abs() < 1e-12);
+//! let state = world.state(0).unwrap();
+//! assert!((state.pose.translation.x - 1.2).abs() < 1e-12);
 //! ```
 
 #![warn(missing_docs)]
@@ -78,9 +91,9 @@ use swarm::rng::Stream;
 use swarm::topology::{Field, RobotKind, RobotSpec};
 
 use broad_phase::Grid;
-use narrow_phase::{Pairs, Walls, SKIN_M};
+use narrow_phase::{Contacts, Walls, SKIN_M};
 use radio::Radio;
-use solver::{Bodies, Solver};
+use solver::{Bodies, Constraints, Solver};
 
 /// The lowest physics rate the world runs at.
 pub const MIN_PHYSICS_HZ: f64 = 500.0;
@@ -161,10 +174,12 @@ pub struct RobotState {
 }
 
 /// Figures about the last substep, for benchmarks and diagnostics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepStats {
-    /// Body pairs the narrow phase handed to the solver.
+    /// Body pairs in the contact list the solver works through.
     pub contact_pairs: usize,
+    /// Whether the broad and narrow phase rebuilt the contact list.
+    pub rebuilt: bool,
     /// Robot-robot pairs touching after the substep.
     pub touching_pairs: usize,
     /// Robot-wall touches after the substep.
@@ -173,13 +188,16 @@ pub struct StepStats {
     pub solver_passes: u32,
     /// Touches that began.
     pub began: u64,
+    /// The largest overlap left after the substep.
+    pub overlap_m: f64,
 }
 
 /// One robot's constants, sanitised.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Model {
     ideal: bool,
-    wheel_base_m: f64,
+    /// 1 / wheel base (0 for none: it cannot turn).
+    inv_wheel_base_per_m: f64,
     max_wheel_speed_m_s: f64,
     /// Largest wheel speed change in one substep.
     max_wheel_delta_m_s: f64,
@@ -208,7 +226,10 @@ pub struct World {
     /// Substeps owed by `advance` but not yet run (fractional).
     owed_steps: f64,
     walls: Walls,
-    model: Vec<Model>,
+    /// The distinct models (usually one or two), and each robot's: a small
+    /// table stays in cache where a copy per robot would be streamed every substep.
+    models: Vec<Model>,
+    model_of: Vec<u32>,
     ids: Vec<u32>,
     body: Vec<bool>,
     radius: Vec<f64>,
@@ -243,10 +264,15 @@ pub struct World {
     slip_rng: Vec<Stream>,
     // Pipeline stages and their buffers.
     grid: Grid,
-    pairs: Pairs,
+    list: Contacts,
+    /// Positions when the contact list was built, and whether it must be again.
+    anchor_x: Vec<f64>,
+    anchor_y: Vec<f64>,
+    rebuild: bool,
+    /// Largest squared drift from the anchors after the last drive stage.
+    drift2: f64,
     solver: Solver,
     touches: events::Touches,
-    states: Vec<RobotState>,
     // Run totals.
     contacts: u64,
     min_separation2: f64,
@@ -271,14 +297,21 @@ impl World {
         };
         let h = 1.0 / hz;
         let n = robots.len();
-        let model: Vec<Model> = robots
+        let per_robot: Vec<Model> = robots
             .iter()
             .map(|r| {
                 let p = &r.params;
                 let accel = p.max_wheel_accel_m_s2;
                 Model {
                     ideal: p.kind == RobotKind::Ideal,
-                    wheel_base_m: non_negative(p.wheel_base_m),
+                    inv_wheel_base_per_m: {
+                        let b = non_negative(p.wheel_base_m);
+                        if b > 0.0 {
+                            1.0 / b
+                        } else {
+                            0.0
+                        }
+                    },
                     max_wheel_speed_m_s: non_negative(p.max_wheel_speed_m_s),
                     max_wheel_delta_m_s: if accel.is_finite() && accel > 0.0 {
                         accel * h
@@ -293,7 +326,8 @@ impl World {
                 }
             })
             .collect();
-        let body: Vec<bool> = model.iter().map(|m| !m.ideal).collect();
+        let (models, model_of) = distinct(&per_robot);
+        let body: Vec<bool> = per_robot.iter().map(|m| !m.ideal).collect();
         let radius: Vec<f64> = robots
             .iter()
             .zip(&body)
@@ -321,7 +355,7 @@ impl World {
         let grid = Grid::new(grid_min, grid_max, 2.0 * max_radius + SKIN_M, n);
         let stream = |use_: &str, id: u32| Stream::new(seed, "world", &format!("{use_}/{id}"));
         let zeros = vec![0.0; n];
-        let mut world = World {
+        World {
             hz,
             h,
             steps: 0,
@@ -358,19 +392,21 @@ impl World {
                 .collect(),
             encoder_rng: robots.iter().map(|r| stream("encoder", r.id)).collect(),
             slip_rng: robots.iter().map(|r| stream("slip", r.id)).collect(),
-            model,
+            models,
+            model_of,
+            drift2: 0.0,
             grid,
-            pairs: Pairs::default(),
+            list: Contacts::new(n),
+            anchor_x: vec![0.0; n],
+            anchor_y: vec![0.0; n],
+            rebuild: true,
             solver: Solver::default(),
             touches: events::Touches::new(n),
-            states: Vec::with_capacity(n),
             contacts: 0,
             min_separation2: f64::INFINITY,
             max_overlap_m: 0.0,
             stats: StepStats::default(),
-        };
-        world.publish();
-        world
+        }
     }
 
     /// Number of robots.
@@ -403,7 +439,7 @@ impl World {
             return;
         }
         let cmd = cmd.sanitised();
-        if self.model[index].ideal {
+        if self.model(index).ideal {
             self.ideal_cmd[index] = cmd;
         } else {
             let now = self.time_s();
@@ -440,13 +476,14 @@ impl World {
         self.y[index] = t.y;
         self.px[index] = t.x;
         self.py[index] = t.y;
+
         let norm = c.hypot(s);
         (self.c[index], self.s[index]) = if norm > 0.0 {
             (c / norm, s / norm)
         } else {
             (1.0, 0.0)
         };
-        self.states[index] = self.state(index);
+        self.rebuild = true;
     }
 
     /// Integrates `dt_s` of time in whole substeps; the fraction of a substep
@@ -466,9 +503,6 @@ impl World {
         for _ in 0..whole as u64 {
             self.substep();
         }
-        if whole >= 1.0 {
-            self.publish();
-        }
     }
 
     /// Simulated time: the number of substeps run times the substep.
@@ -477,9 +511,15 @@ impl World {
     }
 
     /// Every robot's true state after the last substep, in the order given to
-    /// [`new`](Self::new).
-    pub fn poses(&self) -> &[RobotState] {
-        &self.states
+    /// [`new`](Self::new). Computed as iterated, so that a caller stepping
+    /// faster than it publishes pays for states only when it publishes.
+    pub fn poses(&self) -> impl ExactSizeIterator<Item = RobotState> + '_ {
+        (0..self.len()).map(|i| self.state_of(i))
+    }
+
+    /// Robot `index`'s true state, or `None` past the end.
+    pub fn state(&self, index: usize) -> Option<RobotState> {
+        (index < self.len()).then(|| self.state_of(index))
     }
 
     /// What robot `index`'s own sensors report, or `None` past the end.
@@ -491,7 +531,7 @@ impl World {
             left_counts: encoder::reading(self.counts_l[index]),
             right_counts: encoder::reading(self.counts_r[index]),
             bumper: self.bumper[index],
-            odom: if self.model[index].ideal {
+            odom: if self.model(index).ideal {
                 self.pose(index)
             } else {
                 Isometry2::identity()
@@ -522,6 +562,11 @@ impl World {
         self.stats
     }
 
+    #[inline]
+    fn model(&self, i: usize) -> &Model {
+        &self.models[self.model_of[i] as usize]
+    }
+
     fn pose(&self, i: usize) -> Isometry2<f64> {
         Isometry2::from_parts(
             Vector2::new(self.x[i], self.y[i]).into(),
@@ -529,9 +574,9 @@ impl World {
         )
     }
 
-    fn state(&self, i: usize) -> RobotState {
+    fn state_of(&self, i: usize) -> RobotState {
         let heading = Vector2::new(self.c[i], self.s[i]);
-        let velocity = match (self.model[i].ideal, self.ideal_cmd[i]) {
+        let velocity = match (self.model(i).ideal, self.ideal_cmd[i]) {
             (true, Command::Velocity { v }) => v,
             (true, Command::Wheels { .. }) => heading * self.ideal_speed(i),
             (true, Command::Stop) => Vector2::zeros(),
@@ -550,39 +595,46 @@ impl World {
         0.5 * (self.wheel_l[i] + self.wheel_r[i])
     }
 
-    fn publish(&mut self) {
-        self.states.clear();
-        for i in 0..self.len() {
-            let st = self.state(i);
-            self.states.push(st);
-        }
-    }
-
     /// One substep through the whole pipeline.
     fn substep(&mut self) {
         let t = self.time_s();
         self.intake(t);
         self.drive();
-        // Broad and narrow phase, then the solver, on the grid's sorted copies.
-        self.grid.build(&self.x, &self.y, &self.radius, &self.body);
-        self.pairs.collect(&self.grid);
+        // Broad and narrow phase only when the contact list may have gone stale.
+        let rebuilt = self.rebuild || self.drift2 > (0.25 * SKIN_M).powi(2);
+        if rebuilt {
+            self.grid.build(&self.x, &self.y, &self.radius, &self.body);
+            self.list.rebuild(&self.grid, &self.walls, &self.radius);
+            self.anchor_x.copy_from_slice(&self.x);
+            self.anchor_y.copy_from_slice(&self.y);
+            self.rebuild = false;
+        }
         let mut bodies = Bodies {
-            x: &mut self.grid.x,
-            y: &mut self.grid.y,
-            radius: &self.grid.radius,
+            x: &mut self.x,
+            y: &mut self.y,
+            radius: &self.radius,
+            walled: &self.list.walled,
+        };
+        let mut constraints = Constraints {
+            pairs: &self.list.pairs,
+            reach: &self.list.reach,
+            push: &mut self.list.push,
+            max_degree: self.list.max_degree,
         };
         self.solver
-            .solve(&mut bodies, &self.pairs.contacts, &self.walls);
-        for (k, &i) in self.grid.order.iter().enumerate() {
-            let i = i as usize;
-            if self.body[i] {
-                self.x[i] = self.grid.x[k];
-                self.y[i] = self.grid.y[k];
-            }
-        }
-        self.measure_separation();
-        self.events(t + self.h);
+            .solve(&mut bodies, &mut constraints, &self.walls);
+        self.events(t + self.h, rebuilt);
         self.steps += 1;
+    }
+
+    /// Largest squared distance a robot has moved since the contact list was built.
+    fn drift2(&self) -> f64 {
+        let mut worst = 0.0f64;
+        for i in 0..self.len() {
+            let (dx, dy) = (self.x[i] - self.anchor_x[i], self.y[i] - self.anchor_y[i]);
+            worst = worst.max(dx * dx + dy * dy);
+        }
+        worst
     }
 
     /// Intake: each Create on a command-period boundary draws its encoder noise
@@ -590,7 +642,7 @@ impl World {
     /// the latest command that has arrived (unless a bump has it ignoring).
     fn intake(&mut self, t: f64) {
         for i in 0..self.len() {
-            let m = self.model[i];
+            let m = *self.model(i);
             if m.ideal {
                 continue;
             }
@@ -635,11 +687,13 @@ impl World {
         }
     }
 
-    /// Drive: wheels, encoders, slip and the arc, then the walls.
+    /// Drive: wheels, encoders, slip and the arc, then the walls. Also finds
+    /// how far the robots have drifted since the contact list was built.
     fn drive(&mut self) {
         let h = self.h;
+        let mut drift2 = 0.0f64;
         for i in 0..self.len() {
-            let m = self.model[i];
+            let m = *self.model(i);
             self.px[i] = self.x[i];
             self.py[i] = self.y[i];
             let (rolled_l, rolled_r, ground_l, ground_r) = if m.ideal {
@@ -650,6 +704,8 @@ impl World {
                         self.wheel_l[i] = 0.0;
                         self.wheel_r[i] = 0.0;
                         self.omega[i] = 0.0;
+                        let (dx, dy) = (self.x[i] - self.anchor_x[i], self.y[i] - self.anchor_y[i]);
+                        drift2 = drift2.max(dx * dx + dy * dy);
                         continue;
                     }
                     Command::Wheels {
@@ -678,11 +734,7 @@ impl World {
             self.counts_r[i] += rolled_r * m.counts_per_m;
             self.rolled_l[i] += rolled_l.abs();
             self.rolled_r[i] += rolled_r.abs();
-            let turn = if m.wheel_base_m > 0.0 {
-                (ground_r - ground_l) / m.wheel_base_m
-            } else {
-                0.0
-            };
+            let turn = (ground_r - ground_l) * m.inv_wheel_base_per_m;
             self.omega[i] = turn * self.hz;
             let (x, y, c, s) = drive::arc_step(
                 self.x[i],
@@ -693,68 +745,99 @@ impl World {
                 turn,
             );
             (self.c[i], self.s[i]) = (c, s);
-            (self.x[i], self.y[i]) = if m.ideal {
+            let (x, y) = if m.ideal {
                 (x, y)
             } else {
                 self.walls.clamp(x, y, self.radius[i])
             };
+            (self.x[i], self.y[i]) = (x, y);
+            let (dx, dy) = (x - self.anchor_x[i], y - self.anchor_y[i]);
+            let d2 = dx * dx + dy * dy;
+            if d2 > drift2 {
+                drift2 = d2;
+            }
         }
+        self.drift2 = drift2;
     }
 
-    /// The closest approach: pairs within a grid cell are all among the
-    /// contacts and near pairs; only while no two robots have ever come that
-    /// close does it take the ring search.
-    fn measure_separation(&mut self) {
-        let g = &self.grid;
-        let mut best2 = self.min_separation2;
-        for &[a, b] in self.pairs.contacts.iter().chain(&self.pairs.near) {
-            let (a, b) = (a as usize, b as usize);
-            let (dx, dy) = (g.x[b] - g.x[a], g.y[b] - g.y[a]);
-            best2 = best2.min(dx * dx + dy * dy);
-        }
-        let cell2 = g.cell_m() * g.cell_m();
-        if best2 >= cell2 && self.len() >= 2 {
-            // No pair within a cell, so no contacts: the solver moved nothing
-            // and the grid's copy is the final state.
-            best2 = g.closest_pair_d2(best2);
-        }
-        self.min_separation2 = best2;
-    }
-
-    /// Events: touches, bumpers, the overlap left, and bump-ignore windows.
-    fn events(&mut self, t_end: f64) {
+    /// Events: touches, bumpers, the overlap left, bump-ignore windows and the
+    /// closest approach.
+    fn events(&mut self, t_end: f64, rebuilt: bool) {
         std::mem::swap(&mut self.bumper, &mut self.bumper_before);
         let scene = events::Scene {
-            contacts: &self.pairs.contacts,
-            gaps: &self.solver.gaps,
-            order: &self.grid.order,
+            pairs: &self.list.pairs,
+            reach: &self.list.reach,
             x: &self.x,
             y: &self.y,
             radius: &self.radius,
-            body: &self.body,
+            walled_list: &self.list.walled_list,
+            walled: &self.list.walled,
+            rebuilt,
             walls: &self.walls,
         };
-        let began = self.touches.update(&scene, &mut self.bumper);
-        self.contacts += began;
-        let mut overlap = self.solver.gaps.iter().fold(0.0f64, |o, &g| o.max(-g));
+        let out = self
+            .touches
+            .update(&scene, &mut self.list.touching, &mut self.bumper);
+        self.contacts += out.began;
+        self.max_overlap_m = self.max_overlap_m.max(out.overlap_m);
         for i in 0..self.len() {
-            if self.body[i] {
-                let gaps = self.walls.gaps(self.x[i], self.y[i], self.radius[i]);
-                overlap = gaps.iter().fold(overlap, |o, &g| o.max(-g));
-                if self.bumper[i] && !self.bumper_before[i] && self.model[i].bump_ignore_s > 0.0 {
-                    self.ignore_until_s[i] = t_end + self.model[i].bump_ignore_s;
+            if self.bumper[i] && !self.bumper_before[i] {
+                let ignore = self.model(i).bump_ignore_s;
+                if ignore > 0.0 {
+                    self.ignore_until_s[i] = t_end + ignore;
                 }
             }
         }
-        self.max_overlap_m = self.max_overlap_m.max(overlap);
+        self.measure_separation(out.closest2);
         self.stats = StepStats {
-            contact_pairs: self.pairs.contacts.len(),
+            contact_pairs: self.list.pairs.len(),
+            rebuilt,
             touching_pairs: self.touches.pairs,
             wall_touches: self.touches.wall_touches,
             solver_passes: self.solver.passes,
-            began,
+            began: out.began,
+            overlap_m: out.overlap_m,
         };
     }
+
+    /// The closest approach. Every pair within a grid cell at the last rebuild
+    /// is in the contact or near list; one that is not has closed in by at most
+    /// twice the largest drift since. Only when no listed pair is that close
+    /// (robots far apart) does it take the ring search over a fresh grid.
+    fn measure_separation(&mut self, contacts_closest2: f64) {
+        let mut best2 = self.min_separation2.min(contacts_closest2);
+        for &[i, j] in &self.list.near {
+            let (i, j) = (i as usize, j as usize);
+            let (dx, dy) = (self.x[j] - self.x[i], self.y[j] - self.y[i]);
+            best2 = best2.min(dx * dx + dy * dy);
+        }
+        if self.len() >= 2 {
+            let unlisted = (self.grid.cell_m() - 2.0 * self.drift2().sqrt()).max(0.0);
+            if best2 >= unlisted * unlisted {
+                self.grid.build(&self.x, &self.y, &self.radius, &self.body);
+                best2 = self.grid.closest_pair_d2(best2);
+            }
+        }
+        self.min_separation2 = best2;
+    }
+}
+
+/// The distinct models among `per_robot` and each robot's index into them.
+/// Past 64 distinct ones (robots overridden one by one) new ones are not
+/// looked up, only appended, to keep construction linear.
+fn distinct(per_robot: &[Model]) -> (Vec<Model>, Vec<u32>) {
+    let mut models: Vec<Model> = Vec::new();
+    let index = per_robot
+        .iter()
+        .map(|m| {
+            let found = models.iter().take(64).position(|d| d == m);
+            found.unwrap_or_else(|| {
+                models.push(*m);
+                models.len() - 1
+            }) as u32
+        })
+        .collect();
+    (models, index)
 }
 
 /// The rectangle the broad-phase grid covers: the walls where they exist,
