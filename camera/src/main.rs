@@ -87,6 +87,11 @@ fn run(args: &Args) -> Result<()> {
             }));
             states.push((*h, robots.clone()));
         })?;
+        // Lockstep: the world wakes the camera only on the steps it asked for, and
+        // the newest state is then that step's; the others queued are not needed.
+        if lockstep && states.len() > 1 {
+            states.drain(..states.len() - 1);
+        }
         for (h, truth) in states {
             let t = h.header.sim_time_s();
             if t + 1e-12 >= model.next_exposure_s() {
@@ -131,8 +136,15 @@ fn run(args: &Args) -> Result<()> {
                 })?;
             }
             if lockstep {
+                let next_step = next_needed_step(
+                    h.header.seq,
+                    dt,
+                    model.next_exposure_s(),
+                    pending.front().map(|(f, _)| f.deliver_at_s),
+                );
                 ack.send(Ack {
                     header: Header::new(h.header.seq, h.header.sim_time_ns, msg::SENDER_CAMERA),
+                    next_step,
                 })?;
             }
             if h.last != 0 {
@@ -144,4 +156,42 @@ fn run(args: &Args) -> Result<()> {
     std::fs::write(&path, serde_json::to_string_pretty(&totals)?)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+/// The first step after `k` whose state the camera must handle: the one at or after
+/// its next exposure, or the one before which its next held frame is due (frames due
+/// by t(k+1) go out while handling step k). Erring early only costs a wake-up.
+fn next_needed_step(k: u64, dt_s: f64, next_exposure_s: f64, next_delivery_s: Option<f64>) -> u64 {
+    let step_at_or_after = |t: f64| -> u64 {
+        let s = ((t - 1e-9) / dt_s).ceil();
+        if s.is_finite() && s >= 0.0 {
+            s as u64
+        } else if s.is_finite() {
+            0
+        } else {
+            u64::MAX
+        }
+    };
+    let exposure = step_at_or_after(next_exposure_s);
+    let delivery = next_delivery_s.map_or(u64::MAX, |d| step_at_or_after(d).saturating_sub(1));
+    exposure.min(delivery).max(k + 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_needed_step;
+
+    #[test]
+    fn the_needed_step_is_the_first_that_reaches_the_exposure_or_the_delivery() {
+        let dt = 0.015;
+        // Exposure at 0.2 s: t(13) = 0.195 < 0.2 <= t(14).
+        assert_eq!(next_needed_step(0, dt, 0.2, None), 14);
+        // Exposure exactly on a step: 0.06 s = t(4).
+        assert_eq!(next_needed_step(0, dt, 0.06, None), 4);
+        // Delivery at 0.1 s is due by t(7) = 0.105, so it goes out while handling step 6.
+        assert_eq!(next_needed_step(0, dt, 1.0, Some(0.1)), 6);
+        // Never earlier than the next step, and never for a camera with nothing to do.
+        assert_eq!(next_needed_step(9, dt, 0.06, Some(0.0)), 10);
+        assert_eq!(next_needed_step(9, dt, f64::INFINITY, None), u64::MAX);
+    }
 }

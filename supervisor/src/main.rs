@@ -120,7 +120,10 @@ fn check(file: &Path) -> Result<ExitCode> {
         opt.y
     );
     if let Some(w) = summary::weighted_optimum(&topo) {
-        println!("  the graph is unbalanced: weighted optimum at ({:.4}, {:.4}) m", w.x, w.y);
+        println!(
+            "  the graph is unbalanced: weighted optimum at ({:.4}, {:.4}) m",
+            w.x, w.y
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -387,7 +390,8 @@ fn drive(
     procs: &mut [Proc],
     quiet: bool,
 ) -> Result<Ended> {
-    let poll = Duration::from_millis(20);
+    // Short polls while starting, so that start-up costs what the processes need.
+    let poll = Duration::from_millis(2);
     let ready_deadline = Instant::now() + Duration::from_secs(60);
     let mut ready = vec![false; watch.statuses.len()];
     while !ready.iter().all(|r| *r) {
@@ -440,6 +444,7 @@ fn drive(
         .expect("a valid template")
         .progress_chars("=> "),
     );
+    let poll = Duration::from_millis(10);
     let mut last_progress = Instant::now();
     let mut last_sim = 0u64;
     let stall = Duration::from_secs(60);

@@ -138,6 +138,8 @@ impl Bus {
         self.node
             .service_builder(&Self::service_name(channel)?)
             .event()
+            // One event id (0): a listener's drain then scans one bit, not 256.
+            .event_id_max_value(1)
             .max_notifiers(c.ports)
             .max_listeners(c.ports)
             .max_nodes(c.nodes)
@@ -418,6 +420,11 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
         }
     }
 
+    /// True when a message is queued (without taking it or draining events).
+    pub fn has_samples(&self) -> bool {
+        self.subscriber.has_samples().unwrap_or(false)
+    }
+
     /// Drains events and calls `f` on every queued message, oldest first.
     pub fn for_each(&self, mut f: impl FnMut(T)) -> Result<usize, ChannelError> {
         self.drain_events();
@@ -462,6 +469,18 @@ where
         len: usize,
         fill: impl FnMut(usize) -> T,
     ) -> Result<(), ChannelError> {
+        self.send_maybe_waking(header, len, fill, true)
+    }
+
+    /// As [`Self::send_with`]; with `wake` false the sample is sent (subscribers
+    /// that look will find it) but no listener is woken.
+    pub fn send_maybe_waking(
+        &self,
+        header: H,
+        len: usize,
+        fill: impl FnMut(usize) -> T,
+        wake: bool,
+    ) -> Result<(), ChannelError> {
         let mut sample = self
             .publisher
             .loan_slice_uninit(len)
@@ -469,7 +488,9 @@ where
         *sample.user_header_mut() = header;
         let sample = sample.write_from_fn(fill);
         sample.send().map_err(|e| err(&self.channel, e))?;
-        self.notifier.notify().map_err(|e| err(&self.channel, e))?;
+        if wake {
+            self.notifier.notify().map_err(|e| err(&self.channel, e))?;
+        }
         Ok(())
     }
 }

@@ -258,10 +258,13 @@ pub struct Tick {
 
 /// `clock/ack`: a non-agent participant (the camera) has finished step k.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::Ack/1")]
+#[type_name("swarm::Ack/2")]
 #[repr(C)]
 pub struct Ack {
     pub header: Header,
+    /// The next step whose state this participant needs to see (`u64::MAX`: none).
+    /// The world wakes it, and waits for it, only on such steps.
+    pub next_step: u64,
 }
 
 /// Channel names, in one place.

@@ -112,7 +112,7 @@ struct Outcome {
     terminated_early: bool,
 }
 
-fn publish(ports: &Ports, world: &World, step: u64, last: bool) -> Result<()> {
+fn publish(ports: &Ports, world: &World, step: u64, last: bool, wake_camera: bool) -> Result<()> {
     let t_ns = s_to_ns(world.time_s());
     let header = msg::WorldStateHeader {
         header: Header::new(step, t_ns, msg::SENDER_WORLD),
@@ -122,10 +122,10 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool) -> Result<()> {
         last: u32::from(last),
         reserved: 0,
     };
-    let truth = world.poses();
+    let truth: Vec<RobotTruth> = (0..world.len()).map(|i| robot_truth(world, i)).collect();
     ports
         .state
-        .send_with(header, truth.len(), |i| robot_truth(world, i))?;
+        .send_maybe_waking(header, truth.len(), |i| truth[i], wake_camera)?;
     for (i, p) in ports.odometry.iter().enumerate() {
         let Some(o) = world.odometry(i) else {
             continue;
@@ -145,7 +145,7 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool) -> Result<()> {
 
 /// The truth of robot `i` as `world/state` carries it.
 fn robot_truth(world: &World, i: usize) -> RobotTruth {
-    let r = &world.poses()[i];
+    let r = world.state(i).expect("index below world.len()");
     let bumper = world.odometry(i).is_some_and(|o| o.bumper);
     RobotTruth {
         id: r.id,
@@ -197,6 +197,12 @@ fn apply(world: &mut World, topo: &Topology, i: usize, c: &WheelCmd, outcome: &m
     }
 }
 
+/// Lockstep: how long the world polls for the step's last commands before it sleeps.
+/// The agents answer within tens of microseconds of each other, and a WaitSet wake-up
+/// costs about as much again; a short spin saves a sleep and a wake per step at the
+/// price of at most this much of one core.
+const SPIN: Duration = Duration::from_micros(50);
+
 fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Result<Outcome> {
     let dt = topo.timing.control_period_s;
     let dt_ns = s_to_ns(dt);
@@ -218,9 +224,14 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
     let mut outcome = Outcome::default();
     let mut absent = vec![false; n];
     let mut pending: Vec<Option<WheelCmd>> = vec![None; n];
+    // The camera tells in each ack which step it needs next (its next exposure or
+    // delivery); on the others it is neither woken nor waited for.
+    let mut camera_next: u64 = 0;
+    let mut camera_absent = false;
     for k in 0..=steps {
         let last = k == steps;
-        publish(ports, world, k, last)?;
+        let camera_step = camera && (camera_absent || k >= camera_next);
+        publish(ports, world, k, last, camera_step || last)?;
         ports.tick.send(Tick {
             header: Header::new(k, k * dt_ns, msg::SENDER_WORLD),
             dt_ns,
@@ -232,7 +243,7 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
             break;
         }
         pending.iter_mut().for_each(|p| *p = None);
-        let mut camera_done = !camera;
+        let mut camera_done = !camera_step || camera_absent;
         let deadline = Instant::now() + timeout;
         loop {
             for (i, sub) in ports.cmds.iter().enumerate() {
@@ -252,6 +263,11 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
             ports.ack.for_each(|a| {
                 if a.header.seq == k {
                     camera_done = true;
+                    camera_next = a.next_step;
+                    if camera_absent {
+                        camera_absent = false;
+                        eprintln!("world: camera answers again at step {k}");
+                    }
                 }
             })?;
             let waiting = (0..n).any(|i| pending[i].is_none() && !absent[i]) || !camera_done;
@@ -271,9 +287,30 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
                     }
                 }
                 if !camera_done {
-                    eprintln!("world: camera: no ack for step {k} within {timeout:?}");
+                    camera_absent = true;
+                    eprintln!(
+                        "world: camera: no ack for step {k} within {timeout:?}: not waited for until it answers"
+                    );
                 }
                 break;
+            }
+            let spin_until = now + SPIN;
+            let mut arrived = false;
+            while Instant::now() < spin_until {
+                if ports
+                    .cmds
+                    .iter()
+                    .enumerate()
+                    .any(|(i, c)| pending[i].is_none() && c.has_samples())
+                    || (!camera_done && ports.ack.has_samples())
+                {
+                    arrived = true;
+                    break;
+                }
+                std::hint::spin_loop();
+            }
+            if arrived {
+                continue;
             }
             if wait(&ws, deadline - now)? == Wake::Terminate {
                 outcome.terminated_early = true;
@@ -303,7 +340,7 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
     let mut k: u64 = 0;
     loop {
         let last = world.time_s() + 1e-9 >= topo.timing.duration_s;
-        publish(ports, world, k, last)?;
+        publish(ports, world, k, last, true)?;
         outcome.steps = k;
         if last {
             break;
