@@ -1147,8 +1147,8 @@ fn scenario_values() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../topologies");
     let t = load(&dir.join("ideal-rendezvous.toml")).unwrap();
     assert_eq!(t.algorithm.law, Law::Scaled);
-    assert_eq!((t.algorithm.alpha_m_s, t.algorithm.beta_per_s), (0.5, 0.5));
-    assert_eq!(t.timing.control_period_s, 0.001);
+    assert_eq!((t.algorithm.alpha_m_s, t.algorithm.beta_per_s), (1.0, 0.3));
+    assert_eq!(t.timing.control_period_s, 0.0005);
     assert_eq!(t.timing.mode, Mode::Lockstep);
     assert_eq!(t.robots[0].params.kind, RobotKind::Ideal);
     assert_eq!(t.camera.pixel_noise_px, 0.0);
