@@ -33,13 +33,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("agent-{}: error: {e:#}", args.id);
-            ExitCode::FAILURE
-        }
-    }
+    swarm::run::exit_code(&format!("agent-{}", args.id), run(&args))
 }
 
 struct Ports {

@@ -28,14 +28,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("camera: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    swarm::run::exit_code("camera", run(&Args::parse()))
 }
 
 #[derive(Default, serde::Serialize)]

@@ -18,6 +18,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
 use std::time::Duration;
 
 /// The iceoryx2 service kind of the swarm: inter-process.
@@ -130,6 +131,22 @@ impl Bus {
         channel.try_into().map_err(|e| err(channel, e))
     }
 
+    /// Every pub-sub service of the run has the same size and settings, whoever
+    /// opens it first (iceoryx2 refuses an open that asks for more than was created).
+    fn sized<P: Debug + IceoryxSend + ?Sized, H: Debug + ZeroCopySend>(
+        &self,
+        builder: PubSubBuilder<P, H, Ipc>,
+    ) -> PubSubBuilder<P, H, Ipc> {
+        let c = self.capacity;
+        builder
+            .max_publishers(c.ports)
+            .max_subscribers(c.ports)
+            .max_nodes(c.nodes)
+            .subscriber_max_buffer_size(c.buffer)
+            .history_size(1)
+            .enable_safe_overflow(true)
+    }
+
     fn event_service(
         &self,
         channel: &str,
@@ -166,17 +183,9 @@ impl Bus {
         &self,
         channel: &str,
     ) -> Result<Pub<T>, ChannelError> {
-        let c = self.capacity;
+        let builder = self.node.service_builder(&Self::service_name(channel)?);
         let service = self
-            .node
-            .service_builder(&Self::service_name(channel)?)
-            .publish_subscribe::<T>()
-            .max_publishers(c.ports)
-            .max_subscribers(c.ports)
-            .max_nodes(c.nodes)
-            .subscriber_max_buffer_size(c.buffer)
-            .history_size(1)
-            .enable_safe_overflow(true)
+            .sized(builder.publish_subscribe::<T>())
             .open_or_create()
             .map_err(|e| err(channel, e))?;
         let publisher = service
@@ -214,16 +223,9 @@ impl Bus {
         waitable: bool,
     ) -> Result<Sub<T>, ChannelError> {
         let c = self.capacity;
+        let builder = self.node.service_builder(&Self::service_name(channel)?);
         let service = self
-            .node
-            .service_builder(&Self::service_name(channel)?)
-            .publish_subscribe::<T>()
-            .max_publishers(c.ports)
-            .max_subscribers(c.ports)
-            .max_nodes(c.nodes)
-            .subscriber_max_buffer_size(c.buffer)
-            .history_size(1)
-            .enable_safe_overflow(true)
+            .sized(builder.publish_subscribe::<T>())
             .open_or_create()
             .map_err(|e| err(channel, e))?;
         let subscriber = service
@@ -249,18 +251,9 @@ impl Bus {
         T: Debug + ZeroCopySend + Copy + 'static,
         H: Debug + ZeroCopySend + Copy + Default + 'static,
     {
-        let c = self.capacity;
+        let builder = self.node.service_builder(&Self::service_name(channel)?);
         let service = self
-            .node
-            .service_builder(&Self::service_name(channel)?)
-            .publish_subscribe::<[T]>()
-            .user_header::<H>()
-            .max_publishers(c.ports)
-            .max_subscribers(c.ports)
-            .max_nodes(c.nodes)
-            .subscriber_max_buffer_size(c.buffer)
-            .history_size(1)
-            .enable_safe_overflow(true)
+            .sized(builder.publish_subscribe::<[T]>().user_header::<H>())
             .open_or_create()
             .map_err(|e| err(channel, e))?;
         let publisher = service
@@ -307,17 +300,9 @@ impl Bus {
         H: Debug + ZeroCopySend + Copy + Default + 'static,
     {
         let c = self.capacity;
+        let builder = self.node.service_builder(&Self::service_name(channel)?);
         let service = self
-            .node
-            .service_builder(&Self::service_name(channel)?)
-            .publish_subscribe::<[T]>()
-            .user_header::<H>()
-            .max_publishers(c.ports)
-            .max_subscribers(c.ports)
-            .max_nodes(c.nodes)
-            .subscriber_max_buffer_size(c.buffer)
-            .history_size(1)
-            .enable_safe_overflow(true)
+            .sized(builder.publish_subscribe::<[T]>().user_header::<H>())
             .open_or_create()
             .map_err(|e| err(channel, e))?;
         let subscriber = service

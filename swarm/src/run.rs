@@ -192,6 +192,20 @@ fn owner_alive(stamp: &str) -> bool {
     process_start_time(pid) == Some(start)
 }
 
+/// A process's exit: 0, or 1 with the error and its causes on stderr, named by process.
+pub fn exit_code<E: std::fmt::Display>(
+    process: &str,
+    result: Result<(), E>,
+) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{process}: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 /// Removes the shared memory and root directories of runs whose owner is dead.
 /// Returns the prefixes cleared.
 pub fn clear_stale_runs() -> Vec<String> {

@@ -27,14 +27,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("world: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    swarm::run::exit_code("world", run(&Args::parse()))
 }
 
 struct Ports {
