@@ -10,7 +10,7 @@ use std::collections::{BTreeMap, VecDeque};
 use swarm::geometry::Region;
 use swarm::msg::{cmd_kind, Detection, Header, Odometry, PoseMsg, WheelCmd};
 use swarm::time::ns_to_s;
-use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology};
+use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology, ZoneOffset};
 
 /// What a neighbour published lately: its newest step, and its last few valid
 /// positions by step (lockstep may ask for the one of an earlier step).
@@ -211,7 +211,10 @@ impl Brain {
             neighbours: &neighbours,
             others: &others,
             algorithm: &self.algorithm,
-            zone_offset: ZoneOffsetReading::AsPrinted,
+            zone_offset: match self.algorithm.zone_offset {
+                ZoneOffset::AsPrinted => ZoneOffsetReading::AsPrinted,
+                ZoneOffset::OffsetPoints => ZoneOffsetReading::OffsetPoints,
+            },
         };
         Some(control(&inputs))
     }

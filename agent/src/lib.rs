@@ -30,6 +30,7 @@
 //!     vision_radius_m: 2.0,
 //!     safe_distance_m: 1.0,
 //!     boundary_layer_m: None,
+//!     zone_offset: Default::default(),
 //! };
 //! // Heading +x, already inside its region (a disc at the origin).
 //! let pose = Isometry2::new(Vector2::new(0.0, 0.0), 0.0);

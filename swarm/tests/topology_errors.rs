@@ -380,6 +380,22 @@ fn unknown_keywords_are_named_with_the_choices() {
         &["unknown graph shape \"tree\"", "\"disk\""],
     );
     only(
+        &with("beta = 0.1", "beta = 0.1\nzone_offset = \"offset_points\""),
+        "\"offset_points\"",
+        &[
+            "unknown zone offset reading",
+            "did you mean \"offset-points\"?",
+        ],
+    );
+    only(
+        &with("[time]", "[time]\nneighbour_poses = \"same\""),
+        "\"same\"",
+        &[
+            "unknown neighbour pose timing \"same\"",
+            "\"previous-step\"",
+        ],
+    );
+    only(
         &with("mode = \"lockstep\"", "mode = \"fast\""),
         "\"fast\"",
         &["unknown time mode \"fast\""],
@@ -1329,4 +1345,26 @@ proptest! {
     fn random_toml_shaped_text_never_panics(text in "([a-z_\\[\\]{}=,.\"0-9 -]{0,20}\n){0,20}") {
         let _ = parse(&text, "r.toml");
     }
+}
+
+#[test]
+fn zone_offset_reading_and_neighbour_timing_are_read() {
+    let t = ok(&with(
+        "law = \"scaled\"\nalpha = 20\nbeta = 0.1",
+        "law = \"zone-offset\"\nalpha = 20\nbeta = 0.1\nzone_offset = \"offset-points\"",
+    ));
+    assert_eq!(
+        t.algorithm.zone_offset,
+        swarm::topology::ZoneOffset::OffsetPoints
+    );
+    assert_eq!(t.timing.neighbour_lag_steps, 0);
+    let t = ok(&with(
+        "[time]",
+        "[time]\nneighbour_poses = \"previous-step\"",
+    ));
+    assert_eq!(
+        t.algorithm.zone_offset,
+        swarm::topology::ZoneOffset::AsPrinted
+    );
+    assert_eq!(t.timing.neighbour_lag_steps, 1);
 }

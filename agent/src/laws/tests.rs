@@ -10,6 +10,7 @@ fn algorithm(law: Law, alpha: f64, beta: f64) -> Algorithm {
         vision_radius_m: 0.5,
         safe_distance_m: 0.25,
         boundary_layer_m: None,
+        zone_offset: Default::default(),
     }
 }
 

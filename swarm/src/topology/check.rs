@@ -1174,7 +1174,27 @@ impl<'a> Checker<'a> {
             Dim::Length,
             Rule::Positive,
         );
+        let zone_offset = match &r.zone_offset {
+            Some(z) => self.keyword(
+                z,
+                "zone offset reading",
+                &[
+                    ("as-printed", ZoneOffset::AsPrinted),
+                    ("offset-points", ZoneOffset::OffsetPoints),
+                ],
+            ),
+            None => Some(ZoneOffset::AsPrinted),
+        };
         let law = law?;
+        if let (Some(z), false) = (&r.zone_offset, law == Law::ZoneOffset) {
+            self.warn(
+                &z.span(),
+                format!(
+                    "algorithm.zone_offset is used only by the zone-offset law, not the {} law",
+                    law_name(law)
+                ),
+            );
+        }
         let beta = match (law, &r.beta) {
             (Law::Principal, None) => Some(1.0),
             (Law::Principal, Some(b)) => {
@@ -1270,6 +1290,7 @@ impl<'a> Checker<'a> {
             vision_radius_m,
             safe_distance_m,
             boundary_layer_m: boundary?,
+            zone_offset: zone_offset?,
         })
     }
 

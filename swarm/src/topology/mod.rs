@@ -68,6 +68,8 @@
 //! vision_radius = 2000        # R: avoidance only, required there
 //! safe_distance = 1000        # d_ij < R: avoidance only, required there
 //! boundary_layer = 5          # optional: sgn(e) becomes e / width for |e| < width
+//! zone_offset = "as-printed"  # zone-offset law: sgn(x_j - (x_i + h_i)) as eq. (3.1) prints it,
+//!                             # or "offset-points": sgn((x_j + h_j) - (x_i + h_i))
 //!
 //! [[robot]]                   # one table per robot, at least one
 //! id = 1                      # required: 0 to 65535 (it names the robot's marker), unique

@@ -158,6 +158,20 @@ pub struct Algorithm {
     pub safe_distance_m: f64,
     /// Optional boundary layer: `sgn(e)` becomes `e / width` for `|e| < width`. Off by default.
     pub boundary_layer_m: Option<f64>,
+    /// Law 3.1: how the neighbour's position is read.
+    pub zone_offset: ZoneOffset,
+}
+
+/// How law (3.1) reads the neighbour's position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZoneOffset {
+    /// `sgn(x_j - (x_i + h_i))`, exactly as eq. (3.1) prints it.
+    #[default]
+    AsPrinted,
+    /// `sgn((x_j + h_j) - (x_i + h_i))`: the offset points run law (2.11) and meet at
+    /// the optimum; the robots hold the formation `-h_i` around it.
+    OffsetPoints,
 }
 
 /// One robot of the run.

@@ -164,6 +164,7 @@ pub(crate) struct RawAlgorithm {
     pub vision_radius: Option<S<f64>>,
     pub safe_distance: Option<S<f64>>,
     pub boundary_layer: Option<S<f64>>,
+    pub zone_offset: Option<S<String>>,
 }
 
 /// `region = { circle = { ... } }` and the other shapes.
