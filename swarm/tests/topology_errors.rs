@@ -1357,14 +1357,14 @@ fn zone_offset_reading_and_neighbour_timing_are_read() {
         t.algorithm.zone_offset,
         swarm::topology::ZoneOffset::OffsetPoints
     );
-    assert_eq!(t.timing.neighbour_lag_steps, 0);
-    let t = ok(&with(
-        "[time]",
-        "[time]\nneighbour_poses = \"previous-step\"",
-    ));
+    // Creates default to the lab's timing, ideal robots to the synchronous law.
+    assert_eq!(t.timing.neighbour_lag_steps, 1);
+    let t = ok(&with("[time]", "[time]\nneighbour_poses = \"same-step\""));
     assert_eq!(
         t.algorithm.zone_offset,
         swarm::topology::ZoneOffset::AsPrinted
     );
-    assert_eq!(t.timing.neighbour_lag_steps, 1);
+    assert_eq!(t.timing.neighbour_lag_steps, 0);
+    let t = ok(&with("kind = \"create\"", "kind = \"ideal\""));
+    assert_eq!(t.timing.neighbour_lag_steps, 0);
 }

@@ -402,7 +402,14 @@ impl<'a> Checker<'a> {
         };
         let timing = time.as_ref().and_then(|t| {
             let default_period = base.as_ref().map(|b| b.command_period_s);
-            self.timing(t, given_period, default_period)
+            // Ideal robots are the mathematics: the synchronous discrete-time law, as
+            // in the thesis's MATLAB runs. Creates are the lab: a neighbour's pose is
+            // a command period old when it is used, as over the lab's radio link.
+            let default_lag = match kind {
+                Some(RobotKind::Create) => 1,
+                _ => 0,
+            };
+            self.timing(t, given_period, default_period, default_lag)
         });
 
         // The camera and the algorithm are checked even when what they depend on is
@@ -530,6 +537,7 @@ impl<'a> Checker<'a> {
         t: &S<RawTime>,
         control_period: Option<f64>,
         default_period: Option<f64>,
+        default_lag: u64,
     ) -> Option<Timing> {
         let r = t.get_ref();
         let mode = match &r.mode {
@@ -575,7 +583,7 @@ impl<'a> Checker<'a> {
                 "neighbour pose timing",
                 &[("same-step", 0u64), ("previous-step", 1u64)],
             ),
-            None => Some(0),
+            None => Some(default_lag),
         };
         let physics_hz = physics_hz?.unwrap_or(1000.0);
         if let Some(p) = &r.physics_hz {

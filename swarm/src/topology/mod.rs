@@ -41,7 +41,9 @@
 //! physics_hz = 1000           # default 1000; at least 500
 //! lockstep_timeout = 2.0      # default 2 s
 //! neighbour_poses = "same-step"  # lockstep: the law at step k reads the neighbours' poses
-//!                             # of step k ("same-step", default) or k-1 ("previous-step")
+//!                             # of step k ("same-step": default for ideal robots) or of
+//!                             # step k-1 ("previous-step": default for Creates, whose
+//!                             # poses cross a radio link in the lab)
 //!
 //! [field]                     # required: size = [w, h] from the origin, or min + size, or min + max
 //! size = [4000, 3000]

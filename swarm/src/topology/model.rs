@@ -209,9 +209,9 @@ pub struct Timing {
     /// Lockstep: how long the world waits for a missing agent's command before stopping its robot.
     pub lockstep_timeout_s: f64,
     /// Lockstep: the law at step k uses the neighbours' poses of step k - this
-    /// (0: `same-step`, synchronous as in a discrete-time simulation; 1:
-    /// `previous-step`, one control period of communication delay and one wake-up
-    /// less per step).
+    /// (0: `same-step`, synchronous as in a discrete-time simulation, the default for
+    /// ideal robots; 1: `previous-step`, one control period of communication delay as
+    /// over the lab's radio, and one wake-up less per step, the default for Creates).
     pub neighbour_lag_steps: u64,
 }
 

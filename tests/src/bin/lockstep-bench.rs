@@ -4,7 +4,7 @@
 //!
 //! cargo build --release --workspace && target/release/lockstep-bench [RUNS] [FILE[:VARIANT]...]
 //!
-//! VARIANT `previous-step` runs the file with `neighbour_poses = "previous-step"`.
+//! VARIANT `same-step` or `previous-step` runs the file with `neighbour_poses` set so.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -16,7 +16,7 @@ fn main() {
     if cases.is_empty() {
         cases = vec![
             "topologies/thesis-avoidance.toml".into(),
-            "topologies/thesis-avoidance.toml:previous-step".into(),
+            "topologies/thesis-avoidance.toml:same-step".into(),
         ];
     }
     let bins = std::env::current_exe()
@@ -81,13 +81,14 @@ fn main() {
 fn prepare(file: &Path, variant: &str, scratch: &Path, i: usize) -> PathBuf {
     match variant {
         "" => file.to_path_buf(),
-        "previous-step" => {
+        "same-step" | "previous-step" => {
             let text = std::fs::read_to_string(file).expect("scenario file");
-            let text = text.replacen("[time]", "[time]\nneighbour_poses = \"previous-step\"", 1);
+            let line = format!("[time]\nneighbour_poses = \"{variant}\"");
+            let text = text.replacen("[time]", &line, 1);
             let copy = scratch.join(format!("variant-{i}.toml"));
             std::fs::write(&copy, text).expect("variant file");
             copy
         }
-        other => panic!("unknown variant {other:?} (known: previous-step)"),
+        other => panic!("unknown variant {other:?} (known: same-step, previous-step)"),
     }
 }
