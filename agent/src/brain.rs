@@ -76,6 +76,11 @@ impl Brain {
         }
     }
 
+    /// The robot's id.
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
     /// The newest simulated time heard from the robot's own sensors.
     pub fn clock_ns(&self) -> u64 {
         self.clock_ns
@@ -146,11 +151,13 @@ impl Brain {
         }
     }
 
-    /// True when every in-neighbour has answered step `k` (or a later one).
-    pub fn neighbours_at(&self, k: u64) -> bool {
+    /// The in-neighbours that have not answered step `k` (or a later one) yet.
+    pub fn missing_at(&self, k: u64) -> Vec<u32> {
         self.neighbour_ids
             .iter()
-            .all(|j| self.neighbours.get(j).is_some_and(|h| h.seq >= k))
+            .copied()
+            .filter(|j| !self.neighbours.get(j).is_some_and(|h| h.seq >= k))
+            .collect()
     }
 
     /// The pose message of step/cycle `seq` (marked invalid while there is no estimate).

@@ -176,6 +176,7 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
     let mut frames = FrameQueue::new();
     let mut next_step: Option<u64> = None;
     let mut running = false;
+    let mut absent: std::collections::BTreeSet<u32> = Default::default();
     loop {
         // The newest tick; an agent that joins late starts from it.
         let mut tick = None;
@@ -200,16 +201,28 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             next_step = Some(k + 1);
             continue;
         };
+        // A neighbour silent past the bounded wait (its agent died, say) is not
+        // waited for again until it answers: the swarm goes on without it.
         let deadline = Instant::now() + timeout;
         loop {
             for (j, s) in &ports.neighbours {
                 s.for_each(|p| brain.on_neighbour(*j, &p))?;
             }
-            if brain.neighbours_at(limit) {
+            let missing = brain.missing_at(limit);
+            absent.retain(|j| missing.contains(j));
+            if missing.iter().all(|j| absent.contains(j)) {
                 break;
             }
             let now = Instant::now();
             if now >= deadline {
+                for j in missing {
+                    if absent.insert(j) {
+                        eprintln!(
+                            "agent-{}: neighbour {j} silent at step {limit} for {timeout:?}: going on without it",
+                            brain.id()
+                        );
+                    }
+                }
                 break;
             }
             if nb_guards.is_empty() || wait(&nb_ws, deadline - now)? == Wake::Terminate {

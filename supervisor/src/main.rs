@@ -430,6 +430,7 @@ fn drive(
         kind: msg::goal_kind::RUN,
         reserved: 0,
     })?;
+    eprintln!("all {} processes ready: running", procs.len());
 
     let opt = summary::optimum(topo);
     let bar = if quiet {

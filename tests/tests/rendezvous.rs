@@ -159,3 +159,67 @@ fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
     assert_eq!(done.status.code(), Some(130), "{}", done.stderr);
     assert_nothing_left(&dir);
 }
+
+#[test]
+fn a_killed_agent_stops_its_robot_and_the_swarm_goes_on() {
+    let dir = run_dir("kill-agent");
+    let file = e2e::workspace().join("topologies/thesis-avoidance.toml");
+    let sup = Supervisor::start(
+        &[
+            "run",
+            file.to_str().unwrap(),
+            "--run-dir",
+            dir.to_str().unwrap(),
+            "--quiet",
+            "--mode",
+            "lockstep",
+        ],
+        &dir,
+    );
+    // Kill agent 2 as soon as it runs (the run takes seconds; the world's wait for a
+    // silent agent is bounded, and the neighbours stop waiting for it too).
+    let deadline = std::time::Instant::now() + Duration::from_secs(120);
+    let err = dir.join("supervisor.err");
+    while !std::fs::read_to_string(&err)
+        .unwrap_or_default()
+        .contains("ready: running")
+    {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the swarm never started"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let victim = loop {
+        let found = e2e::processes_naming(dir.to_str().unwrap())
+            .into_iter()
+            .find(|(_, cmd)| cmd.contains("agent") && cmd.contains("--id 2"));
+        if let Some((pid, _)) = found {
+            break pid;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "agent 2 never started"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // SAFETY: plain kill(2) on a process of this test's run.
+    unsafe { libc::kill(victim as libc::pid_t, libc::SIGKILL) };
+    let done = sup.wait(LIMIT);
+    assert_nothing_left(&dir);
+    let s = done.summary();
+    assert!(
+        f(&s, "sim_time_s") >= 180.0,
+        "the run went to its end: {s:#}"
+    );
+    assert!(f(&s, "missed_commands") >= 1.0, "{s:#}");
+    for e in s["exits"].as_array().unwrap() {
+        if e["process"] == "agent-2" {
+            assert_eq!(e["status"], "killed by SIGKILL", "{e}");
+        } else {
+            assert_eq!(e["success"], true, "{e}");
+        }
+    }
+    // The supervisor reports the failure in its exit status, after a complete summary.
+    assert_eq!(done.status.code(), Some(1), "{}", done.stderr);
+}
