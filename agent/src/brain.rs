@@ -156,7 +156,7 @@ impl Brain {
         self.neighbour_ids
             .iter()
             .copied()
-            .filter(|j| !self.neighbours.get(j).is_some_and(|h| h.seq >= k))
+            .filter(|j| self.neighbours.get(j).is_none_or(|h| h.seq < k))
             .collect()
     }
 
