@@ -164,7 +164,9 @@ fn act(
 }
 
 fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Result<()> {
-    let timeout = Duration::from_secs_f64(topo.timing.lockstep_timeout_s.max(0.001));
+    // Half the world's bounded wait: an agent that waits out a dead neighbour must
+    // still answer the world in time, or the world takes it for dead as well.
+    let timeout = Duration::from_secs_f64(topo.timing.lockstep_timeout_s.max(0.002) / 2.0);
     let lag = topo.timing.neighbour_lag_steps;
     let tick_ws = bus.waitset()?;
     let _tg = ports.tick.attach(&tick_ws)?;
