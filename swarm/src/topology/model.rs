@@ -51,9 +51,10 @@ pub enum RobotKind {
 /// The Bluetooth command link between the lab computer and a robot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RadioParams {
-    /// Mean delay from the agent's command to the robot acting on it.
+    /// Least delay from the agent's command to the robot acting on it.
     pub delay_s: f64,
-    /// Standard deviation of the delay (a draw per command, never below zero).
+    /// Each command waits `|N(0, jitter)|` more on top of `delay_s` (commands never
+    /// overtake each other on the link).
     pub jitter_s: f64,
     /// Probability that a command is lost.
     pub loss: f64,
