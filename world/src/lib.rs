@@ -184,8 +184,10 @@ pub struct StepStats {
     pub touching_pairs: usize,
     /// Robot-wall touches after the substep.
     pub wall_touches: usize,
-    /// Passes the solver made.
+    /// Passes the solver made (each checks some contacts, most also visit).
     pub solver_passes: u32,
+    /// Contacts the solver visited, over all its passes.
+    pub solver_visits: usize,
     /// Touches that began.
     pub began: u64,
     /// The largest overlap left after the substep.
@@ -605,6 +607,7 @@ impl World {
         if rebuilt {
             self.grid.build(&self.x, &self.y, &self.radius, &self.body);
             self.list.rebuild(&self.grid, &self.walls, &self.radius);
+            self.solver.forget();
             self.anchor_x.copy_from_slice(&self.x);
             self.anchor_y.copy_from_slice(&self.y);
             self.rebuild = false;
@@ -795,6 +798,7 @@ impl World {
             touching_pairs: self.touches.pairs,
             wall_touches: self.touches.wall_touches,
             solver_passes: self.solver.passes,
+            solver_visits: self.solver.visits,
             began: out.began,
             overlap_m: out.overlap_m,
         };

@@ -1,13 +1,13 @@
 //! Solver: position projection that keeps bodies apart and inside the walls.
 //!
 //! Projected Gauss-Seidel over the narrow phase's contact list, on the
-//! robots' positions in place. Each contact keeps
-//! an accumulated *push* `lambda >= 0`, the separation the solver has put
-//! between the pair along its normal (each body taking half: the Creates have
-//! equal masses; a body pushed into a wall is clamped back at once). A pass
-//! visits every contact and changes its push by `max(overlap, -lambda)`: an
-//! overlapping pair is pushed until it just touches, a pair pushed further
-//! than needed is let back, but never pulled together.
+//! robots' positions. Each contact keeps an accumulated *push* `lambda >= 0`,
+//! the separation the solver has put between the pair along its normal (each
+//! body taking half: the Creates have equal masses; a body pushed into a wall
+//! is clamped back at once). A visit to a contact changes its push by
+//! `max(overlap, -lambda)`: an overlapping pair is pushed until it just
+//! touches, a pair pushed further than needed is let back, but never pulled
+//! together.
 //!
 //! Why accumulate: a crowd driving into itself is jammed, and every substep
 //! the wheels drive each body about a millimetre into its neighbours. Plain
@@ -15,36 +15,75 @@
 //! deep needs on the order of `k` passes every substep (800 for a crowd of
 //! 10 000, measured). Starting each contact from last substep's push (warm
 //! starting, as rigid-body engines do with impulses) puts the crowd back
-//! almost where the solution is, and a few passes finish it. (Re-applying
-//! instead each body's whole last correction is cheaper, but wrong: what a
-//! wall clamped is owned by no push, is never taken back, and becomes a
-//! phantom velocity.)
+//! almost where the solution is, and a few passes finish it.
 //!
-//! After the first full pass only the *active* contacts (within 1 cm of
-//! touching, or pushed) are visited, until no push changes by more than the
-//! tolerance; then another full pass, unless the pushes since were too small
-//! to have closed any inactive contact's centimetre. The robots are
-//! kinematic, their wheels keep pushing: so the solver corrects positions
-//! only, and the velocity a body is seen to have is its displacement over the
-//! substep, which has lost its approaching normal component.
+//! The warm start pushes each contact along the normal it had when it was
+//! last pushed. Every body keeps the sum of those pushes' halves, updated at
+//! each visit, so that the warm start is one addition per body rather than a
+//! pass over the contacts. (This is not the body's whole last correction,
+//! which would be cheaper still but wrong: what a wall clamped is owned by no
+//! push, would never be taken back, and would become a phantom velocity. The
+//! sum holds only what the pushes own, and a push let back to 0 takes its
+//! share out of it.)
+//!
+//! Which contacts to visit: only those a visit would change by more than the
+//! tolerance, which a *check* tells from the squared distance, without the
+//! visit's square root and division: overlapping by more than the
+//! tolerance, or pushed and apart by more than it. The first pass checks
+//! every contact (the wheels moved every body), each later one the contacts
+//! of the bodies the one before moved, and the passes stop when one visits
+//! nothing. Then no contact overlaps by more than the tolerance, and none
+//! would change by more if visited again. (In a jam of 10 000 robots this
+//! visits a few thousand contacts a substep, where the former scheme, whole
+//! passes until no push changed by more than the tolerance in one, made
+//! 2.7 passes of 27 000.)
+//!
+//! The robots are kinematic, their wheels keep pushing: so the solver
+//! corrects positions only, and the velocity a body is seen to have is its
+//! displacement over the substep, which has lost its approaching normal
+//! component.
 
 use crate::narrow_phase::Walls;
 
-/// Passes stop once no contact's push changes by more than this: 0.2 mm, a
-/// fifth of the 1 mm overlap allowed. (In the 10 000-robot bench 0.1 mm costs
-/// 4.7 passes a substep and leaves 0.10 mm; 0.2 mm, 3.2 passes and 0.17 mm.)
+/// When the passes stop, no contact overlaps by more than this, nor would
+/// change its push by more: 0.2 mm, a fifth of the 1 mm overlap allowed.
 pub(crate) const TOLERANCE_M: f64 = 2e-4;
-/// Contacts this close to touching in a full pass stay in the active set.
-const ACTIVE_MARGIN_M: f64 = 1e-2;
 /// Passes before giving up (then the overlap is reported as it is).
 const MAX_PASSES: u32 = 500;
 
-/// The solver's reusable buffers and the outcome of its last solve.
+/// The solver's reusable buffers, what it remembers of the contact list
+/// between solves, and the outcome of its last solve.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Solver {
-    active: Vec<u32>,
-    /// Passes the last solve took.
+    /// Passes the last solve took (each checks, and most also visit).
     pub(crate) passes: u32,
+    /// Contact visits the last solve made, and checks.
+    pub(crate) visits: usize,
+    pub(crate) checks: usize,
+    /// Whether the fields below describe the contact list in hand; see
+    /// [`Self::forget`].
+    learnt: bool,
+    /// Per contact: the unit normal of its last push (the warm start's
+    /// direction, which needs no more precision than this), and whether
+    /// either body may reach a wall.
+    normal: Vec<[f32; 2]>,
+    pair_walled: Vec<bool>,
+    /// Per body: its position while solving, and the sum of its half of its
+    /// contacts' pushes (the warm start).
+    pos: Vec<[f64; 2]>,
+    warm: Vec<[f64; 2]>,
+    /// Per body: its contacts, `adjacent[adjacent_start[i]..adjacent_start[i + 1]]`.
+    adjacent_start: Vec<u32>,
+    adjacent: Vec<u32>,
+    /// Bodies the current pass moved, `moved_list[..moved_count]` (room for
+    /// every body and one more), and a flag per body.
+    moved_list: Vec<u32>,
+    moved: Vec<bool>,
+    /// The next pass's candidates, a bit per contact; the current pass's
+    /// candidates and visits, in list order.
+    work: Vec<u64>,
+    candidates: Vec<u32>,
+    to_visit: Vec<u32>,
 }
 
 /// The state the solver moves, by robot index.
@@ -57,7 +96,8 @@ pub(crate) struct Bodies<'a> {
 }
 
 /// The contact list the solver works through: robot pairs, their touching
-/// distance, and their accumulated pushes (read as the warm start, written).
+/// distance, and their accumulated pushes (read as the warm start when the
+/// solver learns the list, written at every visit).
 pub(crate) struct Constraints<'a> {
     pub(crate) pairs: &'a [[u32; 2]],
     pub(crate) reach: &'a [f64],
@@ -66,79 +106,169 @@ pub(crate) struct Constraints<'a> {
     pub(crate) max_degree: u32,
 }
 
-impl Bodies<'_> {
-    /// Moves `a` and `b` apart by `delta` (together if negative) along the unit
-    /// normal `n` from `a` to `b`, half each, keeping both inside the walls.
-    #[inline]
-    fn separate(&mut self, a: usize, b: usize, n: (f64, f64), delta: f64, walls: &Walls) {
-        let half = 0.5 * delta;
-        let (mut ax, mut ay) = (self.x[a] - half * n.0, self.y[a] - half * n.1);
-        let (mut bx, mut by) = (self.x[b] + half * n.0, self.y[b] + half * n.1);
-        if self.walled[a] {
-            (ax, ay) = walls.clamp(ax, ay, self.radius[a]);
-        }
-        if self.walled[b] {
-            (bx, by) = walls.clamp(bx, by, self.radius[b]);
-        }
-        self.x[a] = ax;
-        self.y[a] = ay;
-        self.x[b] = bx;
-        self.y[b] = by;
-    }
+/// What a pass works on.
+struct Pass<'a, 'c> {
+    c: &'a mut Constraints<'c>,
+    normal: &'a mut [[f32; 2]],
+    pair_walled: &'a [bool],
+    pos: &'a mut [[f64; 2]],
+    warm: &'a mut [[f64; 2]],
+    radius: &'a [f64],
+    body_walled: &'a [bool],
+    moved_list: &'a mut [u32],
+    moved_count: usize,
+    moved: &'a mut [bool],
+}
 
-    /// Unit normal from `a` to `b` (a fixed one for coincident centres) and
-    /// the centre distance.
-    #[inline]
-    fn normal(&self, a: usize, b: usize) -> ((f64, f64), f64) {
-        let dx = self.x[b] - self.x[a];
-        let dy = self.y[b] - self.y[a];
-        let d = (dx * dx + dy * dy).sqrt();
-        if d > 1e-12 {
-            ((dx / d, dy / d), d)
-        } else {
-            ((1.0, 0.0), d)
-        }
-    }
-
-    /// One Gauss-Seidel step on contact `a`-`b`. Returns whether it belongs in
-    /// the active set (near touching or pushed) and how much its push changed.
-    #[inline]
-    fn step(
-        &mut self,
-        a: usize,
-        b: usize,
-        reach: f64,
-        push: &mut f64,
-        walls: &Walls,
-    ) -> (bool, f64) {
-        let dx = self.x[b] - self.x[a];
-        let dy = self.y[b] - self.y[a];
+impl Pass<'_, '_> {
+    /// Whether a visit would change contact `p`'s push by more than the
+    /// tolerance: `max(reach - d, -push)` outside `[-tol, tol]`, told from
+    /// `d^2`.
+    #[inline(always)]
+    fn needs_visit(&self, p: usize) -> bool {
+        let [a, b] = self.c.pairs[p];
+        let (pa, pb) = (self.pos[a as usize], self.pos[b as usize]);
+        let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
         let d2 = dx * dx + dy * dy;
-        if *push == 0.0 && d2 >= reach * reach {
-            // Apart and not pushed: nothing to do, and no square root to take.
-            let margin = reach + ACTIVE_MARGIN_M;
-            return (d2 < margin * margin, 0.0);
+        let reach = self.c.reach[p];
+        let near = (reach - TOLERANCE_M).max(0.0);
+        let far = reach + TOLERANCE_M;
+        (d2 < near * near) | ((self.c.push[p] > TOLERANCE_M) & (d2 > far * far))
+    }
+
+    /// Notes that body `i` moved. Without a branch: the body is always
+    /// written to the list, which grows only if it was not in it yet.
+    #[inline(always)]
+    fn note_moved(&mut self, i: usize) {
+        self.moved_list[self.moved_count] = i as u32;
+        self.moved_count += usize::from(!self.moved[i]);
+        self.moved[i] = true;
+    }
+
+    /// `p` back inside the walls if body `i` may reach one. Out of line: few
+    /// contacts need it.
+    #[inline(never)]
+    fn clamp(&self, i: usize, p: [f64; 2], walls: &Walls) -> [f64; 2] {
+        if self.body_walled[i] {
+            let (x, y) = walls.clamp(p[0], p[1], self.radius[i]);
+            [x, y]
+        } else {
+            p
         }
-        let d = d2.sqrt();
-        // max(overlap, -push), by comparison: `f64::max`'s NaN handling costs
-        // in this, the hottest loop, and positions are never NaN.
+    }
+
+    /// One Gauss-Seidel step on contact `p`.
+    #[inline(always)]
+    fn visit(&mut self, p: usize, walls: &Walls) {
+        let [a, b] = self.c.pairs[p];
+        let (a, b) = (a as usize, b as usize);
+        let (pa, pb) = (self.pos[a], self.pos[b]);
+        let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
+        let d = (dx * dx + dy * dy).sqrt();
+        let (reach, push) = (self.c.reach[p], self.c.push[p]);
+        // max(overlap, -push), by comparison: `f64::max`'s NaN handling
+        // costs in this, the hottest loop, and positions are never NaN.
         let overlap = reach - d;
-        let delta = if overlap > -*push { overlap } else { -*push };
-        if delta != 0.0 {
-            let n = if d > 1e-12 {
-                let inv = 1.0 / d;
-                (dx * inv, dy * inv)
-            } else {
-                (1.0, 0.0)
-            };
-            self.separate(a, b, n, delta, walls);
-            *push += delta;
+        let delta = if overlap > -push { overlap } else { -push };
+        let (nx, ny) = if d > 1e-12 {
+            let inv = 1.0 / d;
+            (dx * inv, dy * inv)
+        } else {
+            (1.0, 0.0)
+        };
+        let (kx, ky) = (0.5 * delta * nx, 0.5 * delta * ny);
+        let (mut na, mut nb) = ([pa[0] - kx, pa[1] - ky], [pb[0] + kx, pb[1] + ky]);
+        if self.pair_walled[p] {
+            na = self.clamp(a, na, walls);
+            nb = self.clamp(b, nb, walls);
         }
-        (true, delta.abs())
+        self.pos[a] = na;
+        self.pos[b] = nb;
+        // The warm start trades this contact's old half push for its new one,
+        // both along the normal as stored, so that they cancel exactly.
+        let total = push + delta;
+        let old = self.normal[p];
+        let new = [nx as f32, ny as f32];
+        let gx = 0.5 * (total * f64::from(new[0]) - push * f64::from(old[0]));
+        let gy = 0.5 * (total * f64::from(new[1]) - push * f64::from(old[1]));
+        self.warm[a] = [self.warm[a][0] - gx, self.warm[a][1] - gy];
+        self.warm[b] = [self.warm[b][0] + gx, self.warm[b][1] + gy];
+        self.c.push[p] = total;
+        self.normal[p] = new;
+        self.note_moved(a);
+        self.note_moved(b);
     }
 }
 
 impl Solver {
+    /// Marks what the solver remembers of the contact list as stale: to be
+    /// called whenever the list, or which bodies may reach a wall, changes.
+    pub(crate) fn forget(&mut self) {
+        self.learnt = false;
+    }
+
+    /// Learns the contact list: each body's contacts, each contact's walls,
+    /// and each pushed contact's normal (from the bodies as they are) for
+    /// the warm start's sums.
+    fn learn(&mut self, bodies: &Bodies<'_>, c: &Constraints<'_>) {
+        let n = bodies.x.len();
+        self.normal.clear();
+        self.pair_walled.clear();
+        self.warm.clear();
+        self.warm.resize(n, [0.0; 2]);
+        self.adjacent_start.clear();
+        self.adjacent_start.resize(n + 1, 0);
+        for (p, &[a, b]) in c.pairs.iter().enumerate() {
+            let (a, b) = (a as usize, b as usize);
+            let push = c.push[p];
+            let normal = if push > 0.0 {
+                let (dx, dy) = (bodies.x[b] - bodies.x[a], bodies.y[b] - bodies.y[a]);
+                let d = (dx * dx + dy * dy).sqrt();
+                if d > 1e-12 {
+                    [(dx / d) as f32, (dy / d) as f32]
+                } else {
+                    [1.0, 0.0]
+                }
+            } else {
+                [0.0; 2]
+            };
+            let half = [
+                0.5 * push * f64::from(normal[0]),
+                0.5 * push * f64::from(normal[1]),
+            ];
+            self.warm[a] = [self.warm[a][0] - half[0], self.warm[a][1] - half[1]];
+            self.warm[b] = [self.warm[b][0] + half[0], self.warm[b][1] + half[1]];
+            self.normal.push(normal);
+            self.pair_walled.push(bodies.walled[a] || bodies.walled[b]);
+            self.adjacent_start[a + 1] += 1;
+            self.adjacent_start[b + 1] += 1;
+        }
+        debug_assert!(
+            self.adjacent_start.iter().all(|&k| k <= c.max_degree),
+            "the narrow phase miscounted"
+        );
+        for i in 1..self.adjacent_start.len() {
+            self.adjacent_start[i] += self.adjacent_start[i - 1];
+        }
+        // Filled in list order, so that each body's contacts are ascending.
+        let mut cursor = self.adjacent_start[..n].to_vec();
+        self.adjacent.clear();
+        self.adjacent.resize(2 * c.pairs.len(), 0);
+        for (p, &pair) in c.pairs.iter().enumerate() {
+            for i in pair {
+                self.adjacent[cursor[i as usize] as usize] = p as u32;
+                cursor[i as usize] += 1;
+            }
+        }
+        self.moved_list.clear();
+        self.moved_list.resize(n + 1, 0);
+        self.moved.clear();
+        self.moved.resize(n, false);
+        self.work.clear();
+        self.work.resize(c.pairs.len().div_ceil(64), 0);
+        self.learnt = true;
+    }
+
     /// Resolves the contacts `c` between `bodies` (which must already be inside
     /// the walls), warm-started from and leaving their accumulated pushes.
     pub(crate) fn solve(
@@ -147,57 +277,107 @@ impl Solver {
         c: &mut Constraints<'_>,
         walls: &Walls,
     ) {
-        self.passes = 0;
-        for (p, &[a, b]) in c.pairs.iter().enumerate() {
-            if c.push[p] > 0.0 {
-                let (n, _) = bodies.normal(a as usize, b as usize);
-                bodies.separate(a as usize, b as usize, n, c.push[p], walls);
-            }
+        let n = bodies.x.len();
+        if !self.learnt || self.normal.len() != c.pairs.len() || self.moved.len() != n {
+            self.learn(bodies, c);
         }
+        self.passes = 0;
+        self.visits = 0;
+        self.checks = 0;
+        // The warm start, which moves every body (as the wheels did).
+        self.pos.clear();
+        for i in 0..n {
+            let mut p = [bodies.x[i] + self.warm[i][0], bodies.y[i] + self.warm[i][1]];
+            if bodies.walled[i] {
+                let (x, y) = walls.clamp(p[0], p[1], bodies.radius[i]);
+                p = [x, y];
+            }
+            self.pos.push(p);
+        }
+        let mut pass = Pass {
+            c,
+            normal: &mut self.normal,
+            pair_walled: &self.pair_walled,
+            pos: &mut self.pos,
+            warm: &mut self.warm,
+            radius: bodies.radius,
+            body_walled: bodies.walled,
+            moved_list: &mut self.moved_list,
+            moved_count: 0,
+            moved: &mut self.moved,
+        };
+        let len = pass.c.pairs.len();
+        // Checked first, then visited: a branch on each check between the
+        // visits would stall on their square roots. The same branchless
+        // append as `note_moved`.
+        self.to_visit.resize(len + 1, 0);
+        let mut kept = 0;
+        for p in 0..len {
+            self.to_visit[kept] = p as u32;
+            kept += usize::from(pass.needs_visit(p));
+        }
+        self.checks += len;
         while self.passes < MAX_PASSES {
-            self.active.clear();
-            let mut worst = 0.0f64;
-            for (p, &[a, b]) in c.pairs.iter().enumerate() {
-                let (active, change) =
-                    bodies.step(a as usize, b as usize, c.reach[p], &mut c.push[p], walls);
-                if change > worst {
-                    worst = change;
-                }
-                if active {
-                    self.active.push(p as u32);
-                }
-            }
             self.passes += 1;
-            if worst <= TOLERANCE_M {
+            if kept == 0 {
+                // Nothing to visit, so nothing moves: done.
                 break;
             }
-            // How far a body may have moved since its inactive contacts were
-            // checked: per pass, at most one push change (at most `worst`,
-            // half of it its own) per contact it has.
-            let per_change = 0.5 * c.max_degree as f64;
-            let mut moved = per_change * worst;
-            while self.passes < MAX_PASSES {
-                let mut worst = 0.0f64;
-                for &p in &self.active {
-                    let p = p as usize;
-                    let [a, b] = c.pairs[p];
-                    let (_, change) =
-                        bodies.step(a as usize, b as usize, c.reach[p], &mut c.push[p], walls);
-                    if change > worst {
-                        worst = change;
+            for &p in &self.to_visit[..kept] {
+                pass.visit(p as usize, walls);
+            }
+            self.visits += kept;
+            // The next candidates: every contact of a body moved this pass.
+            // A body's contacts are close in the list, often in one word:
+            // their bits are gathered in a register, not read back from
+            // memory for each.
+            for &i in &pass.moved_list[..pass.moved_count] {
+                let i = i as usize;
+                pass.moved[i] = false;
+                let (s, e) = (
+                    self.adjacent_start[i] as usize,
+                    self.adjacent_start[i + 1] as usize,
+                );
+                let mut word = usize::MAX;
+                let mut bits = 0u64;
+                for &p in &self.adjacent[s..e] {
+                    let w = p as usize / 64;
+                    if w != word {
+                        if bits != 0 {
+                            self.work[word] |= bits;
+                        }
+                        (word, bits) = (w, 0);
                     }
+                    bits |= 1 << (p % 64);
                 }
-                self.passes += 1;
-                moved += per_change * worst;
-                if worst <= TOLERANCE_M {
-                    break;
+                if bits != 0 {
+                    self.work[word] |= bits;
                 }
             }
-            if 2.0 * moved < ACTIVE_MARGIN_M {
-                // No inactive contact's two bodies can have closed its gap:
-                // a full pass to check them would find nothing to do.
-                break;
+            pass.moved_count = 0;
+            self.candidates.clear();
+            for (w, word) in self.work.iter_mut().enumerate() {
+                let mut bits = std::mem::take(word);
+                while bits != 0 {
+                    self.candidates
+                        .push((w * 64) as u32 + bits.trailing_zeros());
+                    bits &= bits - 1;
+                }
             }
+            kept = 0;
+            for &p in &self.candidates {
+                self.to_visit[kept] = p;
+                kept += usize::from(pass.needs_visit(p as usize));
+            }
+            self.checks += self.candidates.len();
+        }
+        // Given up (MAX_PASSES): every contact is checked again next time.
+        for &i in &pass.moved_list[..pass.moved_count] {
+            pass.moved[i as usize] = false;
+        }
+        for (i, p) in self.pos.iter().enumerate() {
+            bodies.x[i] = p[0];
+            bodies.y[i] = p[1];
         }
     }
 }
