@@ -62,24 +62,36 @@ pub(crate) fn arc_step(
 
 /// `(sin x, cos x, sin(x) / x)`. A substep turns a Create by a few
 /// milliradians, where short Taylor polynomials are exact to rounding and much
-/// cheaper than the library's general `sin` and `cos`.
+/// cheaper than the library's general `sin` and `cos`. The polynomials are in
+/// Horner form with each factor `1 / (k (k + 1))` a constant: written as
+/// divisions they cost a division each (the compiler may not turn `a / 6.0`
+/// into `a * (1.0 / 6.0)`, which rounds differently), and the divider was
+/// most of the drive's time.
 #[inline]
 fn half_turn(x: f64) -> (f64, f64, f64) {
+    const S1: f64 = 1.0 / 6.0;
+    const S2: f64 = 1.0 / 20.0;
+    const S3: f64 = 1.0 / 42.0;
+    const S4: f64 = 1.0 / 72.0;
+    const S5: f64 = 1.0 / 110.0;
+    const C1: f64 = 1.0 / 2.0;
+    const C2: f64 = 1.0 / 12.0;
+    const C3: f64 = 1.0 / 30.0;
+    const C4: f64 = 1.0 / 56.0;
+    const C5: f64 = 1.0 / 90.0;
     let x2 = x * x;
     let ax = x.abs();
     if ax < SHORT_POLY_BELOW {
         // Next terms x^8 / 9! and x^8 / 8! are below 1e-23.
-        let sinc = 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0));
-        let cos = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0));
+        let sinc = 1.0 - x2 * S1 * (1.0 - x2 * S2 * (1.0 - x2 * S3));
+        let cos = 1.0 - x2 * C1 * (1.0 - x2 * C2 * (1.0 - x2 * C3));
         (x * sinc, cos, sinc)
     } else if ax < POLY_BELOW {
         // Next terms x^12 / 13! and x^12 / 12! are below 1e-24.
-        let sinc = 1.0
-            - x2 / 6.0
-                * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0))));
-        let cos = 1.0
-            - x2 / 2.0
-                * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+        let sinc =
+            1.0 - x2 * S1 * (1.0 - x2 * S2 * (1.0 - x2 * S3 * (1.0 - x2 * S4 * (1.0 - x2 * S5))));
+        let cos =
+            1.0 - x2 * C1 * (1.0 - x2 * C2 * (1.0 - x2 * C3 * (1.0 - x2 * C4 * (1.0 - x2 * C5))));
         (x * sinc, cos, sinc)
     } else {
         let (s, c) = x.sin_cos();

@@ -84,31 +84,39 @@ impl Touches {
         let mut began = 0;
         let mut overlap = 0.0f64;
         let mut closest2 = f64::INFINITY;
-        self.pairs = 0;
+        let mut touching_pairs = 0;
+        // The largest overlap without a square root per pair: a pair can
+        // raise it only if `reach - d > overlap`, that is if `d` is below
+        // `reach - overlap` (widened by a nanometre, far more than the
+        // rounding of lengths this size, so that every pair that could is
+        // taken); only those take the square root, and the overlap is then
+        // exactly what it would be otherwise.
         for (p, &[i, j]) in scene.pairs.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             let (dx, dy) = (scene.x[j] - scene.x[i], scene.y[j] - scene.y[i]);
             let d2 = dx * dx + dy * dy;
             let reach = scene.reach[p];
             // By comparison, not `f64::min`/`max`, whose NaN handling costs in
-            // this loop; and without a branch on overlapping, which in a jam
-            // goes either way at random.
+            // this loop.
             if d2 < closest2 {
                 closest2 = d2;
             }
-            let o = reach - d2.sqrt();
-            overlap = if o > overlap { o } else { overlap };
+            let room = reach - overlap + 1e-9 * (1.0 + reach);
+            if d2 < room * room {
+                let o = reach - d2.sqrt();
+                overlap = if o > overlap { o } else { overlap };
+            }
             let was = touching[p];
             let limit = reach + if was { RELEASE_M } else { TOUCH_M };
             let now = d2 <= limit * limit;
             touching[p] = now;
-            if now {
-                began += u64::from(!was);
-                self.pairs += 1;
-                bumper[i] = true;
-                bumper[j] = true;
-            }
+            // Without a branch on touching, which in a jam goes either way.
+            began += u64::from(now & !was);
+            touching_pairs += usize::from(now);
+            bumper[i] |= now;
+            bumper[j] |= now;
         }
+        self.pairs = touching_pairs;
 
         if scene.rebuilt {
             // A body that left the walled set is far from every wall.

@@ -198,6 +198,9 @@ pub struct StepStats {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Model {
     ideal: bool,
+    /// Body radius (0 for an ideal robot): the drive's wall clamp reads it
+    /// here, not from a per-robot array.
+    radius_m: f64,
     /// 1 / wheel base (0 for none: it cannot turn).
     inv_wheel_base_per_m: f64,
     max_wheel_speed_m_s: f64,
@@ -242,7 +245,6 @@ pub struct World {
     s: Vec<f64>,
     px: Vec<f64>,
     py: Vec<f64>,
-    omega: Vec<f64>,
     // Wheels: actual speeds and targets (Creates), the held command (ideal).
     wheel_l: Vec<f64>,
     wheel_r: Vec<f64>,
@@ -256,8 +258,11 @@ pub struct World {
     rolled_r: Vec<f64>,
     slip_l: Vec<f64>,
     slip_r: Vec<f64>,
-    /// Index of each Create's next command-period boundary.
+    /// Per model: the index of its next command-period boundary (all its
+    /// Creates share them: they start together and count time, not steps),
+    /// and whether this substep is on one.
     next_boundary: Vec<u64>,
+    on_boundary: Vec<bool>,
     ignore_until_s: Vec<f64>,
     bumper: Vec<bool>,
     bumper_before: Vec<bool>,
@@ -304,8 +309,14 @@ impl World {
             .map(|r| {
                 let p = &r.params;
                 let accel = p.max_wheel_accel_m_s2;
+                let ideal = p.kind == RobotKind::Ideal;
                 Model {
-                    ideal: p.kind == RobotKind::Ideal,
+                    ideal,
+                    radius_m: if ideal {
+                        0.0
+                    } else {
+                        non_negative(p.body_radius_m)
+                    },
                     inv_wheel_base_per_m: {
                         let b = non_negative(p.wheel_base_m);
                         if b > 0.0 {
@@ -330,17 +341,7 @@ impl World {
             .collect();
         let (models, model_of) = distinct(&per_robot);
         let body: Vec<bool> = per_robot.iter().map(|m| !m.ideal).collect();
-        let radius: Vec<f64> = robots
-            .iter()
-            .zip(&body)
-            .map(|(r, &b)| {
-                if b {
-                    non_negative(r.params.body_radius_m)
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let radius: Vec<f64> = per_robot.iter().map(|m| m.radius_m).collect();
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         let x: Vec<f64> = robots.iter().map(|r| finite(r.start.x)).collect();
         let y: Vec<f64> = robots.iter().map(|r| finite(r.start.y)).collect();
@@ -372,7 +373,6 @@ impl World {
             y,
             c: heading.iter().map(|h| h.0).collect(),
             s: heading.iter().map(|h| h.1).collect(),
-            omega: zeros.clone(),
             wheel_l: zeros.clone(),
             wheel_r: zeros.clone(),
             target_l: zeros.clone(),
@@ -384,7 +384,8 @@ impl World {
             rolled_r: zeros.clone(),
             slip_l: zeros.clone(),
             slip_r: zeros,
-            next_boundary: vec![0; n],
+            next_boundary: vec![0; models.len()],
+            on_boundary: vec![false; models.len()],
             ignore_until_s: vec![f64::NEG_INFINITY; n],
             bumper: vec![false; n],
             bumper_before: vec![false; n],
@@ -588,9 +589,18 @@ impl World {
             id: self.ids[i],
             pose: self.pose(i),
             v_m_s: velocity.dot(&heading),
-            omega_rad_s: self.omega[i],
+            omega_rad_s: self.omega(i),
             velocity_m_s: velocity,
         }
+    }
+
+    /// Robot `i`'s turn rate over the last substep, from its wheels as the
+    /// drive left them (exactly what the drive turned it by).
+    fn omega(&self, i: usize) -> f64 {
+        // An ideal robot driven by velocity had its wheels zeroed: 0.
+        let m = self.model(i);
+        let (_, _, ground_l, ground_r) = self.wheel_travel(i, m);
+        (ground_r - ground_l) * m.inv_wheel_base_per_m * self.hz
     }
 
     fn ideal_speed(&self, i: usize) -> f64 {
@@ -606,8 +616,9 @@ impl World {
         let rebuilt = self.rebuild || self.drift2 > (0.25 * SKIN_M).powi(2);
         if rebuilt {
             self.grid.build(&self.x, &self.y, &self.radius, &self.body);
-            self.list.rebuild(&self.grid, &self.walls, &self.radius);
-            self.solver.forget();
+            if self.list.rebuild(&self.grid, &self.walls, &self.radius) {
+                self.solver.forget();
+            }
             self.anchor_x.copy_from_slice(&self.x);
             self.anchor_y.copy_from_slice(&self.y);
             self.rebuild = false;
@@ -644,20 +655,30 @@ impl World {
     /// for the period that ended and its slip for the one starting, and takes
     /// the latest command that has arrived (unless a bump has it ignoring).
     fn intake(&mut self, t: f64) {
+        let mut any = false;
+        for (k, m) in self.models.iter().enumerate() {
+            let boundary = self.next_boundary[k] as f64 * m.command_period_s;
+            let on = !m.ideal && t + TIME_EPS_S >= boundary;
+            self.on_boundary[k] = on;
+            if on {
+                self.next_boundary[k] = if m.command_period_s > 0.0 {
+                    ((t + TIME_EPS_S) / m.command_period_s).floor() as u64 + 1
+                } else {
+                    0
+                };
+            }
+            any |= on;
+        }
+        if !any {
+            // Most substeps of a 15 ms period: no robot to look at.
+            return;
+        }
         for i in 0..self.len() {
-            let m = *self.model(i);
-            if m.ideal {
+            let k = self.model_of[i] as usize;
+            if !self.on_boundary[k] {
                 continue;
             }
-            let boundary = self.next_boundary[i] as f64 * m.command_period_s;
-            if t + TIME_EPS_S < boundary {
-                continue;
-            }
-            self.next_boundary[i] = if m.command_period_s > 0.0 {
-                ((t + TIME_EPS_S) / m.command_period_s).floor() as u64 + 1
-            } else {
-                0
-            };
+            let m = self.models[k];
             let enc = &mut self.encoder_rng[i];
             self.counts_l[i] +=
                 encoder::noise_m(enc, m.encoder_noise, self.rolled_l[i]) * m.counts_per_m;
@@ -690,23 +711,42 @@ impl World {
         }
     }
 
+    /// How far robot `i`'s wheels rolled over the last substep, and how far
+    /// they took it over the ground (less the slip): `(rolled_l, rolled_r,
+    /// ground_l, ground_r)`, from its wheel speeds, as the drive set them.
+    #[inline(always)]
+    fn wheel_travel(&self, i: usize, m: &Model) -> (f64, f64, f64, f64) {
+        let (l, r) = (self.wheel_l[i] * self.h, self.wheel_r[i] * self.h);
+        if m.ideal {
+            (l, r, l, r)
+        } else {
+            (l, r, l * (1.0 - self.slip_l[i]), r * (1.0 - self.slip_r[i]))
+        }
+    }
+
     /// Drive: wheels, encoders, slip and the arc, then the walls. Also finds
     /// how far the robots have drifted since the contact list was built.
+    ///
+    /// The positions the substep starts from become the previous ones by a
+    /// swap of the buffers, not a copy: the drive writes every robot's new
+    /// position. This and the turn rate worked out when asked for (not
+    /// stored) spare three of the arrays it streams through.
     fn drive(&mut self) {
         let h = self.h;
+        let n = self.len();
+        std::mem::swap(&mut self.x, &mut self.px);
+        std::mem::swap(&mut self.y, &mut self.py);
         let mut drift2 = 0.0f64;
-        for i in 0..self.len() {
-            let m = *self.model(i);
-            self.px[i] = self.x[i];
-            self.py[i] = self.y[i];
-            let (rolled_l, rolled_r, ground_l, ground_r) = if m.ideal {
+        for i in 0..n {
+            let m = self.models[self.model_of[i] as usize];
+            let (x0, y0) = (self.px[i], self.py[i]);
+            if m.ideal {
                 match self.ideal_cmd[i] {
                     Command::Velocity { v } => {
-                        self.x[i] += v.x * h;
-                        self.y[i] += v.y * h;
+                        self.x[i] = x0 + v.x * h;
+                        self.y[i] = y0 + v.y * h;
                         self.wheel_l[i] = 0.0;
                         self.wheel_r[i] = 0.0;
-                        self.omega[i] = 0.0;
                         let (dx, dy) = (self.x[i] - self.anchor_x[i], self.y[i] - self.anchor_y[i]);
                         drift2 = drift2.max(dx * dx + dy * dy);
                         continue;
@@ -723,25 +763,21 @@ impl World {
                         self.wheel_r[i] = 0.0;
                     }
                 }
-                let (l, r) = (self.wheel_l[i] * h, self.wheel_r[i] * h);
-                (l, r, l, r)
             } else {
-                let wl = drive::approach(self.wheel_l[i], self.target_l[i], m.max_wheel_delta_m_s);
-                let wr = drive::approach(self.wheel_r[i], self.target_r[i], m.max_wheel_delta_m_s);
-                self.wheel_l[i] = wl;
-                self.wheel_r[i] = wr;
-                let (l, r) = (wl * h, wr * h);
-                (l, r, l * (1.0 - self.slip_l[i]), r * (1.0 - self.slip_r[i]))
-            };
+                self.wheel_l[i] =
+                    drive::approach(self.wheel_l[i], self.target_l[i], m.max_wheel_delta_m_s);
+                self.wheel_r[i] =
+                    drive::approach(self.wheel_r[i], self.target_r[i], m.max_wheel_delta_m_s);
+            }
+            let (rolled_l, rolled_r, ground_l, ground_r) = self.wheel_travel(i, &m);
             self.counts_l[i] += rolled_l * m.counts_per_m;
             self.counts_r[i] += rolled_r * m.counts_per_m;
             self.rolled_l[i] += rolled_l.abs();
             self.rolled_r[i] += rolled_r.abs();
             let turn = (ground_r - ground_l) * m.inv_wheel_base_per_m;
-            self.omega[i] = turn * self.hz;
             let (x, y, c, s) = drive::arc_step(
-                self.x[i],
-                self.y[i],
+                x0,
+                y0,
                 self.c[i],
                 self.s[i],
                 0.5 * (ground_l + ground_r),
@@ -751,7 +787,7 @@ impl World {
             let (x, y) = if m.ideal {
                 (x, y)
             } else {
-                self.walls.clamp(x, y, self.radius[i])
+                self.walls.clamp(x, y, m.radius_m)
             };
             (self.x[i], self.y[i]) = (x, y);
             let (dx, dy) = (x - self.anchor_x[i], y - self.anchor_y[i]);

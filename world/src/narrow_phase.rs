@@ -9,21 +9,25 @@
 //! from touching at the rebuild. The world rebuilds once any robot has
 //! drifted a quarter of the skin from where it was then, so two robots close
 //! in by at most half the skin on their own; the other half is slack for the
-//! solver's pushes. This is a Verlet list: with a 5 cm skin and Creates at
-//! 0.5 m/s the broad and narrow phase run every 25 substeps or so, not every
+//! solver's pushes. This is a Verlet list: with a 10 cm skin and Creates at
+//! 0.5 m/s the broad and narrow phase run every 40 substeps or so, not every
 //! one.
 //!
 //! What the solver and the events learn about a contact (its accumulated push,
 //! whether it touches) lives on its list entry, and is carried across a
-//! rebuild through the `ContactCache`.
+//! rebuild through the `ContactCache`. A rebuild that finds the same pairs
+//! (the usual case in a jam, where the crowd is rebuilt for the few robots
+//! still moving) keeps the list as it was, order and all, and so whatever
+//! the solver knows of it.
 
 use crate::broad_phase::Grid;
 use swarm::topology::Field;
 
 /// Contact margin: how far from touching a pair may be and still be in the
 /// contact list, which sets how often the lists are rebuilt. (At 10 000 robots
-/// 3 cm meant a rebuild every 14 substeps, 5 cm every 23, for the same list.)
-pub(crate) const SKIN_M: f64 = 0.05;
+/// 3 cm meant a rebuild every 14 substeps, 5 cm every 23, 10 cm every 43, for
+/// the same list: a jam's next neighbours are 25 cm further off.)
+pub(crate) const SKIN_M: f64 = 0.1;
 
 /// The field's walls, as the interval a disc's centre must stay in.
 #[derive(Debug, Clone, Copy)]
@@ -117,6 +121,10 @@ pub(crate) struct Contacts {
     colours_used: Vec<u64>,
     colour: Vec<u8>,
     colour_start: Vec<u32>,
+    /// The contacts in (lower, higher) order, and the pairs found at a
+    /// rebuild (then sorted so), to compare.
+    sorted: Vec<[u32; 2]>,
+    fresh: Vec<[u32; 2]>,
     uncoloured: Vec<[u32; 2]>,
     row_start: Vec<u32>,
     row_cursor: Vec<u32>,
@@ -138,6 +146,8 @@ impl Contacts {
             colours_used: vec![0; n],
             colour: Vec::new(),
             colour_start: vec![0; 65],
+            sorted: Vec::new(),
+            fresh: Vec::new(),
             uncoloured: Vec::new(),
             row_start: Vec::new(),
             row_cursor: Vec::new(),
@@ -147,19 +157,16 @@ impl Contacts {
 
     /// Rebuilds the lists from the broad phase's candidates in `grid` (built on
     /// the current positions), keeping each surviving contact's push and touch.
-    /// `radius` is by robot index.
-    pub(crate) fn rebuild(&mut self, grid: &Grid, walls: &Walls, radius: &[f64]) {
-        for (p, &pair) in self.pairs.iter().enumerate() {
-            if self.push[p] > 0.0 || self.touching[p] {
-                self.cache.record(pair, self.push[p], self.touching[p]);
-            }
-        }
-        self.cache.commit();
-        self.pairs.clear();
+    /// `radius` is by robot index. Returns whether the contact list or the
+    /// walled set changed: in a jam they mostly do not (the crowd is
+    /// rebuilt for the few robots still moving), and then the list is kept
+    /// as it was, in the same order, with whatever the solver knows of it.
+    pub(crate) fn rebuild(&mut self, grid: &Grid, walls: &Walls, radius: &[f64]) -> bool {
+        self.fresh.clear();
         self.near.clear();
         let cell2 = grid.cell_m() * grid.cell_m();
         let (x, y, r, body, order) = (&grid.x, &grid.y, &grid.radius, &grid.body, &grid.order);
-        let (pairs, near) = (&mut self.pairs, &mut self.near);
+        let (fresh, near) = (&mut self.fresh, &mut self.near);
         grid.for_each_neighbour_pair(|a, b| {
             let (a, b) = (a as usize, b as usize);
             let dx = x[b] - x[a];
@@ -172,12 +179,34 @@ impl Contacts {
             let pair = [i.min(j), i.max(j)];
             let reach = r[a] + r[b] + SKIN_M;
             if body[a] && body[b] && d2 < reach * reach {
-                pairs.push(pair);
+                fresh.push(pair);
             } else {
                 near.push(pair);
             }
         });
-        self.sort_pairs(radius.len());
+        self.sort_fresh(radius.len());
+        let mut walls_changed = false;
+        self.walled_list.clear();
+        for (k, &i) in grid.order.iter().enumerate() {
+            let gaps = walls.gaps(x[k], y[k], r[k]);
+            let walled = body[k] && gaps.iter().any(|&g| g < SKIN_M);
+            walls_changed |= self.walled[i as usize] != walled;
+            self.walled[i as usize] = walled;
+            if walled {
+                self.walled_list.push(i);
+            }
+        }
+        self.walled_list.sort_unstable();
+        if self.sorted == self.fresh {
+            return walls_changed;
+        }
+        std::mem::swap(&mut self.sorted, &mut self.fresh);
+        for (p, &pair) in self.pairs.iter().enumerate() {
+            if self.push[p] > 0.0 || self.touching[p] {
+                self.cache.record(pair, self.push[p], self.touching[p]);
+            }
+        }
+        self.cache.commit();
         self.colour_pairs();
         self.degree.fill(0);
         for &[i, j] in &self.pairs {
@@ -194,16 +223,7 @@ impl Contacts {
             self.push.push(push);
             self.touching.push(touching);
         }
-        self.walled_list.clear();
-        for (k, &i) in grid.order.iter().enumerate() {
-            let gaps = walls.gaps(x[k], y[k], r[k]);
-            let walled = body[k] && gaps.iter().any(|&g| g < SKIN_M);
-            self.walled[i as usize] = walled;
-            if walled {
-                self.walled_list.push(i);
-            }
-        }
-        self.walled_list.sort_unstable();
+        true
     }
 }
 
@@ -215,27 +235,27 @@ impl Contacts {
     /// order, and the warm-started solve goes on as if nothing happened. (With
     /// the grid's order instead, the solve after a rebuild took 11 to 13 passes
     /// against 4 or 5, as a new order redistributes the pushes of a jam.)
-    fn sort_pairs(&mut self, n: usize) {
+    fn sort_fresh(&mut self, n: usize) {
         self.row_start.clear();
         self.row_start.resize(n + 1, 0);
-        for &[lo, _] in &self.pairs {
+        for &[lo, _] in &self.fresh {
             self.row_start[lo as usize + 1] += 1;
         }
         for i in 1..self.row_start.len() {
             self.row_start[i] += self.row_start[i - 1];
         }
-        std::mem::swap(&mut self.pairs, &mut self.uncoloured);
-        self.pairs.clear();
-        self.pairs.resize(self.uncoloured.len(), [0, 0]);
+        std::mem::swap(&mut self.fresh, &mut self.uncoloured);
+        self.fresh.clear();
+        self.fresh.resize(self.uncoloured.len(), [0, 0]);
         self.row_cursor.clear();
         self.row_cursor.extend_from_slice(&self.row_start[..n]);
         for &pair in &self.uncoloured {
             let k = &mut self.row_cursor[pair[0] as usize];
-            self.pairs[*k as usize] = pair;
+            self.fresh[*k as usize] = pair;
             *k += 1;
         }
         for i in 0..n {
-            let row = &mut self.pairs[self.row_start[i] as usize..self.row_start[i + 1] as usize];
+            let row = &mut self.fresh[self.row_start[i] as usize..self.row_start[i + 1] as usize];
             for a in 1..row.len() {
                 let mut b = a;
                 while b > 0 && row[b - 1][1] > row[b][1] {
@@ -257,7 +277,7 @@ impl Contacts {
         self.colours_used.fill(0);
         self.colour.clear();
         self.colour_start.fill(0);
-        for &[i, j] in &self.pairs {
+        for &[i, j] in &self.sorted {
             let used = self.colours_used[i as usize] | self.colours_used[j as usize];
             let c = (!used).trailing_zeros().min(63);
             self.colours_used[i as usize] |= 1 << c;
@@ -268,12 +288,11 @@ impl Contacts {
         for c in 1..self.colour_start.len() {
             self.colour_start[c] += self.colour_start[c - 1];
         }
-        std::mem::swap(&mut self.pairs, &mut self.uncoloured);
         self.pairs.clear();
-        self.pairs.resize(self.uncoloured.len(), [0, 0]);
+        self.pairs.resize(self.sorted.len(), [0, 0]);
         self.row_cursor.clear();
         self.row_cursor.extend_from_slice(&self.colour_start[..64]);
-        for (&pair, &c) in self.uncoloured.iter().zip(&self.colour) {
+        for (&pair, &c) in self.sorted.iter().zip(&self.colour) {
             let k = &mut self.row_cursor[c as usize];
             self.pairs[*k as usize] = pair;
             *k += 1;

@@ -33,10 +33,11 @@
 //! every contact (the wheels moved every body), each later one the contacts
 //! of the bodies the one before moved, and the passes stop when one visits
 //! nothing. Then no contact overlaps by more than the tolerance, and none
-//! would change by more if visited again. (In a jam of 10 000 robots this
-//! visits a few thousand contacts a substep, where the former scheme, whole
-//! passes until no push changed by more than the tolerance in one, made
-//! 2.7 passes of 27 000.)
+//! would change by more if visited again. (In the bench's jam of 10 000
+//! robots: 7 000 visits and 70 000 checks a substep, in 10 passes, where the
+//! former scheme, whole passes until no push changed by more than the
+//! tolerance in one, made 75 000 visits, and the warm start's pass 26 000
+//! more square roots.)
 //!
 //! The robots are kinematic, their wheels keep pushing: so the solver
 //! corrects positions only, and the velocity a body is seen to have is its
@@ -50,6 +51,57 @@ use crate::narrow_phase::Walls;
 pub(crate) const TOLERANCE_M: f64 = 2e-4;
 /// Passes before giving up (then the overlap is reported as it is).
 const MAX_PASSES: u32 = 500;
+/// Bodies per block of the solver's contact order (see [`Solver::learn`]).
+const BLOCK_BODIES: u32 = 512;
+
+/// What a check of a contact reads: its bodies, and the squared distances
+/// between which a visit would change it by no more than the tolerance.
+/// Single precision, rounded outward: a check may send a contact to be
+/// visited for nothing, never skip one that needs it.
+#[derive(Debug, Clone, Copy)]
+struct Check {
+    pair: [u32; 2],
+    /// `(reach - tolerance)^2`, rounded up.
+    near2: f32,
+    /// `(reach + tolerance)^2` rounded down if pushed by more than the
+    /// tolerance (a visit would let it back), else infinite.
+    far2: f32,
+}
+
+/// What a visit also needs.
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    reach: f64,
+    /// The push, the list's as well.
+    push: f64,
+    /// The unit normal of its last push: the warm start's direction, which
+    /// needs no more precision than this.
+    normal: [f32; 2],
+    /// Its index in the contact list.
+    index: u32,
+    /// Whether either body may reach a wall.
+    walled: bool,
+}
+
+/// `x` in single precision, rounded up (`up`) or down.
+fn to_f32(x: f64, up: bool) -> f32 {
+    let t = x as f32;
+    match (up, f64::from(t).partial_cmp(&x)) {
+        (true, Some(std::cmp::Ordering::Less)) => t.next_up(),
+        (false, Some(std::cmp::Ordering::Greater)) => t.next_down(),
+        _ => t,
+    }
+}
+
+/// The far bound of a contact of touching distance `reach` and push `push`.
+fn far2(reach: f64, push: f64) -> f32 {
+    if push > TOLERANCE_M {
+        let far = reach + TOLERANCE_M;
+        to_f32(far * far, false)
+    } else {
+        f32::INFINITY
+    }
+}
 
 /// The solver's reusable buffers, what it remembers of the contact list
 /// between solves, and the outcome of its last solve.
@@ -63,11 +115,9 @@ pub(crate) struct Solver {
     /// Whether the fields below describe the contact list in hand; see
     /// [`Self::forget`].
     learnt: bool,
-    /// Per contact: the unit normal of its last push (the warm start's
-    /// direction, which needs no more precision than this), and whether
-    /// either body may reach a wall.
-    normal: Vec<[f32; 2]>,
-    pair_walled: Vec<bool>,
+    /// The contacts, in the solver's order.
+    check: Vec<Check>,
+    contact: Vec<Contact>,
     /// Per body: its position while solving, and the sum of its half of its
     /// contacts' pushes (the warm start).
     pos: Vec<[f64; 2]>,
@@ -80,7 +130,7 @@ pub(crate) struct Solver {
     moved_list: Vec<u32>,
     moved: Vec<bool>,
     /// The next pass's candidates, a bit per contact; the current pass's
-    /// candidates and visits, in list order.
+    /// candidates and visits, in the solver's order.
     work: Vec<u64>,
     candidates: Vec<u32>,
     to_visit: Vec<u32>,
@@ -107,10 +157,10 @@ pub(crate) struct Constraints<'a> {
 }
 
 /// What a pass works on.
-struct Pass<'a, 'c> {
-    c: &'a mut Constraints<'c>,
-    normal: &'a mut [[f32; 2]],
-    pair_walled: &'a [bool],
+struct Pass<'a> {
+    check: &'a mut [Check],
+    contact: &'a mut [Contact],
+    push: &'a mut [f64],
     pos: &'a mut [[f64; 2]],
     warm: &'a mut [[f64; 2]],
     radius: &'a [f64],
@@ -120,20 +170,17 @@ struct Pass<'a, 'c> {
     moved: &'a mut [bool],
 }
 
-impl Pass<'_, '_> {
-    /// Whether a visit would change contact `p`'s push by more than the
+impl Pass<'_> {
+    /// Whether a visit might change contact `k`'s push by more than the
     /// tolerance: `max(reach - d, -push)` outside `[-tol, tol]`, told from
     /// `d^2`.
     #[inline(always)]
-    fn needs_visit(&self, p: usize) -> bool {
-        let [a, b] = self.c.pairs[p];
-        let (pa, pb) = (self.pos[a as usize], self.pos[b as usize]);
+    fn needs_visit(&self, k: usize) -> bool {
+        let Check { pair, near2, far2 } = self.check[k];
+        let (pa, pb) = (self.pos[pair[0] as usize], self.pos[pair[1] as usize]);
         let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
         let d2 = dx * dx + dy * dy;
-        let reach = self.c.reach[p];
-        let near = (reach - TOLERANCE_M).max(0.0);
-        let far = reach + TOLERANCE_M;
-        (d2 < near * near) | ((self.c.push[p] > TOLERANCE_M) & (d2 > far * far))
+        (d2 < f64::from(near2)) | (d2 > f64::from(far2))
     }
 
     /// Notes that body `i` moved. Without a branch: the body is always
@@ -157,15 +204,21 @@ impl Pass<'_, '_> {
         }
     }
 
-    /// One Gauss-Seidel step on contact `p`.
+    /// One Gauss-Seidel step on contact `k`.
     #[inline(always)]
-    fn visit(&mut self, p: usize, walls: &Walls) {
-        let [a, b] = self.c.pairs[p];
+    fn visit(&mut self, k: usize, walls: &Walls) {
+        let [a, b] = self.check[k].pair;
         let (a, b) = (a as usize, b as usize);
         let (pa, pb) = (self.pos[a], self.pos[b]);
         let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
         let d = (dx * dx + dy * dy).sqrt();
-        let (reach, push) = (self.c.reach[p], self.c.push[p]);
+        let Contact {
+            reach,
+            push,
+            normal,
+            index,
+            walled,
+        } = self.contact[k];
         // max(overlap, -push), by comparison: `f64::max`'s NaN handling
         // costs in this, the hottest loop, and positions are never NaN.
         let overlap = reach - d;
@@ -178,7 +231,7 @@ impl Pass<'_, '_> {
         };
         let (kx, ky) = (0.5 * delta * nx, 0.5 * delta * ny);
         let (mut na, mut nb) = ([pa[0] - kx, pa[1] - ky], [pb[0] + kx, pb[1] + ky]);
-        if self.pair_walled[p] {
+        if walled {
             na = self.clamp(a, na, walls);
             nb = self.clamp(b, nb, walls);
         }
@@ -187,14 +240,15 @@ impl Pass<'_, '_> {
         // The warm start trades this contact's old half push for its new one,
         // both along the normal as stored, so that they cancel exactly.
         let total = push + delta;
-        let old = self.normal[p];
         let new = [nx as f32, ny as f32];
-        let gx = 0.5 * (total * f64::from(new[0]) - push * f64::from(old[0]));
-        let gy = 0.5 * (total * f64::from(new[1]) - push * f64::from(old[1]));
+        let gx = 0.5 * (total * f64::from(new[0]) - push * f64::from(normal[0]));
+        let gy = 0.5 * (total * f64::from(new[1]) - push * f64::from(normal[1]));
         self.warm[a] = [self.warm[a][0] - gx, self.warm[a][1] - gy];
         self.warm[b] = [self.warm[b][0] + gx, self.warm[b][1] + gy];
-        self.c.push[p] = total;
-        self.normal[p] = new;
+        self.contact[k].push = total;
+        self.contact[k].normal = new;
+        self.check[k].far2 = far2(reach, total);
+        self.push[index as usize] = total;
         self.note_moved(a);
         self.note_moved(b);
     }
@@ -207,20 +261,52 @@ impl Solver {
         self.learnt = false;
     }
 
-    /// Learns the contact list: each body's contacts, each contact's walls,
-    /// and each pushed contact's normal (from the bodies as they are) for
-    /// the warm start's sums.
+    /// Learns the contact list: puts it in the solver's order, finds each
+    /// body's contacts, and each pushed contact's normal (from the bodies as
+    /// they are) for the warm start's sums.
+    ///
+    /// The order: the list's (by colour, then pair), stably sorted by blocks
+    /// of [`BLOCK_BODIES`] bodies by the lower body. Within a block a colour
+    /// still shares no body, so that consecutive visits are independent (the
+    /// processor overlaps them instead of waiting on each square root); and
+    /// a body's few contacts lie in one or two blocks, close in memory, for
+    /// the passes that check and visit only some.
     fn learn(&mut self, bodies: &Bodies<'_>, c: &Constraints<'_>) {
         let n = bodies.x.len();
-        self.normal.clear();
-        self.pair_walled.clear();
+        let blocks = (n as u32).div_ceil(BLOCK_BODIES) as usize;
+        let mut slot = vec![0u32; blocks + 1];
+        for &[a, _] in c.pairs {
+            slot[(a / BLOCK_BODIES) as usize + 1] += 1;
+        }
+        for i in 1..slot.len() {
+            slot[i] += slot[i - 1];
+        }
+        let blank = Check {
+            pair: [0, 0],
+            near2: 0.0,
+            far2: 0.0,
+        };
+        self.check.clear();
+        self.check.resize(c.pairs.len(), blank);
+        let blank = Contact {
+            reach: 0.0,
+            push: 0.0,
+            normal: [0.0; 2],
+            index: 0,
+            walled: false,
+        };
+        self.contact.clear();
+        self.contact.resize(c.pairs.len(), blank);
         self.warm.clear();
         self.warm.resize(n, [0.0; 2]);
         self.adjacent_start.clear();
         self.adjacent_start.resize(n + 1, 0);
         for (p, &[a, b]) in c.pairs.iter().enumerate() {
+            let block = (a / BLOCK_BODIES) as usize;
+            let k = slot[block] as usize;
+            slot[block] += 1;
             let (a, b) = (a as usize, b as usize);
-            let push = c.push[p];
+            let (reach, push) = (c.reach[p], c.push[p]);
             let normal = if push > 0.0 {
                 let (dx, dy) = (bodies.x[b] - bodies.x[a], bodies.y[b] - bodies.y[a]);
                 let d = (dx * dx + dy * dy).sqrt();
@@ -238,8 +324,19 @@ impl Solver {
             ];
             self.warm[a] = [self.warm[a][0] - half[0], self.warm[a][1] - half[1]];
             self.warm[b] = [self.warm[b][0] + half[0], self.warm[b][1] + half[1]];
-            self.normal.push(normal);
-            self.pair_walled.push(bodies.walled[a] || bodies.walled[b]);
+            let near = (reach - TOLERANCE_M).max(0.0);
+            self.check[k] = Check {
+                pair: [a as u32, b as u32],
+                near2: to_f32(near * near, true),
+                far2: far2(reach, push),
+            };
+            self.contact[k] = Contact {
+                reach,
+                push,
+                normal,
+                index: p as u32,
+                walled: bodies.walled[a] || bodies.walled[b],
+            };
             self.adjacent_start[a + 1] += 1;
             self.adjacent_start[b + 1] += 1;
         }
@@ -250,13 +347,13 @@ impl Solver {
         for i in 1..self.adjacent_start.len() {
             self.adjacent_start[i] += self.adjacent_start[i - 1];
         }
-        // Filled in list order, so that each body's contacts are ascending.
+        // Filled in order, so that each body's contacts are ascending.
         let mut cursor = self.adjacent_start[..n].to_vec();
         self.adjacent.clear();
         self.adjacent.resize(2 * c.pairs.len(), 0);
-        for (p, &pair) in c.pairs.iter().enumerate() {
-            for i in pair {
-                self.adjacent[cursor[i as usize] as usize] = p as u32;
+        for (k, check) in self.check.iter().enumerate() {
+            for i in check.pair {
+                self.adjacent[cursor[i as usize] as usize] = k as u32;
                 cursor[i as usize] += 1;
             }
         }
@@ -278,7 +375,7 @@ impl Solver {
         walls: &Walls,
     ) {
         let n = bodies.x.len();
-        if !self.learnt || self.normal.len() != c.pairs.len() || self.moved.len() != n {
+        if !self.learnt || self.check.len() != c.pairs.len() || self.moved.len() != n {
             self.learn(bodies, c);
         }
         self.passes = 0;
@@ -295,9 +392,9 @@ impl Solver {
             self.pos.push(p);
         }
         let mut pass = Pass {
-            c,
-            normal: &mut self.normal,
-            pair_walled: &self.pair_walled,
+            check: &mut self.check,
+            contact: &mut self.contact,
+            push: c.push,
             pos: &mut self.pos,
             warm: &mut self.warm,
             radius: bodies.radius,
@@ -306,15 +403,15 @@ impl Solver {
             moved_count: 0,
             moved: &mut self.moved,
         };
-        let len = pass.c.pairs.len();
+        let len = pass.check.len();
         // Checked first, then visited: a branch on each check between the
         // visits would stall on their square roots. The same branchless
         // append as `note_moved`.
         self.to_visit.resize(len + 1, 0);
         let mut kept = 0;
-        for p in 0..len {
-            self.to_visit[kept] = p as u32;
-            kept += usize::from(pass.needs_visit(p));
+        for k in 0..len {
+            self.to_visit[kept] = k as u32;
+            kept += usize::from(pass.needs_visit(k));
         }
         self.checks += len;
         while self.passes < MAX_PASSES {
@@ -323,12 +420,12 @@ impl Solver {
                 // Nothing to visit, so nothing moves: done.
                 break;
             }
-            for &p in &self.to_visit[..kept] {
-                pass.visit(p as usize, walls);
+            for &k in &self.to_visit[..kept] {
+                pass.visit(k as usize, walls);
             }
             self.visits += kept;
             // The next candidates: every contact of a body moved this pass.
-            // A body's contacts are close in the list, often in one word:
+            // A body's contacts are close in the order, often in one word:
             // their bits are gathered in a register, not read back from
             // memory for each.
             for &i in &pass.moved_list[..pass.moved_count] {
@@ -340,15 +437,15 @@ impl Solver {
                 );
                 let mut word = usize::MAX;
                 let mut bits = 0u64;
-                for &p in &self.adjacent[s..e] {
-                    let w = p as usize / 64;
+                for &k in &self.adjacent[s..e] {
+                    let w = k as usize / 64;
                     if w != word {
                         if bits != 0 {
                             self.work[word] |= bits;
                         }
                         (word, bits) = (w, 0);
                     }
-                    bits |= 1 << (p % 64);
+                    bits |= 1 << (k % 64);
                 }
                 if bits != 0 {
                     self.work[word] |= bits;
@@ -365,9 +462,9 @@ impl Solver {
                 }
             }
             kept = 0;
-            for &p in &self.candidates {
-                self.to_visit[kept] = p;
-                kept += usize::from(pass.needs_visit(p as usize));
+            for &k in &self.candidates {
+                self.to_visit[kept] = k;
+                kept += usize::from(pass.needs_visit(k as usize));
             }
             self.checks += self.candidates.len();
         }
