@@ -107,10 +107,7 @@ fn load(file: &Path) -> Result<Topology> {
 fn check(file: &Path) -> Result<ExitCode> {
     let topo = load(file)?;
     let opt = summary::optimum(&topo);
-    let mode = match topo.timing.mode {
-        Mode::Lockstep => "lockstep",
-        Mode::Realtime => "realtime",
-    };
+    let mode = mode_name(topo.timing.mode);
     println!(
         "{}: {} robots, {mode}, {} s, optimum at ({:.4}, {:.4}) m",
         topo.name,
@@ -306,11 +303,11 @@ fn supervise(
         )?;
     }
     eprintln!(
-        "started {} processes for {} ({} robots, {:?}); run directory {}",
+        "started {} processes for {} ({} robots, {}); run directory {}",
         swarm.procs.len(),
         topo.name,
         topo.robots.len(),
-        topo.timing.mode,
+        mode_name(topo.timing.mode),
         spec.run_dir.display()
     );
 
@@ -512,11 +509,15 @@ fn drive(
     }
 }
 
-fn print_summary(s: &summary::Summary, path: &Path) {
-    let mode = match s.mode {
+fn mode_name(mode: Mode) -> &'static str {
+    match mode {
         Mode::Lockstep => "lockstep",
         Mode::Realtime => "realtime",
-    };
+    }
+}
+
+fn print_summary(s: &summary::Summary, path: &Path) {
+    let mode = mode_name(s.mode);
     println!(
         "{}: {} robots, {mode}, {:.2} s simulated in {:.2} s wall ({:.1}x real time)",
         s.name,
