@@ -267,6 +267,9 @@ pub struct World {
     bumper: Vec<bool>,
     bumper_before: Vec<bool>,
     radios: Vec<Radio>,
+    /// Each radio's [`Radio::next_arrival`], so that a command-period
+    /// boundary need not look into the radios with nothing due.
+    next_arrival: Vec<f64>,
     encoder_rng: Vec<Stream>,
     slip_rng: Vec<Stream>,
     // Pipeline stages and their buffers.
@@ -276,7 +279,8 @@ pub struct World {
     anchor_x: Vec<f64>,
     anchor_y: Vec<f64>,
     rebuild: bool,
-    /// Largest squared drift from the anchors after the last drive stage.
+    /// Largest squared drift from the anchors after the last drive stage
+    /// (0 right after a rebuild).
     drift2: f64,
     solver: Solver,
     touches: events::Touches,
@@ -389,6 +393,7 @@ impl World {
             ignore_until_s: vec![f64::NEG_INFINITY; n],
             bumper: vec![false; n],
             bumper_before: vec![false; n],
+            next_arrival: vec![f64::INFINITY; n],
             radios: robots
                 .iter()
                 .map(|r| Radio::new(&r.params.radio, stream("radio", r.id)))
@@ -447,6 +452,7 @@ impl World {
         } else {
             let now = self.time_s();
             self.radios[index].send(now, cmd);
+            self.next_arrival[index] = self.radios[index].next_arrival();
         }
     }
 
@@ -460,6 +466,7 @@ impl World {
         }
         self.ideal_cmd[index] = Command::Stop;
         self.radios[index].clear();
+        self.next_arrival[index] = f64::INFINITY;
         self.target_l[index] = 0.0;
         self.target_r[index] = 0.0;
     }
@@ -622,6 +629,7 @@ impl World {
             self.anchor_x.copy_from_slice(&self.x);
             self.anchor_y.copy_from_slice(&self.y);
             self.rebuild = false;
+            self.drift2 = 0.0;
         }
         let mut bodies = Bodies {
             x: &mut self.x,
@@ -639,16 +647,6 @@ impl World {
             .solve(&mut bodies, &mut constraints, &self.walls);
         self.events(t + self.h, rebuilt);
         self.steps += 1;
-    }
-
-    /// Largest squared distance a robot has moved since the contact list was built.
-    fn drift2(&self) -> f64 {
-        let mut worst = 0.0f64;
-        for i in 0..self.len() {
-            let (dx, dy) = (self.x[i] - self.anchor_x[i], self.y[i] - self.anchor_y[i]);
-            worst = worst.max(dx * dx + dy * dy);
-        }
-        worst
     }
 
     /// Intake: each Create on a command-period boundary draws its encoder noise
@@ -689,9 +687,13 @@ impl World {
             let slip = &mut self.slip_rng[i];
             self.slip_l[i] = encoder::slip_draw(slip, m.wheel_slip);
             self.slip_r[i] = encoder::slip_draw(slip, m.wheel_slip);
+            if self.next_arrival[i] > t + TIME_EPS_S {
+                continue;
+            }
             let Some(cmd) = self.radios[i].take_latest(t) else {
                 continue;
             };
+            self.next_arrival[i] = self.radios[i].next_arrival();
             if t < self.ignore_until_s[i] {
                 continue;
             }
@@ -712,16 +714,17 @@ impl World {
     }
 
     /// How far robot `i`'s wheels rolled over the last substep, and how far
-    /// they took it over the ground (less the slip): `(rolled_l, rolled_r,
-    /// ground_l, ground_r)`, from its wheel speeds, as the drive set them.
-    #[inline(always)]
+    /// they took it over the ground, from its wheel speeds as the drive set
+    /// them: see [`wheel_travel`].
     fn wheel_travel(&self, i: usize, m: &Model) -> (f64, f64, f64, f64) {
-        let (l, r) = (self.wheel_l[i] * self.h, self.wheel_r[i] * self.h);
-        if m.ideal {
-            (l, r, l, r)
-        } else {
-            (l, r, l * (1.0 - self.slip_l[i]), r * (1.0 - self.slip_r[i]))
-        }
+        wheel_travel(
+            self.wheel_l[i],
+            self.wheel_r[i],
+            self.slip_l[i],
+            self.slip_r[i],
+            self.h,
+            m.ideal,
+        )
     }
 
     /// Drive: wheels, encoders, slip and the arc, then the walls. Also finds
@@ -730,24 +733,40 @@ impl World {
     /// The positions the substep starts from become the previous ones by a
     /// swap of the buffers, not a copy: the drive writes every robot's new
     /// position. This and the turn rate worked out when asked for (not
-    /// stored) spare three of the arrays it streams through.
+    /// stored) spare three of the arrays it streams through. The arrays are
+    /// cut to the robot count first, so that indexing them needs no bounds
+    /// checks.
     fn drive(&mut self) {
         let h = self.h;
         let n = self.len();
         std::mem::swap(&mut self.x, &mut self.px);
         std::mem::swap(&mut self.y, &mut self.py);
+        let (x, y, px, py) = (
+            &mut self.x[..n],
+            &mut self.y[..n],
+            &self.px[..n],
+            &self.py[..n],
+        );
+        let (c, s) = (&mut self.c[..n], &mut self.s[..n]);
+        let (wheel_l, wheel_r) = (&mut self.wheel_l[..n], &mut self.wheel_r[..n]);
+        let (target_l, target_r) = (&self.target_l[..n], &self.target_r[..n]);
+        let (slip_l, slip_r) = (&self.slip_l[..n], &self.slip_r[..n]);
+        let (counts_l, counts_r) = (&mut self.counts_l[..n], &mut self.counts_r[..n]);
+        let (rolled_l, rolled_r) = (&mut self.rolled_l[..n], &mut self.rolled_r[..n]);
+        let (anchor_x, anchor_y) = (&self.anchor_x[..n], &self.anchor_y[..n]);
+        let (model_of, ideal_cmd) = (&self.model_of[..n], &self.ideal_cmd[..n]);
         let mut drift2 = 0.0f64;
         for i in 0..n {
-            let m = self.models[self.model_of[i] as usize];
-            let (x0, y0) = (self.px[i], self.py[i]);
+            let m = &self.models[model_of[i] as usize];
+            let (x0, y0) = (px[i], py[i]);
             if m.ideal {
-                match self.ideal_cmd[i] {
+                match ideal_cmd[i] {
                     Command::Velocity { v } => {
-                        self.x[i] = x0 + v.x * h;
-                        self.y[i] = y0 + v.y * h;
-                        self.wheel_l[i] = 0.0;
-                        self.wheel_r[i] = 0.0;
-                        let (dx, dy) = (self.x[i] - self.anchor_x[i], self.y[i] - self.anchor_y[i]);
+                        x[i] = x0 + v.x * h;
+                        y[i] = y0 + v.y * h;
+                        wheel_l[i] = 0.0;
+                        wheel_r[i] = 0.0;
+                        let (dx, dy) = (x[i] - anchor_x[i], y[i] - anchor_y[i]);
                         drift2 = drift2.max(dx * dx + dy * dy);
                         continue;
                     }
@@ -755,42 +774,35 @@ impl World {
                         left_m_s,
                         right_m_s,
                     } => {
-                        self.wheel_l[i] = left_m_s;
-                        self.wheel_r[i] = right_m_s;
+                        wheel_l[i] = left_m_s;
+                        wheel_r[i] = right_m_s;
                     }
                     Command::Stop => {
-                        self.wheel_l[i] = 0.0;
-                        self.wheel_r[i] = 0.0;
+                        wheel_l[i] = 0.0;
+                        wheel_r[i] = 0.0;
                     }
                 }
             } else {
-                self.wheel_l[i] =
-                    drive::approach(self.wheel_l[i], self.target_l[i], m.max_wheel_delta_m_s);
-                self.wheel_r[i] =
-                    drive::approach(self.wheel_r[i], self.target_r[i], m.max_wheel_delta_m_s);
+                wheel_l[i] = drive::approach(wheel_l[i], target_l[i], m.max_wheel_delta_m_s);
+                wheel_r[i] = drive::approach(wheel_r[i], target_r[i], m.max_wheel_delta_m_s);
             }
-            let (rolled_l, rolled_r, ground_l, ground_r) = self.wheel_travel(i, &m);
-            self.counts_l[i] += rolled_l * m.counts_per_m;
-            self.counts_r[i] += rolled_r * m.counts_per_m;
-            self.rolled_l[i] += rolled_l.abs();
-            self.rolled_r[i] += rolled_r.abs();
+            let (l, r, ground_l, ground_r) =
+                wheel_travel(wheel_l[i], wheel_r[i], slip_l[i], slip_r[i], h, m.ideal);
+            counts_l[i] += l * m.counts_per_m;
+            counts_r[i] += r * m.counts_per_m;
+            rolled_l[i] += l.abs();
+            rolled_r[i] += r.abs();
             let turn = (ground_r - ground_l) * m.inv_wheel_base_per_m;
-            let (x, y, c, s) = drive::arc_step(
-                x0,
-                y0,
-                self.c[i],
-                self.s[i],
-                0.5 * (ground_l + ground_r),
-                turn,
-            );
-            (self.c[i], self.s[i]) = (c, s);
-            let (x, y) = if m.ideal {
-                (x, y)
+            let (nx, ny, nc, ns) =
+                drive::arc_step(x0, y0, c[i], s[i], 0.5 * (ground_l + ground_r), turn);
+            (c[i], s[i]) = (nc, ns);
+            let (nx, ny) = if m.ideal {
+                (nx, ny)
             } else {
-                self.walls.clamp(x, y, m.radius_m)
+                self.walls.clamp(nx, ny, m.radius_m)
             };
-            (self.x[i], self.y[i]) = (x, y);
-            let (dx, dy) = (x - self.anchor_x[i], y - self.anchor_y[i]);
+            (x[i], y[i]) = (nx, ny);
+            let (dx, dy) = (nx - anchor_x[i], ny - anchor_y[i]);
             let d2 = dx * dx + dy * dy;
             if d2 > drift2 {
                 drift2 = d2;
@@ -852,13 +864,36 @@ impl World {
             best2 = best2.min(dx * dx + dy * dy);
         }
         if self.len() >= 2 {
-            let unlisted = (self.grid.cell_m() - 2.0 * self.drift2().sqrt()).max(0.0);
+            // No robot has drifted further than the drive left it, plus what
+            // the solver moved it (a bound, spared a pass over the robots).
+            let drift = self.drift2.sqrt() + self.solver.max_move2.sqrt();
+            let unlisted = (self.grid.cell_m() - 2.0 * drift).max(0.0);
             if best2 >= unlisted * unlisted {
                 self.grid.build(&self.x, &self.y, &self.radius, &self.body);
                 best2 = self.grid.closest_pair_d2(best2);
             }
         }
         self.min_separation2 = best2;
+    }
+}
+
+/// How far a robot's wheels rolled over a substep `h` at speeds `wheel_l`,
+/// `wheel_r`, and how far they took it over the ground, less the slip (an
+/// ideal robot does not slip): `(rolled_l, rolled_r, ground_l, ground_r)`.
+#[inline(always)]
+fn wheel_travel(
+    wheel_l: f64,
+    wheel_r: f64,
+    slip_l: f64,
+    slip_r: f64,
+    h: f64,
+    ideal: bool,
+) -> (f64, f64, f64, f64) {
+    let (l, r) = (wheel_l * h, wheel_r * h);
+    if ideal {
+        (l, r, l, r)
+    } else {
+        (l, r, l * (1.0 - slip_l), r * (1.0 - slip_r))
     }
 }
 

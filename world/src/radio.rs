@@ -78,6 +78,13 @@ impl Radio {
         latest
     }
 
+    /// When the oldest command in flight arrives (infinite if none).
+    pub(crate) fn next_arrival(&self) -> f64 {
+        self.in_flight
+            .front()
+            .map_or(f64::INFINITY, |&(arrival, _)| arrival)
+    }
+
     /// Forgets everything in flight (the world stopped the robot itself).
     pub(crate) fn clear(&mut self) {
         self.in_flight.clear();

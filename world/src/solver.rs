@@ -112,6 +112,9 @@ pub(crate) struct Solver {
     /// Contact visits the last solve made, and checks.
     pub(crate) visits: usize,
     pub(crate) checks: usize,
+    /// The largest squared distance the last solve moved a body (warm start
+    /// included).
+    pub(crate) max_move2: f64,
     /// Whether the fields below describe the contact list in hand; see
     /// [`Self::forget`].
     learnt: bool,
@@ -129,10 +132,9 @@ pub(crate) struct Solver {
     /// every body and one more), and a flag per body.
     moved_list: Vec<u32>,
     moved: Vec<bool>,
-    /// The next pass's candidates, a bit per contact; the current pass's
-    /// candidates and visits, in the solver's order.
+    /// The next pass's candidates, a bit per contact, and the contacts the
+    /// current pass visits, in the solver's order.
     work: Vec<u64>,
-    candidates: Vec<u32>,
     to_visit: Vec<u32>,
 }
 
@@ -452,30 +454,32 @@ impl Solver {
                 }
             }
             pass.moved_count = 0;
-            self.candidates.clear();
+            kept = 0;
+            let mut checked = 0;
             for (w, word) in self.work.iter_mut().enumerate() {
                 let mut bits = std::mem::take(word);
+                checked += bits.count_ones() as usize;
                 while bits != 0 {
-                    self.candidates
-                        .push((w * 64) as u32 + bits.trailing_zeros());
+                    let k = (w * 64) as u32 + bits.trailing_zeros();
                     bits &= bits - 1;
+                    self.to_visit[kept] = k;
+                    kept += usize::from(pass.needs_visit(k as usize));
                 }
             }
-            kept = 0;
-            for &k in &self.candidates {
-                self.to_visit[kept] = k;
-                kept += usize::from(pass.needs_visit(k as usize));
-            }
-            self.checks += self.candidates.len();
+            self.checks += checked;
         }
         // Given up (MAX_PASSES): every contact is checked again next time.
         for &i in &pass.moved_list[..pass.moved_count] {
             pass.moved[i as usize] = false;
         }
+        let mut max_move2 = 0.0f64;
         for (i, p) in self.pos.iter().enumerate() {
+            let (dx, dy) = (p[0] - bodies.x[i], p[1] - bodies.y[i]);
+            max_move2 = max_move2.max(dx * dx + dy * dy);
             bodies.x[i] = p[0];
             bodies.y[i] = p[1];
         }
+        self.max_move2 = max_move2;
     }
 }
 
