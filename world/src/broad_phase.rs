@@ -32,8 +32,9 @@ pub(crate) struct Grid {
     cell_start: Vec<u32>,
     cursor: Vec<u32>,
     cell_of: Vec<u32>,
-    /// Sorted slot -> robot index.
+    /// Sorted slot -> robot index, and robot index -> sorted slot.
     pub(crate) order: Vec<u32>,
+    pub(crate) slot: Vec<u32>,
     /// Positions and radii in sorted order.
     pub(crate) x: Vec<f64>,
     pub(crate) y: Vec<f64>,
@@ -81,6 +82,7 @@ impl Grid {
             cursor: vec![0; cells],
             cell_of: vec![0; n],
             order: vec![0; n],
+            slot: vec![0; n],
             x: vec![0.0; n],
             y: vec![0.0; n],
             radius: vec![0.0; n],
@@ -126,6 +128,7 @@ impl Grid {
             let k = self.cursor[c] as usize;
             self.cursor[c] += 1;
             self.order[k] = i as u32;
+            self.slot[i] = k as u32;
             self.x[k] = x[i];
             self.y[k] = y[i];
             self.radius[k] = radius[i];

@@ -91,11 +91,11 @@ impl Touches {
         // rounding of lengths this size, so that every pair that could is
         // taken); only those take the square root, and the overlap is then
         // exactly what it would be otherwise.
-        for (p, &[i, j]) in scene.pairs.iter().enumerate() {
+        let contacts = scene.pairs.iter().zip(scene.reach).zip(touching.iter_mut());
+        for ((&[i, j], &reach), touching) in contacts {
             let (i, j) = (i as usize, j as usize);
             let (dx, dy) = (scene.x[j] - scene.x[i], scene.y[j] - scene.y[i]);
             let d2 = dx * dx + dy * dy;
-            let reach = scene.reach[p];
             // By comparison, not `f64::min`/`max`, whose NaN handling costs in
             // this loop.
             if d2 < closest2 {
@@ -106,10 +106,10 @@ impl Touches {
                 let o = reach - d2.sqrt();
                 overlap = if o > overlap { o } else { overlap };
             }
-            let was = touching[p];
+            let was = *touching;
             let limit = reach + if was { RELEASE_M } else { TOUCH_M };
             let now = d2 <= limit * limit;
-            touching[p] = now;
+            *touching = now;
             // Without a branch on touching, which in a jam goes either way.
             began += u64::from(now & !was);
             touching_pairs += usize::from(now);
@@ -223,6 +223,53 @@ mod tests {
         // gap back in the hysteresis band without touching: no new touch
         assert_eq!(r.step(0.001, 1.0), 0);
         assert_eq!(r.step(0.0, 1.0), 1);
+    }
+
+    #[test]
+    fn the_overlap_and_closest_approach_are_exact() {
+        // Random scenes, some pairs overlapping: the square-root-free scan
+        // must find exactly the overlap a square root per pair finds.
+        let mut rng = swarm::rng::Stream::new(2, "test", "scenes");
+        let walls = Walls::new(&Field {
+            min: Point2::new(-100.0, -100.0),
+            max: Point2::new(100.0, 100.0),
+        });
+        for _ in 0..200 {
+            let n = 40;
+            let x: Vec<f64> = (0..n).map(|_| 3.0 * rng.uniform()).collect();
+            let y: Vec<f64> = (0..n).map(|_| 3.0 * rng.uniform()).collect();
+            let radius: Vec<f64> = (0..n).map(|_| 0.1 + 0.1 * rng.uniform()).collect();
+            let pairs: Vec<[u32; 2]> = (0..n as u32)
+                .flat_map(|i| (i + 1..n as u32).map(move |j| [i, j]))
+                .collect();
+            let reach: Vec<f64> = pairs
+                .iter()
+                .map(|&[i, j]| radius[i as usize] + radius[j as usize])
+                .collect();
+            let (mut overlap, mut closest2) = (0.0f64, f64::INFINITY);
+            for (p, &[i, j]) in pairs.iter().enumerate() {
+                let (i, j) = (i as usize, j as usize);
+                let d2 = (x[j] - x[i]).powi(2) + (y[j] - y[i]).powi(2);
+                overlap = overlap.max(reach[p] - d2.sqrt());
+                closest2 = closest2.min(d2);
+            }
+            let scene = Scene {
+                pairs: &pairs,
+                reach: &reach,
+                x: &x,
+                y: &y,
+                radius: &radius,
+                walled_list: &[],
+                walled: &vec![false; n],
+                rebuilt: false,
+                walls: &walls,
+            };
+            let mut touching = vec![false; pairs.len()];
+            let mut bumper = vec![false; n];
+            let out = Touches::new(n).update(&scene, &mut touching, &mut bumper);
+            assert_eq!(out.overlap_m, overlap);
+            assert_eq!(out.closest2, closest2);
+        }
     }
 
     #[test]

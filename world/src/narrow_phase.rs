@@ -184,7 +184,19 @@ impl Contacts {
                 near.push(pair);
             }
         });
-        self.sort_fresh(radius.len());
+        // The same pairs if as many were found as are listed and every
+        // listed pair passes the same test: then the sort can be spared.
+        let (slot, listed) = (&grid.slot, &self.pairs);
+        let same = fresh.len() == listed.len()
+            && listed.iter().zip(&self.reach).all(|(&[i, j], &reach)| {
+                let (a, b) = (slot[i as usize] as usize, slot[j as usize] as usize);
+                let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+                let reach = reach + SKIN_M;
+                dx * dx + dy * dy < reach * reach
+            });
+        if !same {
+            self.sort_fresh(radius.len());
+        }
         let mut walls_changed = false;
         self.walled_list.clear();
         for (k, &i) in grid.order.iter().enumerate() {
@@ -197,7 +209,7 @@ impl Contacts {
             }
         }
         self.walled_list.sort_unstable();
-        if self.sorted == self.fresh {
+        if same {
             return walls_changed;
         }
         std::mem::swap(&mut self.sorted, &mut self.fresh);
@@ -508,6 +520,47 @@ mod tests {
             );
         }
         assert_eq!(*a.colour_start.last().unwrap() as usize, a.pairs.len());
+    }
+
+    #[test]
+    fn a_rebuild_that_finds_the_same_pairs_keeps_the_list() {
+        // A patch listed, its contacts given state; the robots then shift (as
+        // a jam creeps) without making or breaking a pair: the rebuild keeps
+        // the list as it was, order and state. One more pair: a new list.
+        let n = 60;
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for k in 0..n {
+            let (c, r) = ((k % 10) as f64, (k / 10) as f64);
+            x.push(1.0 + 0.35 * (c + 0.5 * (r % 2.0)));
+            y.push(1.0 + 0.35 * 0.866 * r);
+        }
+        let (r, body) = (vec![0.17; n], vec![true; n]);
+        let walls = Walls::new(&field(0.0, 0.0, 8.0, 5.0));
+        let mut g = Grid::new(Point2::origin(), Point2::new(8.0, 5.0), 0.44, n);
+        let mut c = Contacts::new(n);
+        g.build(&x, &y, &r, &body);
+        assert!(c.rebuild(&g, &walls, &r), "the first list is new");
+        for (p, push) in c.push.iter_mut().enumerate() {
+            *push = p as f64;
+        }
+        let (pairs, push) = (c.pairs.clone(), c.push.clone());
+        for (k, xi) in x.iter_mut().enumerate() {
+            *xi += 0.01 * (k % 3) as f64;
+        }
+        g.build(&x, &y, &r, &body);
+        assert!(!c.rebuild(&g, &walls, &r), "same pairs, same walls");
+        assert_eq!((&c.pairs, &c.push), (&pairs, &push));
+        x[0] = x[1] - 0.3;
+        x[11] = x[1] - 0.05;
+        g.build(&x, &y, &r, &body);
+        assert!(c.rebuild(&g, &walls, &r));
+        assert_ne!(c.pairs.len(), pairs.len());
+        // Every surviving pair kept its state.
+        for (p, pair) in c.pairs.iter().enumerate() {
+            if let Some(old) = pairs.iter().position(|q| q == pair) {
+                assert_eq!(c.push[p], push[old]);
+            }
+        }
     }
 
     #[test]

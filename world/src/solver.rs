@@ -83,6 +83,24 @@ struct Contact {
     walled: bool,
 }
 
+/// Contacts of a body kept with it (more go to [`Solver::adjacent`]).
+const INLINE: usize = 7;
+
+/// What the solver keeps of a body: its position while solving, the sum
+/// of its half of its contacts' pushes (the warm start), and its contacts,
+/// together in one cache line: a visit reads and writes the first two, and
+/// the body's contacts are then looked up to be checked again, with no
+/// further miss.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct Body {
+    pos: [f64; 2],
+    warm: [f64; 2],
+    /// How many contacts; the first [`INLINE`] are here.
+    degree: u32,
+    contacts: [u32; INLINE],
+}
+
 /// `x` in single precision, rounded up (`up`) or down.
 fn to_f32(x: f64, up: bool) -> f32 {
     let t = x as f32;
@@ -121,11 +139,10 @@ pub(crate) struct Solver {
     /// The contacts, in the solver's order.
     check: Vec<Check>,
     contact: Vec<Contact>,
-    /// Per body: its position while solving, and the sum of its half of its
-    /// contacts' pushes (the warm start).
-    pos: Vec<[f64; 2]>,
-    warm: Vec<[f64; 2]>,
-    /// Per body: its contacts, `adjacent[adjacent_start[i]..adjacent_start[i + 1]]`.
+    /// Per body: see [`Body`].
+    body: Vec<Body>,
+    /// Per body: all its contacts, `adjacent[adjacent_start[i]..adjacent_start[i + 1]]`,
+    /// read only for those with more than [`INLINE`].
     adjacent_start: Vec<u32>,
     adjacent: Vec<u32>,
     /// Bodies the current pass moved, `moved_list[..moved_count]` (room for
@@ -163,8 +180,7 @@ struct Pass<'a> {
     check: &'a mut [Check],
     contact: &'a mut [Contact],
     push: &'a mut [f64],
-    pos: &'a mut [[f64; 2]],
-    warm: &'a mut [[f64; 2]],
+    body: &'a mut [Body],
     radius: &'a [f64],
     body_walled: &'a [bool],
     moved_list: &'a mut [u32],
@@ -179,7 +195,10 @@ impl Pass<'_> {
     #[inline(always)]
     fn needs_visit(&self, k: usize) -> bool {
         let Check { pair, near2, far2 } = self.check[k];
-        let (pa, pb) = (self.pos[pair[0] as usize], self.pos[pair[1] as usize]);
+        let (pa, pb) = (
+            self.body[pair[0] as usize].pos,
+            self.body[pair[1] as usize].pos,
+        );
         let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
         let d2 = dx * dx + dy * dy;
         (d2 < f64::from(near2)) | (d2 > f64::from(far2))
@@ -211,7 +230,7 @@ impl Pass<'_> {
     fn visit(&mut self, k: usize, walls: &Walls) {
         let [a, b] = self.check[k].pair;
         let (a, b) = (a as usize, b as usize);
-        let (pa, pb) = (self.pos[a], self.pos[b]);
+        let (pa, pb) = (self.body[a].pos, self.body[b].pos);
         let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
         let d = (dx * dx + dy * dy).sqrt();
         let Contact {
@@ -237,16 +256,17 @@ impl Pass<'_> {
             na = self.clamp(a, na, walls);
             nb = self.clamp(b, nb, walls);
         }
-        self.pos[a] = na;
-        self.pos[b] = nb;
+        self.body[a].pos = na;
+        self.body[b].pos = nb;
         // The warm start trades this contact's old half push for its new one,
         // both along the normal as stored, so that they cancel exactly.
         let total = push + delta;
         let new = [nx as f32, ny as f32];
         let gx = 0.5 * (total * f64::from(new[0]) - push * f64::from(normal[0]));
         let gy = 0.5 * (total * f64::from(new[1]) - push * f64::from(normal[1]));
-        self.warm[a] = [self.warm[a][0] - gx, self.warm[a][1] - gy];
-        self.warm[b] = [self.warm[b][0] + gx, self.warm[b][1] + gy];
+        let (wa, wb) = (self.body[a].warm, self.body[b].warm);
+        self.body[a].warm = [wa[0] - gx, wa[1] - gy];
+        self.body[b].warm = [wb[0] + gx, wb[1] + gy];
         self.contact[k].push = total;
         self.contact[k].normal = new;
         self.check[k].far2 = far2(reach, total);
@@ -299,8 +319,8 @@ impl Solver {
         };
         self.contact.clear();
         self.contact.resize(c.pairs.len(), blank);
-        self.warm.clear();
-        self.warm.resize(n, [0.0; 2]);
+        self.body.clear();
+        self.body.resize(n, Body::default());
         self.adjacent_start.clear();
         self.adjacent_start.resize(n + 1, 0);
         for (p, &[a, b]) in c.pairs.iter().enumerate() {
@@ -324,8 +344,9 @@ impl Solver {
                 0.5 * push * f64::from(normal[0]),
                 0.5 * push * f64::from(normal[1]),
             ];
-            self.warm[a] = [self.warm[a][0] - half[0], self.warm[a][1] - half[1]];
-            self.warm[b] = [self.warm[b][0] + half[0], self.warm[b][1] + half[1]];
+            let (wa, wb) = (self.body[a].warm, self.body[b].warm);
+            self.body[a].warm = [wa[0] - half[0], wa[1] - half[1]];
+            self.body[b].warm = [wb[0] + half[0], wb[1] + half[1]];
             let near = (reach - TOLERANCE_M).max(0.0);
             self.check[k] = Check {
                 pair: [a as u32, b as u32],
@@ -355,6 +376,11 @@ impl Solver {
         self.adjacent.resize(2 * c.pairs.len(), 0);
         for (k, check) in self.check.iter().enumerate() {
             for i in check.pair {
+                let body = &mut self.body[i as usize];
+                if (body.degree as usize) < INLINE {
+                    body.contacts[body.degree as usize] = k as u32;
+                }
+                body.degree += 1;
                 self.adjacent[cursor[i as usize] as usize] = k as u32;
                 cursor[i as usize] += 1;
             }
@@ -384,21 +410,19 @@ impl Solver {
         self.visits = 0;
         self.checks = 0;
         // The warm start, which moves every body (as the wheels did).
-        self.pos.clear();
-        for i in 0..n {
-            let mut p = [bodies.x[i] + self.warm[i][0], bodies.y[i] + self.warm[i][1]];
+        for (i, body) in self.body.iter_mut().enumerate() {
+            let mut p = [bodies.x[i] + body.warm[0], bodies.y[i] + body.warm[1]];
             if bodies.walled[i] {
                 let (x, y) = walls.clamp(p[0], p[1], bodies.radius[i]);
                 p = [x, y];
             }
-            self.pos.push(p);
+            body.pos = p;
         }
         let mut pass = Pass {
             check: &mut self.check,
             contact: &mut self.contact,
             push: c.push,
-            pos: &mut self.pos,
-            warm: &mut self.warm,
+            body: &mut self.body,
             radius: bodies.radius,
             body_walled: bodies.walled,
             moved_list: &mut self.moved_list,
@@ -433,13 +457,16 @@ impl Solver {
             for &i in &pass.moved_list[..pass.moved_count] {
                 let i = i as usize;
                 pass.moved[i] = false;
-                let (s, e) = (
-                    self.adjacent_start[i] as usize,
-                    self.adjacent_start[i + 1] as usize,
-                );
+                let body = &pass.body[i];
+                let contacts = if body.degree as usize <= INLINE {
+                    &body.contacts[..body.degree as usize]
+                } else {
+                    let (s, e) = (self.adjacent_start[i], self.adjacent_start[i + 1]);
+                    &self.adjacent[s as usize..e as usize]
+                };
                 let mut word = usize::MAX;
                 let mut bits = 0u64;
-                for &k in &self.adjacent[s..e] {
+                for &k in contacts {
                     let w = k as usize / 64;
                     if w != word {
                         if bits != 0 {
@@ -473,7 +500,8 @@ impl Solver {
             pass.moved[i as usize] = false;
         }
         let mut max_move2 = 0.0f64;
-        for (i, p) in self.pos.iter().enumerate() {
+        for (i, body) in self.body.iter().enumerate() {
+            let p = body.pos;
             let (dx, dy) = (p[0] - bodies.x[i], p[1] - bodies.y[i]);
             max_move2 = max_move2.max(dx * dx + dy * dy);
             bodies.x[i] = p[0];
@@ -561,5 +589,95 @@ mod tests {
     fn coincident_centres_separate() {
         let (x, _, _) = solve_pair([5.0, 5.0], 0.0);
         assert!((x[1] - x[0] - 0.34).abs() < 1e-12);
+    }
+
+    /// A jittered hexagonal patch of `n` Creates a few millimetres apart,
+    /// every pair within 5 cm of touching listed, in a field whose -x wall
+    /// touches the patch.
+    fn patch(n: usize) -> (Vec<f64>, Vec<f64>, Vec<[u32; 2]>, Walls) {
+        let mut rng = swarm::rng::Stream::new(4, "test", "jam");
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for k in 0..n {
+            let (c, r) = ((k % 15) as f64, (k / 15) as f64);
+            x.push(0.17 + 0.346 * (c + 0.5 * (r % 2.0)) + 0.004 * rng.uniform());
+            y.push(1.0 + 0.346 * 0.866 * r + 0.004 * rng.uniform());
+        }
+        let mut pairs = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                if (x[i] - x[j]).hypot(y[i] - y[j]) < 0.39 {
+                    pairs.push([i as u32, j as u32]);
+                }
+            }
+        }
+        let walls = Walls::new(&Field {
+            min: Point2::new(0.0, 0.0),
+            max: Point2::new(20.0, 20.0),
+        });
+        (x, y, pairs, walls)
+    }
+
+    #[test]
+    fn a_driven_jam_is_left_within_the_tolerance_everywhere() {
+        // Every substep the patch drives 1 mm towards the -x wall; the solver,
+        // warm-started from the substep before, must leave no contact that a
+        // visit would change by more than the tolerance (so none overlapping
+        // by more), and the warm start's sums equal to what the pushes own.
+        let n = 150;
+        let (mut x, mut y, pairs, walls) = patch(n);
+        let reach = vec![0.34; pairs.len()];
+        let mut push = vec![0.0; pairs.len()];
+        let (radius, walled) = (vec![0.17; n], vec![true; n]);
+        let mut s = Solver::default();
+        let mut pushed_deep = false;
+        for step in 0..200 {
+            for xi in x.iter_mut() {
+                *xi = (*xi - 0.001).max(0.17);
+            }
+            let mut bodies = Bodies {
+                x: &mut x,
+                y: &mut y,
+                radius: &radius,
+                walled: &walled,
+            };
+            let mut c = Constraints {
+                pairs: &pairs,
+                reach: &reach,
+                push: &mut push,
+                max_degree: 6,
+            };
+            s.solve(&mut bodies, &mut c, &walls);
+            for (p, &[a, b]) in pairs.iter().enumerate() {
+                let (a, b) = (a as usize, b as usize);
+                let d = (x[b] - x[a]).hypot(y[b] - y[a]);
+                let change = (reach[p] - d).max(-push[p]);
+                assert!(change.abs() <= TOLERANCE_M + 1e-12, "step {step}: {change}");
+            }
+            assert!(x.iter().all(|&xi| xi >= 0.17));
+            pushed_deep |= push.iter().any(|&p| p > 0.01);
+            // The warm start's sums hold each push along its stored normal.
+            let mut warm = vec![[0.0f64; 2]; n];
+            for k in 0..s.check.len() {
+                let [a, b] = s.check[k].pair;
+                let cn = s.contact[k];
+                assert_eq!(cn.push, push[cn.index as usize]);
+                let h = [
+                    0.5 * cn.push * f64::from(cn.normal[0]),
+                    0.5 * cn.push * f64::from(cn.normal[1]),
+                ];
+                warm[a as usize] = [warm[a as usize][0] - h[0], warm[a as usize][1] - h[1]];
+                warm[b as usize] = [warm[b as usize][0] + h[0], warm[b as usize][1] + h[1]];
+            }
+            for (i, w) in warm.iter().enumerate() {
+                let kept = s.body[i].warm;
+                assert!((kept[0] - w[0]).abs() < 1e-12 && (kept[1] - w[1]).abs() < 1e-12);
+            }
+        }
+        assert!(pushed_deep, "the jam built up pushes along its depth");
+        assert!(
+            s.visits < pairs.len(),
+            "a steady jam needs few visits: {}",
+            s.visits
+        );
     }
 }

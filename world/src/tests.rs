@@ -472,6 +472,40 @@ fn the_lab_crowd_too_never_overlaps() {
 }
 
 #[test]
+fn a_packed_crowd_overlaps_by_no_more_than_the_solver_tolerance() {
+    // The bench's crowd, small: Creates 1 cm apart on a hexagonal grid, all
+    // driving at the centre with the lab's noise. After every substep no two
+    // bodies overlap by more than the solver's tolerance (a fifth of the
+    // millimetre allowed), checked by brute force.
+    let (cols, rows) = (18, 18);
+    let robots: Vec<RobotSpec> = (0..cols * rows)
+        .map(|k| {
+            let (c, r) = ((k % cols) as f64, (k / cols) as f64);
+            let x = 0.5 + 0.35 * (c + 0.5 * (r % 2.0));
+            let y = 0.5 + 0.35 * 0.866 * r;
+            spec(k as u32, x, y, (3.0 - y).atan2(3.5 - x), lab_create())
+        })
+        .collect();
+    let mut w = World::new(3, &field(7.5, 6.5), &robots, HZ);
+    for i in 0..w.len() {
+        w.command(i, wheels(0.5, 0.5));
+    }
+    let mut worst = 0.0f64;
+    for _ in 0..1500 {
+        w.advance(H);
+        worst = worst.max(brute_force_overlap(&w));
+    }
+    assert!(worst <= solver::TOLERANCE_M + 1e-12, "overlap {worst}");
+    // The same as the brute force's, but for `hypot`'s rounding.
+    assert!(
+        (w.max_overlap_m() - worst).abs() < 1e-15,
+        "{}",
+        w.max_overlap_m()
+    );
+    assert!(w.last_step().touching_pairs > 500, "{:?}", w.last_step());
+}
+
+#[test]
 fn fast_robots_do_not_slip_through_the_contact_list() {
     // 10 m/s: 2 cm a substep each, near the list's 5 cm skin. Head-on pairs
     // and a row driven at a wall, checked by brute force every substep.
