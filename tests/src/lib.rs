@@ -155,8 +155,8 @@ impl Drop for Supervisor {
     }
 }
 
-/// Runs a scenario file of `topologies/` to the end with extra flags.
-pub fn run_scenario(test: &str, file: &str, extra: &[&str], limit: Duration) -> Finished {
+/// Starts a scenario file of `topologies/` with extra flags, in a fresh run directory.
+pub fn start_scenario(test: &str, file: &str, extra: &[&str]) -> Supervisor {
     let dir = run_dir(test);
     let file = workspace().join("topologies").join(file);
     let mut args = vec![
@@ -167,9 +167,35 @@ pub fn run_scenario(test: &str, file: &str, extra: &[&str], limit: Duration) -> 
         "--quiet",
     ];
     args.extend_from_slice(extra);
-    let finished = Supervisor::start(&args, &dir).wait(limit);
+    Supervisor::start(&args, &dir)
+}
+
+/// Runs a scenario file of `topologies/` to the end with extra flags.
+pub fn run_scenario(test: &str, file: &str, extra: &[&str], limit: Duration) -> Finished {
+    let sup = start_scenario(test, file, extra);
+    let dir = sup.run_dir.clone();
+    let finished = sup.wait(limit);
     assert_nothing_left(&dir);
     finished
+}
+
+/// Waits (at most `limit`, else the test fails saying `what`) until `done()`.
+pub fn wait_until(limit: Duration, what: &str, mut done: impl FnMut() -> bool) {
+    let deadline = Instant::now() + limit;
+    while !done() {
+        assert!(Instant::now() < deadline, "{what} within {limit:?}");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Waits until the supervisor says the swarm runs (every process ready, started).
+pub fn wait_running(sup: &Supervisor) {
+    let err = sup.run_dir.join("supervisor.err");
+    wait_until(Duration::from_secs(120), "the swarm starts", || {
+        std::fs::read_to_string(&err)
+            .unwrap_or_default()
+            .contains("ready: running")
+    });
 }
 
 /// Processes whose command line names `needle`.

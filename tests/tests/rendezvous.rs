@@ -1,7 +1,10 @@
 //! The rendezvous experiment end to end: the real supervisor starts the real
 //! world, camera and agent processes; the assertions are on `summary.json`.
 
-use e2e::{assert_nothing_left, run_dir, run_scenario, Supervisor};
+use e2e::{
+    assert_nothing_left, run_dir, run_scenario, start_scenario, wait_running, wait_until,
+    Supervisor,
+};
 use std::time::Duration;
 
 const LIMIT: Duration = Duration::from_secs(900);
@@ -131,30 +134,12 @@ fn a_bad_topology_file_is_refused_with_its_line_and_column() {
 
 #[test]
 fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
-    let dir = run_dir("sigint");
-    let file = e2e::workspace().join("topologies/thesis-circles.toml");
-    let sup = Supervisor::start(
-        &[
-            "run",
-            file.to_str().unwrap(),
-            "--run-dir",
-            dir.to_str().unwrap(),
-            "--quiet",
-            "--mode",
-            "realtime",
-        ],
-        &dir,
-    );
-    // Wait until the swarm runs: the world has published and agents are alive.
-    let deadline = std::time::Instant::now() + Duration::from_secs(120);
-    while e2e::processes_naming(dir.to_str().unwrap()).len() < 6 {
-        assert!(std::time::Instant::now() < deadline, "swarm never started");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let sup = start_scenario("sigint", "thesis-circles.toml", &["--mode", "realtime"]);
+    wait_running(&sup);
     std::thread::sleep(Duration::from_secs(2));
-    let pid = sup.pid();
     // SAFETY: plain kill(2) on our own child.
-    unsafe { libc::kill(pid as libc::pid_t, libc::SIGINT) };
+    unsafe { libc::kill(sup.pid() as libc::pid_t, libc::SIGINT) };
+    let dir = sup.run_dir.clone();
     let done = sup.wait(Duration::from_secs(60));
     assert_eq!(done.status.code(), Some(130), "{}", done.stderr);
     assert_nothing_left(&dir);
@@ -162,49 +147,25 @@ fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
 
 #[test]
 fn a_killed_agent_stops_its_robot_and_the_swarm_goes_on() {
-    let dir = run_dir("kill-agent");
-    let file = e2e::workspace().join("topologies/thesis-avoidance.toml");
-    let sup = Supervisor::start(
-        &[
-            "run",
-            file.to_str().unwrap(),
-            "--run-dir",
-            dir.to_str().unwrap(),
-            "--quiet",
-            "--mode",
-            "lockstep",
-        ],
-        &dir,
+    let sup = start_scenario(
+        "kill-agent",
+        "thesis-avoidance.toml",
+        &["--mode", "lockstep"],
     );
-    // Kill agent 2 as soon as it runs (the run takes seconds; the world's wait for a
-    // silent agent is bounded, and the neighbours stop waiting for it too).
-    let deadline = std::time::Instant::now() + Duration::from_secs(120);
-    let err = dir.join("supervisor.err");
-    while !std::fs::read_to_string(&err)
-        .unwrap_or_default()
-        .contains("ready: running")
-    {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the swarm never started"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    let victim = loop {
-        let found = e2e::processes_naming(dir.to_str().unwrap())
+    // Kill agent 2 as soon as the swarm runs (the run takes seconds; the world's wait
+    // for a silent agent is bounded, and the neighbours stop waiting for it too).
+    wait_running(&sup);
+    let dir = sup.run_dir.clone();
+    let mut victim = None;
+    wait_until(Duration::from_secs(10), "agent 2 is found", || {
+        victim = e2e::processes_naming(dir.to_str().unwrap())
             .into_iter()
-            .find(|(_, cmd)| cmd.contains("agent") && cmd.contains("--id 2"));
-        if let Some((pid, _)) = found {
-            break pid;
-        }
-        assert!(
-            std::time::Instant::now() < deadline,
-            "agent 2 never started"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    };
+            .find(|(_, cmd)| cmd.contains("agent") && cmd.contains("--id 2"))
+            .map(|(pid, _)| pid);
+        victim.is_some()
+    });
     // SAFETY: plain kill(2) on a process of this test's run.
-    unsafe { libc::kill(victim as libc::pid_t, libc::SIGKILL) };
+    unsafe { libc::kill(victim.expect("found") as libc::pid_t, libc::SIGKILL) };
     let done = sup.wait(LIMIT);
     assert_nothing_left(&dir);
     let s = done.summary();
