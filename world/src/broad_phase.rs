@@ -16,6 +16,7 @@
 //! never separates two neighbours, it only makes those cells fuller.
 
 use nalgebra::Point2;
+use std::ops::Range;
 
 /// The grid and the robots sorted into it.
 #[derive(Debug, Clone)]
@@ -95,12 +96,14 @@ impl Grid {
         self.cell_m
     }
 
+    #[inline]
     fn column_row(&self, x: f64, y: f64) -> (usize, usize) {
-        // `as` saturates (NaN -> 0), so no position can index out of the grid.
-        let cx =
-            (((x - self.origin.x) * self.inv_cell).floor().max(0.0) as usize).min(self.cols - 1);
-        let cy =
-            (((y - self.origin.y) * self.inv_cell).floor().max(0.0) as usize).min(self.rows - 1);
+        // `as` truncates toward zero and saturates (anything negative or NaN
+        // -> 0), which for the cells that exist is `floor`: no position can
+        // index out of the grid, and no call to the library's `floor` (a
+        // function call where the target has no rounding instruction).
+        let cx = (((x - self.origin.x) * self.inv_cell) as usize).min(self.cols - 1);
+        let cy = (((y - self.origin.y) * self.inv_cell) as usize).min(self.rows - 1);
         (cx, cy)
     }
 
@@ -137,9 +140,26 @@ impl Grid {
     }
 
     /// Calls `f(a, b)` for every pair of sorted slots `a < b` in the same or
-    /// adjacent cells, each pair once, in a deterministic order.
-    #[inline]
+    /// adjacent cells, each pair once, in a deterministic order: the pairs of
+    /// [`Self::for_each_neighbour_run`], one by one, for the tests.
+    #[cfg(test)]
     pub(crate) fn for_each_neighbour_pair(&self, mut f: impl FnMut(u32, u32)) {
+        self.for_each_neighbour_run(|a, same, up| {
+            for b in same.chain(up) {
+                f(a as u32, b as u32);
+            }
+        });
+    }
+
+    /// Calls `f(a, same, up)` for every sorted slot `a`, with the slots it
+    /// pairs with in [`Self::for_each_neighbour_pair`]: `same`, the rest of
+    /// its cell and the next cell of its row, and `up`, the three cells above.
+    /// For callers that look up slot `a` once for all its partners.
+    #[inline]
+    pub(crate) fn for_each_neighbour_run(
+        &self,
+        mut f: impl FnMut(usize, Range<usize>, Range<usize>),
+    ) {
         let start = &self.cell_start;
         for cy in 0..self.rows {
             for cx in 0..self.cols {
@@ -152,12 +172,7 @@ impl Grid {
                 let up = c + self.stride;
                 let (up_lo, up_hi) = (start[up - 1] as usize, start[up + 2] as usize);
                 for a in lo..hi {
-                    for b in a + 1..same_row_end {
-                        f(a as u32, b as u32);
-                    }
-                    for b in up_lo..up_hi {
-                        f(a as u32, b as u32);
-                    }
+                    f(a, a + 1..same_row_end, up_lo..up_hi);
                 }
             }
         }

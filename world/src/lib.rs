@@ -831,11 +831,14 @@ impl World {
             .update(&scene, &mut self.list.touching, &mut self.bumper);
         self.contacts += out.began;
         self.max_overlap_m = self.max_overlap_m.max(out.overlap_m);
-        for i in 0..self.len() {
-            if self.bumper[i] && !self.bumper_before[i] {
-                let ignore = self.model(i).bump_ignore_s;
-                if ignore > 0.0 {
-                    self.ignore_until_s[i] = t_end + ignore;
+        // Only robots that ignore commands after a bump need the scan.
+        if self.models.iter().any(|m| m.bump_ignore_s > 0.0) {
+            for i in 0..self.len() {
+                if self.bumper[i] && !self.bumper_before[i] {
+                    let ignore = self.model(i).bump_ignore_s;
+                    if ignore > 0.0 {
+                        self.ignore_until_s[i] = t_end + ignore;
+                    }
                 }
             }
         }

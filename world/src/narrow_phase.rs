@@ -167,21 +167,30 @@ impl Contacts {
         let cell2 = grid.cell_m() * grid.cell_m();
         let (x, y, r, body, order) = (&grid.x, &grid.y, &grid.radius, &grid.body, &grid.order);
         let (fresh, near) = (&mut self.fresh, &mut self.near);
-        grid.for_each_neighbour_pair(|a, b| {
-            let (a, b) = (a as usize, b as usize);
-            let dx = x[b] - x[a];
-            let dy = y[b] - y[a];
-            let d2 = dx * dx + dy * dy;
-            if d2 >= cell2 {
-                return;
+        grid.for_each_neighbour_run(|a, same, up| {
+            let (xa, ya, ra, ia) = (x[a], y[a], r[a], order[a]);
+            let body_a = body[a];
+            let mut test = |b: usize| {
+                let (dx, dy) = (x[b] - xa, y[b] - ya);
+                let d2 = dx * dx + dy * dy;
+                if d2 >= cell2 {
+                    return;
+                }
+                let j = order[b];
+                let pair = [ia.min(j), ia.max(j)];
+                let reach = ra + r[b] + SKIN_M;
+                if body_a && body[b] && d2 < reach * reach {
+                    fresh.push(pair);
+                } else {
+                    near.push(pair);
+                }
+            };
+            // Two loops, not a chain: its bookkeeping costs in this one.
+            for b in same {
+                test(b);
             }
-            let (i, j) = (order[a], order[b]);
-            let pair = [i.min(j), i.max(j)];
-            let reach = r[a] + r[b] + SKIN_M;
-            if body[a] && body[b] && d2 < reach * reach {
-                fresh.push(pair);
-            } else {
-                near.push(pair);
+            for b in up {
+                test(b);
             }
         });
         // The same pairs if as many were found as are listed and every

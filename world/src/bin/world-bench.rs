@@ -1,6 +1,6 @@
 //! Times one physics substep of a dense crowd of Creates.
 //!
-//! `cargo run --release -p world --bin world-bench -- [N ...] [--steps K]`
+//! `cargo run --release -p world --bin world-bench -- [N ...] [--steps K] [--shuffle]`
 //!
 //! For each N (default 1000 and 10000): Creates on a hexagonal grid at 0.35 m
 //! spacing jittered by +-4 mm (bodies 0.34 m wide: 2 to 16 mm apart), each
@@ -8,8 +8,8 @@
 //! noise, slip and radio. After a 0.5 s warm-up that packs the crowd into a
 //! jam, K substeps (default 1000) are timed one by one, by the wall clock
 //! and by the thread's own CPU time (which time spent descheduled on a busy
-//! machine does not inflate). Set `WORLD_BENCH_VERBOSE=1` to see each
-//! warm-up substep.
+//! machine does not inflate). `--shuffle` lists the same crowd in a random
+//! order. Set `WORLD_BENCH_VERBOSE=1` to see each warm-up substep.
 
 use nalgebra::{Point2, Vector2};
 use std::time::Instant;
@@ -113,8 +113,17 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[k]
 }
 
-fn bench(n: usize, steps: usize) {
-    let (field, robots) = crowd(n);
+fn bench(n: usize, steps: usize, shuffle: bool) {
+    let (field, mut robots) = crowd(n);
+    if shuffle {
+        // The same crowd listed in a random order: neighbours are no longer
+        // neighbours in memory.
+        let mut rng = Stream::new(2, "bench", "shuffle");
+        for i in (1..robots.len()).rev() {
+            let j = (rng.uniform() * (i + 1) as f64) as usize;
+            robots.swap(i, j);
+        }
+    }
     let mut world = World::new(1, &field, &robots, HZ);
     for i in 0..n {
         world.command(
@@ -206,14 +215,17 @@ fn bench(n: usize, steps: usize) {
 fn main() {
     let mut counts = Vec::new();
     let mut steps = 1000;
+    let mut shuffle = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        if a == "--steps" {
+        if a == "--shuffle" {
+            shuffle = true;
+        } else if a == "--steps" {
             steps = args.next().and_then(|s| s.parse().ok()).unwrap_or(steps);
         } else if let Ok(n) = a.parse::<usize>() {
             counts.push(n);
         } else {
-            eprintln!("usage: world-bench [N ...] [--steps K]");
+            eprintln!("usage: world-bench [N ...] [--steps K] [--shuffle]");
             std::process::exit(2);
         }
     }
@@ -221,6 +233,6 @@ fn main() {
         counts = vec![1000, 10_000];
     }
     for n in counts {
-        bench(n.max(1), steps.max(1));
+        bench(n.max(1), steps.max(1), shuffle);
     }
 }
