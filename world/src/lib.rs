@@ -14,17 +14,22 @@
 //! 3. **broad phase** ([`broad_phase`]): a counting sort of the robots into a
 //!    uniform grid yields the candidate pairs;
 //! 4. **narrow phase** ([`narrow_phase`]): exact disc tests turn candidates into
-//!    a contact list (bodies within 5 cm of touching) and a near list (other
+//!    a contact list (bodies within 10 cm of touching) and a near list (other
 //!    pairs, for the closest approach). The lists hold until some robot has
 //!    drifted a quarter of that margin, so stages 3 and 4 run every few dozen
-//!    substeps, not every one (a Verlet list);
+//!    substeps, not every one (a Verlet list); and a rebuild that finds the
+//!    same pairs (a jam's usual case) keeps the list and the solver's
+//!    knowledge of it;
 //! 5. **solver** ([`solver`]): projected Gauss-Seidel position projection,
 //!    warm-started from each contact's last push, pushes overlapping bodies
-//!    apart (half each) and back inside the walls, until no push changes by
-//!    more than 0.2 mm: overlaps stay far below the 1 mm allowed;
+//!    apart (half each) and back inside the walls. It visits only the
+//!    contacts that a square-root-free check finds a visit would change by
+//!    more than 0.2 mm, and the contacts of the bodies it then moved, until
+//!    there are none: no overlap is left above 0.2 mm, far below the 1 mm
+//!    allowed;
 //! 6. **events** ([`events`]): which pairs touch, when a touch begins (counted
 //!    once per touch: a gap within 0.5 mm begins it, past 2 mm ends it), the
-//!    bumpers, the overlap left and the closest approach.
+//!    bumpers, the overlap left and the closest approach, exactly.
 //!
 //! Robot state is kept as a struct of arrays and every stage reuses its
 //! buffers, so a substep allocates nothing. Ideal robots are points that move
@@ -33,8 +38,8 @@
 //!
 //! Cost (`cargo run --release -p world --bin world-bench`, one core of a busy
 //! 2-core Xeon VM): 10 000 Creates packed and pushing into a jam, a substep
-//! 0.9 ms median (2.3 ms for the one in ~23 that rebuilds the contact list);
-//! 1 000, 60 us.
+//! COST_10K; 1 000, COST_1K. Of the 10 000's substep the solver takes about
+//! half, the drive and the events a fifth each.
 //!
 //! All randomness comes from [`swarm::rng::Stream`]s keyed by the seed and the
 //! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
@@ -188,6 +193,9 @@ pub struct StepStats {
     pub solver_passes: u32,
     /// Contacts the solver visited, over all its passes.
     pub solver_visits: usize,
+    /// Contacts the solver checked (without a square root) for needing a
+    /// visit, over all its passes.
+    pub solver_checks: usize,
     /// Touches that began.
     pub began: u64,
     /// The largest overlap left after the substep.
@@ -850,6 +858,7 @@ impl World {
             wall_touches: self.touches.wall_touches,
             solver_passes: self.solver.passes,
             solver_visits: self.solver.visits,
+            solver_checks: self.solver.checks,
             began: out.began,
             overlap_m: out.overlap_m,
         };

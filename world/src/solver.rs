@@ -153,6 +153,8 @@ pub(crate) struct Solver {
     /// current pass visits, in the solver's order.
     work: Vec<u64>,
     to_visit: Vec<u32>,
+    /// For [`Self::learn`]'s counting sorts, kept so as not to allocate.
+    scratch: Vec<u32>,
 }
 
 /// The state the solver moves, by robot index.
@@ -296,7 +298,9 @@ impl Solver {
     fn learn(&mut self, bodies: &Bodies<'_>, c: &Constraints<'_>) {
         let n = bodies.x.len();
         let blocks = (n as u32).div_ceil(BLOCK_BODIES) as usize;
-        let mut slot = vec![0u32; blocks + 1];
+        let mut slot = std::mem::take(&mut self.scratch);
+        slot.clear();
+        slot.resize(blocks + 1, 0);
         for &[a, _] in c.pairs {
             slot[(a / BLOCK_BODIES) as usize + 1] += 1;
         }
@@ -371,7 +375,9 @@ impl Solver {
             self.adjacent_start[i] += self.adjacent_start[i - 1];
         }
         // Filled in order, so that each body's contacts are ascending.
-        let mut cursor = self.adjacent_start[..n].to_vec();
+        let mut cursor = slot;
+        cursor.clear();
+        cursor.extend_from_slice(&self.adjacent_start[..n]);
         self.adjacent.clear();
         self.adjacent.resize(2 * c.pairs.len(), 0);
         for (k, check) in self.check.iter().enumerate() {
@@ -391,6 +397,7 @@ impl Solver {
         self.moved.resize(n, false);
         self.work.clear();
         self.work.resize(c.pairs.len().div_ceil(64), 0);
+        self.scratch = cursor;
         self.learnt = true;
     }
 

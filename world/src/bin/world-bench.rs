@@ -146,7 +146,7 @@ fn bench(n: usize, steps: usize, shuffle: bool) {
     let mut cpu_us = Vec::with_capacity(steps);
     let mut rebuilt_cpu = Vec::with_capacity(steps);
     let (mut contact_pairs, mut touching, mut walls, mut passes, mut began) = (0, 0, 0, 0u64, 0);
-    let mut visits = 0;
+    let (mut visits, mut checks) = (0, 0);
     let mut max_passes = 0;
     for _ in 0..steps {
         let (t0, c0) = (Instant::now(), thread_cpu_s());
@@ -163,6 +163,7 @@ fn bench(n: usize, steps: usize, shuffle: bool) {
         walls += s.wall_touches;
         passes += u64::from(s.solver_passes);
         visits += s.solver_visits;
+        checks += s.solver_checks;
         max_passes = max_passes.max(s.solver_passes);
         began += s.began;
     }
@@ -194,7 +195,7 @@ fn bench(n: usize, steps: usize, shuffle: bool) {
          cpu median {:7.1} us p99 {:7.1} us\n               cpu median {:7.1} us with the \
          contact list kept, {:7.1} us in the {n_rebuilt} substeps that rebuilt it\n               per step: \
          {:.0} contact pairs, {:.0} touching pairs, {:.0} wall touches, {:.2} touches begun, \
-         solver passes {:.1} (max {max_passes}), {:.0} contact visits | max overlap {:.3} mm",
+         solver passes {:.1} (max {max_passes}), {:.0} contact visits, {:.0} checks | max overlap {:.3} mm",
         percentile(&times_us, 0.5),
         percentile(&times_us, 0.99),
         mean_us,
@@ -208,6 +209,7 @@ fn bench(n: usize, steps: usize, shuffle: bool) {
         began as f64 / steps as f64,
         passes as f64 / steps as f64,
         per(visits),
+        per(checks),
         world.max_overlap_m() * 1e3,
     );
 }
