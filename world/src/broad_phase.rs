@@ -151,10 +151,11 @@ impl Grid {
         });
     }
 
-    /// Calls `f(a, same, up)` for every sorted slot `a`, with the slots it
-    /// pairs with in [`Self::for_each_neighbour_pair`]: `same`, the rest of
-    /// its cell and the next cell of its row, and `up`, the three cells above.
-    /// For callers that look up slot `a` once for all its partners.
+    /// Calls `f(a, same, up)` for every sorted slot `a`, with the slots `b >
+    /// a` in the same or adjacent cells (each pair once, in a deterministic
+    /// order): `same`, the rest of its cell and the next cell of its row, and
+    /// `up`, the three cells above. For callers that look up slot `a` once
+    /// for all its partners.
     #[inline]
     pub(crate) fn for_each_neighbour_run(
         &self,

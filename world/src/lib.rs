@@ -38,8 +38,10 @@
 //!
 //! Cost (`cargo run --release -p world --bin world-bench`, one core of a busy
 //! 2-core Xeon VM): 10 000 Creates packed and pushing into a jam, a substep
-//! COST_10K; 1 000, COST_1K. Of the 10 000's substep the solver takes about
-//! half, the drive and the events a fifth each.
+//! 0.65 to 0.68 ms median, 0.72 to 0.80 ms mean, 1.4 ms at the 99th
+//! percentile (the one substep in 43 that rebuilds the contact list); 1 000,
+//! 57 us median. Of the 10 000's substep the solver takes about half, the
+//! drive a fifth and the events a sixth.
 //!
 //! All randomness comes from [`swarm::rng::Stream`]s keyed by the seed and the
 //! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
