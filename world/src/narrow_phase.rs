@@ -23,6 +23,9 @@
 use crate::broad_phase::Grid;
 use swarm::topology::Field;
 
+/// Robots per block of the contact list's order (see `Contacts::colour_pairs`).
+pub(crate) const BLOCK_ROBOTS: u32 = 512;
+
 /// Contact margin: how far from touching a pair may be and still be in the
 /// contact list, which sets how often the lists are rebuilt. (At 10 000 robots
 /// 3 cm meant a rebuild every 14 substeps, 5 cm every 23, 10 cm every 43, for
@@ -117,9 +120,10 @@ pub(crate) struct Contacts {
     degree: Vec<u32>,
     cache: ContactCache,
     // Colouring: per robot the colours its contacts have, per contact its
-    // colour, and where each colour's run of `pairs` starts.
+    // run (block and colour), and where each run of `pairs` starts: block
+    // `b`'s colour `c` at `colour_start[64 b + c]`.
     colours_used: Vec<u64>,
-    colour: Vec<u8>,
+    colour: Vec<u32>,
     colour_start: Vec<u32>,
     /// The contacts in (lower, higher) order, and the pairs found at a
     /// rebuild (then sorted so), to compare.
@@ -228,7 +232,7 @@ impl Contacts {
             }
         }
         self.cache.commit();
-        self.colour_pairs();
+        self.colour_pairs(radius.len());
         self.degree.fill(0);
         for &[i, j] in &self.pairs {
             self.degree[i as usize] += 1;
@@ -287,24 +291,31 @@ impl Contacts {
         }
     }
 
-    /// Orders the contacts by colour: a greedy colouring in which no two
-    /// contacts of one colour share a body (at most 64 colours; a disc has at
-    /// most six touching neighbours of its size, so 64 is never reached in
-    /// practice, and past it contacts just share the last colour). Within a
-    /// colour the Gauss-Seidel steps are independent, so the processor can
-    /// overlap them instead of waiting for each square root and store in turn;
-    /// within a colour the sorted order is kept.
-    fn colour_pairs(&mut self) {
+    /// Orders the contacts by block and colour: a greedy colouring in which
+    /// no two contacts of one colour share a body (at most 64 colours; a disc
+    /// has at most six touching neighbours of its size, so 64 is never reached
+    /// in practice, and past it contacts just share the last colour), then the
+    /// contacts sorted stably into runs by [`BLOCK_ROBOTS`] block of their
+    /// lower robot and by colour. Within a run the Gauss-Seidel steps are
+    /// independent, so the processor can overlap them instead of waiting for
+    /// each square root and store in turn; and a block's runs go over the same
+    /// few hundred robots, whose positions then stay in the nearest cache
+    /// (where runs over the whole crowd would go through it once a colour).
+    /// Within a run the sorted order is kept.
+    fn colour_pairs(&mut self, n: usize) {
         self.colours_used.fill(0);
         self.colour.clear();
-        self.colour_start.fill(0);
+        let blocks = n.div_ceil(BLOCK_ROBOTS as usize).max(1);
+        self.colour_start.clear();
+        self.colour_start.resize(64 * blocks + 1, 0);
         for &[i, j] in &self.sorted {
             let used = self.colours_used[i as usize] | self.colours_used[j as usize];
             let c = (!used).trailing_zeros().min(63);
             self.colours_used[i as usize] |= 1 << c;
             self.colours_used[j as usize] |= 1 << c;
-            self.colour.push(c as u8);
-            self.colour_start[c as usize + 1] += 1;
+            let run = 64 * (i / BLOCK_ROBOTS) + c;
+            self.colour.push(run);
+            self.colour_start[run as usize + 1] += 1;
         }
         for c in 1..self.colour_start.len() {
             self.colour_start[c] += self.colour_start[c - 1];
@@ -312,9 +323,10 @@ impl Contacts {
         self.pairs.clear();
         self.pairs.resize(self.sorted.len(), [0, 0]);
         self.row_cursor.clear();
-        self.row_cursor.extend_from_slice(&self.colour_start[..64]);
-        for (&pair, &c) in self.sorted.iter().zip(&self.colour) {
-            let k = &mut self.row_cursor[c as usize];
+        self.row_cursor
+            .extend_from_slice(&self.colour_start[..self.colour_start.len() - 1]);
+        for (&pair, &run) in self.sorted.iter().zip(&self.colour) {
+            let k = &mut self.row_cursor[run as usize];
             self.pairs[*k as usize] = pair;
             *k += 1;
         }

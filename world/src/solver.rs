@@ -51,8 +51,6 @@ use crate::narrow_phase::Walls;
 pub(crate) const TOLERANCE_M: f64 = 2e-4;
 /// Passes before giving up (then the overlap is reported as it is).
 const MAX_PASSES: u32 = 500;
-/// Bodies per block of the solver's contact order (see [`Solver::learn`]).
-const BLOCK_BODIES: u32 = 512;
 
 /// What a check of a contact reads: its bodies, and the squared distances
 /// between which a visit would change it by no more than the tolerance.
@@ -77,8 +75,6 @@ struct Contact {
     /// The unit normal of its last push: the warm start's direction, which
     /// needs no more precision than this.
     normal: [f32; 2],
-    /// Its index in the contact list.
-    index: u32,
     /// Whether either body may reach a wall.
     walled: bool,
 }
@@ -239,7 +235,6 @@ impl Pass<'_> {
             reach,
             push,
             normal,
-            index,
             walled,
         } = self.contact[k];
         // max(overlap, -push), by comparison: `f64::max`'s NaN handling
@@ -272,7 +267,7 @@ impl Pass<'_> {
         self.contact[k].push = total;
         self.contact[k].normal = new;
         self.check[k].far2 = far2(reach, total);
-        self.push[index as usize] = total;
+        self.push[k] = total;
         self.note_moved(a);
         self.note_moved(b);
     }
@@ -285,28 +280,12 @@ impl Solver {
         self.learnt = false;
     }
 
-    /// Learns the contact list: puts it in the solver's order, finds each
-    /// body's contacts, and each pushed contact's normal (from the bodies as
-    /// they are) for the warm start's sums.
-    ///
-    /// The order: the list's (by colour, then pair), stably sorted by blocks
-    /// of [`BLOCK_BODIES`] bodies by the lower body. Within a block a colour
-    /// still shares no body, so that consecutive visits are independent (the
-    /// processor overlaps them instead of waiting on each square root); and
-    /// a body's few contacts lie in one or two blocks, close in memory, for
-    /// the passes that check and visit only some.
+    /// Learns the contact list (in its order: by block of robots, colour and
+    /// pair, see `narrow_phase::Contacts::colour_pairs`): finds each body's
+    /// contacts, and each pushed contact's normal (from the bodies as they
+    /// are) for the warm start's sums.
     fn learn(&mut self, bodies: &Bodies<'_>, c: &Constraints<'_>) {
         let n = bodies.x.len();
-        let blocks = (n as u32).div_ceil(BLOCK_BODIES) as usize;
-        let mut slot = std::mem::take(&mut self.scratch);
-        slot.clear();
-        slot.resize(blocks + 1, 0);
-        for &[a, _] in c.pairs {
-            slot[(a / BLOCK_BODIES) as usize + 1] += 1;
-        }
-        for i in 1..slot.len() {
-            slot[i] += slot[i - 1];
-        }
         let blank = Check {
             pair: [0, 0],
             near2: 0.0,
@@ -318,7 +297,6 @@ impl Solver {
             reach: 0.0,
             push: 0.0,
             normal: [0.0; 2],
-            index: 0,
             walled: false,
         };
         self.contact.clear();
@@ -327,12 +305,9 @@ impl Solver {
         self.body.resize(n, Body::default());
         self.adjacent_start.clear();
         self.adjacent_start.resize(n + 1, 0);
-        for (p, &[a, b]) in c.pairs.iter().enumerate() {
-            let block = (a / BLOCK_BODIES) as usize;
-            let k = slot[block] as usize;
-            slot[block] += 1;
+        for (k, &[a, b]) in c.pairs.iter().enumerate() {
             let (a, b) = (a as usize, b as usize);
-            let (reach, push) = (c.reach[p], c.push[p]);
+            let (reach, push) = (c.reach[k], c.push[k]);
             let normal = if push > 0.0 {
                 let (dx, dy) = (bodies.x[b] - bodies.x[a], bodies.y[b] - bodies.y[a]);
                 let d = (dx * dx + dy * dy).sqrt();
@@ -361,7 +336,6 @@ impl Solver {
                 reach,
                 push,
                 normal,
-                index: p as u32,
                 walled: bodies.walled[a] || bodies.walled[b],
             };
             self.adjacent_start[a + 1] += 1;
@@ -375,7 +349,7 @@ impl Solver {
             self.adjacent_start[i] += self.adjacent_start[i - 1];
         }
         // Filled in order, so that each body's contacts are ascending.
-        let mut cursor = slot;
+        let mut cursor = std::mem::take(&mut self.scratch);
         cursor.clear();
         cursor.extend_from_slice(&self.adjacent_start[..n]);
         self.adjacent.clear();
@@ -664,10 +638,9 @@ mod tests {
             pushed_deep |= push.iter().any(|&p| p > 0.01);
             // The warm start's sums hold each push along its stored normal.
             let mut warm = vec![[0.0f64; 2]; n];
-            for k in 0..s.check.len() {
-                let [a, b] = s.check[k].pair;
-                let cn = s.contact[k];
-                assert_eq!(cn.push, push[cn.index as usize]);
+            for ((check, cn), &push) in s.check.iter().zip(&s.contact).zip(&push) {
+                let [a, b] = check.pair;
+                assert_eq!(cn.push, push);
                 let h = [
                     0.5 * cn.push * f64::from(cn.normal[0]),
                     0.5 * cn.push * f64::from(cn.normal[1]),
