@@ -1,6 +1,6 @@
 //! Times one physics substep of a dense crowd of Creates.
 //!
-//! `cargo run --release -p world --bin world-bench -- [N ...] [--steps K]`
+//! `cargo run --release -p world --bin world-bench -- [N ...] [--steps K] [--shuffle]`
 //!
 //! For each N (default 1000 and 10000): Creates on a hexagonal grid at 0.35 m
 //! spacing jittered by +-4 mm (bodies 0.34 m wide: 2 to 16 mm apart), each
@@ -8,8 +8,8 @@
 //! noise, slip and radio. After a 0.5 s warm-up that packs the crowd into a
 //! jam, K substeps (default 1000) are timed one by one, by the wall clock
 //! and by the thread's own CPU time (which time spent descheduled on a busy
-//! machine does not inflate). Set `WORLD_BENCH_VERBOSE=1` to see each
-//! warm-up substep.
+//! machine does not inflate). `--shuffle` lists the same crowd in a random
+//! order. Set `WORLD_BENCH_VERBOSE=1` to see each warm-up substep.
 
 use nalgebra::{Point2, Vector2};
 use std::time::Instant;
@@ -113,8 +113,17 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[k]
 }
 
-fn bench(n: usize, steps: usize) {
-    let (field, robots) = crowd(n);
+fn bench(n: usize, steps: usize, shuffle: bool) {
+    let (field, mut robots) = crowd(n);
+    if shuffle {
+        // The same crowd listed in a random order: neighbours are no longer
+        // neighbours in memory.
+        let mut rng = Stream::new(2, "bench", "shuffle");
+        for i in (1..robots.len()).rev() {
+            let j = (rng.uniform() * (i + 1) as f64) as usize;
+            robots.swap(i, j);
+        }
+    }
     let mut world = World::new(1, &field, &robots, HZ);
     for i in 0..n {
         world.command(
@@ -137,7 +146,7 @@ fn bench(n: usize, steps: usize) {
     let mut cpu_us = Vec::with_capacity(steps);
     let mut rebuilt_cpu = Vec::with_capacity(steps);
     let (mut contact_pairs, mut touching, mut walls, mut passes, mut began) = (0, 0, 0, 0u64, 0);
-    let mut visits = 0;
+    let (mut visits, mut checks) = (0, 0);
     let mut max_passes = 0;
     for _ in 0..steps {
         let (t0, c0) = (Instant::now(), thread_cpu_s());
@@ -154,6 +163,7 @@ fn bench(n: usize, steps: usize) {
         walls += s.wall_touches;
         passes += u64::from(s.solver_passes);
         visits += s.solver_visits;
+        checks += s.solver_checks;
         max_passes = max_passes.max(s.solver_passes);
         began += s.began;
     }
@@ -185,7 +195,7 @@ fn bench(n: usize, steps: usize) {
          cpu median {:7.1} us p99 {:7.1} us\n               cpu median {:7.1} us with the \
          contact list kept, {:7.1} us in the {n_rebuilt} substeps that rebuilt it\n               per step: \
          {:.0} contact pairs, {:.0} touching pairs, {:.0} wall touches, {:.2} touches begun, \
-         solver passes {:.1} (max {max_passes}), {:.0} contact visits | max overlap {:.3} mm",
+         solver passes {:.1} (max {max_passes}), {:.0} contact visits, {:.0} checks | max overlap {:.3} mm",
         percentile(&times_us, 0.5),
         percentile(&times_us, 0.99),
         mean_us,
@@ -199,6 +209,7 @@ fn bench(n: usize, steps: usize) {
         began as f64 / steps as f64,
         passes as f64 / steps as f64,
         per(visits),
+        per(checks),
         world.max_overlap_m() * 1e3,
     );
 }
@@ -206,14 +217,17 @@ fn bench(n: usize, steps: usize) {
 fn main() {
     let mut counts = Vec::new();
     let mut steps = 1000;
+    let mut shuffle = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        if a == "--steps" {
+        if a == "--shuffle" {
+            shuffle = true;
+        } else if a == "--steps" {
             steps = args.next().and_then(|s| s.parse().ok()).unwrap_or(steps);
         } else if let Ok(n) = a.parse::<usize>() {
             counts.push(n);
         } else {
-            eprintln!("usage: world-bench [N ...] [--steps K]");
+            eprintln!("usage: world-bench [N ...] [--steps K] [--shuffle]");
             std::process::exit(2);
         }
     }
@@ -221,6 +235,6 @@ fn main() {
         counts = vec![1000, 10_000];
     }
     for n in counts {
-        bench(n.max(1), steps.max(1));
+        bench(n.max(1), steps.max(1), shuffle);
     }
 }
