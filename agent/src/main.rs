@@ -12,9 +12,10 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use swarm::channel::{wait, Bus, Capacity, Pub, SliceSub, Sub, Wake};
+use std::cell::RefCell;
+use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
 use swarm::msg::{
-    self, names, Detection, FrameHeader, Goal, Header, Odometry, PoseMsg, Status, Tick, WheelCmd,
+    self, names, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd,
 };
 use swarm::run::RunSpec;
 use swarm::time::ns_to_s;
@@ -44,7 +45,7 @@ struct Ports {
     goal: Sub<Goal>,
     pose: Pub<PoseMsg>,
     cmd: Pub<WheelCmd>,
-    status: Pub<Status>,
+    status: RefCell<Heartbeat>,
 }
 
 /// Frames held until the agent's clock reaches their delivery time.
@@ -85,25 +86,16 @@ fn run(args: &Args) -> Result<()> {
         goal: bus.polled_subscriber(names::DRIVER_GOAL)?,
         pose: bus.publisher(&names::pose(id))?,
         cmd: bus.publisher(&names::cmd(id))?,
-        status: bus.publisher(&names::status(id))?,
+        status: RefCell::new(Heartbeat::new(&bus, &names::status(id), id)?),
     };
     let mut brain = Brain::new(&topo, &me);
-    send_status(&ports, id, msg::phase::READY)?;
+    ports.status.borrow_mut().phase(msg::phase::READY)?;
     let result = match topo.timing.mode {
         Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut brain),
         Mode::Realtime => realtime(&bus, &ports, &topo, &mut brain),
     };
-    let _ = send_status(&ports, id, msg::phase::STOPPING);
+    let _ = ports.status.borrow_mut().phase(msg::phase::STOPPING);
     result
-}
-
-fn send_status(ports: &Ports, id: u32, phase: u32) -> Result<()> {
-    ports.status.send(Status {
-        header: Header::new(0, 0, id),
-        phase,
-        pid: std::process::id(),
-    })?;
-    Ok(())
 }
 
 impl FrameQueue {
@@ -147,6 +139,7 @@ fn sense(
     frames.collect(&ports.frames)?;
     frames.release(now_ns, brain);
     ports.pose.send(brain.pose_msg(seq, now_ns))?;
+    ports.status.borrow_mut().published()?;
     Ok(())
 }
 

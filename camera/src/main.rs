@@ -13,8 +13,8 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
-use swarm::channel::{wait, Bus, Capacity, Wake};
-use swarm::msg::{self, names, Ack, Detection, FrameHeader, Header, RobotTruth, Status};
+use swarm::channel::{wait, Bus, Capacity, Heartbeat, Wake};
+use swarm::msg::{self, names, Ack, Detection, FrameHeader, Header, RobotTruth};
 use swarm::run::RunSpec;
 use swarm::time::{monotonic_ns, s_to_ns};
 use swarm::topology::Mode;
@@ -48,16 +48,12 @@ fn run(args: &Args) -> Result<()> {
     let state = bus.slice_subscriber::<RobotTruth, msg::WorldStateHeader>(names::WORLD_STATE)?;
     let frames = bus.slice_publisher::<Detection, FrameHeader>(names::CAMERA_FRAME, n)?;
     let ack = bus.publisher::<Ack>(names::CLOCK_ACK)?;
-    let status = bus.publisher::<Status>(names::CAMERA_STATUS)?;
+    let mut status = Heartbeat::new(&bus, names::CAMERA_STATUS, msg::SENDER_CAMERA)?;
     let lockstep = topo.timing.mode == Mode::Lockstep;
     let dt = topo.timing.control_period_s;
     let mut model = CameraModel::new(&topo.camera, topo.seed);
 
-    status.send(Status {
-        header: Header::new(0, 0, msg::SENDER_CAMERA),
-        phase: msg::phase::READY,
-        pid: std::process::id(),
-    })?;
+    status.phase(msg::phase::READY)?;
 
     let ws = bus.waitset()?;
     let _g = state.attach(&ws)?;
@@ -127,7 +123,9 @@ fn run(args: &Args) -> Result<()> {
                         heading_rad: d.pose.rotation.angle(),
                     }
                 })?;
+                status.published()?;
             }
+            status.beat()?;
             if lockstep {
                 let next_step = next_needed_step(
                     h.header.seq,

@@ -19,7 +19,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
-use std::time::Duration;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 /// The iceoryx2 service kind of the swarm: inter-process.
 pub type Ipc = ipc::Service;
@@ -70,6 +71,19 @@ pub struct Bus {
     node: Node<Ipc>,
     capacity: Capacity,
     name: String,
+    started_mono_ns: u64,
+}
+
+/// Messages this process has sent, on every channel (for its heartbeat).
+static SENT: AtomicU64 = AtomicU64::new(0);
+
+/// Messages this process has sent so far, on every channel.
+pub fn sent() -> u64 {
+    SENT.load(Ordering::Relaxed)
+}
+
+fn count_sent() {
+    SENT.fetch_add(1, Ordering::Relaxed);
 }
 
 /// Outcome of waiting in a WaitSet.
@@ -96,12 +110,18 @@ impl Bus {
             node,
             capacity,
             name: name.to_string(),
+            started_mono_ns: crate::time::monotonic_ns(),
         })
     }
 
     /// This process's node name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// `CLOCK_MONOTONIC` when this process joined the run.
+    pub fn started_mono_ns(&self) -> u64 {
+        self.started_mono_ns
     }
 
     /// The iceoryx2 node.
@@ -358,6 +378,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
             .write_payload(value)
             .send()
             .map_err(|e| err(&self.channel, e))?;
+        count_sent();
         self.notifier.notify().map_err(|e| err(&self.channel, e))?;
         Ok(())
     }
@@ -473,6 +494,7 @@ where
         *sample.user_header_mut() = header;
         let sample = sample.write_from_fn(fill);
         sample.send().map_err(|e| err(&self.channel, e))?;
+        count_sent();
         if wake {
             self.notifier.notify().map_err(|e| err(&self.channel, e))?;
         }
@@ -522,5 +544,71 @@ where
                 Err(e) => return Err(err(&self.channel, e)),
             }
         }
+    }
+}
+
+/// How often a running process repeats its [`Status`](crate::msg::Status).
+pub const HEARTBEAT: Duration = Duration::from_millis(250);
+
+/// A process's `…/status` publisher: phase changes at once, the first message on
+/// its main channel at once, and otherwise a beat every [`HEARTBEAT`].
+pub struct Heartbeat {
+    status: Pub<crate::msg::Status>,
+    sender: u32,
+    started_mono_ns: u64,
+    first_publish_mono_ns: u64,
+    phase: u32,
+    seq: u64,
+    next: Instant,
+}
+
+impl Heartbeat {
+    /// The heartbeat of `bus`'s process on `channel`, as `sender`; sends nothing yet.
+    pub fn new(bus: &Bus, channel: &str, sender: u32) -> Result<Heartbeat, ChannelError> {
+        Ok(Heartbeat {
+            status: bus.publisher(channel)?,
+            sender,
+            started_mono_ns: bus.started_mono_ns(),
+            first_publish_mono_ns: 0,
+            phase: 0,
+            seq: 0,
+            next: Instant::now(),
+        })
+    }
+
+    /// Announces `phase` now.
+    pub fn phase(&mut self, phase: u32) -> Result<(), ChannelError> {
+        self.phase = phase;
+        self.send()
+    }
+
+    /// Call after each message on the main channel: the first is announced at once.
+    pub fn published(&mut self) -> Result<(), ChannelError> {
+        if self.first_publish_mono_ns == 0 {
+            self.first_publish_mono_ns = crate::time::monotonic_ns();
+            return self.send();
+        }
+        self.beat()
+    }
+
+    /// Sends a beat if one is due; cheap to call every cycle.
+    pub fn beat(&mut self) -> Result<(), ChannelError> {
+        if Instant::now() >= self.next {
+            self.send()?;
+        }
+        Ok(())
+    }
+
+    fn send(&mut self) -> Result<(), ChannelError> {
+        self.seq += 1;
+        self.next = Instant::now() + HEARTBEAT;
+        self.status.send(crate::msg::Status {
+            header: crate::msg::Header::new(self.seq, 0, self.sender),
+            phase: self.phase,
+            pid: std::process::id(),
+            started_mono_ns: self.started_mono_ns,
+            first_publish_mono_ns: self.first_publish_mono_ns,
+            sent: sent(),
+        })
     }
 }

@@ -53,7 +53,7 @@ impl Header {
 
 /// `world/state` fixed part (user header); the robots follow as `[RobotTruth]`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::WorldStateHeader/1")]
+#[type_name("swarm::WorldStateHeader/2")]
 #[repr(C)]
 pub struct WorldStateHeader {
     pub header: Header,
@@ -63,9 +63,14 @@ pub struct WorldStateHeader {
     pub min_separation_m: f64,
     /// Largest overlap of two bodies after resolution so far (metres).
     pub max_overlap_m: f64,
+    /// Lockstep: commands that did not come within the bounded wait, so far.
+    pub missed_commands: u64,
+    /// Commands refused as malformed, so far.
+    pub bad_commands: u64,
     /// 1 on the last state of the run.
     pub last: u32,
-    pub reserved: u32,
+    /// How many times the world was restarted in this run before this state.
+    pub restarts: u32,
 }
 
 /// One robot's true state, as only the world, the camera and the supervisor may see it.
@@ -212,8 +217,13 @@ pub mod phase {
 }
 
 /// `robot/{id}/status`, `world/status`, `camera/status`: phase and heartbeat.
+///
+/// Sent on every change of phase, on the process's first published message, and
+/// every [`crate::channel::HEARTBEAT`] while it runs: the supervisor reads from it who
+/// is alive (also a process it did not start), how busy it is, and how long a
+/// replacement took to speak.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::Status/1")]
+#[type_name("swarm::Status/2")]
 #[repr(C)]
 pub struct Status {
     pub header: Header,
@@ -221,6 +231,13 @@ pub struct Status {
     pub phase: u32,
     /// The process id, so that the supervisor knows who answered.
     pub pid: u32,
+    /// `CLOCK_MONOTONIC` when the process opened its node.
+    pub started_mono_ns: u64,
+    /// `CLOCK_MONOTONIC` of its first message on its main channel (an agent's pose,
+    /// the world's state, the camera's frame); 0 until then.
+    pub first_publish_mono_ns: u64,
+    /// Messages this process has sent so far, on every channel.
+    pub sent: u64,
 }
 
 /// What `driver/goal` asks.

@@ -11,8 +11,9 @@ use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use swarm::channel::{wait, Bus, Capacity, Pub, SlicePub, Sub, Wake};
-use swarm::msg::{self, names, Ack, Goal, Header, Odometry, RobotTruth, Status, Tick, WheelCmd};
+use std::cell::RefCell;
+use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, Sub, Wake};
+use swarm::msg::{self, names, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
 use swarm::run::RunSpec;
 use swarm::time::{ns_to_s, s_to_ns};
 use swarm::topology::{Mode, Topology};
@@ -36,7 +37,7 @@ struct Ports {
     cmds: Vec<Sub<WheelCmd>>,
     tick: Pub<Tick>,
     ack: Sub<Ack>,
-    status: Pub<Status>,
+    status: RefCell<Heartbeat>,
     goal: Sub<Goal>,
 }
 
@@ -59,18 +60,15 @@ fn run(args: &Args) -> Result<()> {
             .collect::<Result<_, _>>()?,
         tick: bus.publisher(names::CLOCK_TICK)?,
         ack: bus.subscriber(names::CLOCK_ACK)?,
-        status: bus.publisher(names::WORLD_STATUS)?,
+        status: RefCell::new(Heartbeat::new(&bus, names::WORLD_STATUS, msg::SENDER_WORLD)?),
         goal: bus.subscriber(names::DRIVER_GOAL)?,
     };
     let mut world = World::new(topo.seed, &topo.field, &topo.robots, topo.timing.physics_hz);
-    ports.status.send(Status {
-        header: Header::new(0, 0, msg::SENDER_WORLD),
-        phase: msg::phase::READY,
-        pid: std::process::id(),
-    })?;
+    ports.status.borrow_mut().phase(msg::phase::READY)?;
     if !wait_for_start(&bus, &ports)? {
         return Ok(());
     }
+    ports.status.borrow_mut().phase(msg::phase::RUNNING)?;
     let outcome = match topo.timing.mode {
         Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut world)?,
         Mode::Realtime => realtime(&bus, &ports, &topo, &mut world)?,
@@ -112,8 +110,10 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool, wake_camera: boo
         contacts: world.contacts(),
         min_separation_m: world.min_separation_m(),
         max_overlap_m: world.max_overlap_m(),
+        missed_commands: 0,
+        bad_commands: 0,
         last: u32::from(last),
-        reserved: 0,
+        restarts: 0,
     };
     let truth: Vec<RobotTruth> = (0..world.len()).map(|i| robot_truth(world, i)).collect();
     ports
@@ -133,6 +133,7 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool, wake_camera: boo
             odom_heading_rad: o.odom.rotation.angle(),
         })?;
     }
+    ports.status.borrow_mut().published()?;
     Ok(())
 }
 
