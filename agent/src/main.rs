@@ -8,15 +8,13 @@
 use agent::Brain;
 use anyhow::{anyhow, Result};
 use clap::Parser;
+use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use std::cell::RefCell;
 use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
-use swarm::msg::{
-    self, names, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd,
-};
+use swarm::msg::{self, names, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
 use swarm::run::RunSpec;
 use swarm::time::ns_to_s;
 use swarm::topology::{Mode, Topology};

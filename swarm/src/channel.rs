@@ -17,6 +17,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -383,6 +384,16 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
         Ok(())
     }
 
+    /// Hands the newest sample (history) to subscribers that joined since the last
+    /// send. iceoryx2 delivers history only from the publisher's side: a publisher
+    /// that waits instead of sending calls this now and then, so that a process
+    /// restarted meanwhile is not left waiting for the next send.
+    pub fn update_connections(&self) -> Result<(), ChannelError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| err(&self.channel, e))
+    }
+
     /// The channel's name.
     pub fn channel(&self) -> &str {
         &self.channel
@@ -467,6 +478,13 @@ where
     T: Debug + ZeroCopySend + Copy + 'static,
     H: Debug + ZeroCopySend + Copy + Default + 'static,
 {
+    /// As [`Pub::update_connections`].
+    pub fn update_connections(&self) -> Result<(), ChannelError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| err(&self.channel, e))
+    }
+
     /// Loans `len` records, fills record i with `fill(i)` in place, sets the header,
     /// sends and notifies.
     pub fn send_with(

@@ -5,12 +5,14 @@
 //! - [`topology`]: the topology file, loaded into an SI [`topology::Topology`].
 //! - [`geometry`]: convex regions, projections, the team optimum.
 //! - [`msg`]: the payload of every channel; [`channel`]: typed iceoryx2 ports.
-//! - [`run`]: per-run isolation (iceoryx2 prefix and root) and cleanup.
+//! - [`run`]: per-run isolation (iceoryx2 prefix and root) and cleanup; [`resume`]:
+//!   what a restarted world or camera takes up.
 //! - [`rng`]: random streams keyed by (seed, process, stream); [`time`]: clocks.
 
 pub mod channel;
 pub mod geometry;
 pub mod msg;
+pub mod resume;
 pub mod rng;
 pub mod run;
 pub mod time;

@@ -75,7 +75,7 @@ pub struct WorldStateHeader {
 
 /// One robot's true state, as only the world, the camera and the supervisor may see it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::RobotTruth/1")]
+#[type_name("swarm::RobotTruth/2")]
 #[repr(C)]
 pub struct RobotTruth {
     pub id: u32,
@@ -87,6 +87,10 @@ pub struct RobotTruth {
     /// Forward speed and turn rate.
     pub v_m_s: f64,
     pub omega_rad_s: f64,
+    /// The wheel encoders' raw 16-bit counts (as odometry reports them), so that a
+    /// restarted world goes on counting where the dead one stopped.
+    pub left_counts: u32,
+    pub right_counts: u32,
 }
 
 /// `robot/{id}/odometry`: what the robot's own sensors report.

@@ -8,10 +8,10 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
+use std::cell::RefCell;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use std::cell::RefCell;
 use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, Sub, Wake};
 use swarm::msg::{self, names, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
 use swarm::run::RunSpec;
@@ -60,7 +60,11 @@ fn run(args: &Args) -> Result<()> {
             .collect::<Result<_, _>>()?,
         tick: bus.publisher(names::CLOCK_TICK)?,
         ack: bus.subscriber(names::CLOCK_ACK)?,
-        status: RefCell::new(Heartbeat::new(&bus, names::WORLD_STATUS, msg::SENDER_WORLD)?),
+        status: RefCell::new(Heartbeat::new(
+            &bus,
+            names::WORLD_STATUS,
+            msg::SENDER_WORLD,
+        )?),
         goal: bus.subscriber(names::DRIVER_GOAL)?,
     };
     let mut world = World::new(topo.seed, &topo.field, &topo.robots, topo.timing.physics_hz);
@@ -140,7 +144,11 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool, wake_camera: boo
 /// The truth of robot `i` as `world/state` carries it.
 fn robot_truth(world: &World, i: usize) -> RobotTruth {
     let r = world.state(i).expect("index below world.len()");
-    let bumper = world.odometry(i).is_some_and(|o| o.bumper);
+    let odometry = world.odometry(i);
+    let bumper = odometry.as_ref().is_some_and(|o| o.bumper);
+    let (left_counts, right_counts) = odometry
+        .map(|o| (u32::from(o.left_counts), u32::from(o.right_counts)))
+        .unwrap_or_default();
     RobotTruth {
         id: r.id,
         bumper: u32::from(bumper),
@@ -149,6 +157,8 @@ fn robot_truth(world: &World, i: usize) -> RobotTruth {
         heading_rad: r.pose.rotation.angle(),
         v_m_s: r.v_m_s,
         omega_rad_s: r.omega_rad_s,
+        left_counts,
+        right_counts,
     }
 }
 

@@ -478,6 +478,9 @@ impl<'a> Checker<'a> {
             field: field?,
             camera: camera?,
             algorithm: algorithm?,
+            supervision: super::defaults::default_supervision(
+                robots.iter().flatten().map(|r| r.spec.id),
+            ),
             robots: {
                 let mut r: Vec<RobotSpec> = robots?.into_iter().map(|r| r.spec).collect();
                 r.sort_by_key(|r| r.id);

@@ -3,7 +3,10 @@
 //! "Thesis" is the UC Riverside rendezvous thesis (seed 001); "assumption" marks a number
 //! the thesis does not give, chosen to be plausible for the hardware and to be tuned.
 
-use super::model::{CameraParams, Field, RadioParams, RobotKind, RobotParams};
+use super::model::{
+    Backoff, CameraParams, Field, GiveUp, Intensity, Policy, RadioParams, Restart, RobotKind,
+    RobotParams, Supervision,
+};
 use nalgebra::Point2;
 
 /// Control period of ideal robots when the file gives none (they have no command period
@@ -165,4 +168,41 @@ impl CameraParams {
 /// The centre of a field.
 pub fn field_centre(field: &Field) -> Point2<f64> {
     nalgebra::center(&field.min, &field.max)
+}
+
+/// The built-in restart policy of an agent or the camera: restart after a failure at
+/// once (a rejoining robot should lose as little as possible), then back off.
+pub const DEFAULT_POLICY: Policy = Policy {
+    restart: Restart::OnFailure,
+    backoff: Backoff {
+        first_s: 0.0,
+        next_s: 0.1,
+        factor: 2.0,
+        max_s: 5.0,
+        reset_after_s: 10.0,
+    },
+    intensity: Intensity {
+        max_restarts: 10,
+        window_s: 60.0,
+    },
+    on_give_up: GiveUp::Continue,
+};
+
+/// The built-in policy of the world: as the others, but without a world there is no
+/// run, so giving it up ends the run.
+pub const DEFAULT_WORLD_POLICY: Policy = Policy {
+    on_give_up: GiveUp::EndRun,
+    ..DEFAULT_POLICY
+};
+
+/// Every process with its built-in policy.
+pub fn default_supervision(robot_ids: impl IntoIterator<Item = u32>) -> Supervision {
+    Supervision {
+        world: DEFAULT_WORLD_POLICY,
+        camera: DEFAULT_POLICY,
+        agents: robot_ids
+            .into_iter()
+            .map(|id| (id, DEFAULT_POLICY))
+            .collect(),
+    }
 }

@@ -109,7 +109,10 @@ mod model;
 mod raw;
 
 pub use check::{MAX_DIAGNOSTICS, MAX_ROBOTS, MAX_ROBOT_ID, MIN_PHYSICS_HZ};
-pub use defaults::{field_centre, CAMERA_MARGIN, IDEAL_CONTROL_PERIOD_S};
+pub use defaults::{
+    default_supervision, field_centre, CAMERA_MARGIN, DEFAULT_POLICY, DEFAULT_WORLD_POLICY,
+    IDEAL_CONTROL_PERIOD_S,
+};
 pub use error::{Diagnostic, TopologyError};
 pub use model::*;
 

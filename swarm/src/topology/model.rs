@@ -251,9 +251,96 @@ pub struct Topology {
     /// Sorted by id.
     pub robots: Vec<RobotSpec>,
     pub graph: Graph,
+    /// How the supervisor restarts what ends.
+    pub supervision: Supervision,
     /// Things that are legal but probably not what was meant.
     #[serde(skip)]
     pub warnings: Vec<String>,
+}
+
+/// When the supervisor restarts a process that ended by itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    /// Whatever the exit (but never once the run is ending).
+    Always,
+    /// After a non-zero exit or a death by signal; a clean exit stays down.
+    OnFailure,
+    /// Never by itself; a restart asked by hand still is.
+    Never,
+}
+
+/// Delays before consecutive restarts of one process: `first` for the first one
+/// after a stable period, `next` for the second, then `next * factor^(n-2)`, at
+/// most `max`. A process that stayed up `reset_after` seconds starts over at `first`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Backoff {
+    pub first_s: f64,
+    pub next_s: f64,
+    pub factor: f64,
+    pub max_s: f64,
+    pub reset_after_s: f64,
+}
+
+impl Backoff {
+    /// The delay before restart number `n` (0-based) since the last stable period.
+    pub fn delay_s(&self, n: u32) -> f64 {
+        match n {
+            0 => self.first_s,
+            n => (self.next_s * self.factor.powi(n as i32 - 1)).min(self.max_s),
+        }
+    }
+}
+
+/// At most `max_restarts` automatic restarts of one process within `window_s`
+/// seconds; one more and the process is given up.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Intensity {
+    pub max_restarts: u32,
+    pub window_s: f64,
+}
+
+/// What a given-up process does to the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GiveUp {
+    /// The run goes on without it.
+    Continue,
+    /// The run ends (as a failure).
+    EndRun,
+}
+
+/// One process's restart policy.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Policy {
+    pub restart: Restart,
+    pub backoff: Backoff,
+    pub intensity: Intensity,
+    pub on_give_up: GiveUp,
+}
+
+/// Every process's restart policy, resolved: built-in defaults, then `[supervision]`,
+/// then `[supervision.world|camera|agents]`, then a robot's own `supervision`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Supervision {
+    pub world: Policy,
+    pub camera: Policy,
+    /// Keyed by robot id; every robot has one.
+    pub agents: std::collections::BTreeMap<u32, Policy>,
+}
+
+impl Supervision {
+    /// The policy of the process named `world`, `camera` or `agent-<id>`.
+    pub fn policy(&self, process: &str) -> Option<&Policy> {
+        match process {
+            "world" => Some(&self.world),
+            "camera" => Some(&self.camera),
+            _ => process
+                .strip_prefix("agent-")
+                .and_then(|id| id.parse::<u32>().ok())
+                .and_then(|id| self.agents.get(&id)),
+        }
+    }
 }
 
 impl Topology {
