@@ -66,6 +66,9 @@ fn run(args: &Args) -> Result<()> {
         })?
         .clone();
     let id = me.id;
+    // One agent per robot, whoever starts it: a second one (typed by hand while the
+    // supervisor's runs, say) leaves at once.
+    let _lock = swarm::run::lock_or_exit(&spec.run_dir, &format!("agent-{id}"))?;
     let bus = Bus::open(
         &spec,
         &format!("agent-{id}"),
@@ -148,9 +151,35 @@ fn act(
     limit: u64,
     now_ns: u64,
     running: bool,
-) -> Result<()> {
+) -> Result<WheelCmd> {
     let cmd = brain.command(seq, limit, now_ns, running);
     ports.cmd.send(cmd)?;
+    Ok(cmd)
+}
+
+/// How long a lockstep agent sleeps at most between looks at its ports while the
+/// world is silent.
+const IDLE: Duration = Duration::from_millis(5);
+
+/// While waiting: our newest pose to subscribers that joined since (iceoryx2 hands
+/// history over only from the publisher's side), and a heartbeat if one is due.
+fn idle(ports: &Ports) -> Result<()> {
+    ports.pose.update_connections()?;
+    ports.status.borrow_mut().beat()?;
+    Ok(())
+}
+
+/// The phase the supervisor sees: localising until the first pose fix, then running.
+fn phase(ports: &Ports, brain: &Brain, running: bool) -> Result<()> {
+    let want = match (running, brain.pose().is_some()) {
+        (false, _) => msg::phase::READY,
+        (true, false) => msg::phase::LOCALISING,
+        (true, true) => msg::phase::RUNNING,
+    };
+    let mut status = ports.status.borrow_mut();
+    if status.current() != want {
+        status.phase(want)?;
+    }
     Ok(())
 }
 
@@ -170,14 +199,28 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
     let mut next_step: Option<u64> = None;
     let mut running = false;
     let mut absent: std::collections::BTreeSet<u32> = Default::default();
+    // The last command sent and the tick it answered: a restarted world announces
+    // its first step again, and gets the same answer.
+    let mut answered: Option<(Tick, WheelCmd)> = None;
     loop {
         // The newest tick; an agent that joins late starts from it.
         let mut tick = None;
         ports.tick.for_each(|t| tick = Some(t))?;
+        if let (Some(t), Some((done, cmd))) = (tick, answered) {
+            if t.header.seq == done.header.seq && t.header.publish_mono_ns != done.header.publish_mono_ns {
+                eprintln!("agent-{}: step {} announced again (the world restarted): same answer", brain.id(), t.header.seq);
+                ports.cmd.send(cmd)?;
+                answered = Some((t, cmd));
+                continue;
+            }
+        }
         let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
-            if wait(&tick_ws, Duration::from_secs(1))? == Wake::Terminate {
+            // Short waits: while the world is stalled (on a dead agent, say), hand our
+            // newest pose to neighbours that restarted meanwhile, and keep beating.
+            if wait(&tick_ws, IDLE)? == Wake::Terminate {
                 return Ok(());
             }
+            idle(ports)?;
             continue;
         };
         let k = t.header.seq;
@@ -190,7 +233,7 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         // synchronous discrete-time simulation would; previous-step: those of step
         // k - 1, which the world's barrier guarantees are in, so no wait.
         let Some(limit) = k.checked_sub(lag) else {
-            act(ports, brain, k, 0, now_ns, false)?;
+            answered = Some((t, act(ports, brain, k, 0, now_ns, false)?));
             next_step = Some(k + 1);
             continue;
         };
@@ -218,15 +261,18 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
                 }
                 break;
             }
-            if nb_guards.is_empty() || wait(&nb_ws, deadline - now)? == Wake::Terminate {
+            if nb_guards.is_empty() || wait(&nb_ws, (deadline - now).min(IDLE))? == Wake::Terminate
+            {
                 return Ok(());
             }
+            idle(ports)?;
         }
         if let Some(g) = ports.goal.latest()? {
             running = g.kind == msg::goal_kind::RUN;
         }
-        act(ports, brain, k, limit, now_ns, running)?;
+        answered = Some((t, act(ports, brain, k, limit, now_ns, running)?));
         next_step = Some(k + 1);
+        phase(ports, brain, running)?;
     }
 }
 
@@ -248,6 +294,7 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             running = g.kind == msg::goal_kind::RUN;
         }
         act(ports, brain, cycle, u64::MAX, now_ns, running)?;
+        phase(ports, brain, running)?;
         cycle += 1;
         let next = start + wall.mul_f64(cycle as f64);
         let now = Instant::now();

@@ -1,27 +1,73 @@
-//! Starting, watching and stopping the run's processes.
+//! Starting, watching and signalling the run's processes.
 //!
 //! Each child gets its own process group (so that a terminal's Ctrl-C reaches the
 //! supervisor alone, which then stops the swarm in order), a parent-death signal set
-//! from the thread that spawns it (so that a killed supervisor leaves no orphans),
-//! and its stdout and stderr in its own log file in the run directory.
+//! from the thread that spawns it (the supervisor's main thread, which lives as long
+//! as the supervisor: the signal fires when the *thread* that forked dies) plus a
+//! parent check (the supervisor may have died before the signal was armed), and its
+//! stdout and stderr on one pipe that the supervisor timestamps into its log.
+//!
+//! Deaths are seen through pidfds: a pidfd polls readable the moment its process
+//! ends, for a child and also for a process someone else started (an agent typed in
+//! a terminal), so the supervisor's `poll(2)` wakes at once, whoever killed it.
 
 use std::fs::File;
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
 
-/// One process of the run.
-pub struct Proc {
-    /// `world`, `camera`, `agent-3`.
-    pub name: String,
-    pub child: Child,
-    pub log: PathBuf,
-    pub exit: Option<std::process::ExitStatus>,
-    pub started: Instant,
+/// A pidfd: readable once its process has ended.
+pub struct PidFd(OwnedFd);
+
+impl PidFd {
+    /// The pidfd of `pid`, which need not be a child; `None` if it is already gone.
+    pub fn open(pid: u32) -> std::io::Result<PidFd> {
+        // SAFETY: pidfd_open(2) returns a new descriptor or -1.
+        let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0) };
+        if fd < 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        // SAFETY: the descriptor is fresh and ours.
+        Ok(PidFd(unsafe { OwnedFd::from_raw_fd(fd as RawFd) }))
+    }
+
+    /// The descriptor to poll.
+    pub fn raw(&self) -> RawFd {
+        self.0.as_raw_fd()
+    }
+
+    /// Sends `sig` to the process, race-free against pid reuse.
+    pub fn signal(&self, sig: i32) -> std::io::Result<()> {
+        // SAFETY: pidfd_send_signal(2) on our own pidfd.
+        let r = unsafe {
+            libc::syscall(
+                libc::SYS_pidfd_send_signal,
+                self.raw(),
+                sig,
+                std::ptr::null::<libc::siginfo_t>(),
+                0,
+            )
+        };
+        if r < 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        Ok(())
+    }
+
+    /// True once the process has ended (does not block).
+    pub fn ended(&self) -> bool {
+        let mut p = libc::pollfd {
+            fd: self.raw(),
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: poll(2) on one valid descriptor with no timeout.
+        unsafe { libc::poll(&mut p, 1, 0) > 0 }
+    }
 }
 
-/// Human text for an exit status.
+/// Human text for an exit status: `exited 0`, `killed by SIGKILL`.
 pub fn describe(status: &std::process::ExitStatus) -> String {
     if let Some(code) = status.code() {
         format!("exited {code}")
@@ -32,35 +78,76 @@ pub fn describe(status: &std::process::ExitStatus) -> String {
     }
 }
 
+const SIGNALS: &[(i32, &str)] = &[
+    (libc::SIGHUP, "SIGHUP"),
+    (libc::SIGINT, "SIGINT"),
+    (libc::SIGQUIT, "SIGQUIT"),
+    (libc::SIGILL, "SIGILL"),
+    (libc::SIGABRT, "SIGABRT"),
+    (libc::SIGBUS, "SIGBUS"),
+    (libc::SIGFPE, "SIGFPE"),
+    (libc::SIGKILL, "SIGKILL"),
+    (libc::SIGUSR1, "SIGUSR1"),
+    (libc::SIGSEGV, "SIGSEGV"),
+    (libc::SIGUSR2, "SIGUSR2"),
+    (libc::SIGPIPE, "SIGPIPE"),
+    (libc::SIGALRM, "SIGALRM"),
+    (libc::SIGTERM, "SIGTERM"),
+    (libc::SIGCONT, "SIGCONT"),
+    (libc::SIGSTOP, "SIGSTOP"),
+];
+
 /// `SIGKILL` for 9, and so on.
 pub fn signal_name(sig: i32) -> String {
-    match sig {
-        libc::SIGHUP => "SIGHUP".into(),
-        libc::SIGINT => "SIGINT".into(),
-        libc::SIGQUIT => "SIGQUIT".into(),
-        libc::SIGABRT => "SIGABRT".into(),
-        libc::SIGKILL => "SIGKILL".into(),
-        libc::SIGSEGV => "SIGSEGV".into(),
-        libc::SIGPIPE => "SIGPIPE".into(),
-        libc::SIGTERM => "SIGTERM".into(),
-        libc::SIGBUS => "SIGBUS".into(),
-        other => format!("signal {other}"),
-    }
+    SIGNALS
+        .iter()
+        .find(|(n, _)| *n == sig)
+        .map(|(_, s)| s.to_string())
+        .unwrap_or_else(|| format!("signal {sig}"))
 }
 
-/// Starts `program args...` as the process `name`, logging to `<run>/logs/<name>.log`.
-pub fn spawn(name: &str, program: &Path, args: &[String], run_dir: &Path) -> std::io::Result<Proc> {
-    let logs = run_dir.join("logs");
-    std::fs::create_dir_all(&logs)?;
-    let log = logs.join(format!("{name}.log"));
-    let out = File::options().create(true).append(true).open(&log)?;
-    let err = out.try_clone()?;
+/// `KILL`, `SIGKILL`, `kill` or `9`: the signal's number.
+pub fn parse_signal(text: &str) -> Result<i32, String> {
+    if let Ok(n) = text.parse::<i32>() {
+        if (1..=64).contains(&n) {
+            return Ok(n);
+        }
+        return Err(format!("signal number {n} is out of range 1..=64"));
+    }
+    let upper = text.to_ascii_uppercase();
+    let name = if upper.starts_with("SIG") {
+        upper
+    } else {
+        format!("SIG{upper}")
+    };
+    SIGNALS
+        .iter()
+        .find(|(_, s)| *s == name)
+        .map(|(n, _)| *n)
+        .ok_or_else(|| {
+            let known: Vec<&str> = SIGNALS.iter().map(|(_, s)| &s[3..]).collect();
+            format!("unknown signal {text:?} (known: {})", known.join(", "))
+        })
+}
+
+/// A started child: the process, its pidfd and the read end of its output pipe.
+pub struct Spawned {
+    pub child: Child,
+    pub pidfd: PidFd,
+    pub output: File,
+}
+
+/// Starts `program args...` as the process `name`; its stdout and stderr share one
+/// non-blocking pipe whose read end is returned.
+pub fn spawn(name: &str, program: &Path, args: &[String]) -> std::io::Result<Spawned> {
+    let (read, write) = pipe()?;
+    let write_err = write.try_clone()?;
     let parent = std::process::id() as libc::pid_t;
     let mut cmd = Command::new(program);
     cmd.args(args)
         .stdin(Stdio::null())
-        .stdout(Stdio::from(out))
-        .stderr(Stdio::from(err))
+        .stdout(Stdio::from(write))
+        .stderr(Stdio::from(write_err))
         .env("SWARM_PROCESS", name);
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
@@ -88,83 +175,66 @@ pub fn spawn(name: &str, program: &Path, args: &[String], run_dir: &Path) -> std
     let child = cmd.spawn().map_err(|e| {
         std::io::Error::new(e.kind(), format!("starting {}: {e}", program.display()))
     })?;
-    Ok(Proc {
-        name: name.to_string(),
+    // `cmd` still holds the pipe's write ends: drop them, or the read end never sees EOF.
+    drop(cmd);
+    let pidfd = PidFd::open(child.id())?;
+    Ok(Spawned {
         child,
-        log,
-        exit: None,
-        started: Instant::now(),
+        pidfd,
+        output: read,
     })
 }
 
-impl Proc {
-    /// Checks without blocking whether the process ended; returns true the first time it has.
-    pub fn reap(&mut self) -> bool {
-        if self.exit.is_some() {
-            return false;
-        }
-        match self.child.try_wait() {
-            Ok(Some(status)) => {
-                self.exit = Some(status);
-                true
-            }
-            _ => false,
-        }
+/// A pipe whose read end is non-blocking and neither end leaks into other children.
+pub(crate) fn pipe() -> std::io::Result<(File, File)> {
+    let mut fds = [0 as RawFd; 2];
+    // SAFETY: pipe2(2) fills two fresh descriptors.
+    if unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) } != 0 {
+        return Err(std::io::Error::last_os_error());
     }
-
-    /// Sends `sig` to the process's group (the process and anything it started).
-    pub fn signal(&self, sig: i32) {
-        if self.exit.is_none() {
-            // SAFETY: plain kill(2); the group id is the child's pid (setpgid(0, 0)).
-            unsafe {
-                libc::kill(-(self.child.id() as libc::pid_t), sig);
-            }
-        }
+    // SAFETY: both descriptors are fresh and ours.
+    let (r, w) = unsafe { (File::from_raw_fd(fds[0]), File::from_raw_fd(fds[1])) };
+    // SAFETY: fcntl(2) on a descriptor we own.
+    unsafe {
+        let flags = libc::fcntl(r.as_raw_fd(), libc::F_GETFL);
+        libc::fcntl(r.as_raw_fd(), libc::F_SETFL, flags | libc::O_NONBLOCK);
     }
+    Ok((r, w))
+}
 
-    /// The last `lines` lines of the process's log.
-    pub fn log_tail(&self, lines: usize) -> String {
-        let text = std::fs::read_to_string(&self.log).unwrap_or_default();
-        let all: Vec<&str> = text.lines().collect();
-        all[all.len().saturating_sub(lines)..].join("\n")
+/// Sends `sig` to the process group `pgid` (a child and whatever it started).
+pub fn signal_group(pgid: u32, sig: i32) {
+    // SAFETY: plain kill(2) on a process group.
+    unsafe {
+        libc::kill(-(pgid as libc::pid_t), sig);
     }
 }
 
-/// SIGTERM to every live process, then SIGKILL to the groups still alive after `grace`;
-/// reaps all of them, so that no zombie is left.
-pub fn stop_all(procs: &mut [Proc], grace: Duration) {
-    for p in procs.iter_mut() {
-        p.reap();
-        p.signal(libc::SIGTERM);
-    }
-    let deadline = Instant::now() + grace;
-    while Instant::now() < deadline {
-        procs.iter_mut().for_each(|p| {
-            p.reap();
-        });
-        if procs.iter().all(|p| p.exit.is_some()) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    for p in procs.iter_mut() {
-        p.signal(libc::SIGKILL);
-        if p.exit.is_none() {
-            if let Ok(status) = p.child.wait() {
-                p.exit = Some(status);
-            }
-        }
-    }
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// The run's processes; dropping it (also on a panic) stops and reaps every one.
-#[derive(Default)]
-pub struct Swarm {
-    pub procs: Vec<Proc>,
-}
+    #[test]
+    fn signals_read_by_name_or_number() {
+        assert_eq!(parse_signal("KILL"), Ok(libc::SIGKILL));
+        assert_eq!(parse_signal("sigterm"), Ok(libc::SIGTERM));
+        assert_eq!(parse_signal("9"), Ok(9));
+        assert!(parse_signal("0").is_err());
+        assert!(parse_signal("KIL").unwrap_err().contains("known: HUP"));
+        assert_eq!(signal_name(libc::SIGSEGV), "SIGSEGV");
+    }
 
-impl Drop for Swarm {
-    fn drop(&mut self) {
-        stop_all(&mut self.procs, Duration::from_secs(2));
+    #[test]
+    fn a_pidfd_turns_readable_when_its_process_ends() {
+        let mut s = spawn("t", Path::new("/bin/sh"), &["-c".into(), "exit 3".into()]).unwrap();
+        let status = s.child.wait().unwrap();
+        assert_eq!(status.code(), Some(3));
+        assert!(s.pidfd.ended());
+        let mut live = spawn("t", Path::new("/bin/sleep"), &["5".into()]).unwrap();
+        assert!(!live.pidfd.ended());
+        live.pidfd.signal(libc::SIGKILL).unwrap();
+        let status = live.child.wait().unwrap();
+        assert_eq!(describe(&status), "killed by SIGKILL");
+        assert!(live.pidfd.ended());
     }
 }

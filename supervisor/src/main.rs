@@ -2,18 +2,21 @@
 //! reports what happened.
 
 mod children;
+mod control;
+mod logs;
 mod summary;
+mod supervise;
 
 use anyhow::{anyhow, bail, Context, Result};
-use children::{describe, spawn, stop_all, Proc, Swarm};
 use clap::{Parser, Subcommand, ValueEnum};
+use control::Request;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use summary::{CameraReport, ExitStatus, FinalPose, WorldReport};
-use swarm::channel::{Bus, Capacity, Pub, SliceSub, Sub};
-use swarm::msg::{self, names, Goal, Header, RobotTruth, Status, WorldStateHeader};
+use summary::{CameraReport, WorldReport};
+use supervise::{Ended, Supervisor};
+use swarm::channel::{Bus, Capacity};
 use swarm::run::{Overrides, RunSpec};
 use swarm::topology::{Mode, Topology};
 
@@ -63,6 +66,67 @@ enum Cmd {
         /// The topology file.
         file: PathBuf,
     },
+    /// Show every process of a running swarm: pid, state, uptime, restarts, last exit.
+    Status {
+        #[command(flatten)]
+        run: RunArg,
+        /// Print the answer as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Send a signal to a process (default SIGKILL); its restart policy then applies.
+    Kill {
+        /// `agent-3`, `world`, `camera`.
+        name: String,
+        /// `KILL`, `TERM`, `SIGSEGV`, `9`, ...
+        #[arg(long, short, default_value = "KILL")]
+        signal: String,
+        #[command(flatten)]
+        run: RunArg,
+    },
+    /// Stop a process and start a new one at once, whatever its policy and limits.
+    Restart {
+        name: String,
+        #[command(flatten)]
+        run: RunArg,
+    },
+    /// Stop a process (SIGTERM, then SIGKILL after 2 s); it stays down until `start`.
+    Stop {
+        name: String,
+        #[command(flatten)]
+        run: RunArg,
+    },
+    /// Start a process that is down.
+    Start {
+        name: String,
+        #[command(flatten)]
+        run: RunArg,
+    },
+    /// Print a process's log (timestamped, across its restarts).
+    Logs {
+        name: String,
+        /// Keep printing what it writes, until the run ends.
+        #[arg(long, short)]
+        follow: bool,
+        /// Only the last N lines.
+        #[arg(long, short = 'n')]
+        lines: Option<usize>,
+        #[command(flatten)]
+        run: RunArg,
+    },
+    /// End a running swarm as Ctrl-C would: summary written, every process stopped.
+    Shutdown {
+        #[command(flatten)]
+        run: RunArg,
+    },
+}
+
+/// Which running swarm a control command talks to.
+#[derive(clap::Args)]
+struct RunArg {
+    /// The run directory (default: the one swarm running on this machine).
+    #[arg(long = "run", value_name = "DIR")]
+    dir: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -86,6 +150,20 @@ fn main() -> ExitCode {
             run(&file, overrides, run_dir, quiet)
         }
         Cmd::Check { file } => check(&file),
+        Cmd::Status { run, json } => status(&run, json),
+        Cmd::Kill { name, signal, run } => children::parse_signal(&signal)
+            .map_err(|e| anyhow!(e))
+            .and_then(|signal| ask(&run, Request::Kill { name, signal })),
+        Cmd::Restart { name, run } => ask(&run, Request::Restart { name }),
+        Cmd::Stop { name, run } => ask(&run, Request::Stop { name }),
+        Cmd::Start { name, run } => ask(&run, Request::Start { name }),
+        Cmd::Shutdown { run } => ask(&run, Request::Shutdown),
+        Cmd::Logs {
+            name,
+            follow,
+            lines,
+            run,
+        } => show_logs(&run, &name, follow, lines),
     };
     match result {
         Ok(code) => code,
@@ -172,7 +250,7 @@ fn default_run_dir(topo: &Topology) -> PathBuf {
         .unwrap_or(0);
     // UTC date and time without a calendar crate: days since 1970 to y-m-d.
     let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, m, d) = civil_from_days(days as i64);
+    let (y, m, d) = logs::civil_from_days(days as i64);
     PathBuf::from("runs").join(format!(
         "{}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{}",
         topo.name,
@@ -181,25 +259,6 @@ fn default_run_dir(topo: &Topology) -> PathBuf {
         rem % 60,
         std::process::id()
     ))
-}
-
-/// Howard Hinnant's days-to-civil algorithm.
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    (yoe + era * 400 + i64::from(m <= 2), m, d)
-}
-
-struct Watch {
-    state: SliceSub<RobotTruth, WorldStateHeader>,
-    statuses: Vec<(String, Sub<Status>)>,
-    goal: Pub<Goal>,
 }
 
 fn run(
@@ -254,182 +313,6 @@ fn supervise(
     wall_start: Instant,
 ) -> Result<ExitCode> {
     let bus = Bus::open(spec, "supervisor", Capacity::for_robots(topo.robots.len()))?;
-    let mut statuses = vec![(
-        "world".to_string(),
-        bus.polled_subscriber(names::WORLD_STATUS)?,
-    )];
-    if topo.camera.enabled {
-        statuses.push((
-            "camera".to_string(),
-            bus.polled_subscriber(names::CAMERA_STATUS)?,
-        ));
-    }
-    for r in &topo.robots {
-        statuses.push((
-            format!("agent-{}", r.id),
-            bus.polled_subscriber(&names::status(r.id))?,
-        ));
-    }
-    let watch = Watch {
-        state: bus.polled_slice_subscriber(names::WORLD_STATE)?,
-        statuses,
-        goal: bus.publisher(names::DRIVER_GOAL)?,
-    };
-    watch.goal.send(Goal {
-        header: Header::new(0, 0, msg::SENDER_SUPERVISOR),
-        kind: msg::goal_kind::HOLD,
-        reserved: 0,
-    })?;
-
-    let run_arg = spec.run_dir.to_string_lossy().into_owned();
-    let mut swarm = Swarm::default();
-    let mut start = |name: &str, bin: &str, extra: &[String]| -> Result<()> {
-        let mut args = vec!["--run".to_string(), run_arg.clone()];
-        args.extend_from_slice(extra);
-        swarm
-            .procs
-            .push(spawn(name, &bins.join(bin), &args, &spec.run_dir)?);
-        Ok(())
-    };
-    start("world", "world", &[])?;
-    if topo.camera.enabled {
-        start("camera", "camera", &[])?;
-    }
-    for r in &topo.robots {
-        start(
-            &format!("agent-{}", r.id),
-            "agent",
-            &["--id".into(), r.id.to_string()],
-        )?;
-    }
-    eprintln!(
-        "started {} processes for {} ({} robots, {}); run directory {}",
-        swarm.procs.len(),
-        topo.name,
-        topo.robots.len(),
-        mode_name(topo.timing.mode),
-        spec.run_dir.display()
-    );
-
-    let result = drive(&bus, &watch, topo, &mut swarm.procs, quiet);
-    stop_all(&mut swarm.procs, Duration::from_secs(2));
-    let procs = &swarm.procs;
-    drop(watch);
-    drop(bus);
-    let exits: Vec<ExitStatus> = procs
-        .iter()
-        .map(|p| {
-            let status = p.exit.expect("stop_all reaps every process");
-            ExitStatus {
-                process: p.name.clone(),
-                status: describe(&status),
-                success: status.success(),
-            }
-        })
-        .collect();
-    for p in procs {
-        if let Some(s) = p.exit {
-            if !s.success() {
-                eprintln!(
-                    "{} {}; last lines of {}:",
-                    p.name,
-                    describe(&s),
-                    p.log.display()
-                );
-                for line in p.log_tail(5).lines() {
-                    eprintln!("  | {line}");
-                }
-            }
-        }
-    }
-    let ended = result?;
-    let world: WorldReport =
-        read_json(&spec.run_dir.join("world.json")).context("the world wrote no final report")?;
-    let camera: CameraReport = if topo.camera.enabled {
-        read_json(&spec.run_dir.join("camera.json")).unwrap_or_default()
-    } else {
-        CameraReport::default()
-    };
-    let s = summary::build(
-        topo,
-        &world,
-        &camera,
-        wall_start.elapsed().as_secs_f64(),
-        exits,
-    );
-    let path = spec.run_dir.join("summary.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&s)? + "\n")
-        .with_context(|| format!("writing {}", path.display()))?;
-    print_summary(&s, &path);
-    Ok(match ended {
-        Ended::Completed if s.exits.iter().all(|e| e.success) => ExitCode::SUCCESS,
-        Ended::Completed => ExitCode::from(1),
-        Ended::Interrupted => ExitCode::from(130),
-    })
-}
-
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
-}
-
-enum Ended {
-    Completed,
-    Interrupted,
-}
-
-/// Waits for every process to be ready, starts the swarm, follows it to the end.
-fn drive(
-    bus: &Bus,
-    watch: &Watch,
-    topo: &Topology,
-    procs: &mut [Proc],
-    quiet: bool,
-) -> Result<Ended> {
-    // Short polls while starting, so that start-up costs what the processes need.
-    let poll = Duration::from_millis(2);
-    let ready_deadline = Instant::now() + Duration::from_secs(60);
-    let mut ready = vec![false; watch.statuses.len()];
-    while !ready.iter().all(|r| *r) {
-        for (i, (_, sub)) in watch.statuses.iter().enumerate() {
-            if sub.latest()?.is_some_and(|s| s.phase == msg::phase::READY) {
-                ready[i] = true;
-            }
-        }
-        procs.iter_mut().for_each(|p| {
-            p.reap();
-        });
-        if let Some(p) = procs.iter().find(|p| p.exit.is_some()) {
-            bail!(
-                "{} {} before the swarm started:\n{}",
-                p.name,
-                describe(&p.exit.expect("just reaped")),
-                p.log_tail(8)
-            );
-        }
-        if Instant::now() > ready_deadline {
-            let missing: Vec<&str> = watch
-                .statuses
-                .iter()
-                .zip(&ready)
-                .filter(|(_, r)| !**r)
-                .map(|((n, _), _)| n.as_str())
-                .collect();
-            bail!("not ready after 60 s: {missing:?}");
-        }
-        if !bus.sleep(poll) {
-            return Ok(Ended::Interrupted);
-        }
-    }
-    watch.goal.send(Goal {
-        header: Header::new(1, 0, msg::SENDER_SUPERVISOR),
-        kind: msg::goal_kind::RUN,
-        reserved: 0,
-    })?;
-    eprintln!("all {} processes ready: running", procs.len());
-
-    let opt = summary::optimum(topo);
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -442,69 +325,185 @@ fn drive(
         .expect("a valid template")
         .progress_chars("=> "),
     );
-    let poll = Duration::from_millis(10);
-    let mut last_progress = Instant::now();
-    let mut last_sim = 0u64;
-    let stall = Duration::from_secs(60);
-    let world_index = procs
-        .iter()
-        .position(|p| p.name == "world")
-        .expect("world started");
-    loop {
-        let mut latest: Option<(f64, Vec<FinalPose>)> = None;
-        watch.state.for_each(|h, robots| {
-            latest = Some((
-                h.header.sim_time_s(),
-                robots
-                    .iter()
-                    .map(|r| FinalPose {
-                        id: r.id,
-                        x_m: r.x_m,
-                        y_m: r.y_m,
-                        heading_rad: r.heading_rad,
+    let mut sup = Supervisor::new(spec, topo, &bus, bins, bar.clone(), wall_start)?;
+    eprintln!(
+        "started {} processes for {} ({} robots, {}); run directory {}",
+        sup.len(),
+        topo.name,
+        topo.robots.len(),
+        mode_name(topo.timing.mode),
+        spec.run_dir.display()
+    );
+    let result = match sup.start() {
+        Ok(true) => {
+            eprintln!(
+                "all {} processes ready: running (control: supervisor status --run {})",
+                sup.len(),
+                spec.run_dir.display()
+            );
+            let opt = summary::optimum(topo);
+            sup.follow(|t, poses| {
+                let (_, err, _, _) = summary::merit(opt, poses);
+                bar.set_position((t * 1000.0) as u64);
+                bar.set_message(format!(
+                    "{t:7.2}/{:.0} s  team to optimum {err:.3} m",
+                    topo.timing.duration_s
+                ));
+            })
+        }
+        Ok(false) => Ok(Ended::Interrupted),
+        Err(e) => Err(e),
+    };
+    bar.finish_and_clear();
+    if matches!(result, Ok(Ended::Interrupted)) {
+        eprintln!("interrupted: stopping the swarm");
+    }
+    let outcome = sup.stop_all()?;
+    for (name, reason, tail, log) in sup.failure_tails() {
+        eprintln!("{name} {reason}; last lines of {}:", log.display());
+        for line in tail {
+            eprintln!("  | {line}");
+        }
+    }
+    let fallback = sup.last_world_state().map(WorldReport::from_state);
+    drop(sup);
+    drop(bus);
+    let ended = result?;
+    // Without the world's own report (it was given up, say), the last state the
+    // supervisor read stands in: the summary is written either way.
+    let world: WorldReport = match read_json(&spec.run_dir.join("world.json")) {
+        Ok(w) => w,
+        Err(e) => match fallback {
+            Some(w) => {
+                eprintln!("the world wrote no final report ({e:#}); using the last state it published");
+                w
+            }
+            None => return Err(e.context("the world wrote no final report")),
+        },
+    };
+    let camera: CameraReport = if topo.camera.enabled {
+        read_json(&spec.run_dir.join("camera.json")).unwrap_or_default()
+    } else {
+        CameraReport::default()
+    };
+    let clean = outcome.exits.iter().all(|e| e.success) && outcome.given_up.is_empty();
+    let s = summary::build(
+        topo,
+        &world,
+        &camera,
+        wall_start.elapsed().as_secs_f64(),
+        outcome.exits,
+        outcome.restarts,
+        outcome.given_up,
+    );
+    let path = spec.run_dir.join("summary.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&s)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    print_summary(&s, &path);
+    Ok(match ended {
+        Ended::Completed | Ended::Shutdown if clean => ExitCode::SUCCESS,
+        Ended::Completed | Ended::Shutdown => ExitCode::from(1),
+        Ended::GaveUp(name) => {
+            eprintln!("the run ended because {name} was given up");
+            ExitCode::from(1)
+        }
+        Ended::Interrupted => ExitCode::from(130),
+    })
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// `supervisor status`.
+fn status(run: &RunArg, json: bool) -> Result<ExitCode> {
+    let dir = control::find_run(run.dir.as_deref())?;
+    let r = control::request(&dir, &Request::Status)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        print!("{}", control::table(&r));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A control verb: prints the supervisor's answer; exit 1 if it refused.
+fn ask(run: &RunArg, request: Request) -> Result<ExitCode> {
+    let dir = control::find_run(run.dir.as_deref())?;
+    let r = control::request(&dir, &request)?;
+    if r.ok {
+        println!("{}", r.message);
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!("supervisor: {}", r.message);
+        Ok(ExitCode::from(1))
+    }
+}
+
+/// `supervisor logs NAME [--follow]`: reads the log file itself, so it works also
+/// after the run (`--run DIR` of a finished run).
+fn show_logs(run: &RunArg, name: &str, follow: bool, lines: Option<usize>) -> Result<ExitCode> {
+    use std::io::{Read, Seek, Write};
+    let dir = match &run.dir {
+        Some(d) => d.clone(),
+        None => control::find_run(None)?,
+    };
+    let path = dir.join("logs").join(format!("{name}.log"));
+    let mut file = std::fs::File::open(&path).map_err(|e| {
+        let known: Vec<String> = std::fs::read_dir(dir.join("logs"))
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .filter_map(|e| {
+                        e.file_name()
+                            .to_string_lossy()
+                            .strip_suffix(".log")
+                            .map(str::to_string)
                     })
-                    .collect(),
-            ));
-        })?;
-        if let Some((t, poses)) = latest {
-            let (_, err, _, _) = summary::merit(opt, &poses);
-            bar.set_position((t * 1000.0) as u64);
-            bar.set_message(format!(
-                "{t:7.2}/{:.0} s  team to optimum {err:.3} m",
-                topo.timing.duration_s
-            ));
-            let ns = swarm::time::s_to_ns(t);
-            if ns != last_sim {
-                last_sim = ns;
-                last_progress = Instant::now();
+                    .collect()
+            })
+            .unwrap_or_default();
+        anyhow!(
+            "{}: {e} (logs of this run: {})",
+            path.display(),
+            if known.is_empty() {
+                "none".into()
+            } else {
+                known.join(", ")
             }
-        }
-        for p in procs.iter_mut() {
-            if p.reap() && p.name != "world" && !p.exit.is_some_and(|s| s.success()) {
-                let status = p.exit.expect("just reaped");
-                bar.suspend(|| {
-                    eprintln!(
-                        "{} {} (pid {}) after {:.1} s; the swarm goes on without it",
-                        p.name,
-                        describe(&status),
-                        p.child.id(),
-                        p.started.elapsed().as_secs_f64()
-                    )
-                });
-            }
-        }
-        if procs[world_index].exit.is_some() {
-            bar.finish_and_clear();
-            return Ok(Ended::Completed);
-        }
-        if last_progress.elapsed() > stall {
-            bar.finish_and_clear();
-            bail!("simulated time has not moved for {stall:?}: the swarm is stuck");
-        }
-        if !bus.sleep(poll) {
-            bar.finish_and_clear();
-            eprintln!("interrupted: stopping the swarm");
-            return Ok(Ended::Interrupted);
+        )
+    })?;
+    let mut text = String::new();
+    file.read_to_string(&mut text)?;
+    let all: Vec<&str> = text.lines().collect();
+    let from = lines.map_or(0, |n| all.len().saturating_sub(n));
+    let mut out = std::io::stdout().lock();
+    for l in &all[from..] {
+        writeln!(out, "{l}")?;
+    }
+    out.flush()?;
+    if !follow {
+        return Ok(ExitCode::SUCCESS);
+    }
+    let spec = RunSpec::load(&dir)?;
+    let mut pos = file.stream_position()?;
+    loop {
+        let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(pos);
+        if len > pos {
+            file.seek(std::io::SeekFrom::Start(pos))?;
+            let mut more = Vec::new();
+            file.read_to_end(&mut more)?;
+            pos += more.len() as u64;
+            out.write_all(&more)?;
+            out.flush()?;
+        } else if !swarm::run::live_runs()
+            .iter()
+            .any(|r| r.owner_pid == spec.owner_pid)
+        {
+            return Ok(ExitCode::SUCCESS);
+        } else {
+            std::thread::sleep(Duration::from_millis(100));
         }
     }
 }
@@ -554,6 +553,23 @@ fn print_summary(s: &summary::Summary, path: &Path) {
         .filter(|e| !e.success)
         .map(|e| format!("{} {}", e.process, e.status))
         .collect();
+    if !s.restarts.is_empty() {
+        let mut times: Vec<f64> = s
+            .restarts
+            .iter()
+            .filter_map(|r| r.death_to_first_message_s)
+            .collect();
+        times.sort_by(f64::total_cmp);
+        let median = times.get(times.len() / 2).map_or("-".into(), |t| format!("{:.1} ms", t * 1e3));
+        println!(
+            "  restarts: {} (death to first message: median {median}, worst {})",
+            s.restarts.len(),
+            times.last().map_or("-".into(), |t| format!("{:.1} ms", t * 1e3))
+        );
+    }
+    if !s.given_up.is_empty() {
+        println!("  given up: {}", s.given_up.join(", "));
+    }
     if failed.is_empty() {
         println!("  all {} processes exited cleanly", s.exits.len());
     } else {

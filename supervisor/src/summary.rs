@@ -27,6 +27,30 @@ pub struct WorldReport {
     pub robots: Vec<FinalPose>,
 }
 
+impl WorldReport {
+    /// The report a world state amounts to.
+    pub fn from_state(s: &swarm::resume::WorldResume) -> WorldReport {
+        WorldReport {
+            sim_time_s: s.header.header.sim_time_s(),
+            contacts: s.header.contacts,
+            min_separation_m: s.header.min_separation_m,
+            max_overlap_m: s.header.max_overlap_m,
+            missed_commands: s.header.missed_commands,
+            bad_commands: s.header.bad_commands,
+            robots: s
+                .robots
+                .iter()
+                .map(|r| FinalPose {
+                    id: r.id,
+                    x_m: r.x_m,
+                    y_m: r.y_m,
+                    heading_rad: r.heading_rad,
+                })
+                .collect(),
+        }
+    }
+}
+
 /// What `camera.json` holds.
 #[derive(Debug, Clone, Default, serde::Deserialize)]
 pub struct CameraReport {
@@ -35,13 +59,41 @@ pub struct CameraReport {
     pub dropouts: u64,
 }
 
-/// How one process ended.
+/// How one process ended (its last life).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct ExitStatus {
     pub process: String,
     /// `exited 0`, `exited 3`, `killed by SIGKILL`, ...
     pub status: String,
     pub success: bool,
+    /// How many times it was restarted.
+    pub restarts: u32,
+    /// `exited`, `stopped` (by hand), `given-up`, ...
+    pub state: String,
+}
+
+/// One death that was followed by a restart.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RestartRecord {
+    pub process: String,
+    /// Wall-clock seconds since the run started.
+    pub died_at_s: f64,
+    /// The swarm's simulated time then.
+    pub sim_time_s: f64,
+    /// `killed by SIGKILL`, `exited 101`, ...
+    pub reason: String,
+    /// `policy` (its restart policy), or `hand` (`supervisor restart`, or a process
+    /// started in a terminal that took its place).
+    pub by: String,
+    pub old_pid: u32,
+    pub new_pid: Option<u32>,
+    /// The back-off waited before starting the replacement.
+    pub delay_s: f64,
+    /// From the death to the replacement's first message on its main channel (an
+    /// agent's pose, the world's state, the camera's frame); `null` if it never spoke.
+    pub death_to_first_message_s: Option<f64>,
+    #[serde(skip)]
+    pub died_mono_ns: u64,
 }
 
 /// `summary.json`.
@@ -71,6 +123,10 @@ pub struct Summary {
     pub dropouts: u64,
     pub final_poses: Vec<FinalPose>,
     pub exits: Vec<ExitStatus>,
+    /// Every death that was followed by a restart, in order.
+    pub restarts: Vec<RestartRecord>,
+    /// Processes restarted too often, left down.
+    pub given_up: Vec<String>,
 }
 
 /// The optimum of the team: `argmin_x sum_i dist(x, X_i)^2`.
@@ -119,6 +175,8 @@ pub fn build(
     camera: &CameraReport,
     wall_time_s: f64,
     exits: Vec<ExitStatus>,
+    restarts: Vec<RestartRecord>,
+    given_up: Vec<String>,
 ) -> Summary {
     let opt = optimum(topo);
     let (mean, mean_error, max_error, disagreement) = merit(opt, &world.robots);
@@ -148,6 +206,8 @@ pub fn build(
         dropouts: camera.dropouts,
         final_poses: world.robots.clone(),
         exits,
+        restarts,
+        given_up,
     }
 }
 

@@ -125,6 +125,13 @@ impl Bus {
         self.started_mono_ns
     }
 
+    /// Removes what dead processes of the run left in every service (their ports
+    /// count against the services' limits until then). Returns (cleaned, failed).
+    pub fn cleanup_dead_nodes(&self) -> (u64, u64) {
+        let state = self.node.try_cleanup_dead_nodes();
+        (state.cleanups, state.failed_cleanups)
+    }
+
     /// The iceoryx2 node.
     pub fn node(&self) -> &Node<Ipc> {
         &self.node
@@ -592,6 +599,11 @@ impl Heartbeat {
             seq: 0,
             next: Instant::now(),
         })
+    }
+
+    /// The phase last announced.
+    pub fn current(&self) -> u32 {
+        self.phase
     }
 
     /// Announces `phase` now.

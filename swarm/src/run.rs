@@ -85,6 +85,8 @@ impl RunSpec {
             Path::new(RUNS_ROOT).join(format!(".staging-{}", prefix.trim_end_matches('_')));
         std::fs::create_dir_all(&staging)?;
         std::fs::write(staging.join("owner"), owner_stamp(std::process::id()))?;
+        // Where the run lives, so that `supervisor status` finds it from anywhere.
+        std::fs::write(staging.join("run_dir"), run_dir.as_os_str().as_encoded_bytes())?;
         std::fs::rename(&staging, &root)?;
         let spec = RunSpec {
             prefix,
@@ -206,6 +208,117 @@ pub fn exit_code<E: std::fmt::Display>(
     }
 }
 
+/// A run whose supervisor is alive.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveRun {
+    pub run_dir: PathBuf,
+    pub owner_pid: u32,
+}
+
+/// Every run on this machine whose supervisor is alive, oldest owner first.
+pub fn live_runs() -> Vec<LiveRun> {
+    let mut runs = Vec::new();
+    let Ok(dir) = std::fs::read_dir(RUNS_ROOT) else {
+        return runs;
+    };
+    for entry in dir.filter_map(|e| e.ok()) {
+        let root = entry.path();
+        let stamp = std::fs::read_to_string(root.join("owner")).unwrap_or_default();
+        if !owner_alive(&stamp) {
+            continue;
+        }
+        let Ok(run_dir) = std::fs::read(root.join("run_dir")) else {
+            continue;
+        };
+        let run_dir = PathBuf::from(String::from_utf8_lossy(&run_dir).into_owned());
+        let owner_pid = stamp
+            .split_whitespace()
+            .next()
+            .and_then(|p| p.parse().ok())
+            .unwrap_or(0);
+        runs.push(LiveRun { run_dir, owner_pid });
+    }
+    runs.sort_by_key(|r| r.owner_pid);
+    runs
+}
+
+/// One process of a run holds its name: `world`, `camera` or `agent-3` runs at most
+/// once per run, whoever started it (the supervisor, or a user in a terminal). An
+/// advisory `flock` on `<run>/locks/<name>.lock`, which the kernel drops when the
+/// holder dies, however it dies; the file holds the holder's pid.
+pub struct ProcessLock {
+    _file: std::fs::File,
+}
+
+/// Exit code of a process that found its name already held.
+pub const EXIT_ALREADY_RUNNING: u8 = 3;
+
+impl ProcessLock {
+    fn path(run_dir: &Path, name: &str) -> PathBuf {
+        run_dir.join("locks").join(format!("{name}.lock"))
+    }
+
+    fn open(run_dir: &Path, name: &str) -> io::Result<std::fs::File> {
+        let path = Self::path(run_dir, name);
+        std::fs::create_dir_all(path.parent().expect("a locks directory"))?;
+        std::fs::File::options()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
+    }
+
+    fn try_lock(file: &std::fs::File) -> bool {
+        use std::os::fd::AsRawFd;
+        // SAFETY: flock(2) on a file descriptor we own.
+        unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
+    }
+
+    /// Takes the name for this process; `Err` with the holder's pid if it is taken.
+    pub fn acquire(run_dir: &Path, name: &str) -> io::Result<Result<ProcessLock, u32>> {
+        use std::io::{Seek, Write};
+        let mut file = Self::open(run_dir, name)?;
+        if !Self::try_lock(&file) {
+            return Ok(Err(Self::read_pid(&file)));
+        }
+        file.set_len(0)?;
+        file.seek(io::SeekFrom::Start(0))?;
+        write!(file, "{}", std::process::id())?;
+        Ok(Ok(ProcessLock { _file: file }))
+    }
+
+    /// The pid of the live process that holds `name`, if one does.
+    pub fn holder(run_dir: &Path, name: &str) -> Option<u32> {
+        let file = Self::open(run_dir, name).ok()?;
+        if Self::try_lock(&file) {
+            // Free: dropping the file releases the lock we just took.
+            return None;
+        }
+        Some(Self::read_pid(&file))
+    }
+
+    fn read_pid(file: &std::fs::File) -> u32 {
+        use std::io::Read;
+        let mut text = String::new();
+        let _ = (&*file).read_to_string(&mut text);
+        text.trim().parse().unwrap_or(0)
+    }
+}
+
+/// Takes `name` for this process, or ends it with [`EXIT_ALREADY_RUNNING`] and a
+/// message naming the holder.
+pub fn lock_or_exit(run_dir: &Path, name: &str) -> io::Result<ProcessLock> {
+    match ProcessLock::acquire(run_dir, name)? {
+        Ok(lock) => Ok(lock),
+        Err(pid) => {
+            eprintln!("{name}: already running in this run (pid {pid}); not starting a second one");
+            std::process::exit(i32::from(EXIT_ALREADY_RUNNING));
+        }
+    }
+}
+
 /// Removes the shared memory and root directories of runs whose owner is dead.
 /// Returns the prefixes cleared.
 pub fn clear_stale_runs() -> Vec<String> {
@@ -239,6 +352,23 @@ mod tests {
         assert!(owner_alive(&owner_stamp(std::process::id())));
         assert!(!owner_alive("4000000000 1"));
         assert!(!owner_alive("garbage"));
+    }
+
+    #[test]
+    fn a_process_name_is_held_once_and_freed_with_its_holder() {
+        let dir = std::env::temp_dir().join(format!("swarm-lock-{}", std::process::id()));
+        let first = ProcessLock::acquire(&dir, "agent-3").unwrap().unwrap();
+        assert_eq!(ProcessLock::holder(&dir, "agent-3"), Some(std::process::id()));
+        // A second open file description conflicts with the first, even in-process.
+        assert_eq!(
+            ProcessLock::acquire(&dir, "agent-3").unwrap().err(),
+            Some(std::process::id())
+        );
+        assert_eq!(ProcessLock::holder(&dir, "agent-4"), None);
+        drop(first);
+        assert_eq!(ProcessLock::holder(&dir, "agent-3"), None);
+        assert!(ProcessLock::acquire(&dir, "agent-3").unwrap().is_ok());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -255,3 +255,101 @@ pub fn assert_nothing_left(dir: &Path) {
         );
     }
 }
+
+/// `supervisor VERB ARGS... --run DIR`, run to its end.
+pub fn ctl(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(bin_dir().join("supervisor"))
+        .args(args)
+        .arg("--run")
+        .arg(dir)
+        .stdin(Stdio::null())
+        .output()
+        .expect("running a supervisor control command")
+}
+
+/// `supervisor status --json`: every process's row, and the run's simulated time.
+pub fn status(dir: &Path) -> serde_json::Value {
+    let out = ctl(dir, &["status", "--json"]);
+    assert!(
+        out.status.success(),
+        "supervisor status failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("status --json is JSON")
+}
+
+/// The row of process `name` in a status answer.
+pub fn row<'a>(status: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    status["processes"]
+        .as_array()
+        .expect("processes")
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("no process {name} in {status:#}"))
+}
+
+/// Waits (at most `limit`) until `done(status)` holds; returns that status.
+pub fn wait_status(
+    dir: &Path,
+    limit: Duration,
+    what: &str,
+    mut done: impl FnMut(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let deadline = Instant::now() + limit;
+    loop {
+        let s = status(dir);
+        if done(&s) {
+            return s;
+        }
+        assert!(Instant::now() < deadline, "{what} within {limit:?}: {s:#}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// True when process `name` runs with a live pid other than `not` and has spoken.
+pub fn is_back(status: &serde_json::Value, name: &str, not: Option<u64>) -> bool {
+    let r = row(status, name);
+    r["pid"].as_u64().is_some()
+        && r["pid"].as_u64() != not
+        && r["first_publish_mono_ns"].as_u64().is_some()
+}
+
+/// A topology file in `dir`: `base` of `topologies/` with `extra` appended.
+pub fn topology_with(dir: &Path, base: &str, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(workspace().join("topologies").join(base))
+        .expect("reading a scenario");
+    let path = dir.join(format!("with-{base}"));
+    std::fs::write(&path, format!("{text}\n{extra}\n")).expect("writing a topology");
+    path
+}
+
+/// Starts `supervisor run FILE --run-dir DIR --quiet EXTRA...`.
+pub fn start_file(dir: &Path, file: &Path, extra: &[&str]) -> Supervisor {
+    let mut args = vec![
+        "run",
+        file.to_str().expect("utf-8 path"),
+        "--run-dir",
+        dir.to_str().expect("utf-8 path"),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    Supervisor::start(&args, dir)
+}
+
+/// Sends `sig` to `pid`.
+pub fn kill(pid: u64, sig: i32) {
+    // SAFETY: plain kill(2) on a process of this test's run.
+    unsafe { libc::kill(pid as libc::pid_t, sig) };
+}
+
+/// Whether process `pid` exists (a zombie counts as gone).
+pub fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| {
+            s.rfind(')')
+                .and_then(|i| s[i + 2..].chars().next())
+                .map(|state| state != 'Z' && state != 'X')
+        })
+        .unwrap_or(false)
+}

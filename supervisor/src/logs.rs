@@ -1,0 +1,189 @@
+//! One log file per process, `<run>/logs/<name>.log`, kept across its restarts:
+//! every line the process writes, stamped with the wall-clock time it reached the
+//! supervisor and the pid that wrote it, and the supervisor's own lifecycle lines
+//! (`--- started pid 4242 ---`, `--- killed by SIGKILL after 3.2 s ---`) between them.
+//!
+//! ```text
+//! 2026-12-13T06:05:22.123Z agent-3[4242] agent-3: neighbour 2 silent at step 812 ...
+//! 2026-12-13T06:05:22.140Z agent-3[-] --- killed by SIGKILL after 3.2 s ---
+//! ```
+
+use std::fs::File;
+use std::io::{self, Read, Write};
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// Longest line kept whole; a longer one is cut there (a runaway process cannot make
+/// the supervisor hold unbounded memory).
+const MAX_LINE: usize = 16 * 1024;
+
+/// The log of one process.
+pub struct Log {
+    name: String,
+    path: PathBuf,
+    file: File,
+    partial: Vec<u8>,
+}
+
+impl Log {
+    /// Opens (appends to) `<run>/logs/<name>.log`.
+    pub fn open(run_dir: &Path, name: &str) -> io::Result<Log> {
+        let dir = run_dir.join("logs");
+        std::fs::create_dir_all(&dir)?;
+        let path = dir.join(format!("{name}.log"));
+        let file = File::options()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+        Ok(Log {
+            name: name.to_string(),
+            path,
+            file,
+            partial: Vec::new(),
+        })
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// A lifecycle line of the supervisor's.
+    pub fn event(&mut self, text: &str) {
+        self.line(None, format!("--- {text} ---").as_bytes());
+    }
+
+    fn line(&mut self, pid: Option<u32>, bytes: &[u8]) {
+        let who = pid.map_or("-".to_string(), |p| p.to_string());
+        let mut out = format!("{} {}[{who}] ", utc_stamp(SystemTime::now()), self.name).into_bytes();
+        out.extend_from_slice(bytes);
+        out.push(b'\n');
+        // A full disk must not stop the swarm: the line is lost, the run goes on.
+        let _ = self.file.write_all(&out);
+    }
+
+    /// Output of process `pid`: complete lines are written, the rest kept for later.
+    pub fn output(&mut self, pid: u32, bytes: &[u8]) {
+        self.partial.extend_from_slice(bytes);
+        while let Some(end) = self.partial.iter().position(|b| *b == b'\n') {
+            let rest = self.partial.split_off(end + 1);
+            let mut line = std::mem::replace(&mut self.partial, rest);
+            line.pop();
+            self.line(Some(pid), &line);
+        }
+        if self.partial.len() > MAX_LINE {
+            let line = std::mem::take(&mut self.partial);
+            self.line(Some(pid), &line);
+        }
+    }
+
+    /// Reads everything `pipe` holds now into the log; true at end of file (every
+    /// writer is gone), when the unfinished last line is written too.
+    pub fn drain(&mut self, pid: u32, pipe: &mut File) -> bool {
+        let mut buf = [0u8; 8192];
+        loop {
+            match pipe.read(&mut buf) {
+                Ok(0) => {
+                    if !self.partial.is_empty() {
+                        let line = std::mem::take(&mut self.partial);
+                        self.line(Some(pid), &line);
+                    }
+                    return true;
+                }
+                Ok(n) => self.output(pid, &buf[..n]),
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                Err(_) => return false,
+            }
+        }
+    }
+
+    /// The last `lines` lines the process wrote (lifecycle lines left out), without
+    /// their stamps.
+    pub fn tail(&self, lines: usize) -> Vec<String> {
+        tail_of(&self.path, lines)
+    }
+}
+
+/// The last `lines` process lines of the log at `path`, without their stamps.
+pub fn tail_of(path: &Path, lines: usize) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<String> = text
+        .lines()
+        .filter_map(|l| {
+            let (_, rest) = l.split_once("] ")?;
+            (!rest.starts_with("--- ")).then(|| rest.to_string())
+        })
+        .collect();
+    all[all.len().saturating_sub(lines)..].to_vec()
+}
+
+/// `2026-12-13T06:05:22.123Z`.
+pub fn utc_stamp(t: SystemTime) -> String {
+    let d = t.duration_since(UNIX_EPOCH).unwrap_or_default();
+    let secs = d.as_secs();
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let (y, m, day) = civil_from_days(days as i64);
+    format!(
+        "{y:04}-{m:02}-{day:02}T{:02}:{:02}:{:02}.{:03}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60,
+        d.subsec_millis()
+    )
+}
+
+/// `06:05:22.123`, for the console.
+pub fn clock_stamp(t: SystemTime) -> String {
+    utc_stamp(t)[11..23].to_string()
+}
+
+/// Howard Hinnant's days-to-civil algorithm: days since 1970-01-01 to (y, m, d).
+pub fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn stamps_are_utc_with_milliseconds() {
+        let t = UNIX_EPOCH + Duration::from_millis(1_797_138_322_123);
+        assert_eq!(utc_stamp(t), "2026-12-13T05:05:22.123Z");
+        assert_eq!(clock_stamp(t), "05:05:22.123");
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+    }
+
+    #[test]
+    fn lines_are_stamped_whole_and_the_tail_leaves_out_lifecycle_lines() {
+        let dir = std::env::temp_dir().join(format!("swarm-log-{}", std::process::id()));
+        let mut log = Log::open(&dir, "agent-3").unwrap();
+        log.event("started pid 7");
+        log.output(7, b"first li");
+        log.output(7, b"ne\nsecond\nthi");
+        let (mut r, mut w) = crate::children::pipe().unwrap();
+        w.write_all(b"rd").unwrap();
+        drop(w);
+        assert!(log.drain(7, &mut r));
+        log.event("exited 0");
+        let text = std::fs::read_to_string(log.path()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 5, "{text}");
+        assert!(lines[0].ends_with("agent-3[-] --- started pid 7 ---"));
+        assert!(lines[1].ends_with("agent-3[7] first line"));
+        assert!(lines[3].ends_with("agent-3[7] third"));
+        assert_eq!(log.tail(2), vec!["second".to_string(), "third".to_string()]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

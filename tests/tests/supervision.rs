@@ -1,0 +1,430 @@
+//! Supervision end to end: processes killed (by the supervisor's verbs, by `kill -9`
+//! from outside, the supervisor itself), restarted, stopped, started and started by
+//! hand, against real running swarms. Assertions are on what the supervisor
+//! guarantees (who runs, what `summary.json` records, bounded waits), never on how
+//! fast a loaded machine happens to be.
+
+use e2e::{
+    alive, assert_nothing_left, bin_dir, ctl, is_back, kill, processes_naming, row, run_dir,
+    start_file, status, topology_with, wait_running, wait_status, wait_until, workspace,
+    Supervisor,
+};
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+const LIMIT: Duration = Duration::from_secs(900);
+/// Bound on a restart seen from the test (the supervisor's own is milliseconds).
+const BACK: Duration = Duration::from_secs(60);
+
+fn f(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no number {key} in {v:#}"))
+}
+
+fn pid_of(s: &Value, name: &str) -> u64 {
+    row(s, name)["pid"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("{name} has no pid: {s:#}"))
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "command failed: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A realtime swarm of four Creates that runs until the test ends it.
+fn long_swarm(test: &str, extra_toml: &str) -> Supervisor {
+    let dir = run_dir(test);
+    let file = topology_with(&dir, "thesis-circles.toml", extra_toml);
+    let sup = start_file(&dir, &file, &["--duration", "3600"]);
+    wait_running(&sup);
+    sup
+}
+
+/// Ends a swarm with `supervisor shutdown` and checks it left nothing.
+fn shut_down(sup: Supervisor) -> Value {
+    let dir = sup.run_dir.clone();
+    ok(&ctl(&dir, &["shutdown"]));
+    let done = sup.wait(Duration::from_secs(60));
+    assert_nothing_left(&dir);
+    assert!(done.status.code().is_some(), "{}", done.stderr);
+    done.summary()
+}
+
+#[test]
+fn status_shows_every_process_with_its_pid_and_state() {
+    let sup = long_swarm("status", "");
+    let dir = sup.run_dir.clone();
+    let s = wait_status(&dir, BACK, "every process running", |s| {
+        ["world", "camera", "agent-1", "agent-2", "agent-3", "agent-4"]
+            .iter()
+            .all(|n| row(s, n)["state"] == "running" && row(s, n)["msgs_per_s"].is_number())
+    });
+    for name in ["world", "camera", "agent-1", "agent-4"] {
+        let pid = pid_of(&s, name) as u32;
+        assert!(alive(pid), "{name} pid {pid} is not alive");
+        assert_eq!(row(&s, name)["restarts"], 0);
+        assert!(f(row(&s, name), "msgs_per_s") > 0.0, "{s:#}");
+    }
+    let table = ok(&ctl(&dir, &["status"]));
+    let lines: Vec<&str> = table.lines().collect();
+    assert!(lines[1].starts_with("PROCESS"), "{table}");
+    assert!(lines[1].contains("RESTARTS") && lines[1].contains("LAST EXIT"));
+    assert_eq!(lines.len(), 2 + 6, "{table}");
+    assert!(lines.iter().any(|l| l.starts_with("agent-3 ")), "{table}");
+    let summary = shut_down(sup);
+    assert!(summary["restarts"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn kill_through_the_supervisor_is_followed_by_a_restart() {
+    let sup = long_swarm("kill-verb", "");
+    let dir = sup.run_dir.clone();
+    let before = pid_of(&status(&dir), "agent-2");
+    let said = ok(&ctl(&dir, &["kill", "agent-2", "--signal", "KILL"]));
+    assert!(said.contains(&format!("sent SIGKILL to agent-2 (pid {before})")), "{said}");
+    let s = wait_status(&dir, BACK, "agent-2 back", |s| {
+        is_back(s, "agent-2", Some(before))
+    });
+    assert_eq!(row(&s, "agent-2")["restarts"], 1);
+    assert_eq!(row(&s, "agent-2")["last_exit"], "killed by SIGKILL");
+    assert!(!alive(before as u32));
+    // An unknown name is refused with the names there are.
+    let out = ctl(&dir, &["kill", "agent-9"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no process \"agent-9\"") && err.contains("agent-4"), "{err}");
+    let summary = shut_down(sup);
+    let r = &summary["restarts"][0];
+    assert_eq!(r["process"], "agent-2");
+    assert_eq!(r["reason"], "killed by SIGKILL");
+    assert_eq!(r["old_pid"], before);
+    assert!(f(r, "death_to_first_message_s") > 0.0, "{r:#}");
+}
+
+#[test]
+fn kill_minus_9_from_outside_is_noticed_and_the_agent_restarted() {
+    let sup = long_swarm("kill-9", "");
+    let dir = sup.run_dir.clone();
+    for round in 1..=3u64 {
+        let before = pid_of(&status(&dir), "agent-3");
+        kill(before, libc::SIGKILL);
+        let s = wait_status(&dir, BACK, "agent-3 back", |s| {
+            is_back(s, "agent-3", Some(before))
+        });
+        assert_eq!(row(&s, "agent-3")["restarts"], round);
+    }
+    let summary = shut_down(sup);
+    assert_eq!(summary["restarts"].as_array().unwrap().len(), 3);
+    // Every process's last life ended cleanly at the shutdown.
+    for e in summary["exits"].as_array().unwrap() {
+        assert_eq!(e["success"], true, "{e}");
+    }
+}
+
+#[test]
+fn restart_by_hand_is_honoured_even_for_a_process_given_up() {
+    // No automatic restart allowed at all: the first death gives the agent up.
+    let sup = long_swarm(
+        "restart-verb",
+        "[supervision]\nagents = { intensity = { restarts = 0, within = 600 } }",
+    );
+    let dir = sup.run_dir.clone();
+    let first = pid_of(&status(&dir), "agent-1");
+    kill(first, libc::SIGKILL);
+    let s = wait_status(&dir, BACK, "agent-1 given up", |s| {
+        row(s, "agent-1")["state"] == "given-up"
+    });
+    assert!(row(&s, "agent-1")["pid"].is_null());
+    ok(&ctl(&dir, &["restart", "agent-1"]));
+    let s = wait_status(&dir, BACK, "agent-1 back", |s| {
+        is_back(s, "agent-1", Some(first))
+    });
+    let second = pid_of(&s, "agent-1");
+    // A live process is stopped and replaced: SIGTERM, so its exit is clean.
+    ok(&ctl(&dir, &["restart", "agent-1"]));
+    let s = wait_status(&dir, BACK, "agent-1 replaced", |s| {
+        is_back(s, "agent-1", Some(second))
+    });
+    assert_eq!(row(&s, "agent-1")["last_exit"], "exited 0");
+    let summary = shut_down(sup);
+    assert_eq!(summary["given_up"].as_array().unwrap().len(), 0);
+    let by: Vec<&str> = summary["restarts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["by"].as_str().unwrap())
+        .collect();
+    assert_eq!(by, ["hand"], "{summary:#}");
+}
+
+#[test]
+fn stop_keeps_a_process_down_until_start() {
+    let sup = long_swarm("stop-start", "");
+    let dir = sup.run_dir.clone();
+    let before = pid_of(&status(&dir), "agent-4");
+    assert!(ok(&ctl(&dir, &["stop", "agent-4"])).contains("stopping agent-4"));
+    let s = wait_status(&dir, BACK, "agent-4 stopped", |s| {
+        row(s, "agent-4")["state"] == "stopped"
+    });
+    assert_eq!(row(&s, "agent-4")["last_exit"], "exited 0");
+    assert!(!alive(before as u32));
+    // It stays down: the swarm goes on (simulated time moves) without it.
+    let t0 = f(&s, "sim_time_s");
+    let s = wait_status(&dir, BACK, "time moving on", |s| {
+        f(s, "sim_time_s") > t0 + 1.0
+    });
+    assert_eq!(row(&s, "agent-4")["state"], "stopped");
+    assert!(row(&s, "agent-4")["pid"].is_null());
+    let out = ctl(&dir, &["start", "agent-3"]);
+    assert_eq!(out.status.code(), Some(1), "a running process is not started twice");
+    ok(&ctl(&dir, &["start", "agent-4"]));
+    wait_status(&dir, BACK, "agent-4 running again", |s| {
+        is_back(s, "agent-4", Some(before))
+    });
+    shut_down(sup);
+}
+
+#[test]
+fn logs_are_timestamped_kept_across_restarts_and_followed() {
+    let sup = long_swarm("logs", "");
+    let dir = sup.run_dir.clone();
+    let first = pid_of(&status(&dir), "agent-2");
+    let mut follower = Command::new(bin_dir().join("supervisor"))
+        .args(["logs", "agent-2", "--follow", "--run"])
+        .arg(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("supervisor logs --follow");
+    kill(first, libc::SIGKILL);
+    let s = wait_status(&dir, BACK, "agent-2 back", |s| {
+        is_back(s, "agent-2", Some(first))
+    });
+    let second = pid_of(&s, "agent-2");
+    let text = ok(&ctl(&dir, &["logs", "agent-2"]));
+    let started = format!("agent-2[-] --- started as pid {first} ---");
+    let killed = "agent-2[-] --- killed by SIGKILL after";
+    let restarted = format!("agent-2[-] --- restarted as pid {second} ---");
+    for want in [started.as_str(), killed, restarted.as_str()] {
+        assert!(text.contains(want), "{want:?} not in:\n{text}");
+    }
+    for line in text.lines() {
+        // 2026-12-13T06:05:22.123Z agent-2[...]
+        let (stamp, rest) = line.split_once(' ').expect("a stamp");
+        assert_eq!(stamp.len(), 24, "{line}");
+        assert!(stamp.ends_with('Z') && stamp.as_bytes()[10] == b'T', "{line}");
+        assert!(rest.starts_with("agent-2["), "{line}");
+    }
+    let tail = ok(&ctl(&dir, &["logs", "agent-2", "-n", "1"]));
+    assert_eq!(tail.lines().count(), 1, "{tail}");
+    let out = ctl(&dir, &["logs", "agent-7"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("agent-1"));
+    // The follower saw the restart as it happened, and ends with the run.
+    shut_down(sup);
+    let out = follower.wait_with_output_bounded();
+    assert!(out.contains(&restarted), "follower printed:\n{out}");
+}
+
+trait Bounded {
+    fn wait_with_output_bounded(&mut self) -> String;
+}
+
+impl Bounded for std::process::Child {
+    /// The child's stdout once it ends by itself, at most a minute.
+    fn wait_with_output_bounded(&mut self) -> String {
+        use std::io::Read;
+        wait_until(Duration::from_secs(60), "the follower ends", || {
+            self.try_wait().ok().flatten().is_some()
+        });
+        let mut out = String::new();
+        if let Some(mut o) = self.stdout.take() {
+            let _ = o.read_to_string(&mut out);
+        }
+        out
+    }
+}
+
+#[test]
+fn an_agent_started_by_hand_joins_and_a_second_one_is_refused() {
+    let sup = long_swarm("by-hand", "");
+    let dir = sup.run_dir.clone();
+    let agent = bin_dir().join("agent");
+    // While the supervisor's agent-3 runs, a second one leaves at once.
+    let out = Command::new(&agent)
+        .args(["--id", "3", "--run"])
+        .arg(&dir)
+        .output()
+        .expect("running an agent by hand");
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already running"));
+    // Down, then typed in a terminal: the supervisor adopts it, starts none.
+    ok(&ctl(&dir, &["stop", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    let mut by_hand = Command::new(&agent)
+        .args(["--id", "3", "--run"])
+        .arg(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("starting an agent by hand");
+    let hand = u64::from(by_hand.id());
+    let s = wait_status(&dir, BACK, "the hand-started agent joins", |s| {
+        row(s, "agent-3")["pid"].as_u64() == Some(hand)
+    });
+    assert_eq!(row(&s, "agent-3")["started_by"], "hand");
+    let agents = processes_naming(dir.to_str().unwrap())
+        .into_iter()
+        .filter(|(_, c)| c.contains("--id 3"))
+        .count();
+    assert_eq!(agents, 1, "exactly one agent-3");
+    // Killed, it is replaced by the supervisor's own.
+    kill(hand, libc::SIGKILL);
+    let _ = by_hand.wait();
+    let s = wait_status(&dir, BACK, "agent-3 back from the supervisor", |s| {
+        is_back(s, "agent-3", Some(hand))
+    });
+    assert_eq!(row(&s, "agent-3")["started_by"], "supervisor");
+    let summary = shut_down(sup);
+    let r = summary["restarts"].as_array().unwrap();
+    assert_eq!(r.len(), 1, "{summary:#}");
+    assert_eq!(r[0]["old_pid"], hand);
+}
+
+#[test]
+fn a_killed_supervisor_leaves_no_child_and_the_next_run_clears_its_memory() {
+    let dir = run_dir("sup-kill");
+    let file = workspace().join("topologies/thesis-circles.toml");
+    let sup = start_file(&dir, &file, &["--duration", "3600"]);
+    wait_running(&sup);
+    let children: Vec<u32> = processes_naming(dir.to_str().unwrap())
+        .into_iter()
+        .filter(|(_, c)| !c.contains("supervisor"))
+        .map(|(p, _)| p)
+        .collect();
+    assert_eq!(children.len(), 6, "world, camera, four agents");
+    let run: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    let prefix = run["prefix"].as_str().unwrap().to_string();
+    kill(u64::from(sup.pid()), libc::SIGKILL);
+    let done = sup.wait(Duration::from_secs(30));
+    assert_eq!(done.status.signal_number(), Some(libc::SIGKILL));
+    // The parent-death signal: every child gone within one second.
+    let killed = std::time::Instant::now();
+    while children.iter().any(|p| alive(*p)) && killed.elapsed() < Duration::from_secs(1) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let left: Vec<u32> = children.iter().copied().filter(|p| alive(*p)).collect();
+    assert!(left.is_empty(), "children alive 1 s after the supervisor died: {left:?}");
+    // The next run clears what the dead one left in shared memory.
+    let next = e2e::run_scenario("sup-kill-next", "ideal-rendezvous.toml", &["--duration", "1"], LIMIT);
+    assert!(next.status.success(), "{}", next.stderr);
+    let stale: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    assert!(stale.is_empty(), "left by the killed run: {stale:?}");
+    assert!(!Path::new(run["root"].as_str().unwrap()).exists());
+}
+
+trait SignalNumber {
+    fn signal_number(&self) -> Option<i32>;
+}
+
+impl SignalNumber for std::process::ExitStatus {
+    fn signal_number(&self) -> Option<i32> {
+        std::os::unix::process::ExitStatusExt::signal(self)
+    }
+}
+
+#[test]
+fn control_commands_find_the_running_swarm_without_a_run_directory() {
+    let sup = long_swarm("find-run", "");
+    let dir = sup.run_dir.clone();
+    let out = Command::new(bin_dir().join("supervisor"))
+        .arg("status")
+        .output()
+        .expect("supervisor status");
+    let text = String::from_utf8_lossy(&out.stdout).into_owned()
+        + &String::from_utf8_lossy(&out.stderr);
+    // Alone, it is found; beside other tests' swarms, it is listed among them.
+    let canonical = dir.canonicalize().unwrap();
+    assert!(text.contains(canonical.to_str().unwrap()), "{text}");
+    if !out.status.success() {
+        assert!(text.contains("say which with --run DIR"), "{text}");
+    }
+    shut_down(sup);
+}
+
+/// Done-means 1: a lockstep rendezvous with agents killed every few hundred steps,
+/// the camera and the world once each, still meets its scenario's criteria.
+#[test]
+fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
+    let dir = run_dir("chaos");
+    let file = workspace().join("topologies/thesis-avoidance.toml");
+    // Long enough for every kill and a calm end, however slowly this machine runs.
+    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "900"]);
+    wait_running(&sup);
+    let step_s = 0.015;
+    let agents = ["agent-1", "agent-2", "agent-3", "agent-4"];
+    let mut kills: Vec<(String, u64)> = Vec::new();
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut s = status(&dir);
+    for n in 0..24 {
+        let victim = match n {
+            8 => "world".to_string(),
+            16 => "camera".to_string(),
+            _ => {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                agents[(rng % 4) as usize].to_string()
+            }
+        };
+        // Every few hundred steps: wait until the swarm has gone 300 steps on.
+        let t0 = f(&s, "sim_time_s");
+        s = wait_status(&dir, BACK, "300 steps more", |s| {
+            f(s, "sim_time_s") >= t0 + 300.0 * step_s
+        });
+        assert!(f(&s, "sim_time_s") < 700.0, "the kills took too much of the run");
+        let pid = pid_of(&s, &victim);
+        kill(pid, libc::SIGKILL);
+        kills.push((victim.clone(), pid));
+        s = wait_status(&dir, BACK, "the victim back", |s| is_back(s, &victim, Some(pid)));
+    }
+    let done = sup.wait(LIMIT);
+    assert_nothing_left(&dir);
+    let summary = done.summary();
+    assert!(done.status.success(), "{}\n{summary:#}", done.stderr);
+    assert!(f(&summary, "sim_time_s") >= 900.0, "{summary:#}");
+    // The scenario's criteria (as without kills).
+    assert_eq!(summary["contacts"], 0, "{summary:#}");
+    assert!(f(&summary, "min_separation_m") >= 0.34, "{summary:#}");
+    assert!(f(&summary, "mean_error_m") <= 0.05, "{summary:#}");
+    // Every kill on record, in order, with its replacement.
+    let restarts = summary["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), kills.len(), "{summary:#}");
+    for (r, (victim, pid)) in restarts.iter().zip(&kills) {
+        assert_eq!(r["process"], victim.as_str(), "{r:#}");
+        assert_eq!(r["old_pid"], *pid, "{r:#}");
+        assert_eq!(r["reason"], "killed by SIGKILL", "{r:#}");
+        assert_eq!(r["by"], "policy", "{r:#}");
+        assert!(r["new_pid"].is_u64(), "{r:#}");
+        assert!(f(r, "death_to_first_message_s") > 0.0, "{r:#}");
+    }
+    let agent_kills = kills.iter().filter(|(v, _)| v.starts_with("agent-")).count();
+    assert!(agent_kills >= 20, "{agent_kills} agent kills");
+}
