@@ -5,7 +5,7 @@
 //! problem in one does not hide problems in the others; a table that cannot be read is
 //! left out of the checks that need it, so that one mistake is reported once.
 
-use super::defaults::IDEAL_CONTROL_PERIOD_S;
+use super::defaults::{DEFAULT_POLICY, DEFAULT_WORLD_POLICY, IDEAL_CONTROL_PERIOD_S};
 use super::error::{Diagnostic, SourceMap, TopologyError};
 use super::graph::Shape;
 use super::model::*;
@@ -44,6 +44,7 @@ const TOP_KEYS: &[&str] = &[
     "algorithm",
     "robot",
     "graph",
+    "supervision",
 ];
 
 type Span = Range<usize>;
@@ -105,6 +106,7 @@ struct Sections<'i> {
     algorithm: Option<Tree<'i>>,
     robot: Option<Tree<'i>>,
     graph: Option<Tree<'i>>,
+    supervision: Option<Tree<'i>>,
 }
 
 /// A robot as read, before the checks that involve other robots.
@@ -113,6 +115,124 @@ struct Robot {
     id_span: Span,
     start_span: Span,
     offset_span: Option<Span>,
+    /// The robot's own `supervision` keys, and whether they were all good.
+    policy: Patch,
+    policy_ok: bool,
+}
+
+/// A value of a restart policy as written: where it is, and its key path for messages.
+#[derive(Clone)]
+struct At<T> {
+    value: T,
+    span: Span,
+    path: String,
+}
+
+/// A restart-policy key of one table: not written (None), written but bad (`Some(None)`,
+/// reported: the checks that need it are skipped), or written and good.
+type Key<T> = Option<Option<At<T>>>;
+
+/// The good value of a key, if it was written and good.
+fn good<T>(k: &Key<T>) -> Option<&At<T>> {
+    k.as_ref().and_then(Option::as_ref)
+}
+
+fn is_bad<T>(k: &Key<T>) -> bool {
+    matches!(k, Some(None))
+}
+
+/// One table's restart-policy keys, each checked on its own: every key written
+/// overrides the level below it (backoff's and intensity's keys one by one).
+#[derive(Clone, Default)]
+struct Patch {
+    restart: Key<Restart>,
+    first: Key<f64>,
+    next: Key<f64>,
+    factor: Key<f64>,
+    max: Key<f64>,
+    reset_after: Key<f64>,
+    restarts: Key<u32>,
+    within: Key<f64>,
+    on_give_up: Key<GiveUp>,
+}
+
+impl Patch {
+    /// A table that could not be read: every key is unknown.
+    fn unreadable() -> Patch {
+        Patch {
+            restart: Some(None),
+            first: Some(None),
+            next: Some(None),
+            factor: Some(None),
+            max: Some(None),
+            reset_after: Some(None),
+            restarts: Some(None),
+            within: Some(None),
+            on_give_up: Some(None),
+        }
+    }
+
+    /// These keys written over `lower`'s.
+    fn over(&self, lower: &Patch) -> Patch {
+        fn pick<T: Clone>(hi: &Key<T>, lo: &Key<T>) -> Key<T> {
+            hi.as_ref().or(lo.as_ref()).cloned()
+        }
+        Patch {
+            restart: pick(&self.restart, &lower.restart),
+            first: pick(&self.first, &lower.first),
+            next: pick(&self.next, &lower.next),
+            factor: pick(&self.factor, &lower.factor),
+            max: pick(&self.max, &lower.max),
+            reset_after: pick(&self.reset_after, &lower.reset_after),
+            restarts: pick(&self.restarts, &lower.restarts),
+            within: pick(&self.within, &lower.within),
+            on_give_up: pick(&self.on_give_up, &lower.on_give_up),
+        }
+    }
+
+    /// `base` with these keys written over it (a bad key leaves the value below it).
+    fn apply(&self, base: &Policy) -> Policy {
+        fn or<T: Copy>(k: &Key<T>, default: T) -> T {
+            good(k).map_or(default, |a| a.value)
+        }
+        let b = &base.backoff;
+        Policy {
+            restart: or(&self.restart, base.restart),
+            backoff: Backoff {
+                first_s: or(&self.first, b.first_s),
+                next_s: or(&self.next, b.next_s),
+                factor: or(&self.factor, b.factor),
+                max_s: or(&self.max, b.max_s),
+                reset_after_s: or(&self.reset_after, b.reset_after_s),
+            },
+            intensity: Intensity {
+                max_restarts: or(&self.restarts, base.intensity.max_restarts),
+                window_s: or(&self.within, base.intensity.window_s),
+            },
+            on_give_up: or(&self.on_give_up, base.on_give_up),
+        }
+    }
+}
+
+/// The tables of `[supervision]`, checked, before they are laid over each other.
+struct Layers {
+    /// The keys of `[supervision]` itself.
+    top: Patch,
+    world: Patch,
+    camera: Patch,
+    agents: Patch,
+    /// Nothing in them was wrong.
+    ok: bool,
+}
+
+/// A process, for messages about the policies it ends up with.
+#[derive(Clone, Copy, PartialEq)]
+enum Proc {
+    World,
+    Camera,
+    /// Every agent, when the robots could not all be read.
+    Agents,
+    Agent(u32),
 }
 
 impl<'a> Checker<'a> {
@@ -324,6 +444,7 @@ impl<'a> Checker<'a> {
                 "algorithm" => &mut s.algorithm,
                 "robot" => &mut s.robot,
                 "graph" => &mut s.graph,
+                "supervision" => &mut s.supervision,
                 other => {
                     let msg = unknown_key_message(other, "at the top level", TOP_KEYS);
                     self.err(&k.span(), msg);
@@ -470,6 +591,10 @@ impl<'a> Checker<'a> {
             .and_then(|t| self.de::<RawGraph>(t, "", "graph"))
             .and_then(|g| self.graph(&g, robots.as_deref()));
 
+        // Checked even without every robot read, for the errors of its own tables.
+        let layers = self.supervision_tables(s.supervision.as_ref());
+        let supervision = self.supervision(&layers, robots.as_deref());
+
         Some(Topology {
             name: name?,
             seed: seed?,
@@ -478,9 +603,7 @@ impl<'a> Checker<'a> {
             field: field?,
             camera: camera?,
             algorithm: algorithm?,
-            supervision: super::defaults::default_supervision(
-                robots.iter().flatten().map(|r| r.spec.id),
-            ),
+            supervision: supervision?,
             robots: {
                 let mut r: Vec<RobotSpec> = robots?.into_iter().map(|r| r.spec).collect();
                 r.sort_by_key(|r| r.id);
@@ -1345,14 +1468,26 @@ impl<'a> Checker<'a> {
         for (i, item) in items.iter().enumerate() {
             let ctx = robot_ctx(item, i);
             let raw: Option<S<RawRobot>> = self.de(item, &ctx, "");
+            // Read from the tree, so that its problems are reported even when the rest
+            // of the robot cannot be read.
+            let policy = match item.get_ref() {
+                DeValue::Table(t) => match t.get("supervision") {
+                    Some(v) => {
+                        let (p, ok, _) = self.policy_table(v, &ctx, "supervision", &[]);
+                        (p, ok)
+                    }
+                    None => (Patch::default(), true),
+                },
+                _ => (Patch::default(), true),
+            };
             match (raw, base) {
-                (Some(raw), Some(base)) => match self.robot(&raw, &ctx, base) {
+                (Some(raw), Some(base)) => match self.robot(&raw, &ctx, base, policy) {
                     Some(r) => out.push(r),
                     None => ok = false,
                 },
                 (Some(raw), None) => {
                     // Still check what can be checked without the model.
-                    let _ = self.robot(&raw, &ctx, &RobotParams::ideal(1.0));
+                    let _ = self.robot(&raw, &ctx, &RobotParams::ideal(1.0), policy);
                 }
                 _ => ok = false,
             }
@@ -1398,7 +1533,13 @@ impl<'a> Checker<'a> {
         (!overlap).then_some(out)
     }
 
-    fn robot(&mut self, raw: &S<RawRobot>, ctx: &str, base: &RobotParams) -> Option<Robot> {
+    fn robot(
+        &mut self,
+        raw: &S<RawRobot>,
+        ctx: &str,
+        base: &RobotParams,
+        policy: (Patch, bool),
+    ) -> Option<Robot> {
         let r = raw.get_ref();
         let id = match &r.id {
             Some(v) => {
@@ -1471,6 +1612,8 @@ impl<'a> Checker<'a> {
             id_span: r.id.as_ref()?.span(),
             start_span: r.start.as_ref()?.span(),
             offset_span: r.offset.as_ref().map(|o| o.span()),
+            policy: policy.0,
+            policy_ok: policy.1,
         })
     }
 
@@ -1595,6 +1738,298 @@ impl<'a> Checker<'a> {
                 }
             }
         }
+    }
+
+    // ---------- [supervision] and each robot's `supervision` ----------
+
+    /// The tables of `[supervision]` (none: every key at its built-in default).
+    fn supervision_tables(&mut self, t: Option<&Tree<'_>>) -> Layers {
+        let mut layers = Layers {
+            top: Patch::default(),
+            world: Patch::default(),
+            camera: Patch::default(),
+            agents: Patch::default(),
+            ok: true,
+        };
+        let Some(t) = t else {
+            return layers;
+        };
+        let (top, ok, rest) =
+            self.policy_table(t, "", "supervision", &["world", "camera", "agents"]);
+        layers.top = top;
+        layers.ok = ok;
+        for (key, v) in rest {
+            let (p, ok, _) = self.policy_table(v, "", &format!("supervision.{key}"), &[]);
+            layers.ok &= ok;
+            match key {
+                "world" => layers.world = p,
+                "camera" => layers.camera = p,
+                _ => layers.agents = p,
+            }
+        }
+        layers
+    }
+
+    /// Reads a table of restart-policy keys, each value on its own so that every problem
+    /// is reported. `path` names the table in messages ("supervision.world"), `ctx` the
+    /// robot. Keys in `extra` are handed back unread. Returns the keys, whether all was
+    /// well, and the `extra` keys found.
+    fn policy_table<'t, 'i>(
+        &mut self,
+        t: &'t Tree<'i>,
+        ctx: &str,
+        path: &str,
+        extra: &[&'static str],
+    ) -> (Patch, bool, Vec<(&'static str, &'t Tree<'i>)>) {
+        let DeValue::Table(table) = t.get_ref() else {
+            self.err(
+                &t.span(),
+                format!(
+                    "{ctx}{path} must be a table of restart-policy keys, like {{ restart = \"never\" }}, got {}",
+                    t.get_ref().type_str()
+                ),
+            );
+            return (Patch::unreadable(), false, Vec::new());
+        };
+        let mut p = Patch::default();
+        let mut ok = true;
+        let mut rest = Vec::new();
+        for (k, v) in table.iter() {
+            let key: &str = k.get_ref().as_ref();
+            let key_path = format!("{path}.{key}");
+            match key {
+                "restart" => {
+                    let word = self.de::<String>(v, ctx, &key_path);
+                    p.restart = Some(word.and_then(|w| {
+                        let r = self.keyword(&w, "restart policy", RESTARTS)?;
+                        Some(at(r, &w, &key_path))
+                    }));
+                    ok &= good(&p.restart).is_some();
+                }
+                "on_give_up" => {
+                    let word = self.de::<String>(v, ctx, &key_path);
+                    p.on_give_up = Some(word.and_then(|w| {
+                        let g = self.keyword(&w, "give-up action", GIVE_UPS)?;
+                        Some(at(g, &w, &key_path))
+                    }));
+                    ok &= good(&p.on_give_up).is_some();
+                }
+                "backoff" => match self.de::<RawBackoff>(v, ctx, &key_path) {
+                    Some(b) => ok &= self.backoff(b.get_ref(), ctx, &key_path, &mut p),
+                    None => {
+                        let u = Patch::unreadable();
+                        (p.first, p.next, p.factor, p.max, p.reset_after) =
+                            (u.first, u.next, u.factor, u.max, u.reset_after);
+                        ok = false;
+                    }
+                },
+                "intensity" => match self.de::<RawIntensity>(v, ctx, &key_path) {
+                    Some(i) => ok &= self.intensity(i.get_ref(), ctx, &key_path, &mut p),
+                    None => {
+                        (p.restarts, p.within) = (Some(None), Some(None));
+                        ok = false;
+                    }
+                },
+                _ => match extra.iter().find(|e| **e == key) {
+                    Some(e) => rest.push((*e, v)),
+                    None => {
+                        let mut expected = POLICY_KEYS.to_vec();
+                        expected.extend_from_slice(extra);
+                        let m = unknown_key_message(key, &format!("in [{path}]"), &expected);
+                        self.err(&k.span(), format!("{ctx}{m}"));
+                        ok = false;
+                    }
+                },
+            }
+        }
+        (p, ok, rest)
+    }
+
+    /// `backoff = { ... }` at `path`, into `p`; false if any value was bad.
+    fn backoff(&mut self, b: &RawBackoff, ctx: &str, path: &str, p: &mut Patch) -> bool {
+        let mut ok = true;
+        let mut read = |me: &mut Self, v: &Option<S<f64>>, key: &str, out: &mut Key<f64>| {
+            let Some(v) = v else { return };
+            let key_path = format!("{path}.{key}");
+            let rule = if key == "factor" {
+                Rule::Finite
+            } else {
+                Rule::NonNegative
+            };
+            let x = me.num(v, &format!("{ctx}{key_path}"), Dim::Plain("s"), rule);
+            *out = Some(match x {
+                Some(x) if key == "factor" && x < 1.0 => {
+                    me.err(
+                        &v.span(),
+                        format!(
+                            "{ctx}{key_path} must be at least 1 (the delays must not shrink), got {}",
+                            me.got(&v.span(), "")
+                        ),
+                    );
+                    None
+                }
+                x => x.map(|x| at(x, v, &key_path)),
+            });
+            ok &= good(out).is_some();
+        };
+        read(self, &b.first, "first", &mut p.first);
+        read(self, &b.next, "next", &mut p.next);
+        read(self, &b.factor, "factor", &mut p.factor);
+        read(self, &b.max, "max", &mut p.max);
+        read(self, &b.reset_after, "reset_after", &mut p.reset_after);
+        ok
+    }
+
+    /// `intensity = { restarts, within }` at `path`, into `p`; false if any value was bad.
+    fn intensity(&mut self, i: &RawIntensity, ctx: &str, path: &str, p: &mut Patch) -> bool {
+        if let Some(n) = &i.restarts {
+            let key_path = format!("{path}.restarts");
+            p.restarts = Some(match u32::try_from(*n.get_ref()) {
+                Ok(m) if i64::from(m) <= MAX_RESTARTS => Some(at(m, n, &key_path)),
+                _ => {
+                    self.err(
+                        &n.span(),
+                        format!(
+                            "{ctx}{key_path} must be 0 to {MAX_RESTARTS} automatic restarts (0: give up at the first), got {}",
+                            n.get_ref()
+                        ),
+                    );
+                    None
+                }
+            });
+        }
+        if let Some(w) = &i.within {
+            let key_path = format!("{path}.within");
+            let x = self.num(
+                w,
+                &format!("{ctx}{key_path}"),
+                Dim::Plain("s"),
+                Rule::Positive,
+            );
+            p.within = Some(x.map(|x| at(x, w, &key_path)));
+        }
+        !is_bad(&p.restarts) && !is_bad(&p.within)
+    }
+
+    /// Lays the tables over the built-in defaults for every process and checks what each
+    /// process ends up with (skipping the checks a bad key would make up). Without every
+    /// robot read, the agents' table stands for every agent; nothing is built then.
+    fn supervision(&mut self, layers: &Layers, robots: Option<&[Robot]>) -> Option<Supervision> {
+        let world = layers.world.over(&layers.top);
+        let agents = layers.agents.over(&layers.top);
+        let mut ok = layers.ok;
+        let mut procs = vec![
+            (Proc::World, world.clone(), DEFAULT_WORLD_POLICY),
+            (
+                Proc::Camera,
+                layers.camera.over(&layers.top),
+                DEFAULT_POLICY,
+            ),
+        ];
+        match robots {
+            Some(rs) => {
+                for r in rs {
+                    let own = r.policy.over(&agents);
+                    procs.push((Proc::Agent(r.spec.id), own, DEFAULT_POLICY));
+                    ok &= r.policy_ok;
+                }
+            }
+            None => {
+                procs.push((Proc::Agents, agents, DEFAULT_POLICY));
+                ok = false;
+            }
+        }
+        let n_agents = robots.map_or(0, <[Robot]>::len);
+
+        // A first delay above the cap, reported once per pair of keys that make it.
+        // (the first delay, where the cap is written if it is, the cap, who has them)
+        type Capped = (At<f64>, Option<Span>, f64, Vec<Proc>);
+        let mut capped: Vec<Capped> = Vec::new();
+        for (who, patch, base) in &procs {
+            let b = patch.apply(base).backoff;
+            if b.first_s <= b.max_s || is_bad(&patch.max) {
+                continue;
+            }
+            // The built-in first delay (0) is never above a cap, which is >= 0.
+            let Some(first) = good(&patch.first) else {
+                continue;
+            };
+            let max_span = good(&patch.max).map(|m| m.span.clone());
+            match capped
+                .iter_mut()
+                .find(|c| c.0.span == first.span && c.1 == max_span && c.2 == b.max_s)
+            {
+                Some(c) => c.3.push(*who),
+                None => capped.push((first.clone(), max_span, b.max_s, vec![*who])),
+            }
+        }
+        for (first, _, max_s, who) in &capped {
+            let origin = procs
+                .iter()
+                .find(|p| p.0 == who[0])
+                .and_then(|p| good(&p.1.max))
+                .map_or("the built-in default".to_string(), |m| {
+                    format!("{}, line {}", m.path, self.src.position(m.span.start).0)
+                });
+            self.err(
+                &first.span,
+                format!(
+                    "first delay above the cap for {}: {} = {} s, but the backoff's max is {} s ({origin})",
+                    who_list(who, n_agents),
+                    first.path,
+                    show(first.value),
+                    show(*max_s)
+                ),
+            );
+            ok = false;
+        }
+
+        let world_policy = world.apply(&DEFAULT_WORLD_POLICY);
+        let contradiction = world_policy.restart == Restart::Never
+            && world_policy.on_give_up == GiveUp::Continue
+            && !is_bad(&world.restart)
+            && !is_bad(&world.on_give_up);
+        if contradiction {
+            // Both were written (the world's built-in policy restarts it and ends the run).
+            let said = |path: Option<&String>, value: &str| {
+                path.map_or(format!("the built-in {value}"), |p| {
+                    format!("{p} = \"{value}\"")
+                })
+            };
+            let restart = said(good(&world.restart).map(|a| &a.path), "never");
+            let give_up = said(good(&world.on_give_up).map(|a| &a.path), "continue");
+            let span = good(&world.on_give_up)
+                .map(|a| a.span.clone())
+                .or(good(&world.restart).map(|a| a.span.clone()))
+                .unwrap_or(0..0);
+            self.err(
+                &span,
+                format!(
+                    "the run cannot continue without its world: the world has {restart} and {give_up}; give it on_give_up = \"end-run\" in [supervision.world]"
+                ),
+            );
+            ok = false;
+        }
+
+        if !ok {
+            return None;
+        }
+        let mut out = Supervision {
+            world: world_policy,
+            camera: DEFAULT_POLICY,
+            agents: std::collections::BTreeMap::new(),
+        };
+        for (who, patch, base) in &procs {
+            let policy = patch.apply(base);
+            match who {
+                Proc::Camera => out.camera = policy,
+                Proc::Agent(id) => {
+                    out.agents.insert(*id, policy);
+                }
+                Proc::World | Proc::Agents => {}
+            }
+        }
+        Some(out)
     }
 
     // ---------- [graph] ----------
@@ -1822,6 +2257,68 @@ impl<'a> Checker<'a> {
 }
 
 // ---------- helpers ----------
+
+const RESTARTS: &[(&str, Restart)] = &[
+    ("always", Restart::Always),
+    ("on-failure", Restart::OnFailure),
+    ("never", Restart::Never),
+];
+
+const GIVE_UPS: &[(&str, GiveUp)] = &[("continue", GiveUp::Continue), ("end-run", GiveUp::EndRun)];
+
+/// The keys of a restart policy, in `[supervision]`, its tables and a robot's `supervision`.
+const POLICY_KEYS: &[&str] = &["restart", "backoff", "intensity", "on_give_up"];
+
+/// Most automatic restarts `intensity.restarts` may allow in its window: more is no
+/// limit at all, and a typo more likely than a plan.
+const MAX_RESTARTS: i64 = 1_000_000;
+
+fn at<T, U>(value: T, written: &S<U>, path: &str) -> At<T> {
+    At {
+        value,
+        span: written.span(),
+        path: path.to_string(),
+    }
+}
+
+/// "the world, the camera and agents 1, 2 and 3" (every agent: "every agent").
+fn who_list(who: &[Proc], n_agents: usize) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    if who.contains(&Proc::World) {
+        parts.push("the world".into());
+    }
+    if who.contains(&Proc::Camera) {
+        parts.push("the camera".into());
+    }
+    let ids: Vec<u32> = who
+        .iter()
+        .filter_map(|p| match p {
+            Proc::Agent(id) => Some(*id),
+            _ => None,
+        })
+        .collect();
+    if who.contains(&Proc::Agents) || (ids.len() == n_agents && n_agents > 1) {
+        parts.push("every agent".into());
+    } else if let [id] = ids[..] {
+        parts.push(format!("agent {id}"));
+    } else if !ids.is_empty() {
+        let mut shown: Vec<String> = ids.iter().take(6).map(u32::to_string).collect();
+        if ids.len() > 6 {
+            shown.push(format!("{} more", ids.len() - 6));
+        }
+        parts.push(format!("agents {}", and_list(&shown)));
+    }
+    and_list(&parts)
+}
+
+/// "a, b and c"
+fn and_list(words: &[String]) -> String {
+    match words {
+        [] => String::new(),
+        [one] => one.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
 
 fn law_name(law: Law) -> &'static str {
     match law {

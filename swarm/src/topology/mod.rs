@@ -18,8 +18,8 @@
 //!
 //! How the pieces fit: `raw` is serde's view of the file (every value with its byte
 //! span), `check` turns it into the model of `model` and reports what is wrong, `graph`
-//! makes and analyses neighbour graphs, `defaults` holds the robot and camera defaults
-//! with their sources, and `error` turns byte spans into lines and columns.
+//! makes and analyses neighbour graphs, `defaults` holds the robot, camera and restart
+//! defaults with their sources, and `error` turns byte spans into lines and columns.
 //!
 //! # The format
 //!
@@ -83,11 +83,21 @@
 //! #   { polygon = { vertices = [[x, y], ...] } }   convex, counter-clockwise
 //! offset = [20, 0]            # zone offset h_i (zone-offset law), default [0, 0]
 //! model = { max_wheel_speed = 400 }   # this robot's overrides of [robot_model] (not `kind`)
+//! supervision = { restart = "never" } # this robot's agent, over [supervision.agents] (below)
 //!
 //! [graph]                     # required: `shape` or `edges`
 //! shape = "chain"             # "chain" | "ring" | "star" (with center = id) | "complete" | "disk" (with radius)
 //! directed = false            # shapes: default false (both ways); true orients chain, ring, star
 //! # edges = [[1, 2], [2, 1]]  # (from, to): `to` hears `from`; directed = false adds each reverse
+//!
+//! [supervision]               # optional; restart policies of the run's processes
+//! restart = "on-failure"      # "always" | "on-failure" (default) | "never"
+//! backoff = { first = 0, next = 0.1, factor = 2, max = 5, reset_after = 10 }  # seconds; any subset
+//! intensity = { restarts = 10, within = 60 }  # at most 10 automatic restarts in 60 s, then given up
+//! on_give_up = "continue"     # "continue" (default) | "end-run" (the world's default)
+//! world = { restart = "always" }  # any of the keys above, over the keys above, for the world
+//! camera = { }                #   ... for the camera
+//! agents = { }                #   ... for every agent (and a robot's `supervision` over these)
 //! ```
 //!
 //! Chains and rings take the robots in increasing order of id; a directed chain's robot
@@ -100,6 +110,19 @@
 //! `encoder_noise`, `wheel_slip` (fractions), `radio = { delay, jitter, loss }` (s, s,
 //! probability). The defaults and their sources are in [`RobotParams::create`],
 //! [`RobotParams::ideal`], [`CameraParams::logitech_c600`] and [`CameraParams::perfect`].
+//!
+//! Restart policies ([`Supervision`]) are laid key by key (`backoff`'s and `intensity`'s
+//! keys one by one): the built-in [`DEFAULT_WORLD_POLICY`] for the world and
+//! [`DEFAULT_POLICY`] for the others, then the keys of `[supervision]` itself, then
+//! `[supervision.world]`, `.camera` or `.agents`, then a robot's own `supervision`. The
+//! world ends the run when given up unless a file says otherwise, at the top or in
+//! `world`. A file without `[supervision]` gets [`default_supervision`]. Backoff: the
+//! first restart after a stable period waits `first`, the second `next`, then
+//! `next * factor^(n-2)`, at most `max`; `reset_after` seconds up starts over at
+//! `first` ([`Backoff::delay_s`]). Times are >= 0 (`within` > 0), `factor` >= 1,
+//! `first` <= `max`, `restarts` an integer from 0 (give up at the first automatic
+//! restart) to 1000000. A world with `restart = "never"` and `on_give_up = "continue"`
+//! is an error: the run cannot continue without its world.
 
 mod check;
 mod defaults;

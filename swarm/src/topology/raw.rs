@@ -200,6 +200,10 @@ pub(crate) struct RawRobot {
     pub region: Option<S<RawRegion>>,
     pub offset: Option<S<Pair<f64>>>,
     pub model: Option<S<RawModel>>,
+    /// Accepted here and read from the robot's tree by `check`, key by key (as
+    /// `[supervision]` is), so that a problem in it does not hide the robot's others.
+    #[allow(dead_code)]
+    pub supervision: Option<de::IgnoredAny>,
 }
 
 /// `[graph]`
@@ -211,4 +215,23 @@ pub(crate) struct RawGraph {
     pub center: Option<S<i64>>,
     pub radius: Option<S<f64>>,
     pub edges: Option<S<Vec<S<Pair<i64>>>>>,
+}
+
+/// `backoff = { ... }` of a restart policy: seconds, and a factor.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawBackoff {
+    pub first: Option<S<f64>>,
+    pub next: Option<S<f64>>,
+    pub factor: Option<S<f64>>,
+    pub max: Option<S<f64>>,
+    pub reset_after: Option<S<f64>>,
+}
+
+/// `intensity = { restarts = n, within = s }` of a restart policy.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawIntensity {
+    pub restarts: Option<S<i64>>,
+    pub within: Option<S<f64>>,
 }
