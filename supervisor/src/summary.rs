@@ -15,6 +15,18 @@ pub struct FinalPose {
     pub heading_rad: f64,
 }
 
+impl FinalPose {
+    /// The pose in a world state's record.
+    pub fn of(r: &swarm::msg::RobotTruth) -> FinalPose {
+        FinalPose {
+            id: r.id,
+            x_m: r.x_m,
+            y_m: r.y_m,
+            heading_rad: r.heading_rad,
+        }
+    }
+}
+
 /// What `world.json` holds.
 #[derive(Debug, Clone, serde::Deserialize)]
 pub struct WorldReport {
@@ -37,16 +49,7 @@ impl WorldReport {
             max_overlap_m: s.header.max_overlap_m,
             missed_commands: s.header.missed_commands,
             bad_commands: s.header.bad_commands,
-            robots: s
-                .robots
-                .iter()
-                .map(|r| FinalPose {
-                    id: r.id,
-                    x_m: r.x_m,
-                    y_m: r.y_m,
-                    heading_rad: r.heading_rad,
-                })
-                .collect(),
+            robots: s.robots.iter().map(FinalPose::of).collect(),
         }
     }
 }

@@ -254,15 +254,7 @@ impl<'a> Supervisor<'a> {
         let s = self.last_state.as_ref()?;
         Some((
             s.header.header.sim_time_s(),
-            s.robots
-                .iter()
-                .map(|r| FinalPose {
-                    id: r.id,
-                    x_m: r.x_m,
-                    y_m: r.y_m,
-                    heading_rad: r.heading_rad,
-                })
-                .collect(),
+            s.robots.iter().map(FinalPose::of).collect(),
         ))
     }
 

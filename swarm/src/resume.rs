@@ -33,7 +33,7 @@ pub fn write<T: Serialize>(path: &Path, value: &T) -> io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
-/// Reads what [`write`] wrote; errors name the file.
+/// Reads what [`write()`] wrote; errors name the file.
 pub fn read<T: DeserializeOwned>(path: &Path) -> io::Result<T> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;

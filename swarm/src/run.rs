@@ -128,6 +128,11 @@ impl RunSpec {
     pub fn iceoryx_config(&self) -> Result<iceoryx2::config::Config, String> {
         use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString};
         let mut config = iceoryx2::config::Config::default();
+        // The supervisor removes a dead process's remains before it starts the
+        // replacement; every open scanning each service's nodes for the dead again
+        // would cost a restarted agent most of its start-up.
+        config.global.service.cleanup_dead_nodes_on_open = false;
+        config.global.node.cleanup_dead_nodes_on_creation = false;
         config.global.prefix = FileName::new(self.prefix.as_bytes())
             .map_err(|e| format!("run prefix {:?}: {e:?}", self.prefix))?;
         let mut root = self.root.to_string_lossy().into_owned();

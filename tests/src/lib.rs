@@ -158,16 +158,7 @@ impl Drop for Supervisor {
 /// Starts a scenario file of `topologies/` with extra flags, in a fresh run directory.
 pub fn start_scenario(test: &str, file: &str, extra: &[&str]) -> Supervisor {
     let dir = run_dir(test);
-    let file = workspace().join("topologies").join(file);
-    let mut args = vec![
-        "run",
-        file.to_str().expect("utf-8 path"),
-        "--run-dir",
-        dir.to_str().expect("utf-8 path"),
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    Supervisor::start(&args, &dir)
+    start_file(&dir, &workspace().join("topologies").join(file), extra)
 }
 
 /// Runs a scenario file of `topologies/` to the end with extra flags.

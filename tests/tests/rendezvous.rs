@@ -146,16 +146,18 @@ fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
 }
 
 #[test]
-fn a_killed_agent_stops_its_robot_and_the_swarm_goes_on() {
-    let sup = start_scenario(
-        "kill-agent",
+fn an_agent_killed_for_good_stops_its_robot_and_the_swarm_goes_on() {
+    // No restarts: the robot of the dead agent must stop, its neighbours go on.
+    let dir = run_dir("kill-agent");
+    let file = e2e::topology_with(
+        &dir,
         "thesis-avoidance.toml",
-        &["--mode", "lockstep"],
+        "[supervision]\nagents = { restart = \"never\" }",
     );
+    let sup = e2e::start_file(&dir, &file, &["--mode", "lockstep"]);
     // Kill agent 2 as soon as the swarm runs (the run takes seconds; the world's wait
     // for a silent agent is bounded, and the neighbours stop waiting for it too).
     wait_running(&sup);
-    let dir = sup.run_dir.clone();
     let mut victim = None;
     wait_until(Duration::from_secs(10), "agent 2 is found", || {
         victim = e2e::processes_naming(dir.to_str().unwrap())
@@ -177,10 +179,12 @@ fn a_killed_agent_stops_its_robot_and_the_swarm_goes_on() {
     for e in s["exits"].as_array().unwrap() {
         if e["process"] == "agent-2" {
             assert_eq!(e["status"], "killed by SIGKILL", "{e}");
+            assert_eq!(e["state"], "exited", "{e}");
         } else {
             assert_eq!(e["success"], true, "{e}");
         }
     }
+    assert!(s["restarts"].as_array().unwrap().is_empty(), "{s:#}");
     // The supervisor reports the failure in its exit status, after a complete summary.
     assert_eq!(done.status.code(), Some(1), "{}", done.stderr);
 }
