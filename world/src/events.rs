@@ -154,6 +154,58 @@ impl Touches {
             closest2,
         }
     }
+
+    /// Re-derives the touch state from positions alone (a resumed world),
+    /// counting nothing. `pressed[i]` is robot `i`'s bumper as last published:
+    /// the hysteresis band (a gap between [`TOUCH_M`] and [`RELEASE_M`]) is
+    /// taken as a touch going on only where the bumpers of both sides were
+    /// pressed, so a pair resting in contact is not counted again when the
+    /// resumed world next sees it close, and a pair merely approaching is.
+    /// Sets `touching` (one flag per contact) and `bumper`.
+    pub(crate) fn resume(
+        &mut self,
+        scene: &Scene<'_>,
+        pressed: &[bool],
+        touching: &mut [bool],
+        bumper: &mut [bool],
+    ) {
+        bumper.fill(false);
+        self.walls.fill(0);
+        let mut touching_pairs = 0;
+        let contacts = scene.pairs.iter().zip(scene.reach).zip(touching.iter_mut());
+        for ((&[i, j], &reach), touching) in contacts {
+            let (i, j) = (i as usize, j as usize);
+            let (dx, dy) = (scene.x[j] - scene.x[i], scene.y[j] - scene.y[i]);
+            let band = if pressed[i] && pressed[j] {
+                RELEASE_M
+            } else {
+                TOUCH_M
+            };
+            let limit = reach + band;
+            *touching = dx * dx + dy * dy <= limit * limit;
+            touching_pairs += usize::from(*touching);
+            bumper[i] |= *touching;
+            bumper[j] |= *touching;
+        }
+        self.pairs = touching_pairs;
+        self.wall_touches = 0;
+        for &i in scene.walled_list {
+            let i = i as usize;
+            let band = if pressed[i] { RELEASE_M } else { TOUCH_M };
+            let gaps = scene.walls.gaps(scene.x[i], scene.y[i], scene.radius[i]);
+            let mut now = 0u8;
+            for (w, &g) in gaps.iter().enumerate() {
+                if g <= band {
+                    now |= 1 << w;
+                }
+            }
+            self.walls[i] = now;
+            if now != 0 {
+                bumper[i] = true;
+                self.wall_touches += now.count_ones() as usize;
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -270,6 +322,50 @@ mod tests {
             assert_eq!(out.overlap_m, overlap);
             assert_eq!(out.closest2, closest2);
         }
+    }
+
+    #[test]
+    fn a_resumed_touch_in_the_hysteresis_band_goes_on_only_if_pressed() {
+        let walls = Walls::new(&Field {
+            min: Point2::new(0.0, 0.0),
+            max: Point2::new(10.0, 10.0),
+        });
+        // Robot 0 1 mm off the -x wall, robot 1 1 mm beyond robot 0: both in
+        // the band, where only the last bumpers tell a touch from an approach.
+        let (gap01, wall0) = (1e-3, 1e-3);
+        let x = [0.125 + wall0, 0.125 + wall0 + 0.25 + gap01];
+        let scene = Scene {
+            pairs: &[[0, 1]],
+            reach: &[0.25],
+            x: &x,
+            y: &[5.0, 5.0],
+            radius: &[0.125, 0.125],
+            walled_list: &[0, 1],
+            walled: &[true, true],
+            rebuilt: true,
+            walls: &walls,
+        };
+        for (pressed, touching) in [([true, true], true), ([false, false], false)] {
+            let mut r = Rig::new();
+            r.touches
+                .resume(&scene, &pressed, &mut r.touching, &mut r.bumper);
+            assert_eq!(r.touching, [touching]);
+            assert_eq!(r.bumper, [touching, touching]);
+            assert_eq!(r.touches.wall_touches, usize::from(touching));
+            // Closing to contact: a new touch (two: pair and wall) only where
+            // none was going on.
+            let began = r.step(0.0, 0.0);
+            assert_eq!(began, if touching { 0 } else { 2 });
+        }
+        // Closer than the touch distance: touching whatever the bumpers said.
+        let mut r = Rig::new();
+        let x = [0.125 + 1e-4, 0.125 + 1e-4 + 0.25 + 1e-4];
+        let near = Scene { x: &x, ..scene };
+        r.touches
+            .resume(&near, &[false, false], &mut r.touching, &mut r.bumper);
+        assert_eq!(r.touching, [true]);
+        assert_eq!(r.touches.wall_touches, 1);
+        assert_eq!(r.step(0.0, 0.0), 0);
     }
 
     #[test]

@@ -47,6 +47,10 @@
 //! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
 //! per use, so two worlds built alike give bit-for-bit the same run.
 //!
+//! A world that replaces a dead one is built by [`World::resume`] from the
+//! last state the dead one published ([`resume`] says what carries over and
+//! what is lost); [`World::truth`] and [`World::snapshot`] give that state.
+//!
 //! ```
 //! use nalgebra::{Point2, Vector2};
 //! use swarm::geometry::Region;
@@ -91,6 +95,7 @@ pub mod encoder;
 pub mod events;
 pub mod narrow_phase;
 pub mod radio;
+pub mod resume;
 pub mod solver;
 
 use nalgebra::{Isometry2, UnitComplex, Vector2};
@@ -299,6 +304,8 @@ pub struct World {
     min_separation2: f64,
     max_overlap_m: f64,
     stats: StepStats,
+    /// How many times the world was restarted before this one (0: never).
+    restarts: u32,
 }
 
 impl World {
@@ -311,6 +318,18 @@ impl World {
     /// (or less) stops the wheels. The walls are the edges of `field`
     /// (reversed bounds swapped; a non-finite bound is no wall).
     pub fn new(seed: u64, field: &Field, robots: &[RobotSpec], physics_hz: f64) -> World {
+        World::keyed(seed, field, robots, physics_hz, 0)
+    }
+
+    /// [`new`](Self::new) drawing from the streams of restart `restart` (0:
+    /// the first world of the run, whose streams carry no restart mark).
+    fn keyed(
+        seed: u64,
+        field: &Field,
+        robots: &[RobotSpec],
+        physics_hz: f64,
+        restart: u32,
+    ) -> World {
         let hz = if physics_hz.is_nan() {
             1000.0
         } else {
@@ -370,7 +389,8 @@ impl World {
         let max_radius = radius.iter().copied().fold(0.0, f64::max);
         let (grid_min, grid_max) = grid_extent(&walls, &x, &y);
         let grid = Grid::new(grid_min, grid_max, 2.0 * max_radius + SKIN_M, n);
-        let stream = |use_: &str, id: u32| Stream::new(seed, "world", &format!("{use_}/{id}"));
+        let stream =
+            |use_: &str, id: u32| Stream::new(seed, "world", &stream_name(use_, id, restart));
         let zeros = vec![0.0; n];
         World {
             hz,
@@ -424,6 +444,7 @@ impl World {
             min_separation2: f64::INFINITY,
             max_overlap_m: 0.0,
             stats: StepStats::default(),
+            restarts: restart,
         }
     }
 
@@ -888,6 +909,17 @@ impl World {
             }
         }
         self.min_separation2 = best2;
+    }
+}
+
+/// The name of robot `id`'s random stream for `use_` in restart `restart`:
+/// `"encoder/3"` in the first world, `"encoder/3/restart-2"` in the second
+/// restart's, so a resumed world draws fresh noise, the same in every run.
+fn stream_name(use_: &str, id: u32, restart: u32) -> String {
+    if restart == 0 {
+        format!("{use_}/{id}")
+    } else {
+        format!("{use_}/{id}/restart-{restart}")
     }
 }
 

@@ -7,12 +7,12 @@ use std::f64::consts::PI;
 use swarm::geometry::Region;
 use swarm::topology::{RadioParams, RobotParams};
 
-const HZ: f64 = 500.0;
-const H: f64 = 1.0 / HZ;
+pub(crate) const HZ: f64 = 500.0;
+pub(crate) const H: f64 = 1.0 / HZ;
 
 /// A Create with no noise, no slip, a perfect radio and no acceleration limit:
 /// tests switch on what they look at.
-fn create() -> RobotParams {
+pub(crate) fn create() -> RobotParams {
     RobotParams {
         kind: RobotKind::Create,
         body_radius_m: 0.17,
@@ -34,7 +34,7 @@ fn create() -> RobotParams {
 }
 
 /// A Create as the lab had it: noisy, slipping, on a lossy jittery link.
-fn lab_create() -> RobotParams {
+pub(crate) fn lab_create() -> RobotParams {
     RobotParams {
         max_wheel_accel_m_s2: 1.0,
         encoder_noise: 0.02,
@@ -48,7 +48,7 @@ fn lab_create() -> RobotParams {
     }
 }
 
-fn ideal() -> RobotParams {
+pub(crate) fn ideal() -> RobotParams {
     RobotParams {
         kind: RobotKind::Ideal,
         body_radius_m: 0.0,
@@ -56,7 +56,7 @@ fn ideal() -> RobotParams {
     }
 }
 
-fn spec(id: u32, x: f64, y: f64, heading: f64, params: RobotParams) -> RobotSpec {
+pub(crate) fn spec(id: u32, x: f64, y: f64, heading: f64, params: RobotParams) -> RobotSpec {
     RobotSpec {
         id,
         start: Point2::new(x, y),
@@ -70,14 +70,14 @@ fn spec(id: u32, x: f64, y: f64, heading: f64, params: RobotParams) -> RobotSpec
     }
 }
 
-fn field(w: f64, h: f64) -> Field {
+pub(crate) fn field(w: f64, h: f64) -> Field {
     Field {
         min: Point2::new(0.0, 0.0),
         max: Point2::new(w, h),
     }
 }
 
-fn wheels(l: f64, r: f64) -> Command {
+pub(crate) fn wheels(l: f64, r: f64) -> Command {
     Command::Wheels {
         left_m_s: l,
         right_m_s: r,
