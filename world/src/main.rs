@@ -5,8 +5,16 @@
 //! k on `clock/tick` and waits for every live agent's command for step k (and the
 //! camera's ack) before integrating; an agent that stays silent past the bounded wait
 //! is marked absent and its robot stops.
+//!
+//! `--resume FILE` replaces a world that died: it takes up the last state the dead
+//! one published (kept by the supervisor; see [`world::resume`] for what carries
+//! over), does not wait for the start, and re-announces that step k: state k and,
+//! in lockstep, tick k again (with `restarts` one more), then runs on from k as
+//! usual, waiting for step k's commands. The agents answered step k, or were
+//! answering it, when the world died; an agent answers a re-announced tick again.
+//! Commands the dead world had taken but not yet delivered (radio delay) are lost.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
 use std::cell::RefCell;
 use std::path::PathBuf;
@@ -14,6 +22,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, Sub, Wake};
 use swarm::msg::{self, names, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
+use swarm::resume::WorldResume;
 use swarm::run::RunSpec;
 use swarm::time::{ns_to_s, s_to_ns};
 use swarm::topology::{Mode, Topology};
@@ -25,6 +34,9 @@ struct Args {
     /// The run directory.
     #[arg(long)]
     run: PathBuf,
+    /// Take up from this state (a dead world's last, as JSON) instead of the start.
+    #[arg(long, value_name = "FILE")]
+    resume: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -41,9 +53,35 @@ struct Ports {
     goal: Sub<Goal>,
 }
 
+/// Where the loop starts: step 0, or the step of a resumed state and the run's
+/// totals so far.
+#[derive(Debug, Clone, Copy, Default)]
+struct Start {
+    step: u64,
+    missed_commands: u64,
+    bad_commands: u64,
+}
+
 fn run(args: &Args) -> Result<()> {
+    let resume: Option<(&std::path::Path, WorldResume)> = match &args.resume {
+        Some(path) => Some((
+            path,
+            read_state(path).context("reading the state to resume")?,
+        )),
+        None => None,
+    };
     let spec = RunSpec::load(&args.run)?;
     let topo = spec.topology()?;
+    // Input first: a state that does not fit fails before the run's ports open.
+    let (mut world, start) = match &resume {
+        None => (
+            World::new(topo.seed, &topo.field, &topo.robots, topo.timing.physics_hz),
+            Start::default(),
+        ),
+        Some((path, from)) => {
+            resumed(&topo, from).with_context(|| format!("resuming from {}", path.display()))?
+        }
+    };
     let bus = Bus::open(&spec, "world", Capacity::for_robots(topo.robots.len()))?;
     let n = topo.robots.len();
     let ports = Ports {
@@ -67,18 +105,79 @@ fn run(args: &Args) -> Result<()> {
         )?),
         goal: bus.subscriber(names::DRIVER_GOAL)?,
     };
-    let mut world = World::new(topo.seed, &topo.field, &topo.robots, topo.timing.physics_hz);
     ports.status.borrow_mut().phase(msg::phase::READY)?;
-    if !wait_for_start(&bus, &ports)? {
+    // A resumed world was started long ago: the goal it would wait for was sent
+    // to the dead one.
+    if resume.is_none() && !wait_for_start(&bus, &ports)? {
         return Ok(());
     }
     ports.status.borrow_mut().phase(msg::phase::RUNNING)?;
     let outcome = match topo.timing.mode {
-        Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut world)?,
-        Mode::Realtime => realtime(&bus, &ports, &topo, &mut world)?,
+        Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut world, start)?,
+        Mode::Realtime => realtime(&bus, &ports, &topo, &mut world, start)?,
     };
     write_final(&spec, &topo, &world, &outcome)?;
     Ok(())
+}
+
+/// A state saved by [`swarm::resume::write`]. serde_json writes a non-finite number
+/// as `null`, which it then refuses to read as one; the closest approach is infinite
+/// until the first substep (so in every state 0): its `null` is read as none yet.
+fn read_state(path: &std::path::Path) -> Result<WorldResume> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut value: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    if let Some(m) = value.pointer_mut("/header/min_separation_m") {
+        if m.is_null() {
+            // Negative: World::resume takes it for no approach measured yet.
+            *m = serde_json::json!(-1.0);
+        }
+    }
+    serde_json::from_value(value).with_context(|| format!("{}", path.display()))
+}
+
+/// The world and the start of its loop resumed from `from`: it must be a state of
+/// this topology at a step of its control period (and, in lockstep, not past the end).
+fn resumed(topo: &Topology, from: &WorldResume) -> Result<(World, Start)> {
+    let world = World::resume(
+        topo.seed,
+        &topo.field,
+        &topo.robots,
+        topo.timing.physics_hz,
+        from,
+    )
+    .map_err(|e| anyhow!("{e}"))?;
+    let k = from.header.header.seq;
+    let dt_ns = s_to_ns(topo.timing.control_period_s);
+    let t_ns = s_to_ns(world.time_s());
+    let substep_ns = s_to_ns(1.0 / world.physics_hz()).max(1);
+    let expected = k.saturating_mul(dt_ns);
+    if t_ns.abs_diff(expected) > substep_ns {
+        bail!(
+            "step {k} at {} s does not fit the control period of {} s (step {k} is at {} s)",
+            ns_to_s(t_ns),
+            topo.timing.control_period_s,
+            ns_to_s(expected)
+        );
+    }
+    let steps = s_to_ns(topo.timing.duration_s).div_ceil(dt_ns.max(1));
+    if topo.timing.mode == Mode::Lockstep && k > steps {
+        bail!("step {k} is past the run's last step {steps}");
+    }
+    eprintln!(
+        "world: restart {} resumes at step {k} (t = {} s)",
+        world.restarts(),
+        ns_to_s(t_ns)
+    );
+    Ok((
+        world,
+        Start {
+            step: k,
+            missed_commands: from.header.missed_commands,
+            bad_commands: from.header.bad_commands,
+        },
+    ))
 }
 
 /// Waits for the supervisor's `driver/goal` RUN; false on a termination signal.
@@ -97,29 +196,48 @@ fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
     }
 }
 
+/// The run's totals (over every restart of the world).
 #[derive(Default, serde::Serialize)]
 struct Outcome {
     steps: u64,
-    /// Lockstep: (step, robot id) of every command that did not come in time.
+    /// Lockstep: commands that did not come within the bounded wait.
     missed_commands: u64,
     /// Commands rejected as malformed (NaN, unknown kind).
     bad_commands: u64,
     terminated_early: bool,
 }
 
-fn publish(ports: &Ports, world: &World, step: u64, last: bool, wake_camera: bool) -> Result<()> {
+impl Outcome {
+    fn from(start: Start) -> Outcome {
+        Outcome {
+            steps: start.step,
+            missed_commands: start.missed_commands,
+            bad_commands: start.bad_commands,
+            terminated_early: false,
+        }
+    }
+}
+
+fn publish(
+    ports: &Ports,
+    world: &World,
+    step: u64,
+    last: bool,
+    wake_camera: bool,
+    outcome: &Outcome,
+) -> Result<()> {
     let t_ns = s_to_ns(world.time_s());
     let header = msg::WorldStateHeader {
         header: Header::new(step, t_ns, msg::SENDER_WORLD),
         contacts: world.contacts(),
         min_separation_m: world.min_separation_m(),
         max_overlap_m: world.max_overlap_m(),
-        missed_commands: 0,
-        bad_commands: 0,
+        missed_commands: outcome.missed_commands,
+        bad_commands: outcome.bad_commands,
         last: u32::from(last),
-        restarts: 0,
+        restarts: world.restarts(),
     };
-    let truth: Vec<RobotTruth> = (0..world.len()).map(|i| robot_truth(world, i)).collect();
+    let truth: Vec<RobotTruth> = (0..world.len()).filter_map(|i| world.truth(i)).collect();
     ports
         .state
         .send_maybe_waking(header, truth.len(), |i| truth[i], wake_camera)?;
@@ -139,27 +257,6 @@ fn publish(ports: &Ports, world: &World, step: u64, last: bool, wake_camera: boo
     }
     ports.status.borrow_mut().published()?;
     Ok(())
-}
-
-/// The truth of robot `i` as `world/state` carries it.
-fn robot_truth(world: &World, i: usize) -> RobotTruth {
-    let r = world.state(i).expect("index below world.len()");
-    let odometry = world.odometry(i);
-    let bumper = odometry.as_ref().is_some_and(|o| o.bumper);
-    let (left_counts, right_counts) = odometry
-        .map(|o| (u32::from(o.left_counts), u32::from(o.right_counts)))
-        .unwrap_or_default();
-    RobotTruth {
-        id: r.id,
-        bumper: u32::from(bumper),
-        x_m: r.pose.translation.vector.x,
-        y_m: r.pose.translation.vector.y,
-        heading_rad: r.pose.rotation.angle(),
-        v_m_s: r.v_m_s,
-        omega_rad_s: r.omega_rad_s,
-        left_counts,
-        right_counts,
-    }
 }
 
 /// A wheel command as the world's model takes it; `None` when malformed.
@@ -207,7 +304,32 @@ fn apply(world: &mut World, topo: &Topology, i: usize, c: &WheelCmd, outcome: &m
 /// price of at most this much of one core.
 const SPIN: Duration = Duration::from_micros(50);
 
-fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Result<Outcome> {
+/// Lockstep: how often a world still waiting for a step's answers hands its newest
+/// state, tick and odometry to subscribers that joined since its last send. iceoryx2
+/// delivers history only from the publisher's side, so an agent or a camera restarted
+/// while the world waits would otherwise see nothing until the bounded wait ran out.
+/// The first hand-over comes this long into the wait: steps answered sooner (all of
+/// them, normally) never pay for it.
+const HAND_OVER: Duration = Duration::from_millis(5);
+
+/// Delivers the newest state, tick and odometry to late subscribers, and beats.
+fn hand_over(ports: &Ports) -> Result<()> {
+    ports.state.update_connections()?;
+    ports.tick.update_connections()?;
+    for o in &ports.odometry {
+        o.update_connections()?;
+    }
+    ports.status.borrow_mut().beat()?;
+    Ok(())
+}
+
+fn lockstep(
+    bus: &Bus,
+    ports: &Ports,
+    topo: &Topology,
+    world: &mut World,
+    start: Start,
+) -> Result<Outcome> {
     let dt = topo.timing.control_period_s;
     let dt_ns = s_to_ns(dt);
     if dt_ns == 0 {
@@ -225,17 +347,18 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
     }
     guards.push(ports.ack.attach(&ws)?);
 
-    let mut outcome = Outcome::default();
+    let mut outcome = Outcome::from(start);
     let mut absent = vec![false; n];
     let mut pending: Vec<Option<WheelCmd>> = vec![None; n];
     // The camera tells in each ack which step it needs next (its next exposure or
-    // delivery); on the others it is neither woken nor waited for.
+    // delivery); on the others it is neither woken nor waited for. A resumed world
+    // does not know it: it wakes the camera on its first step and waits for its ack.
     let mut camera_next: u64 = 0;
     let mut camera_absent = false;
-    for k in 0..=steps {
+    for k in start.step..=steps {
         let last = k == steps;
         let camera_step = camera && (camera_absent || k >= camera_next);
-        publish(ports, world, k, last, camera_step || last)?;
+        publish(ports, world, k, last, camera_step || last, &outcome)?;
         ports.tick.send(Tick {
             header: Header::new(k, k * dt_ns, msg::SENDER_WORLD),
             dt_ns,
@@ -248,7 +371,9 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
         }
         pending.iter_mut().for_each(|p| *p = None);
         let mut camera_done = !camera_step || camera_absent;
-        let deadline = Instant::now() + timeout;
+        let began = Instant::now();
+        let deadline = began + timeout;
+        let mut next_hand_over = began + HAND_OVER;
         loop {
             for (i, sub) in ports.cmds.iter().enumerate() {
                 sub.for_each(|c| {
@@ -264,14 +389,19 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
                     );
                 }
             }
+            // The newest ack says what the camera needs next, whichever step it
+            // answers (one restarted meanwhile answers the state it found); an ack
+            // of a later step is the dead world's camera's, answered before this
+            // world resumed at an earlier one.
             ports.ack.for_each(|a| {
-                if a.header.seq == k {
-                    camera_done = true;
-                    camera_next = a.next_step;
-                    if camera_absent {
-                        camera_absent = false;
-                        eprintln!("world: camera answers again at step {k}");
-                    }
+                if a.header.seq > k {
+                    return;
+                }
+                camera_next = a.next_step;
+                camera_done |= a.header.seq == k;
+                if camera_absent {
+                    camera_absent = false;
+                    eprintln!("world: camera answers again at step {k}");
                 }
             })?;
             let waiting = (0..n).any(|i| pending[i].is_none() && !absent[i]) || !camera_done;
@@ -298,6 +428,10 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
                 }
                 break;
             }
+            if now >= next_hand_over {
+                hand_over(ports)?;
+                next_hand_over = now + HAND_OVER;
+            }
             let spin_until = now + SPIN;
             let mut arrived = false;
             while Instant::now() < spin_until {
@@ -316,7 +450,10 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
             if arrived {
                 continue;
             }
-            if wait(&ws, deadline - now)? == Wake::Terminate {
+            let sleep = deadline
+                .min(next_hand_over)
+                .saturating_duration_since(Instant::now());
+            if wait(&ws, sleep)? == Wake::Terminate {
                 outcome.terminated_early = true;
                 return Ok(outcome);
             }
@@ -332,25 +469,32 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
     Ok(outcome)
 }
 
-fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Result<Outcome> {
+fn realtime(
+    bus: &Bus,
+    ports: &Ports,
+    topo: &Topology,
+    world: &mut World,
+    start: Start,
+) -> Result<Outcome> {
     let dt = topo.timing.control_period_s;
     let rate = topo.timing.rate;
     if !(rate > 0.0 && rate.is_finite()) {
         bail!("realtime rate must be positive, got {rate}");
     }
     let wall_period = Duration::from_secs_f64(dt / rate);
-    let mut outcome = Outcome::default();
-    let start = Instant::now();
-    let mut k: u64 = 0;
+    let mut outcome = Outcome::from(start);
+    // Paced from the (resumed) step on: a restart does not make up the wall time lost.
+    let began = Instant::now();
+    let mut k = start.step;
     loop {
         let last = world.time_s() + 1e-9 >= topo.timing.duration_s;
-        publish(ports, world, k, last, true)?;
+        publish(ports, world, k, last, true, &outcome)?;
         outcome.steps = k;
         if last {
             break;
         }
         k += 1;
-        let next = start + wall_period.mul_f64(k as f64);
+        let next = began + wall_period.mul_f64((k - start.step) as f64);
         let now = Instant::now();
         if next > now && !bus.sleep(next - now) {
             outcome.terminated_early = true;
@@ -373,7 +517,7 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, world: &mut World) -> Res
 /// `world.json` in the run directory: the final truth, for the supervisor's summary.
 fn write_final(spec: &RunSpec, topo: &Topology, world: &World, outcome: &Outcome) -> Result<()> {
     let robots: Vec<serde_json::Value> = (0..world.len())
-        .map(|i| robot_truth(world, i))
+        .filter_map(|i| world.truth(i))
         .map(|r| {
             serde_json::json!({
                 "id": r.id, "x_m": r.x_m, "y_m": r.y_m, "heading_rad": r.heading_rad,
@@ -389,6 +533,7 @@ fn write_final(spec: &RunSpec, topo: &Topology, world: &World, outcome: &Outcome
         "missed_commands": outcome.missed_commands,
         "bad_commands": outcome.bad_commands,
         "terminated_early": outcome.terminated_early,
+        "restarts": world.restarts(),
         "robots": robots,
         "mode": topo.timing.mode,
     });
