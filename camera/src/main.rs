@@ -4,6 +4,15 @@
 //! its detections on `camera/frame` once the camera's latency has passed (in lockstep:
 //! at the step boundary the delivery falls in). In lockstep it acks each world step on
 //! `clock/ack` so that the world knows every frame due by the next step is out.
+//!
+//! `--resume FILE` replaces a camera that died: its frame numbers and totals go on
+//! from the dead one's last frame, its noise is that of its restart, and it takes a
+//! frame at the first state it sees. Frames the dead camera had taken but not yet
+//! delivered (its latency) are lost.
+//!
+//! A state the camera has handled already (a restarted world re-announces its last
+//! step, maybe an earlier one than the camera saw) is not captured or delivered
+//! again; in lockstep it is acked again, as the world waits for that.
 
 use anyhow::{Context, Result};
 use camera::{CameraModel, Frame, TrueRobot};
@@ -15,6 +24,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 use swarm::channel::{wait, Bus, Capacity, Heartbeat, Wake};
 use swarm::msg::{self, names, Ack, Detection, FrameHeader, Header, RobotTruth};
+use swarm::resume::CameraResume;
 use swarm::run::RunSpec;
 use swarm::time::{monotonic_ns, s_to_ns};
 use swarm::topology::Mode;
@@ -25,12 +35,18 @@ struct Args {
     /// The run directory.
     #[arg(long)]
     run: PathBuf,
+    /// Go on from this dead camera's last frame (its totals, as JSON).
+    #[arg(long, value_name = "FILE")]
+    resume: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
     swarm::run::exit_code("camera", run(&Args::parse()))
 }
 
+/// `camera.json`: frames, detections and dropouts over the whole run (every
+/// restart); out-of-view and lights-off counts since this camera started (the frame
+/// header carries no totals of those).
 #[derive(Default, serde::Serialize)]
 struct Totals {
     frames: u64,
@@ -38,9 +54,19 @@ struct Totals {
     dropouts: u64,
     out_of_view: u64,
     lights_off_frames: u64,
+    restarts: u32,
 }
 
+/// Until the first state comes, the camera looks this often: the world hands its last
+/// state to a camera that joined late without waking it (iceoryx2 delivers history
+/// from the publisher's side, on its next send or connection update).
+const FIRST_STATE_POLL: Duration = Duration::from_millis(5);
+
 fn run(args: &Args) -> Result<()> {
+    let resume: Option<CameraResume> = match &args.resume {
+        Some(path) => Some(swarm::resume::read(path).context("reading the camera to resume")?),
+        None => None,
+    };
     let spec = RunSpec::load(&args.run)?;
     let topo = spec.topology()?;
     let n = topo.robots.len();
@@ -50,21 +76,40 @@ fn run(args: &Args) -> Result<()> {
     let ack = bus.publisher::<Ack>(names::CLOCK_ACK)?;
     let mut status = Heartbeat::new(&bus, names::CAMERA_STATUS, msg::SENDER_CAMERA)?;
     let lockstep = topo.timing.mode == Mode::Lockstep;
-    let dt = topo.timing.control_period_s;
-    let mut model = CameraModel::new(&topo.camera, topo.seed);
+    let restart = resume.as_ref().map_or(0, |r| r.restarts);
+    let mut shutter = Shutter::new(
+        CameraModel::restarted(&topo.camera, topo.seed, restart),
+        lockstep,
+        topo.timing.control_period_s,
+        resume.as_ref(),
+    );
+    if let Some(r) = &resume {
+        eprintln!(
+            "camera: restart {restart} goes on after frame {} ({} frames so far)",
+            r.header.header.seq, r.header.total_frames
+        );
+    }
 
     status.phase(msg::phase::READY)?;
 
     let ws = bus.waitset()?;
     let _g = state.attach(&ws)?;
-    let mut pending: VecDeque<(Frame, u64)> = VecDeque::new();
-    let mut totals = Totals::default();
     let mut robots: Vec<TrueRobot> = Vec::with_capacity(n);
     let mut done = false;
+    let mut first = true;
     while !done {
-        if wait(&ws, Duration::from_secs(1))? == Wake::Terminate {
-            break;
+        if !first {
+            let sleep = if shutter.handled_ns.is_some() {
+                Duration::from_secs(1)
+            } else {
+                FIRST_STATE_POLL
+            };
+            if wait(&ws, sleep)? == Wake::Terminate {
+                break;
+            }
+            status.beat()?;
         }
+        first = false;
         let mut states: Vec<(msg::WorldStateHeader, Vec<TrueRobot>)> = Vec::new();
         state.for_each(|h, truth| {
             robots.clear();
@@ -82,38 +127,9 @@ fn run(args: &Args) -> Result<()> {
             states.drain(..states.len() - 1);
         }
         for (h, truth) in states {
-            let t = h.header.sim_time_s();
-            if t + 1e-12 >= model.next_exposure_s() {
-                let frame = model.capture(t, &truth);
-                pending.push_back((frame, monotonic_ns()));
-            }
-            // Lockstep: everything due by the next step goes out now, before the ack;
-            // agents release a frame only once their clock reaches its delivery time.
-            let horizon = if lockstep { t + dt } else { t };
-            while pending
-                .front()
-                .is_some_and(|(f, _)| f.deliver_at_s <= horizon + 1e-12)
-            {
-                let (f, mono) = pending.pop_front().expect("front exists");
-                totals.frames += 1;
-                totals.detections += f.detections.len() as u64;
-                totals.dropouts += u64::from(f.dropouts);
-                totals.out_of_view += u64::from(f.out_of_view);
-                totals.lights_off_frames += u64::from(f.lights_off);
-                let header = FrameHeader {
-                    header: Header::new(totals.frames, s_to_ns(f.deliver_at_s), msg::SENDER_CAMERA),
-                    exposure_sim_ns: s_to_ns(f.exposure_time_s),
-                    exposure_mono_ns: mono,
-                    exposure_s: f.exposure_s,
-                    dropouts: f.dropouts,
-                    out_of_view: f.out_of_view,
-                    lights_off: u32::from(f.lights_off),
-                    reserved: 0,
-                    total_frames: totals.frames,
-                    total_detections: totals.detections,
-                    total_dropouts: totals.dropouts,
-                };
-                frames.send_with(header, f.detections.len(), |i| {
+            let handled = shutter.handle(&h, &truth, monotonic_ns());
+            for (header, f) in &handled.frames {
+                frames.send_with(*header, f.detections.len(), |i| {
                     let d = &f.detections[i];
                     Detection {
                         id: d.id,
@@ -126,17 +142,8 @@ fn run(args: &Args) -> Result<()> {
                 status.published()?;
             }
             status.beat()?;
-            if lockstep {
-                let next_step = next_needed_step(
-                    h.header.seq,
-                    dt,
-                    model.next_exposure_s(),
-                    pending.front().map(|(f, _)| f.deliver_at_s),
-                );
-                ack.send(Ack {
-                    header: Header::new(h.header.seq, h.header.sim_time_ns, msg::SENDER_CAMERA),
-                    next_step,
-                })?;
+            if let Some(a) = handled.ack {
+                ack.send(a)?;
             }
             if h.last != 0 {
                 done = true;
@@ -144,9 +151,120 @@ fn run(args: &Args) -> Result<()> {
         }
     }
     let path = spec.run_dir.join("camera.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&totals)?)
+    std::fs::write(&path, serde_json::to_string_pretty(&shutter.totals)?)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+/// The camera between the ports: the model, the frames it holds for their latency,
+/// the totals and what it handled last. Only the clock it is handed, no I/O.
+struct Shutter {
+    model: CameraModel,
+    lockstep: bool,
+    dt_s: f64,
+    /// Frames taken, awaiting delivery, with the monotonic clock at exposure.
+    pending: VecDeque<(Frame, u64)>,
+    totals: Totals,
+    /// The last frame's number.
+    seq: u64,
+    /// Simulated time of the newest state handled.
+    handled_ns: Option<u64>,
+}
+
+/// What handling one state came to: frames to publish now, in order, and (lockstep)
+/// the ack to send after them.
+struct Handled {
+    frames: Vec<(FrameHeader, Frame)>,
+    ack: Option<Ack>,
+}
+
+impl Shutter {
+    /// A camera with `model`, going on from `resume`'s totals and frame number if given.
+    fn new(model: CameraModel, lockstep: bool, dt_s: f64, resume: Option<&CameraResume>) -> Self {
+        let mut totals = Totals::default();
+        let mut seq = 0;
+        if let Some(r) = resume {
+            let h = &r.header;
+            totals.frames = h.total_frames;
+            totals.detections = h.total_detections;
+            totals.dropouts = h.total_dropouts;
+            totals.restarts = r.restarts;
+            seq = h.header.seq;
+        }
+        Shutter {
+            model,
+            lockstep,
+            dt_s,
+            pending: VecDeque::new(),
+            totals,
+            seq,
+            handled_ns: None,
+        }
+    }
+
+    /// The state `h` with the robots `truth`, at monotonic time `mono_ns`: takes a
+    /// frame if one is due, hands out every held frame due (lockstep: by the next
+    /// step), and acks the step (lockstep). A state no newer than one handled already
+    /// takes and hands out nothing, and is acked again.
+    fn handle(&mut self, h: &msg::WorldStateHeader, truth: &[TrueRobot], mono_ns: u64) -> Handled {
+        let t = h.header.sim_time_s();
+        let again = self.handled_ns.is_some_and(|t0| h.header.sim_time_ns <= t0);
+        let mut out = Handled {
+            frames: Vec::new(),
+            ack: None,
+        };
+        if !again {
+            self.handled_ns = Some(h.header.sim_time_ns);
+            if t + 1e-12 >= self.model.next_exposure_s() {
+                let frame = self.model.capture(t, truth);
+                self.pending.push_back((frame, mono_ns));
+            }
+            // Lockstep: everything due by the next step goes out now, before the ack;
+            // agents release a frame only once their clock reaches its delivery time.
+            let horizon = if self.lockstep { t + self.dt_s } else { t };
+            while self
+                .pending
+                .front()
+                .is_some_and(|(f, _)| f.deliver_at_s <= horizon + 1e-12)
+            {
+                let (f, mono) = self.pending.pop_front().expect("front exists");
+                let totals = &mut self.totals;
+                totals.frames += 1;
+                totals.detections += f.detections.len() as u64;
+                totals.dropouts += u64::from(f.dropouts);
+                totals.out_of_view += u64::from(f.out_of_view);
+                totals.lights_off_frames += u64::from(f.lights_off);
+                self.seq += 1;
+                let header = FrameHeader {
+                    header: Header::new(self.seq, s_to_ns(f.deliver_at_s), msg::SENDER_CAMERA),
+                    exposure_sim_ns: s_to_ns(f.exposure_time_s),
+                    exposure_mono_ns: mono,
+                    exposure_s: f.exposure_s,
+                    dropouts: f.dropouts,
+                    out_of_view: f.out_of_view,
+                    lights_off: u32::from(f.lights_off),
+                    reserved: 0,
+                    total_frames: totals.frames,
+                    total_detections: totals.detections,
+                    total_dropouts: totals.dropouts,
+                };
+                out.frames.push((header, f));
+            }
+        }
+        if self.lockstep {
+            let next_step = next_needed_step(
+                h.header.seq,
+                self.dt_s,
+                self.model.next_exposure_s(),
+                self.pending.front().map(|(f, _)| f.deliver_at_s),
+            );
+            out.ack = Some(Ack {
+                header: Header::new(h.header.seq, h.header.sim_time_ns, msg::SENDER_CAMERA),
+                next_step,
+            });
+        }
+        out
+    }
 }
 
 /// The first step after `k` whose state the camera must handle: the one at or after
@@ -170,7 +288,141 @@ fn next_needed_step(k: u64, dt_s: f64, next_exposure_s: f64, next_delivery_s: Op
 
 #[cfg(test)]
 mod tests {
-    use super::next_needed_step;
+    use super::*;
+    use nalgebra::Point2;
+    use swarm::topology::CameraParams;
+
+    const DT: f64 = 0.015;
+
+    /// A noisy 30 Hz camera with 0.1 s latency over the origin.
+    fn params() -> CameraParams {
+        CameraParams {
+            enabled: true,
+            position: Point2::new(0.0, 0.0),
+            height_m: 3.0,
+            width_px: 1600,
+            height_px: 1200,
+            fx_px: 1400.0,
+            fy_px: 1400.0,
+            cx_px: 800.0,
+            cy_px: 600.0,
+            k1: 0.0,
+            k2: 0.0,
+            k3: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            tilt_roll_rad: 0.0,
+            tilt_pitch_rad: 0.0,
+            pixel_noise_px: 0.5,
+            marker_size_m: 0.1,
+            frame_rate_hz: 30.0,
+            latency_s: 0.1,
+            exposure_s: 1.0 / 60.0,
+            dropout_base: 0.2,
+            blur_limit_px: f64::INFINITY,
+            lights_off: vec![],
+        }
+    }
+
+    fn robots() -> Vec<TrueRobot> {
+        (0..3)
+            .map(|i| TrueRobot {
+                id: i,
+                pose: Isometry2::new(Vector2::new(0.3 * f64::from(i), -0.2), 0.1),
+                speed_m_s: 0.0,
+                omega_rad_s: 0.0,
+            })
+            .collect()
+    }
+
+    /// Lockstep state `k`.
+    fn state(k: u64) -> msg::WorldStateHeader {
+        msg::WorldStateHeader {
+            header: Header {
+                seq: k,
+                sim_time_ns: k * s_to_ns(DT),
+                ..Header::default()
+            },
+            ..Default::default()
+        }
+    }
+
+    /// Frames and acks of handling `steps` in order, publish stamps left out.
+    fn handle_all(shutter: &mut Shutter, steps: &[u64]) -> (Vec<(u64, u64, Frame)>, Vec<Ack>) {
+        let (mut frames, mut acks) = (Vec::new(), Vec::new());
+        for &k in steps {
+            let out = shutter.handle(&state(k), &robots(), 0);
+            for (h, f) in out.frames {
+                frames.push((h.header.seq, h.total_frames, f));
+            }
+            let mut ack = out.ack.expect("lockstep acks every state handled");
+            ack.header.publish_mono_ns = 0;
+            acks.push(ack);
+        }
+        (frames, acks)
+    }
+
+    #[test]
+    fn a_state_handled_again_takes_and_delivers_nothing_and_is_acked_again() {
+        let camera = || Shutter::new(CameraModel::new(&params(), 3), true, DT, None);
+        let straight: Vec<u64> = (0..60).collect();
+        // The world restarts after step 30 and re-announces it; after step 45 it
+        // restarts from an older state, step 40 (the supervisor had not read the
+        // newer ones yet).
+        let mut replayed: Vec<u64> = (0..=30).collect();
+        replayed.extend(30..=45);
+        replayed.extend(40..60);
+        let (a, acks_a) = handle_all(&mut camera(), &straight);
+        let mut twice = camera();
+        let (b, acks_b) = handle_all(&mut twice, &replayed);
+        assert!(a.len() > 10, "{} frames", a.len());
+        assert_eq!(a, b, "the same frames, numbered alike");
+        // Every state handled is acked, again ones too, with the next step needed
+        // as it was.
+        assert_eq!(acks_b.len(), replayed.len());
+        assert_eq!(acks_b[31], acks_b[30], "step 30 acked again alike");
+        for (ack, &k) in acks_b.iter().zip(&replayed) {
+            assert_eq!(ack.header.seq, k);
+            assert!(ack.next_step > k);
+        }
+        assert_eq!(acks_a[..31], acks_b[..31]);
+        assert_eq!(acks_a[46..], acks_b[53..], "steps 46 to 59");
+        let totals = |s: &Shutter| (s.totals.frames, s.totals.detections, s.totals.dropouts);
+        let mut straight_camera = camera();
+        handle_all(&mut straight_camera, &straight);
+        assert_eq!(totals(&twice), totals(&straight_camera));
+    }
+
+    #[test]
+    fn a_restarted_camera_numbers_on_and_takes_a_frame_at_once() {
+        let resume = CameraResume {
+            header: FrameHeader {
+                header: Header {
+                    seq: 7,
+                    ..Header::default()
+                },
+                total_frames: 7,
+                total_detections: 19,
+                total_dropouts: 2,
+                ..FrameHeader::default()
+            },
+            restarts: 1,
+        };
+        let model = CameraModel::restarted(&params(), 3, 1);
+        let mut shutter = Shutter::new(model, true, DT, Some(&resume));
+        // Restarted at step 67 (1.005 s): a frame then, delivered at 1.105 s, while
+        // handling step 73 (by t(74) = 1.11 s).
+        let (frames, acks) = handle_all(&mut shutter, &(67..74).collect::<Vec<_>>());
+        assert_eq!(acks[0].next_step, 69, "next exposure 1.0333 s, at t(69)");
+        assert_eq!(frames.len(), 1);
+        let (seq, total, f) = &frames[0];
+        assert_eq!((*seq, *total), (8, 8));
+        assert_eq!(f.exposure_time_s, state(67).header.sim_time_s());
+        let t = &shutter.totals;
+        assert_eq!(t.detections, 19 + f.detections.len() as u64);
+        assert_eq!(t.dropouts, 2 + u64::from(f.dropouts));
+        assert_eq!(t.restarts, 1);
+    }
 
     #[test]
     fn the_needed_step_is_the_first_that_reaches_the_exposure_or_the_delivery() {

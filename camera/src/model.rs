@@ -143,6 +143,23 @@ impl CameraModel {
     ///   missed);
     /// * lights-off intervals with `end <= start` or a NaN are empty.
     pub fn new(params: &CameraParams, seed: u64) -> Self {
+        Self::restarted(params, seed, 0)
+    }
+
+    /// The camera of `params` as [`new`](Self::new) builds it, for a camera process
+    /// restarted `restart` times in the run: its streams are `"pixels/restart-<n>"`
+    /// and `"dropout/restart-<n>"` (restart 0 is [`new`](Self::new)'s), so that it
+    /// draws fresh noise rather than the run's first again, the same in every run
+    /// with as many restarts. Its first frame is due at once: it takes one at the
+    /// first time it is given.
+    pub fn restarted(params: &CameraParams, seed: u64, restart: u32) -> Self {
+        let stream = |name: &str| {
+            if restart == 0 {
+                Stream::new(seed, "camera", name)
+            } else {
+                Stream::new(seed, "camera", &format!("{name}/restart-{restart}"))
+            }
+        };
         let marker_ok = params.marker_size_m.is_finite() && params.marker_size_m > 0.0;
         let rig = if params.enabled && marker_ok {
             Rig::new(params)
@@ -186,8 +203,8 @@ impl CameraModel {
                 .collect(),
             frame_rate_hz,
             next_index: 0,
-            pixels: Stream::new(seed, "camera", "pixels"),
-            dropout: Stream::new(seed, "camera", "dropout"),
+            pixels: stream("pixels"),
+            dropout: stream("dropout"),
         }
     }
 

@@ -474,6 +474,38 @@ fn the_same_seed_gives_the_same_frames() {
 }
 
 #[test]
+fn a_restarted_camera_draws_fresh_noise_and_takes_a_frame_at_once() {
+    let p = noisy();
+    let robots = grid();
+    // Frames from 10.005 s on, as a camera restarted then would take them.
+    let run = |restart: u32| {
+        let mut cam = CameraModel::restarted(&p, 8, restart);
+        assert_eq!(cam.next_exposure_s(), 0.0, "due at once");
+        let mut t = 10.005;
+        (0..20)
+            .map(|_| {
+                let f = cam.capture(t, &robots);
+                t = cam.next_exposure_s();
+                f
+            })
+            .collect::<Vec<Frame>>()
+    };
+    let first = run(1);
+    assert_eq!(first[0].exposure_time_s, 10.005);
+    // then back on the frame grid: 301 / 30 s
+    assert_eq!(first[1].exposure_time_s, 301.0 / 30.0);
+    assert_eq!(first, run(1), "the same restart: the same frames");
+    assert_ne!(first, run(2));
+    assert_ne!(first, run(0), "not the run's first noise");
+    let fresh = CameraModel::new(&p, 8);
+    let zero = CameraModel::restarted(&p, 8, 0);
+    assert_eq!(
+        fresh.pixels.clone().next_u64(),
+        zero.pixels.clone().next_u64()
+    );
+}
+
+#[test]
 fn bad_parameters_and_inputs_do_not_panic() {
     let robots = [robot(0, 0.0, 0.0, 0.0)];
     let mut disabled = c600();
