@@ -515,6 +515,9 @@ fn realtime(
 }
 
 /// `world.json` in the run directory: the final truth, for the supervisor's summary.
+/// Contacts, missed and bad commands are totals over the whole run, every restart of
+/// the world included (each resumed world takes them up from the state it resumes);
+/// `restarts` is how many times the world was restarted.
 fn write_final(spec: &RunSpec, topo: &Topology, world: &World, outcome: &Outcome) -> Result<()> {
     let robots: Vec<serde_json::Value> = (0..world.len())
         .filter_map(|i| world.truth(i))
