@@ -159,7 +159,7 @@ fn act(
 
 /// How long a lockstep agent sleeps at most between looks at its ports while the
 /// world is silent.
-const IDLE: Duration = Duration::from_millis(5);
+const IDLE: Duration = Duration::from_millis(1);
 
 /// While waiting: our newest pose to subscribers that joined since (iceoryx2 hands
 /// history over only from the publisher's side), and a heartbeat if one is due.
@@ -207,8 +207,14 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         let mut tick = None;
         ports.tick.for_each(|t| tick = Some(t))?;
         if let (Some(t), Some((done, cmd))) = (tick, answered) {
-            if t.header.seq == done.header.seq && t.header.publish_mono_ns != done.header.publish_mono_ns {
-                eprintln!("agent-{}: step {} announced again (the world restarted): same answer", brain.id(), t.header.seq);
+            if t.header.seq == done.header.seq
+                && t.header.publish_mono_ns != done.header.publish_mono_ns
+            {
+                eprintln!(
+                    "agent-{}: step {} announced again (the world restarted): same answer",
+                    brain.id(),
+                    t.header.seq
+                );
                 ports.cmd.send(cmd)?;
                 answered = Some((t, cmd));
                 continue;

@@ -70,6 +70,8 @@ fn run(args: &Args) -> Result<()> {
     let spec = RunSpec::load(&args.run)?;
     let topo = spec.topology()?;
     let n = topo.robots.len();
+    // One camera per run, whoever starts it.
+    let _lock = swarm::run::lock_or_exit(&spec.run_dir, "camera")?;
     let bus = Bus::open(&spec, "camera", Capacity::for_robots(n))?;
     let state = bus.slice_subscriber::<RobotTruth, msg::WorldStateHeader>(names::WORLD_STATE)?;
     let frames = bus.slice_publisher::<Detection, FrameHeader>(names::CAMERA_FRAME, n)?;

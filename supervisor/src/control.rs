@@ -318,7 +318,13 @@ pub fn table(r: &Response) -> String {
         r.sim_time_s
     );
     let header = [
-        "PROCESS", "PID", "STATE", "UPTIME", "RESTARTS", "MSG/S", "LAST EXIT",
+        "PROCESS",
+        "PID",
+        "STATE",
+        "UPTIME",
+        "RESTARTS",
+        "MSG/S",
+        "LAST EXIT",
     ];
     let rows: Vec<[String; 7]> = r
         .processes
@@ -404,7 +410,10 @@ mod tests {
             .join("and-some-more-of-it");
         std::fs::create_dir_all(&deep).unwrap();
         let mut server = Server::bind(&deep).unwrap();
-        let mode = std::fs::metadata(deep.join(SOCKET)).unwrap().permissions().mode();
+        let mode = std::fs::metadata(deep.join(SOCKET))
+            .unwrap()
+            .permissions()
+            .mode();
         assert_eq!(mode & 0o777, 0o600);
         let dir = deep.clone();
         let client = std::thread::spawn(move || request(&dir, &Request::Status));

@@ -56,7 +56,8 @@ impl Log {
 
     fn line(&mut self, pid: Option<u32>, bytes: &[u8]) {
         let who = pid.map_or("-".to_string(), |p| p.to_string());
-        let mut out = format!("{} {}[{who}] ", utc_stamp(SystemTime::now()), self.name).into_bytes();
+        let mut out =
+            format!("{} {}[{who}] ", utc_stamp(SystemTime::now()), self.name).into_bytes();
         out.extend_from_slice(bytes);
         out.push(b'\n');
         // A full disk must not stop the swarm: the line is lost, the run goes on.

@@ -373,13 +373,15 @@ fn supervise(
     // supervisor read stands in: the summary is written either way.
     let world: WorldReport = match read_json(&spec.run_dir.join("world.json")) {
         Ok(w) => w,
-        Err(e) => match fallback {
-            Some(w) => {
-                eprintln!("the world wrote no final report ({e:#}); using the last state it published");
-                w
+        Err(e) => {
+            match fallback {
+                Some(w) => {
+                    eprintln!("the world wrote no final report ({e:#}); using the last state it published");
+                    w
+                }
+                None => return Err(e.context("the world wrote no final report")),
             }
-            None => return Err(e.context("the world wrote no final report")),
-        },
+        }
     };
     let camera: CameraReport = if topo.camera.enabled {
         read_json(&spec.run_dir.join("camera.json")).unwrap_or_default()
@@ -560,11 +562,15 @@ fn print_summary(s: &summary::Summary, path: &Path) {
             .filter_map(|r| r.death_to_first_message_s)
             .collect();
         times.sort_by(f64::total_cmp);
-        let median = times.get(times.len() / 2).map_or("-".into(), |t| format!("{:.1} ms", t * 1e3));
+        let median = times
+            .get(times.len() / 2)
+            .map_or("-".into(), |t| format!("{:.1} ms", t * 1e3));
         println!(
             "  restarts: {} (death to first message: median {median}, worst {})",
             s.restarts.len(),
-            times.last().map_or("-".into(), |t| format!("{:.1} ms", t * 1e3))
+            times
+                .last()
+                .map_or("-".into(), |t| format!("{:.1} ms", t * 1e3))
         );
     }
     if !s.given_up.is_empty() {

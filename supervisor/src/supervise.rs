@@ -704,7 +704,11 @@ impl<'a> Supervisor<'a> {
         }
         let now = Instant::now();
         let window = Duration::from_secs_f64(policy.intensity.window_s);
-        while p.recent.front().is_some_and(|t| now.duration_since(*t) > window) {
+        while p
+            .recent
+            .front()
+            .is_some_and(|t| now.duration_since(*t) > window)
+        {
             p.recent.pop_front();
         }
         if p.recent.len() >= policy.intensity.max_restarts as usize {
@@ -772,7 +776,15 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    fn record(&mut self, i: usize, died_mono_ns: u64, reason: &str, by: &str, pid: u32, delay: f64) {
+    fn record(
+        &mut self,
+        i: usize,
+        died_mono_ns: u64,
+        reason: &str,
+        by: &str,
+        pid: u32,
+        delay: f64,
+    ) {
         let p = &mut self.procs[i];
         p.restarts += 1;
         self.records.push(RestartRecord {
@@ -794,13 +806,16 @@ impl<'a> Supervisor<'a> {
     }
 
     fn find(&self, name: &str) -> Result<usize, Response> {
-        self.procs.iter().position(|p| p.name == name).ok_or_else(|| {
-            let names: Vec<&str> = self.procs.iter().map(|p| p.name.as_str()).collect();
-            Response::refuse(format!(
-                "no process {name:?} in this run (processes: {})",
-                names.join(", ")
-            ))
-        })
+        self.procs
+            .iter()
+            .position(|p| p.name == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = self.procs.iter().map(|p| p.name.as_str()).collect();
+                Response::refuse(format!(
+                    "no process {name:?} in this run (processes: {})",
+                    names.join(", ")
+                ))
+            })
     }
 
     /// Asks the live process `i` to stop: SIGTERM now, SIGKILL after the grace.
@@ -955,7 +970,11 @@ impl<'a> Supervisor<'a> {
             }
         }
         for i in 0..self.procs.len() {
-            if self.procs[i].life.as_ref().is_some_and(|l| l.child.is_some()) {
+            if self.procs[i]
+                .life
+                .as_ref()
+                .is_some_and(|l| l.child.is_some())
+            {
                 self.died(i)?;
             }
         }
@@ -1044,4 +1063,3 @@ fn state_name(p: &Proc) -> String {
     }
     .to_string()
 }
-

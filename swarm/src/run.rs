@@ -86,7 +86,10 @@ impl RunSpec {
         std::fs::create_dir_all(&staging)?;
         std::fs::write(staging.join("owner"), owner_stamp(std::process::id()))?;
         // Where the run lives, so that `supervisor status` finds it from anywhere.
-        std::fs::write(staging.join("run_dir"), run_dir.as_os_str().as_encoded_bytes())?;
+        std::fs::write(
+            staging.join("run_dir"),
+            run_dir.as_os_str().as_encoded_bytes(),
+        )?;
         std::fs::rename(&staging, &root)?;
         let spec = RunSpec {
             prefix,
@@ -363,7 +366,10 @@ mod tests {
     fn a_process_name_is_held_once_and_freed_with_its_holder() {
         let dir = std::env::temp_dir().join(format!("swarm-lock-{}", std::process::id()));
         let first = ProcessLock::acquire(&dir, "agent-3").unwrap().unwrap();
-        assert_eq!(ProcessLock::holder(&dir, "agent-3"), Some(std::process::id()));
+        assert_eq!(
+            ProcessLock::holder(&dir, "agent-3"),
+            Some(std::process::id())
+        );
         // A second open file description conflicts with the first, even in-process.
         assert_eq!(
             ProcessLock::acquire(&dir, "agent-3").unwrap().err(),

@@ -64,9 +64,11 @@ fn status_shows_every_process_with_its_pid_and_state() {
     let sup = long_swarm("status", "");
     let dir = sup.run_dir.clone();
     let s = wait_status(&dir, BACK, "every process running", |s| {
-        ["world", "camera", "agent-1", "agent-2", "agent-3", "agent-4"]
-            .iter()
-            .all(|n| row(s, n)["state"] == "running" && row(s, n)["msgs_per_s"].is_number())
+        [
+            "world", "camera", "agent-1", "agent-2", "agent-3", "agent-4",
+        ]
+        .iter()
+        .all(|n| row(s, n)["state"] == "running" && row(s, n)["msgs_per_s"].is_number())
     });
     for name in ["world", "camera", "agent-1", "agent-4"] {
         let pid = pid_of(&s, name) as u32;
@@ -90,7 +92,10 @@ fn kill_through_the_supervisor_is_followed_by_a_restart() {
     let dir = sup.run_dir.clone();
     let before = pid_of(&status(&dir), "agent-2");
     let said = ok(&ctl(&dir, &["kill", "agent-2", "--signal", "KILL"]));
-    assert!(said.contains(&format!("sent SIGKILL to agent-2 (pid {before})")), "{said}");
+    assert!(
+        said.contains(&format!("sent SIGKILL to agent-2 (pid {before})")),
+        "{said}"
+    );
     let s = wait_status(&dir, BACK, "agent-2 back", |s| {
         is_back(s, "agent-2", Some(before))
     });
@@ -101,7 +106,10 @@ fn kill_through_the_supervisor_is_followed_by_a_restart() {
     let out = ctl(&dir, &["kill", "agent-9"]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no process \"agent-9\"") && err.contains("agent-4"), "{err}");
+    assert!(
+        err.contains("no process \"agent-9\"") && err.contains("agent-4"),
+        "{err}"
+    );
     let summary = shut_down(sup);
     let r = &summary["restarts"][0];
     assert_eq!(r["process"], "agent-2");
@@ -185,7 +193,11 @@ fn stop_keeps_a_process_down_until_start() {
     assert_eq!(row(&s, "agent-4")["state"], "stopped");
     assert!(row(&s, "agent-4")["pid"].is_null());
     let out = ctl(&dir, &["start", "agent-3"]);
-    assert_eq!(out.status.code(), Some(1), "a running process is not started twice");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "a running process is not started twice"
+    );
     ok(&ctl(&dir, &["start", "agent-4"]));
     wait_status(&dir, BACK, "agent-4 running again", |s| {
         is_back(s, "agent-4", Some(before))
@@ -221,7 +233,10 @@ fn logs_are_timestamped_kept_across_restarts_and_followed() {
         // 2026-12-13T06:05:22.123Z agent-2[...]
         let (stamp, rest) = line.split_once(' ').expect("a stamp");
         assert_eq!(stamp.len(), 24, "{line}");
-        assert!(stamp.ends_with('Z') && stamp.as_bytes()[10] == b'T', "{line}");
+        assert!(
+            stamp.ends_with('Z') && stamp.as_bytes()[10] == b'T',
+            "{line}"
+        );
         assert!(rest.starts_with("agent-2["), "{line}");
     }
     let tail = ok(&ctl(&dir, &["logs", "agent-2", "-n", "1"]));
@@ -326,9 +341,17 @@ fn a_killed_supervisor_leaves_no_child_and_the_next_run_clears_its_memory() {
         std::thread::sleep(Duration::from_millis(10));
     }
     let left: Vec<u32> = children.iter().copied().filter(|p| alive(*p)).collect();
-    assert!(left.is_empty(), "children alive 1 s after the supervisor died: {left:?}");
+    assert!(
+        left.is_empty(),
+        "children alive 1 s after the supervisor died: {left:?}"
+    );
     // The next run clears what the dead one left in shared memory.
-    let next = e2e::run_scenario("sup-kill-next", "ideal-rendezvous.toml", &["--duration", "1"], LIMIT);
+    let next = e2e::run_scenario(
+        "sup-kill-next",
+        "ideal-rendezvous.toml",
+        &["--duration", "1"],
+        LIMIT,
+    );
     assert!(next.status.success(), "{}", next.stderr);
     let stale: Vec<String> = std::fs::read_dir("/dev/shm")
         .unwrap()
@@ -358,8 +381,8 @@ fn control_commands_find_the_running_swarm_without_a_run_directory() {
         .arg("status")
         .output()
         .expect("supervisor status");
-    let text = String::from_utf8_lossy(&out.stdout).into_owned()
-        + &String::from_utf8_lossy(&out.stderr);
+    let text =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
     // Alone, it is found; beside other tests' swarms, it is listed among them.
     let canonical = dir.canonicalize().unwrap();
     assert!(text.contains(canonical.to_str().unwrap()), "{text}");
@@ -399,11 +422,16 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
         s = wait_status(&dir, BACK, "300 steps more", |s| {
             f(s, "sim_time_s") >= t0 + 300.0 * step_s
         });
-        assert!(f(&s, "sim_time_s") < 700.0, "the kills took too much of the run");
+        assert!(
+            f(&s, "sim_time_s") < 700.0,
+            "the kills took too much of the run"
+        );
         let pid = pid_of(&s, &victim);
         kill(pid, libc::SIGKILL);
         kills.push((victim.clone(), pid));
-        s = wait_status(&dir, BACK, "the victim back", |s| is_back(s, &victim, Some(pid)));
+        s = wait_status(&dir, BACK, "the victim back", |s| {
+            is_back(s, &victim, Some(pid))
+        });
     }
     let done = sup.wait(LIMIT);
     assert_nothing_left(&dir);
@@ -425,6 +453,36 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
         assert!(r["new_pid"].is_u64(), "{r:#}");
         assert!(f(r, "death_to_first_message_s") > 0.0, "{r:#}");
     }
-    let agent_kills = kills.iter().filter(|(v, _)| v.starts_with("agent-")).count();
+    let agent_kills = kills
+        .iter()
+        .filter(|(v, _)| v.starts_with("agent-"))
+        .count();
     assert!(agent_kills >= 20, "{agent_kills} agent kills");
+}
+
+#[test]
+fn in_realtime_the_robot_of_a_dead_agent_stops_until_one_drives_it_again() {
+    let sup = long_swarm(
+        "realtime-silent",
+        "[supervision]\nagents = { restart = \"never\" }",
+    );
+    let dir = sup.run_dir.clone();
+    let log = dir.join("logs/world.log");
+    let before = pid_of(&status(&dir), "agent-2");
+    kill(before, libc::SIGKILL);
+    let stopped = "robot 2: no command for 10 periods: robot stopped";
+    wait_until(BACK, "the world stops robot 2", || {
+        std::fs::read_to_string(&log)
+            .unwrap_or_default()
+            .contains(stopped)
+    });
+    let s = status(&dir);
+    assert_eq!(row(&s, "agent-2")["state"], "exited", "{s:#}");
+    ok(&ctl(&dir, &["start", "agent-2"]));
+    wait_until(BACK, "robot 2 driven again", || {
+        std::fs::read_to_string(&log)
+            .unwrap_or_default()
+            .contains("robot 2: agent answers again")
+    });
+    shut_down(sup);
 }

@@ -82,6 +82,8 @@ fn run(args: &Args) -> Result<()> {
             resumed(&topo, from).with_context(|| format!("resuming from {}", path.display()))?
         }
     };
+    // One world per run, whoever starts it.
+    let _lock = swarm::run::lock_or_exit(&spec.run_dir, "world")?;
     let bus = Bus::open(&spec, "world", Capacity::for_robots(topo.robots.len()))?;
     let n = topo.robots.len();
     let ports = Ports {
@@ -310,7 +312,7 @@ const SPIN: Duration = Duration::from_micros(50);
 /// while the world waits would otherwise see nothing until the bounded wait ran out.
 /// The first hand-over comes this long into the wait: steps answered sooner (all of
 /// them, normally) never pay for it.
-const HAND_OVER: Duration = Duration::from_millis(5);
+const HAND_OVER: Duration = Duration::from_millis(1);
 
 /// Delivers the newest state, tick and odometry to late subscribers, and beats.
 fn hand_over(ports: &Ports) -> Result<()> {
@@ -486,6 +488,8 @@ fn realtime(
     // Paced from the (resumed) step on: a restart does not make up the wall time lost.
     let began = Instant::now();
     let mut k = start.step;
+    let mut heard = vec![k; ports.cmds.len()];
+    let mut silent = vec![false; ports.cmds.len()];
     loop {
         let last = world.time_s() + 1e-9 >= topo.timing.duration_s;
         publish(ports, world, k, last, true, &outcome)?;
@@ -506,13 +510,33 @@ fn realtime(
         }
         for (i, sub) in ports.cmds.iter().enumerate() {
             if let Some(c) = sub.latest()? {
+                if silent[i] {
+                    silent[i] = false;
+                    eprintln!(
+                        "world: robot {}: agent answers again at step {k}",
+                        topo.robots[i].id
+                    );
+                }
+                heard[i] = k;
                 apply(world, topo, i, &c, &mut outcome);
+            } else if !silent[i] && k.saturating_sub(heard[i]) > REALTIME_SILENCE_STEPS {
+                // Its agent died (or hangs): a robot nobody drives stops, as in lockstep.
+                silent[i] = true;
+                world.stop(i);
+                eprintln!(
+                    "world: robot {}: no command for {REALTIME_SILENCE_STEPS} periods: robot stopped until its agent answers",
+                    topo.robots[i].id
+                );
             }
         }
         world.advance(dt);
     }
     Ok(outcome)
 }
+
+/// Realtime: control periods without a command after which a robot is stopped. Agents
+/// send one per period; ten missed in a row is a dead or stuck agent, not jitter.
+const REALTIME_SILENCE_STEPS: u64 = 10;
 
 /// `world.json` in the run directory: the final truth, for the supervisor's summary.
 /// Contacts, missed and bad commands are totals over the whole run, every restart of

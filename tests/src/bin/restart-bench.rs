@@ -63,7 +63,13 @@ fn main() {
     )
     .expect("writing the topology");
     let mut sup = Command::new(bins.join("supervisor"))
-        .args(["run", topo.to_str().expect("utf-8"), "--quiet", "--mode", &mode])
+        .args([
+            "run",
+            topo.to_str().expect("utf-8"),
+            "--quiet",
+            "--mode",
+            &mode,
+        ])
         .args(["--duration", "100000", "--run-dir"])
         .arg(&dir)
         .env("SWARM_BIN_DIR", &bins)
@@ -93,8 +99,12 @@ fn main() {
                         .collect()
                 })
                 .unwrap_or_default();
-            if !names.is_empty() && names.len() == s["processes"].as_array().map_or(0, |a| a.len()) {
-                break names.into_iter().filter(|n| n.starts_with("agent-")).collect();
+            if !names.is_empty() && names.len() == s["processes"].as_array().map_or(0, |a| a.len())
+            {
+                break names
+                    .into_iter()
+                    .filter(|n| n.starts_with("agent-"))
+                    .collect();
             }
             assert!(Instant::now() < deadline, "the swarm did not start: {s:#}");
             std::thread::sleep(Duration::from_millis(50));
@@ -154,11 +164,17 @@ fn main() {
                 .collect()
         })
         .unwrap_or_default();
-    println!("{} ({mode}), {kills} kills of its agents in turn", file.display());
+    println!(
+        "{} ({mode}), {kills} kills of its agents in turn",
+        file.display()
+    );
     let m = stats("SIGKILL -> replacement's first pose", &mut restart);
     let f = stats("floor: spawn + exec + exit of /bin/true", &mut floor);
     if !noticed.is_empty() {
-        stats("supervisor's record: death seen -> first pose", &mut noticed);
+        stats(
+            "supervisor's record: death seen -> first pose",
+            &mut noticed,
+        );
     }
     println!("median ratio restart / floor: {:.1}", m / f);
     let _ = std::fs::remove_dir_all(&dir);
