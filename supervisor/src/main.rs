@@ -406,7 +406,7 @@ fn supervise(
         Ended::Completed | Ended::Shutdown if clean => ExitCode::SUCCESS,
         Ended::Completed | Ended::Shutdown => ExitCode::from(1),
         Ended::GaveUp(name) => {
-            eprintln!("the run ended because {name} was given up");
+            eprintln!("the run ended because {name} is down for good");
             ExitCode::from(1)
         }
         Ended::Interrupted => ExitCode::from(130),

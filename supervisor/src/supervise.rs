@@ -632,9 +632,10 @@ impl<'a> Supervisor<'a> {
                 Ok(status) => (describe(&status), status.success(), status.code()),
                 Err(e) => (format!("could not be reaped: {e}"), false, None),
             },
+            // Not our child: its status went to its own parent. Asked to stop, it did.
             None => (
                 "ended (started by hand: its exit status went to its own parent)".to_string(),
-                false,
+                self.ending || self.procs[i].asked != Asked::Nothing,
                 None,
             ),
         };
@@ -666,10 +667,10 @@ impl<'a> Supervisor<'a> {
             }
         }
         let asked = std::mem::replace(&mut p.asked, Asked::Nothing);
-        let world_done = name == "world" && success;
-        if !self.started || self.ending || world_done || self.end.is_some() {
+        if !self.started || self.ending || self.end.is_some() {
             p.state = State::Exited;
-            if world_done && self.end.is_none() {
+            // The world leaves after its last state: the run is complete.
+            if name == "world" && self.ending && self.end.is_none() {
                 self.end = Some(Ended::Completed);
             }
             return Ok(());
@@ -700,6 +701,10 @@ impl<'a> Supervisor<'a> {
                 "{name} (pid {pid}) {reason} after {upt:.1} s; stays down (restart = {})",
                 restart_name(policy.restart)
             ));
+            // Without a world there is no run (`supervisor stop world` pauses it instead).
+            if name == "world" {
+                self.end = Some(Ended::GaveUp(name));
+            }
             return Ok(());
         }
         let now = Instant::now();
@@ -1013,7 +1018,7 @@ impl<'a> Supervisor<'a> {
             .iter()
             .filter_map(|p| {
                 let e = p.exit.as_ref()?;
-                (!e.success).then(|| {
+                (!e.success && !e.log.is_empty()).then(|| {
                     (
                         p.name.clone(),
                         e.reason.clone(),

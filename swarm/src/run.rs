@@ -7,8 +7,15 @@ use serde::{Deserialize, Serialize};
 use std::io;
 use std::path::{Path, PathBuf};
 
-/// Where all runs keep their iceoryx2 root directories.
-pub const RUNS_ROOT: &str = "/tmp/iceoryx2/swarm";
+/// Where runs keep their iceoryx2 root directories, `swarm-run-<id>/`: on tmpfs, as
+/// the shared memory is. iceoryx2 writes and fsyncs small files there whenever a node
+/// or port comes or goes; on a disk that cost a restarted agent more than half of its
+/// time to rejoin (BENCHMARKS.md).
+pub const RUNS_ROOT: &str = "/dev/shm";
+/// Name of a run's root directory in [`RUNS_ROOT`], before its id.
+const ROOT_PREFIX: &str = "swarm-run-";
+/// Name of a root being made, before its id.
+const STAGING_PREFIX: &str = "swarm-stage-";
 /// Where POSIX shared memory lives on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
 /// Name of the run description in a run directory.
@@ -77,12 +84,12 @@ impl RunSpec {
     /// A fresh identity for a run in `run_dir`, owned by this process; writes `run.json`.
     pub fn create(run_dir: &Path, overrides: Overrides) -> io::Result<RunSpec> {
         let prefix = unique_prefix();
-        let root = Path::new(RUNS_ROOT).join(prefix.trim_end_matches('_'));
+        let id = prefix.trim_end_matches('_');
+        let root = Path::new(RUNS_ROOT).join(format!("{ROOT_PREFIX}{id}"));
         // The root appears with its owner file already in it (made under a staging
         // name, then renamed), so that another run's `clear_stale_runs` never takes
         // it for the leftover of a dead run.
-        let staging =
-            Path::new(RUNS_ROOT).join(format!(".staging-{}", prefix.trim_end_matches('_')));
+        let staging = Path::new(RUNS_ROOT).join(format!("{STAGING_PREFIX}{id}"));
         std::fs::create_dir_all(&staging)?;
         std::fs::write(staging.join("owner"), owner_stamp(std::process::id()))?;
         // Where the run lives, so that `supervisor status` finds it from anywhere.
@@ -226,11 +233,10 @@ pub struct LiveRun {
 /// Every run on this machine whose supervisor is alive, oldest owner first.
 pub fn live_runs() -> Vec<LiveRun> {
     let mut runs = Vec::new();
-    let Ok(dir) = std::fs::read_dir(RUNS_ROOT) else {
-        return runs;
-    };
-    for entry in dir.filter_map(|e| e.ok()) {
-        let root = entry.path();
+    for (root, _, staging) in run_roots() {
+        if staging {
+            continue;
+        }
         let stamp = std::fs::read_to_string(root.join("owner")).unwrap_or_default();
         if !owner_alive(&stamp) {
             continue;
@@ -331,17 +337,13 @@ pub fn lock_or_exit(run_dir: &Path, name: &str) -> io::Result<ProcessLock> {
 /// Returns the prefixes cleared.
 pub fn clear_stale_runs() -> Vec<String> {
     let mut cleared = Vec::new();
-    let Ok(dir) = std::fs::read_dir(RUNS_ROOT) else {
-        return cleared;
-    };
-    for entry in dir.filter_map(|e| e.ok()) {
-        let root = entry.path();
+    for (root, id, staging) in run_roots() {
         let stamp = std::fs::read_to_string(root.join("owner")).unwrap_or_default();
-        let staging = entry.file_name().to_string_lossy().starts_with(".staging-");
+        // A root being made has no owner file for a moment: not stale.
         if owner_alive(&stamp) || (staging && stamp.is_empty()) {
             continue;
         }
-        let prefix = format!("{}_", entry.file_name().to_string_lossy());
+        let prefix = format!("{id}_");
         for f in files_with_prefix(&prefix) {
             let _ = std::fs::remove_file(f);
         }
@@ -349,6 +351,25 @@ pub fn clear_stale_runs() -> Vec<String> {
         cleared.push(prefix);
     }
     cleared
+}
+
+/// Every run root (and root being made) in [`RUNS_ROOT`]: (path, run id, staging).
+fn run_roots() -> Vec<(PathBuf, String, bool)> {
+    let Ok(dir) = std::fs::read_dir(RUNS_ROOT) else {
+        return Vec::new();
+    };
+    dir.filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if let Some(id) = name.strip_prefix(ROOT_PREFIX) {
+                Some((e.path(), id.to_string(), false))
+            } else {
+                name.strip_prefix(STAGING_PREFIX)
+                    .map(|id| (e.path(), id.to_string(), true))
+            }
+        })
+        .filter(|(p, _, _)| p.is_dir())
+        .collect()
 }
 
 #[cfg(test)]

@@ -163,6 +163,13 @@ fn restart_by_hand_is_honoured_even_for_a_process_given_up() {
         is_back(s, "agent-1", Some(second))
     });
     assert_eq!(row(&s, "agent-1")["last_exit"], "exited 0");
+    // The world too: replaced from its last state, and the run goes on.
+    let world = pid_of(&s, "world");
+    let t0 = f(&s, "sim_time_s");
+    ok(&ctl(&dir, &["restart", "world"]));
+    wait_status(&dir, BACK, "a new world, and time moving on", |s| {
+        is_back(s, "world", Some(world)) && f(s, "sim_time_s") > t0 + 1.0
+    });
     let summary = shut_down(sup);
     assert_eq!(summary["given_up"].as_array().unwrap().len(), 0);
     let by: Vec<&str> = summary["restarts"]
@@ -171,7 +178,7 @@ fn restart_by_hand_is_honoured_even_for_a_process_given_up() {
         .iter()
         .map(|r| r["by"].as_str().unwrap())
         .collect();
-    assert_eq!(by, ["hand"], "{summary:#}");
+    assert_eq!(by, ["hand", "hand"], "{summary:#}");
 }
 
 #[test]
