@@ -39,3 +39,58 @@ fn a_missing_file_is_named() {
     assert!(stderr.contains("no/such/file.toml"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn a_control_command_on_a_directory_that_is_no_run_says_so() {
+    let out = supervisor(&["status", "--run", "/no/such/run"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("/no/such/run is not a run directory"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn an_unknown_signal_is_refused_with_the_known_ones() {
+    let out = supervisor(&[
+        "kill",
+        "agent-1",
+        "--signal",
+        "KIL",
+        "--run",
+        "/no/such/run",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("unknown signal \"KIL\""), "{stderr}");
+    assert!(stderr.contains("KILL"), "{stderr}");
+}
+
+#[test]
+fn logs_of_a_finished_run_are_read_without_its_supervisor() {
+    let dir = std::env::temp_dir().join(format!("swarm-cli-logs-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("logs")).unwrap();
+    std::fs::write(dir.join("run.json"), "{}").unwrap();
+    std::fs::write(
+        dir.join("logs/agent-1.log"),
+        "2026-12-13T06:00:00.000Z agent-1[7] one\n2026-12-13T06:00:00.001Z agent-1[7] two\n",
+    )
+    .unwrap();
+    let d = dir.to_str().unwrap();
+    let out = supervisor(&["logs", "agent-1", "-n", "1", "--run", d]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        "2026-12-13T06:00:00.001Z agent-1[7] two\n"
+    );
+    let out = supervisor(&["logs", "agent-2", "--run", d]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("logs of this run: agent-1"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -493,3 +493,66 @@ fn in_realtime_the_robot_of_a_dead_agent_stops_until_one_drives_it_again() {
     });
     shut_down(sup);
 }
+
+#[test]
+fn policies_decide_what_comes_back_and_a_given_up_process_can_end_the_run() {
+    // agent-1: on-failure (the default); agent-2: always; agent-3: at most two
+    // restarts, then the run ends. No back-off, so that nothing waits on the clock.
+    let dir = run_dir("policies");
+    let text = std::fs::read_to_string(workspace().join("topologies/thesis-circles.toml"))
+        .unwrap()
+        .replace("id = 2\n", "id = 2\nsupervision = { restart = \"always\" }\n")
+        .replace(
+            "id = 3\n",
+            "id = 3\nsupervision = { intensity = { restarts = 2, within = 3600 }, on_give_up = \"end-run\" }\n",
+        );
+    let file = dir.join("policies.toml");
+    std::fs::write(
+        &file,
+        text + "\n[supervision]\nagents = { backoff = { first = 0, next = 0 } }\n",
+    )
+    .unwrap();
+    let sup = start_file(&dir, &file, &["--duration", "3600"]);
+    wait_running(&sup);
+    // A clean exit (SIGTERM handled): on-failure leaves it down, always restarts it.
+    let one = pid_of(&status(&dir), "agent-1");
+    let two = pid_of(&status(&dir), "agent-2");
+    ok(&ctl(&dir, &["kill", "agent-1", "--signal", "TERM"]));
+    ok(&ctl(&dir, &["kill", "agent-2", "--signal", "TERM"]));
+    let s = wait_status(&dir, BACK, "agent-1 down and agent-2 back", |s| {
+        row(s, "agent-1")["state"] == "exited" && is_back(s, "agent-2", Some(two))
+    });
+    assert_eq!(row(&s, "agent-1")["last_exit"], "exited 0");
+    assert!(!alive(one as u32));
+    // agent-3: two automatic restarts, then given up, and the run ends with status 1.
+    for _ in 0..2 {
+        let three = pid_of(&status(&dir), "agent-3");
+        kill(three, libc::SIGKILL);
+        wait_status(&dir, BACK, "agent-3 back", |s| {
+            is_back(s, "agent-3", Some(three))
+        });
+    }
+    kill(pid_of(&status(&dir), "agent-3"), libc::SIGKILL);
+    let done = sup.wait(Duration::from_secs(120));
+    assert_nothing_left(&dir);
+    assert_eq!(done.status.code(), Some(1), "{}", done.stderr);
+    assert!(done.stderr.contains("agent-3"), "{}", done.stderr);
+    assert!(
+        done.stderr.contains("given up after 2 restarts"),
+        "{}",
+        done.stderr
+    );
+    let summary = done.summary();
+    assert_eq!(
+        summary["given_up"],
+        serde_json::json!(["agent-3"]),
+        "{summary:#}"
+    );
+    let who: Vec<&str> = summary["restarts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["process"].as_str().unwrap())
+        .collect();
+    assert_eq!(who, ["agent-2", "agent-3", "agent-3"], "{summary:#}");
+}
