@@ -223,10 +223,13 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
             // Short waits: while the world is stalled (on a dead agent, say), hand our
             // newest pose to neighbours that restarted meanwhile, and keep beating.
+            let began = Instant::now();
             if wait(&tick_ws, IDLE)? == Wake::Terminate {
                 return Ok(());
             }
-            idle(ports)?;
+            if began.elapsed() >= IDLE {
+                idle(ports)?;
+            }
             continue;
         };
         let k = t.header.seq;
@@ -271,7 +274,10 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             {
                 return Ok(());
             }
-            idle(ports)?;
+            // Only a wait that ran out means a stall; a wake-up by a pose does not.
+            if now.elapsed() >= IDLE {
+                idle(ports)?;
+            }
         }
         if let Some(g) = ports.goal.latest()? {
             running = g.kind == msg::goal_kind::RUN;
