@@ -157,14 +157,17 @@ fn act(
     Ok(cmd)
 }
 
-/// How long a lockstep agent sleeps at most between looks at its ports while the
-/// world is silent.
-const IDLE: Duration = Duration::from_millis(1);
+/// A lockstep wait this long means the swarm is stalled (on a dead process, say):
+/// steps take tens of microseconds. Waits are long (short WaitSet timeouts measured
+/// 15 to 20% slower lockstep); the world wakes the agents every millisecond of a stall.
+const STALLED: Duration = Duration::from_millis(1);
 
-/// While waiting: our newest pose to subscribers that joined since (iceoryx2 hands
-/// history over only from the publisher's side), and a heartbeat if one is due.
+/// After a stalled wait: our newest pose to subscribers that joined since (iceoryx2
+/// hands history over only from the publisher's side, and wakes nobody for it, so
+/// they are woken too), and a heartbeat if one is due.
 fn idle(ports: &Ports) -> Result<()> {
     ports.pose.update_connections()?;
+    ports.pose.notify()?;
     ports.status.borrow_mut().beat()?;
     Ok(())
 }
@@ -224,10 +227,10 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             // Short waits: while the world is stalled (on a dead agent, say), hand our
             // newest pose to neighbours that restarted meanwhile, and keep beating.
             let began = Instant::now();
-            if wait(&tick_ws, IDLE)? == Wake::Terminate {
+            if wait(&tick_ws, Duration::from_secs(1))? == Wake::Terminate {
                 return Ok(());
             }
-            if began.elapsed() >= IDLE {
+            if began.elapsed() >= STALLED {
                 idle(ports)?;
             }
             continue;
@@ -270,12 +273,10 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
                 }
                 break;
             }
-            if nb_guards.is_empty() || wait(&nb_ws, (deadline - now).min(IDLE))? == Wake::Terminate
-            {
+            if nb_guards.is_empty() || wait(&nb_ws, deadline - now)? == Wake::Terminate {
                 return Ok(());
             }
-            // Only a wait that ran out means a stall; a wake-up by a pose does not.
-            if now.elapsed() >= IDLE {
+            if now.elapsed() >= STALLED {
                 idle(ports)?;
             }
         }

@@ -391,6 +391,15 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
         Ok(())
     }
 
+    /// Wakes the channel's listeners without sending (after [`Self::update_connections`]
+    /// handed history to a late subscriber that sleeps on it).
+    pub fn notify(&self) -> Result<(), ChannelError> {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| err(&self.channel, e))
+    }
+
     /// Hands the newest sample (history) to subscribers that joined since the last
     /// send. iceoryx2 delivers history only from the publisher's side: a publisher
     /// that waits instead of sending calls this now and then, so that a process

@@ -318,6 +318,9 @@ const HAND_OVER: Duration = Duration::from_millis(1);
 fn hand_over(ports: &Ports) -> Result<()> {
     ports.state.update_connections()?;
     ports.tick.update_connections()?;
+    // History arrives without a wake-up: wake the agents, so that one restarted
+    // meanwhile finds the tick it is to answer (the others find nothing new).
+    ports.tick.notify()?;
     for o in &ports.odometry {
         o.update_connections()?;
     }
