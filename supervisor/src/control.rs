@@ -150,7 +150,13 @@ pub struct Server {
 struct Client {
     stream: UnixStream,
     request: Vec<u8>,
+    since: std::time::Instant,
+    /// The client closed its end before a whole request.
+    gone: bool,
 }
+
+/// A client that has not sent a whole request by then is dropped.
+const REQUEST_TIMEOUT: Duration = Duration::from_secs(5);
 
 impl Server {
     /// Listens on `<run_dir>/control.sock` (a stale socket of a dead run is replaced).
@@ -190,6 +196,8 @@ impl Server {
                 self.clients.push(Client {
                     stream,
                     request: Vec::new(),
+                    since: std::time::Instant::now(),
+                    gone: false,
                 });
             }
         }
@@ -198,7 +206,10 @@ impl Server {
             let mut buf = [0u8; 4096];
             loop {
                 match c.stream.read(&mut buf) {
-                    Ok(0) => break,
+                    Ok(0) => {
+                        c.gone = true;
+                        break;
+                    }
                     Ok(n) => c.request.extend_from_slice(&buf[..n]),
                     Err(_) => break,
                 }
@@ -217,6 +228,13 @@ impl Server {
             }
         }
         ready
+    }
+
+    /// Drops clients that left, or stalled, without a whole request: each holds a
+    /// descriptor. Call between a `poll` and the next, not between `poll` and `answer`.
+    pub fn prune(&mut self) {
+        self.clients
+            .retain(|c| !c.gone && c.since.elapsed() < REQUEST_TIMEOUT);
     }
 
     /// Answers the clients `answers` name and closes their connections.
@@ -435,6 +453,37 @@ mod tests {
         drop(server);
         assert!(!deep.join(SOCKET).exists());
         let _ = std::fs::remove_dir_all(deep.parent().unwrap().parent().unwrap());
+    }
+
+    #[test]
+    fn a_client_that_leaves_or_stalls_without_a_request_is_dropped() {
+        let dir = std::env::temp_dir().join(format!("swarm-control-drop-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut server = Server::bind(&dir).unwrap();
+        let half = UnixStream::connect(dir.join(SOCKET)).unwrap();
+        (&half).write_all(b"{\"verb\":").unwrap();
+        drop(half);
+        let _stalled = UnixStream::connect(dir.join(SOCKET)).unwrap();
+        let mut seen = 0;
+        for _ in 0..1000 {
+            assert!(server.poll().is_empty(), "no whole request came");
+            seen = seen.max(server.clients.len());
+            server.prune();
+            if seen == 2 && server.clients.len() == 1 {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert_eq!(seen, 2, "both clients were accepted");
+        assert_eq!(server.clients.len(), 1, "the one that left is dropped");
+        server.clients[0].since -= REQUEST_TIMEOUT;
+        server.prune();
+        assert!(
+            server.clients.is_empty(),
+            "the stalled one is dropped in time"
+        );
+        drop(server);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

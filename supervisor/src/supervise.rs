@@ -350,6 +350,7 @@ impl<'a> Supervisor<'a> {
                 timeout = timeout.min(k.saturating_duration_since(now));
             }
         }
+        self.server.prune();
         // pollfds: [control..., (pidfd, output?) per live process]
         let mut fds: Vec<libc::pollfd> = self
             .server
