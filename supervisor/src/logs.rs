@@ -108,7 +108,24 @@ impl Log {
 
 /// The last `lines` process lines of the log at `path`, without their stamps.
 pub fn tail_of(path: &Path, lines: usize) -> Vec<String> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
+    use std::io::Seek;
+    // The end of the file only: a long run's log may be large, and a death should
+    // cost the supervisor no more than a restart does.
+    const WINDOW: u64 = 64 * 1024;
+    let mut text = String::new();
+    if let Ok(mut f) = File::open(path) {
+        let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+        let start = len.saturating_sub(WINDOW);
+        if f.seek(io::SeekFrom::Start(start)).is_ok() {
+            let mut bytes = Vec::new();
+            let _ = f.read_to_end(&mut bytes);
+            text = String::from_utf8_lossy(&bytes).into_owned();
+            if start > 0 {
+                // The first line is cut: drop it.
+                text = text.split_once('\n').map_or(String::new(), |(_, r)| r.to_string());
+            }
+        }
+    }
     let all: Vec<String> = text
         .lines()
         .filter_map(|l| {
