@@ -74,7 +74,8 @@ fn run(args: &Args) -> Result<()> {
     let _lock = swarm::run::lock_or_exit(&spec.run_dir, "camera")?;
     let bus = Bus::open(&spec, "camera", Capacity::for_robots(n))?;
     let state = bus.slice_subscriber::<RobotTruth, msg::WorldStateHeader>(names::WORLD_STATE)?;
-    let frames = bus.slice_publisher::<Detection, FrameHeader>(names::CAMERA_FRAME, n)?;
+    // Agents and the supervisor poll the frames: nobody sleeps on them.
+    let frames = bus.polled_slice_publisher::<Detection, FrameHeader>(names::CAMERA_FRAME, n)?;
     let ack = bus.publisher::<Ack>(names::CLOCK_ACK)?;
     let mut status = Heartbeat::new(&bus, names::CAMERA_STATUS, msg::SENDER_CAMERA)?;
     let lockstep = topo.timing.mode == Mode::Lockstep;

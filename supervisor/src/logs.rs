@@ -122,7 +122,9 @@ pub fn tail_of(path: &Path, lines: usize) -> Vec<String> {
             text = String::from_utf8_lossy(&bytes).into_owned();
             if start > 0 {
                 // The first line is cut: drop it.
-                text = text.split_once('\n').map_or(String::new(), |(_, r)| r.to_string());
+                text = text
+                    .split_once('\n')
+                    .map_or(String::new(), |(_, r)| r.to_string());
             }
         }
     }

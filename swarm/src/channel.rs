@@ -211,6 +211,24 @@ impl Bus {
         &self,
         channel: &str,
     ) -> Result<Pub<T>, ChannelError> {
+        self.publisher_with(channel, true)
+    }
+
+    /// A publisher on a channel whose every subscriber is polled (`polled_subscriber`):
+    /// no event service, so it costs one service less to open, to clean up after a
+    /// death, and nothing to notify on each send.
+    pub fn polled_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        channel: &str,
+    ) -> Result<Pub<T>, ChannelError> {
+        self.publisher_with(channel, false)
+    }
+
+    fn publisher_with<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        channel: &str,
+        wake: bool,
+    ) -> Result<Pub<T>, ChannelError> {
         let builder = self.node.service_builder(&Self::service_name(channel)?);
         let service = self
             .sized(builder.publish_subscribe::<T>())
@@ -222,7 +240,11 @@ impl Bus {
             .map_err(|e| err(channel, e))?;
         Ok(Pub {
             publisher,
-            notifier: self.notifier(channel)?,
+            notifier: if wake {
+                Some(self.notifier(channel)?)
+            } else {
+                None
+            },
             channel: channel.to_string(),
         })
     }
@@ -279,6 +301,32 @@ impl Bus {
         T: Debug + ZeroCopySend + Copy + 'static,
         H: Debug + ZeroCopySend + Copy + Default + 'static,
     {
+        self.slice_publisher_with(channel, max_len, true)
+    }
+
+    /// As [`Self::slice_publisher`], for a channel whose every subscriber is polled.
+    pub fn polled_slice_publisher<T, H>(
+        &self,
+        channel: &str,
+        max_len: usize,
+    ) -> Result<SlicePub<T, H>, ChannelError>
+    where
+        T: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    {
+        self.slice_publisher_with(channel, max_len, false)
+    }
+
+    fn slice_publisher_with<T, H>(
+        &self,
+        channel: &str,
+        max_len: usize,
+        wake: bool,
+    ) -> Result<SlicePub<T, H>, ChannelError>
+    where
+        T: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    {
         let builder = self.node.service_builder(&Self::service_name(channel)?);
         let service = self
             .sized(builder.publish_subscribe::<[T]>().user_header::<H>())
@@ -292,7 +340,11 @@ impl Bus {
             .map_err(|e| err(channel, e))?;
         Ok(SlicePub {
             publisher,
-            notifier: self.notifier(channel)?,
+            notifier: if wake {
+                Some(self.notifier(channel)?)
+            } else {
+                None
+            },
             channel: channel.to_string(),
         })
     }
@@ -371,7 +423,8 @@ pub fn wait(ws: &WaitSet<Ipc>, timeout: Duration) -> Result<Wake, ChannelError> 
 /// Sends fixed-size messages and wakes the channel's listeners.
 pub struct Pub<T: Debug + ZeroCopySend + Copy + 'static> {
     publisher: Publisher<Ipc, T, ()>,
-    notifier: Notifier<Ipc>,
+    /// `None` for a polled channel.
+    notifier: Option<Notifier<Ipc>>,
     channel: String,
 }
 
@@ -387,17 +440,16 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
             .send()
             .map_err(|e| err(&self.channel, e))?;
         count_sent();
-        self.notifier.notify().map_err(|e| err(&self.channel, e))?;
-        Ok(())
+        self.notify()
     }
 
     /// Wakes the channel's listeners without sending (after [`Self::update_connections`]
     /// handed history to a late subscriber that sleeps on it).
     pub fn notify(&self) -> Result<(), ChannelError> {
-        self.notifier
-            .notify()
-            .map(|_| ())
-            .map_err(|e| err(&self.channel, e))
+        match &self.notifier {
+            Some(n) => n.notify().map(|_| ()).map_err(|e| err(&self.channel, e)),
+            None => Ok(()),
+        }
     }
 
     /// Hands the newest sample (history) to subscribers that joined since the last
@@ -485,7 +537,8 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
 /// Sends a user header and a slice of records, written in place in shared memory.
 pub struct SlicePub<T: Debug + ZeroCopySend + Copy + 'static, H: Debug + ZeroCopySend + 'static> {
     publisher: Publisher<Ipc, [T], H>,
-    notifier: Notifier<Ipc>,
+    /// `None` for a polled channel.
+    notifier: Option<Notifier<Ipc>>,
     channel: String,
 }
 
@@ -529,8 +582,8 @@ where
         let sample = sample.write_from_fn(fill);
         sample.send().map_err(|e| err(&self.channel, e))?;
         count_sent();
-        if wake {
-            self.notifier.notify().map_err(|e| err(&self.channel, e))?;
+        if let (true, Some(n)) = (wake, &self.notifier) {
+            n.notify().map_err(|e| err(&self.channel, e))?;
         }
         Ok(())
     }
@@ -600,7 +653,8 @@ impl Heartbeat {
     /// The heartbeat of `bus`'s process on `channel`, as `sender`; sends nothing yet.
     pub fn new(bus: &Bus, channel: &str, sender: u32) -> Result<Heartbeat, ChannelError> {
         Ok(Heartbeat {
-            status: bus.publisher(channel)?,
+            // The supervisor polls every status: nobody sleeps on one.
+            status: bus.polled_publisher(channel)?,
             sender,
             started_mono_ns: bus.started_mono_ns(),
             first_publish_mono_ns: 0,

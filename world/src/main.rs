@@ -91,7 +91,8 @@ fn run(args: &Args) -> Result<()> {
         odometry: topo
             .robots
             .iter()
-            .map(|r| bus.publisher(&names::odometry(r.id)))
+            // Agents poll their odometry on each tick: nobody sleeps on it.
+            .map(|r| bus.polled_publisher(&names::odometry(r.id)))
             .collect::<Result<_, _>>()?,
         cmds: topo
             .robots
