@@ -192,6 +192,47 @@ impl Bus {
             .map_err(|e| err(channel, e))
     }
 
+    /// The pub-sub service of fixed-size `T` on `channel`, opened or created.
+    fn fixed_service<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        channel: &str,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+        ChannelError,
+    > {
+        let builder = self.node.service_builder(&Self::service_name(channel)?);
+        self.sized(builder.publish_subscribe::<T>())
+            .open_or_create()
+            .map_err(|e| err(channel, e))
+    }
+
+    /// The pub-sub service of `H` plus a slice of `T` on `channel`, opened or created.
+    fn slice_service<T, H>(
+        &self,
+        channel: &str,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [T], H>,
+        ChannelError,
+    >
+    where
+        T: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    {
+        let builder = self.node.service_builder(&Self::service_name(channel)?);
+        self.sized(builder.publish_subscribe::<[T]>().user_header::<H>())
+            .open_or_create()
+            .map_err(|e| err(channel, e))
+    }
+
+    /// A notifier of `channel`'s event service when `wake`, else none.
+    fn notifier_if(
+        &self,
+        channel: &str,
+        wake: bool,
+    ) -> Result<Option<Notifier<Ipc>>, ChannelError> {
+        wake.then(|| self.notifier(channel)).transpose()
+    }
+
     fn notifier(&self, channel: &str) -> Result<Notifier<Ipc>, ChannelError> {
         self.event_service(channel)?
             .notifier_builder()
@@ -229,22 +270,14 @@ impl Bus {
         channel: &str,
         wake: bool,
     ) -> Result<Pub<T>, ChannelError> {
-        let builder = self.node.service_builder(&Self::service_name(channel)?);
-        let service = self
-            .sized(builder.publish_subscribe::<T>())
-            .open_or_create()
-            .map_err(|e| err(channel, e))?;
+        let service = self.fixed_service::<T>(channel)?;
         let publisher = service
             .publisher_builder()
             .create()
             .map_err(|e| err(channel, e))?;
         Ok(Pub {
             publisher,
-            notifier: if wake {
-                Some(self.notifier(channel)?)
-            } else {
-                None
-            },
+            notifier: self.notifier_if(channel, wake)?,
             channel: channel.to_string(),
         })
     }
@@ -273,11 +306,7 @@ impl Bus {
         waitable: bool,
     ) -> Result<Sub<T>, ChannelError> {
         let c = self.capacity;
-        let builder = self.node.service_builder(&Self::service_name(channel)?);
-        let service = self
-            .sized(builder.publish_subscribe::<T>())
-            .open_or_create()
-            .map_err(|e| err(channel, e))?;
+        let service = self.fixed_service::<T>(channel)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(c.buffer)
@@ -327,11 +356,7 @@ impl Bus {
         T: Debug + ZeroCopySend + Copy + 'static,
         H: Debug + ZeroCopySend + Copy + Default + 'static,
     {
-        let builder = self.node.service_builder(&Self::service_name(channel)?);
-        let service = self
-            .sized(builder.publish_subscribe::<[T]>().user_header::<H>())
-            .open_or_create()
-            .map_err(|e| err(channel, e))?;
+        let service = self.slice_service::<T, H>(channel)?;
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(max_len.max(1))
@@ -340,11 +365,7 @@ impl Bus {
             .map_err(|e| err(channel, e))?;
         Ok(SlicePub {
             publisher,
-            notifier: if wake {
-                Some(self.notifier(channel)?)
-            } else {
-                None
-            },
+            notifier: self.notifier_if(channel, wake)?,
             channel: channel.to_string(),
         })
     }
@@ -380,11 +401,7 @@ impl Bus {
         H: Debug + ZeroCopySend + Copy + Default + 'static,
     {
         let c = self.capacity;
-        let builder = self.node.service_builder(&Self::service_name(channel)?);
-        let service = self
-            .sized(builder.publish_subscribe::<[T]>().user_header::<H>())
-            .open_or_create()
-            .map_err(|e| err(channel, e))?;
+        let service = self.slice_service::<T, H>(channel)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(c.buffer)
