@@ -319,11 +319,15 @@ impl<'a> Supervisor<'a> {
             if let Some(end) = self.end.take() {
                 return Ok(end);
             }
-            if let Some((t, poses)) = self.final_poses() {
-                let ns = swarm::time::s_to_ns(t);
-                if ns != last_sim {
-                    last_sim = ns;
-                    last_move = Instant::now();
+            // Poses are copied out only when simulated time moved.
+            let now_sim = self
+                .last_state
+                .as_ref()
+                .map(|s| s.header.header.sim_time_ns);
+            if let Some(ns) = now_sim.filter(|ns| *ns != last_sim) {
+                last_sim = ns;
+                last_move = Instant::now();
+                if let Some((t, poses)) = self.final_poses() {
                     progress(t, &poses);
                 }
             }

@@ -18,6 +18,16 @@ pub fn workspace() -> PathBuf {
         .to_path_buf()
 }
 
+/// The directory of the running executable: for the bench binaries, `target/<profile>/`,
+/// where the process binaries are too.
+pub fn own_dir() -> PathBuf {
+    std::env::current_exe()
+        .expect("own path")
+        .parent()
+        .expect("a directory")
+        .to_path_buf()
+}
+
 /// `target/<profile>/`, where cargo put the process binaries.
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");

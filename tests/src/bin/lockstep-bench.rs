@@ -19,11 +19,7 @@ fn main() {
             "topologies/thesis-avoidance.toml:same-step".into(),
         ];
     }
-    let bins = std::env::current_exe()
-        .expect("own path")
-        .parent()
-        .expect("a directory")
-        .to_path_buf();
+    let bins = e2e::own_dir();
     let scratch = bins.join("bench-runs");
     std::fs::create_dir_all(&scratch).expect("scratch directory");
     let mut results: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cases.len()];

@@ -44,11 +44,7 @@ fn main() {
             .unwrap_or_else(|| "topologies/thesis-avoidance.toml".into()),
     );
     let mode = args.next().unwrap_or_else(|| "lockstep".into());
-    let bins = std::env::current_exe()
-        .expect("own path")
-        .parent()
-        .expect("a directory")
-        .to_path_buf();
+    let bins = e2e::own_dir();
     let scratch = bins.join("bench-runs");
     let dir = scratch.join(format!("restart-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
