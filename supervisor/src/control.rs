@@ -36,6 +36,12 @@ pub enum Request {
     Start { name: String },
     /// End the run as Ctrl-C would.
     Shutdown,
+    /// The run's latency profile so far; `pairs`: with every (publisher, subscriber)
+    /// pair of each channel.
+    Latency {
+        #[serde(default)]
+        pairs: bool,
+    },
 }
 
 /// One process as `status` shows it.
@@ -73,6 +79,9 @@ pub struct Response {
     pub sim_time_s: f64,
     #[serde(default)]
     pub run_dir: PathBuf,
+    /// The answer to `latency`.
+    #[serde(default)]
+    pub latency: Option<crate::profile::Report>,
 }
 
 impl Response {
@@ -84,6 +93,7 @@ impl Response {
             processes: Vec::new(),
             sim_time_s: 0.0,
             run_dir: PathBuf::new(),
+            latency: None,
         }
     }
 

@@ -4,6 +4,7 @@
 mod children;
 mod control;
 mod logs;
+mod profile;
 mod summary;
 mod supervise;
 
@@ -119,6 +120,24 @@ enum Cmd {
         #[command(flatten)]
         run: RunArg,
     },
+    /// Latency of every channel: count, rate, p50 to max, losses. On a finished run,
+    /// its latency.json.
+    Latency {
+        #[command(flatten)]
+        run: RunArg,
+        /// Redraw every SECS seconds (default 1) until the run ends.
+        #[arg(long, short, value_name = "SECS", num_args = 0..=1, default_missing_value = "1")]
+        watch: Option<f64>,
+        /// Print the answer as JSON (every pair and its histogram included).
+        #[arg(long)]
+        json: bool,
+        /// A line for every (publisher, subscriber) pair under its channel.
+        #[arg(long)]
+        pairs: bool,
+        /// One row for each kind of robot channel (`robot/*/pose`) instead of one per robot.
+        #[arg(long, short)]
+        group: bool,
+    },
 }
 
 /// Which running swarm a control command talks to.
@@ -158,6 +177,13 @@ fn main() -> ExitCode {
         Cmd::Stop { name, run } => ask(&run, Request::Stop { name }),
         Cmd::Start { name, run } => ask(&run, Request::Start { name }),
         Cmd::Shutdown { run } => ask(&run, Request::Shutdown),
+        Cmd::Latency {
+            run,
+            watch,
+            json,
+            pairs,
+            group,
+        } => latency(&run, watch, json, pairs, group),
         Cmd::Logs {
             name,
             follow,
@@ -366,7 +392,14 @@ fn supervise(
         }
     }
     let fallback = sup.last_world_state().map(WorldReport::from_state);
+    let latency = sup.latency_report()?;
     drop(sup);
+    let latency_path = spec.run_dir.join(LATENCY_FILE);
+    std::fs::write(
+        &latency_path,
+        serde_json::to_string_pretty(&latency)? + "\n",
+    )
+    .with_context(|| format!("writing {}", latency_path.display()))?;
     drop(bus);
     let ended = result?;
     // Without the world's own report (it was given up, say), the last state the
@@ -402,6 +435,7 @@ fn supervise(
     std::fs::write(&path, serde_json::to_string_pretty(&s)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;
     print_summary(&s, &path);
+    print_latency(&latency, &latency_path);
     Ok(match ended {
         Ended::Completed | Ended::Shutdown if clean => ExitCode::SUCCESS,
         Ended::Completed | Ended::Shutdown => ExitCode::from(1),
@@ -429,6 +463,82 @@ fn status(run: &RunArg, json: bool) -> Result<ExitCode> {
         print!("{}", control::table(&r));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The file a finished run keeps its latency profile in.
+const LATENCY_FILE: &str = "latency.json";
+
+/// `supervisor latency`: asks the live run, or reads a finished run's latency.json.
+fn latency(
+    run: &RunArg,
+    watch: Option<f64>,
+    json: bool,
+    pairs: bool,
+    group: bool,
+) -> Result<ExitCode> {
+    let dir = control::find_run(run.dir.as_deref())?;
+    let shape = |r: profile::Report| if group { r.grouped() } else { r };
+    let ask = || -> Result<Option<(f64, profile::Report)>> {
+        match control::request(
+            &dir,
+            &Request::Latency {
+                pairs: pairs || json,
+            },
+        ) {
+            Ok(r) if r.ok => Ok(r.latency.map(|l| (r.sim_time_s, l))),
+            Ok(r) => bail!("{}", r.message),
+            Err(_) if !dir.join(control::SOCKET).exists() => Ok(None),
+            Err(e) => Err(e),
+        }
+    };
+    let Some(period) = watch else {
+        let (live, report) = match ask()? {
+            Some((t, r)) => (Some(t), r),
+            None => {
+                let path = dir.join(LATENCY_FILE);
+                let r: profile::Report = read_json(&path).with_context(|| {
+                    format!("the run in {} is over and left no profile", dir.display())
+                })?;
+                (None, r)
+            }
+        };
+        let report = shape(report);
+        if json {
+            println!("{}", serde_json::to_string_pretty(&report)?);
+        } else {
+            match live {
+                Some(t) => println!("{} at sim {t:.2} s:", dir.display()),
+                None => println!("{} (finished; {LATENCY_FILE}):", dir.display()),
+            }
+            print!("{}", report.table(pairs));
+        }
+        return Ok(ExitCode::SUCCESS);
+    };
+    if !(period > 0.0 && period.is_finite()) {
+        bail!("--watch wants a positive number of seconds, got {period}");
+    }
+    loop {
+        let Some((t, report)) = ask()? else {
+            println!(
+                "the run ended; its profile is in {}",
+                dir.join(LATENCY_FILE).display()
+            );
+            return Ok(ExitCode::SUCCESS);
+        };
+        let report = shape(report);
+        // Clear the screen, then the table: a live view in any terminal.
+        print!("\x1b[2J\x1b[H");
+        if json {
+            println!("{}", serde_json::to_string(&report)?);
+        } else {
+            println!(
+                "{} at sim {t:.2} s (every {period} s; Ctrl-C to stop):",
+                dir.display()
+            );
+            print!("{}", report.table(pairs));
+        }
+        std::thread::sleep(Duration::from_secs_f64(period));
+    }
 }
 
 /// A control verb: prints the supervisor's answer; exit 1 if it refused.
@@ -507,6 +617,40 @@ fn show_logs(run: &RunArg, name: &str, follow: bool, lines: Option<usize>) -> Re
         } else {
             std::thread::sleep(Duration::from_millis(100));
         }
+    }
+}
+
+/// The end of the summary: the run's latency, one row per kind of channel.
+fn print_latency(r: &profile::Report, path: &Path) {
+    let g = r.grouped();
+    let shown: Vec<_> = g
+        .channels
+        .iter()
+        .filter(|c| c.latency.count > 0 && !c.channel.starts_with("stats/"))
+        .collect();
+    if shown.is_empty() {
+        return;
+    }
+    println!(
+        "latency ({}; `supervisor latency --run DIR` for every channel):",
+        path.display()
+    );
+    println!(
+        "  {:<26} {:<10} {:>9} {:>9} {:>9} {:>9} {:>6}",
+        "channel", "kind", "p50", "p99", "p99.9", "max", "lost"
+    );
+    for c in shown {
+        let d = profile::duration_us;
+        println!(
+            "  {:<26} {:<10} {:>9} {:>9} {:>9} {:>9} {:>6}",
+            c.channel,
+            c.kind.as_str(),
+            d(c.latency.p50_us),
+            d(c.latency.p99_us),
+            d(c.latency.p999_us),
+            d(c.latency.max_us),
+            c.lost
+        );
     }
 }
 

@@ -14,6 +14,7 @@
 use crate::children::{describe, signal_group, signal_name, spawn, PidFd};
 use crate::control::{Request, Response, Row, Server};
 use crate::logs::{clock_stamp, Log};
+use crate::profile::{Book, Report};
 use crate::summary::{ExitStatus, FinalPose, RestartRecord};
 use anyhow::{bail, Result};
 use indicatif::ProgressBar;
@@ -157,6 +158,9 @@ pub struct Supervisor<'a> {
     records: Vec<RestartRecord>,
     run_start: Instant,
     bar: ProgressBar,
+    /// Every process's latency snapshots, from the stats channel.
+    stats_sub: SliceSub<u8, Header>,
+    book: Book,
 }
 
 impl<'a> Supervisor<'a> {
@@ -223,8 +227,8 @@ impl<'a> Supervisor<'a> {
             bus,
             procs,
             server: Server::bind(&spec.run_dir)?,
-            state_sub: bus.polled_slice_subscriber(names::WORLD_STATE)?,
-            frame_sub: bus.polled_slice_subscriber(names::CAMERA_FRAME)?,
+            state_sub: bus.polled_slice_subscriber(names::WORLD_STATE)?.sampled(),
+            frame_sub: bus.polled_slice_subscriber(names::CAMERA_FRAME)?.sampled(),
             goal,
             last_state: None,
             last_frame: None,
@@ -235,7 +239,24 @@ impl<'a> Supervisor<'a> {
             records: Vec::new(),
             run_start,
             bar,
+            stats_sub: bus.polled_slice_subscriber(swarm::latency::STATS_CHANNEL)?,
+            book: Book::default(),
         })
+    }
+
+    /// Takes the latency snapshots that came.
+    fn read_stats(&mut self) -> Result<()> {
+        let book = &mut self.book;
+        self.stats_sub
+            .for_each(|_, bytes| book.add_encoded(bytes))?;
+        Ok(())
+    }
+
+    /// The run's latency profile so far (after `stop_all`: the whole run's, every
+    /// process's last word included).
+    pub fn latency_report(&mut self) -> Result<Report> {
+        self.read_stats()?;
+        Ok(self.book.report(swarm::latency::snapshot()))
     }
 
     /// The number of processes.
@@ -461,6 +482,7 @@ impl<'a> Supervisor<'a> {
     /// replacement first spoke); the goal handed to processes that joined.
     fn look(&mut self) -> Result<()> {
         self.look_at_outputs()?;
+        self.read_stats()?;
         self.goal.update_connections()?;
         let now = Instant::now();
         for i in 0..self.procs.len() {
@@ -840,6 +862,20 @@ impl<'a> Supervisor<'a> {
     fn handle(&mut self, r: Request) -> Response {
         match r {
             Request::Status => self.status(),
+            Request::Latency { pairs } => match self.latency_report() {
+                Ok(report) => {
+                    let mut r = Response::done("");
+                    r.run_dir = self.spec.run_dir.clone();
+                    r.sim_time_s = self.sim_time_s();
+                    r.latency = Some(if pairs {
+                        report
+                    } else {
+                        report.without_pairs()
+                    });
+                    r
+                }
+                Err(e) => Response::refuse(format!("reading the statistics: {e:#}")),
+            },
             Request::Shutdown => {
                 self.end = Some(Ended::Shutdown);
                 self.say("shutdown asked over the control socket".into());
@@ -918,14 +954,18 @@ impl<'a> Supervisor<'a> {
         }
     }
 
+    /// The newest simulated time the world published.
+    fn sim_time_s(&self) -> f64 {
+        self.last_state
+            .as_ref()
+            .map_or(0.0, |s| s.header.header.sim_time_s())
+    }
+
     fn status(&self) -> Response {
         let now = Instant::now();
         let mut r = Response::done("");
         r.run_dir = self.spec.run_dir.clone();
-        r.sim_time_s = self
-            .last_state
-            .as_ref()
-            .map_or(0.0, |s| s.header.header.sim_time_s());
+        r.sim_time_s = self.sim_time_s();
         r.processes = self
             .procs
             .iter()

@@ -11,6 +11,8 @@
 //! Sending is "write sample, send, notify"; receiving is "drain the listener, then
 //! take samples", in that order, so that no wake-up is lost.
 
+use crate::latency::{Kind, Probe, SendCounter};
+use crate::msg::Stamped;
 use crate::run::RunSpec;
 use core::fmt::Debug;
 use iceoryx2::port::listener::Listener;
@@ -22,6 +24,14 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+
+/// A message of a fixed-size channel (or the user header of a slice channel).
+pub trait Message: Debug + ZeroCopySend + Copy + Stamped + 'static {}
+impl<T: Debug + ZeroCopySend + Copy + Stamped + 'static> Message for T {}
+
+/// A record of a slice channel's payload.
+pub trait Record: Debug + ZeroCopySend + Copy + 'static {}
+impl<T: Debug + ZeroCopySend + Copy + 'static> Record for T {}
 
 /// The iceoryx2 service kind of the swarm: inter-process.
 pub type Ipc = ipc::Service;
@@ -107,6 +117,7 @@ impl Bus {
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<Ipc>()
             .map_err(|e| err("node", e))?;
+        crate::latency::set_process(name);
         Ok(Bus {
             node,
             capacity,
@@ -193,7 +204,7 @@ impl Bus {
     }
 
     /// The pub-sub service of fixed-size `T` on `channel`, opened or created.
-    fn fixed_service<T: Debug + ZeroCopySend + Copy + 'static>(
+    fn fixed_service<T: Message>(
         &self,
         channel: &str,
     ) -> Result<
@@ -215,8 +226,8 @@ impl Bus {
         ChannelError,
     >
     where
-        T: Debug + ZeroCopySend + Copy + 'static,
-        H: Debug + ZeroCopySend + Copy + Default + 'static,
+        T: Record,
+        H: Message + Default,
     {
         let builder = self.node.service_builder(&Self::service_name(channel)?);
         self.sized(builder.publish_subscribe::<[T]>().user_header::<H>())
@@ -248,24 +259,18 @@ impl Bus {
     }
 
     /// A publisher of fixed-size messages `T` on `channel`.
-    pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
-        &self,
-        channel: &str,
-    ) -> Result<Pub<T>, ChannelError> {
+    pub fn publisher<T: Message>(&self, channel: &str) -> Result<Pub<T>, ChannelError> {
         self.publisher_with(channel, true)
     }
 
     /// A publisher on a channel whose every subscriber is polled (`polled_subscriber`):
     /// no event service, so it costs one service less to open, to clean up after a
     /// death, and nothing to notify on each send.
-    pub fn polled_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
-        &self,
-        channel: &str,
-    ) -> Result<Pub<T>, ChannelError> {
+    pub fn polled_publisher<T: Message>(&self, channel: &str) -> Result<Pub<T>, ChannelError> {
         self.publisher_with(channel, false)
     }
 
-    fn publisher_with<T: Debug + ZeroCopySend + Copy + 'static>(
+    fn publisher_with<T: Message>(
         &self,
         channel: &str,
         wake: bool,
@@ -278,6 +283,7 @@ impl Bus {
         Ok(Pub {
             publisher,
             notifier: self.notifier_if(channel, wake)?,
+            counter: SendCounter::new(channel),
             channel: channel.to_string(),
         })
     }
@@ -285,22 +291,16 @@ impl Bus {
     /// A subscriber of fixed-size messages `T` on `channel` with a listener, to wait
     /// on in a WaitSet. It asks for the channel's history (the last message), so that
     /// a late joiner sees the latest state.
-    pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
-        &self,
-        channel: &str,
-    ) -> Result<Sub<T>, ChannelError> {
+    pub fn subscriber<T: Message>(&self, channel: &str) -> Result<Sub<T>, ChannelError> {
         self.subscriber_with(channel, true)
     }
 
     /// A subscriber that is only polled: no listener, so publishers send it no wake-ups.
-    pub fn polled_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
-        &self,
-        channel: &str,
-    ) -> Result<Sub<T>, ChannelError> {
+    pub fn polled_subscriber<T: Message>(&self, channel: &str) -> Result<Sub<T>, ChannelError> {
         self.subscriber_with(channel, false)
     }
 
-    fn subscriber_with<T: Debug + ZeroCopySend + Copy + 'static>(
+    fn subscriber_with<T: Message>(
         &self,
         channel: &str,
         waitable: bool,
@@ -316,6 +316,7 @@ impl Bus {
         Ok(Sub {
             subscriber,
             listener: waitable.then(|| self.listener(channel)).transpose()?,
+            probe: Probe::new(channel, probe_kind(waitable)),
             channel: channel.to_string(),
         })
     }
@@ -327,8 +328,8 @@ impl Bus {
         max_len: usize,
     ) -> Result<SlicePub<T, H>, ChannelError>
     where
-        T: Debug + ZeroCopySend + Copy + 'static,
-        H: Debug + ZeroCopySend + Copy + Default + 'static,
+        T: Record,
+        H: Message + Default,
     {
         self.slice_publisher_with(channel, max_len, true)
     }
@@ -340,8 +341,8 @@ impl Bus {
         max_len: usize,
     ) -> Result<SlicePub<T, H>, ChannelError>
     where
-        T: Debug + ZeroCopySend + Copy + 'static,
-        H: Debug + ZeroCopySend + Copy + Default + 'static,
+        T: Record,
+        H: Message + Default,
     {
         self.slice_publisher_with(channel, max_len, false)
     }
@@ -353,8 +354,8 @@ impl Bus {
         wake: bool,
     ) -> Result<SlicePub<T, H>, ChannelError>
     where
-        T: Debug + ZeroCopySend + Copy + 'static,
-        H: Debug + ZeroCopySend + Copy + Default + 'static,
+        T: Record,
+        H: Message + Default,
     {
         let service = self.slice_service::<T, H>(channel)?;
         let publisher = service
@@ -366,6 +367,7 @@ impl Bus {
         Ok(SlicePub {
             publisher,
             notifier: self.notifier_if(channel, wake)?,
+            counter: SendCounter::new(channel),
             channel: channel.to_string(),
         })
     }
@@ -373,8 +375,8 @@ impl Bus {
     /// A subscriber of `H` plus a slice of `T` on `channel`, with a listener.
     pub fn slice_subscriber<T, H>(&self, channel: &str) -> Result<SliceSub<T, H>, ChannelError>
     where
-        T: Debug + ZeroCopySend + Copy + 'static,
-        H: Debug + ZeroCopySend + Copy + Default + 'static,
+        T: Record,
+        H: Message + Default,
     {
         self.slice_subscriber_with(channel, true)
     }
@@ -385,8 +387,8 @@ impl Bus {
         channel: &str,
     ) -> Result<SliceSub<T, H>, ChannelError>
     where
-        T: Debug + ZeroCopySend + Copy + 'static,
-        H: Debug + ZeroCopySend + Copy + Default + 'static,
+        T: Record,
+        H: Message + Default,
     {
         self.slice_subscriber_with(channel, false)
     }
@@ -397,8 +399,8 @@ impl Bus {
         waitable: bool,
     ) -> Result<SliceSub<T, H>, ChannelError>
     where
-        T: Debug + ZeroCopySend + Copy + 'static,
-        H: Debug + ZeroCopySend + Copy + Default + 'static,
+        T: Record,
+        H: Message + Default,
     {
         let c = self.capacity;
         let service = self.slice_service::<T, H>(channel)?;
@@ -411,9 +413,27 @@ impl Bus {
         Ok(SliceSub {
             subscriber,
             listener: waitable.then(|| self.listener(channel)).transpose()?,
+            probe: Probe::new(channel, probe_kind(waitable)),
             channel: channel.to_string(),
         })
     }
+}
+
+/// What a subscriber's delays mean: a woken one measures the hop, a polled one the
+/// age of what it reads.
+fn probe_kind(waitable: bool) -> Kind {
+    if waitable {
+        Kind::Woken
+    } else {
+        Kind::Polled
+    }
+}
+
+/// The publisher's stamp on a message about to be sent: its counter on the channel and
+/// the time, as late as possible (the receiver's delay is measured from it).
+fn stamp(header: &mut crate::msg::Header, counter: &SendCounter) {
+    header.count = counter.next();
+    header.publish_mono_ns = crate::time::monotonic_ns();
 }
 
 fn attach<'w, 'a>(
@@ -438,20 +458,22 @@ pub fn wait(ws: &WaitSet<Ipc>, timeout: Duration) -> Result<Wake, ChannelError> 
 }
 
 /// Sends fixed-size messages and wakes the channel's listeners.
-pub struct Pub<T: Debug + ZeroCopySend + Copy + 'static> {
+pub struct Pub<T: Message> {
     publisher: Publisher<Ipc, T, ()>,
     /// `None` for a polled channel.
     notifier: Option<Notifier<Ipc>>,
+    counter: SendCounter,
     channel: String,
 }
 
-impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
-    /// Writes `value` into a loaned sample, sends it and notifies.
-    pub fn send(&self, value: T) -> Result<(), ChannelError> {
+impl<T: Message> Pub<T> {
+    /// Writes `value` into a loaned sample, stamps it, sends it and notifies.
+    pub fn send(&self, mut value: T) -> Result<(), ChannelError> {
         let sample = self
             .publisher
             .loan_uninit()
             .map_err(|e| err(&self.channel, e))?;
+        stamp(value.header_mut(), &self.counter);
         sample
             .write_payload(value)
             .send()
@@ -486,13 +508,14 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
 }
 
 /// Receives fixed-size messages.
-pub struct Sub<T: Debug + ZeroCopySend + Copy + 'static> {
+pub struct Sub<T: Message> {
     subscriber: Subscriber<Ipc, T, ()>,
     listener: Option<Listener<Ipc>>,
+    probe: Probe,
     channel: String,
 }
 
-impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
+impl<T: Message> Sub<T> {
     /// The listener to attach to a WaitSet (`None` for a polled subscriber).
     pub fn listener(&self) -> Option<&Listener<Ipc>> {
         self.listener.as_ref()
@@ -513,10 +536,14 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
         }
     }
 
-    /// The next queued message, copied out of shared memory.
+    /// The next queued message, copied out of shared memory; its delay is recorded.
     pub fn receive(&self) -> Result<Option<T>, ChannelError> {
         match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(Some(sample)) => {
+                let m = *sample.payload();
+                self.probe.received(m.header());
+                Ok(Some(m))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(err(&self.channel, e)),
         }
@@ -549,20 +576,30 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
     pub fn channel(&self) -> &str {
         &self.channel
     }
+
+    /// This subscriber, measured as a monitor that keeps only the newest message
+    /// (its overwritten samples are skipped, not lost).
+    pub fn sampled(self) -> Self {
+        Sub {
+            probe: Probe::new(&self.channel, Kind::Sampled),
+            ..self
+        }
+    }
 }
 
 /// Sends a user header and a slice of records, written in place in shared memory.
-pub struct SlicePub<T: Debug + ZeroCopySend + Copy + 'static, H: Debug + ZeroCopySend + 'static> {
+pub struct SlicePub<T: Record, H: Message> {
     publisher: Publisher<Ipc, [T], H>,
     /// `None` for a polled channel.
     notifier: Option<Notifier<Ipc>>,
+    counter: SendCounter,
     channel: String,
 }
 
 impl<T, H> SlicePub<T, H>
 where
-    T: Debug + ZeroCopySend + Copy + 'static,
-    H: Debug + ZeroCopySend + Copy + Default + 'static,
+    T: Record,
+    H: Message + Default,
 {
     /// As [`Pub::update_connections`].
     pub fn update_connections(&self) -> Result<(), ChannelError> {
@@ -591,12 +628,22 @@ where
         fill: impl FnMut(usize) -> T,
         wake: bool,
     ) -> Result<(), ChannelError> {
-        let mut sample = self
+        let sample = self
             .publisher
             .loan_slice_uninit(len)
             .map_err(|e| err(&self.channel, e))?;
-        *sample.user_header_mut() = header;
         let sample = sample.write_from_fn(fill);
+        self.send_loaned(sample, header, wake)
+    }
+
+    fn send_loaned(
+        &self,
+        mut sample: iceoryx2::sample_mut::SampleMut<Ipc, [T], H>,
+        mut header: H,
+        wake: bool,
+    ) -> Result<(), ChannelError> {
+        stamp(header.header_mut(), &self.counter);
+        *sample.user_header_mut() = header;
         sample.send().map_err(|e| err(&self.channel, e))?;
         count_sent();
         if let (true, Some(n)) = (wake, &self.notifier) {
@@ -604,19 +651,30 @@ where
         }
         Ok(())
     }
+
+    /// Sends `header` and a copy of `records` (one `memcpy`), waking nobody.
+    pub fn send_copy(&self, header: H, records: &[T]) -> Result<(), ChannelError> {
+        let sample = self
+            .publisher
+            .loan_slice_uninit(records.len())
+            .map_err(|e| err(&self.channel, e))?;
+        let sample = sample.write_from_slice(records);
+        self.send_loaned(sample, header, false)
+    }
 }
 
 /// Receives a user header and a slice of records, read in place.
-pub struct SliceSub<T: Debug + ZeroCopySend + Copy + 'static, H: Debug + ZeroCopySend + 'static> {
+pub struct SliceSub<T: Record, H: Message> {
     subscriber: Subscriber<Ipc, [T], H>,
     listener: Option<Listener<Ipc>>,
+    probe: Probe,
     channel: String,
 }
 
 impl<T, H> SliceSub<T, H>
 where
-    T: Debug + ZeroCopySend + Copy + 'static,
-    H: Debug + ZeroCopySend + Copy + Default + 'static,
+    T: Record,
+    H: Message + Default,
 {
     /// The listener to attach to a WaitSet (`None` for a polled subscriber).
     pub fn listener(&self) -> Option<&Listener<Ipc>> {
@@ -641,12 +699,21 @@ where
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
+                    self.probe.received(sample.user_header().header());
                     f(sample.user_header(), sample.payload());
                     n += 1;
                 }
                 Ok(None) => return Ok(n),
                 Err(e) => return Err(err(&self.channel, e)),
             }
+        }
+    }
+
+    /// As [`Sub::sampled`].
+    pub fn sampled(self) -> Self {
+        SliceSub {
+            probe: Probe::new(&self.channel, Kind::Sampled),
+            ..self
         }
     }
 }
@@ -656,8 +723,14 @@ pub const HEARTBEAT: Duration = Duration::from_millis(250);
 
 /// A process's `…/status` publisher: phase changes at once, the first message on
 /// its main channel at once, and otherwise a beat every [`HEARTBEAT`].
+///
+/// It also publishes the process's latency [`Snapshot`](crate::latency::Snapshot)s on
+/// [`STATS_CHANNEL`](crate::latency::STATS_CHANNEL): the statistics thread encodes
+/// them, a beat copies the newest out as it is, and dropping the heartbeat (the
+/// process leaving) sends a last one.
 pub struct Heartbeat {
     status: Pub<crate::msg::Status>,
+    stats: Option<SlicePub<u8, crate::msg::Header>>,
     sender: u32,
     started_mono_ns: u64,
     first_publish_mono_ns: u64,
@@ -669,9 +742,16 @@ pub struct Heartbeat {
 impl Heartbeat {
     /// The heartbeat of `bus`'s process on `channel`, as `sender`; sends nothing yet.
     pub fn new(bus: &Bus, channel: &str, sender: u32) -> Result<Heartbeat, ChannelError> {
+        let stats = if crate::latency::enabled() {
+            crate::latency::start();
+            Some(bus.polled_slice_publisher(crate::latency::STATS_CHANNEL, STATS_BYTES)?)
+        } else {
+            None
+        };
         Ok(Heartbeat {
             // The supervisor polls every status: nobody sleeps on one.
             status: bus.polled_publisher(channel)?,
+            stats,
             sender,
             started_mono_ns: bus.started_mono_ns(),
             first_publish_mono_ns: 0,
@@ -701,12 +781,25 @@ impl Heartbeat {
         self.beat()
     }
 
-    /// Sends a beat if one is due; cheap to call every cycle.
+    /// Sends a beat if one is due, and the newest latency snapshot if one is
+    /// waiting; cheap to call every cycle.
     pub fn beat(&mut self) -> Result<(), ChannelError> {
+        if let (Some(stats), Some(bytes)) = (&self.stats, crate::latency::take_encoded()) {
+            self.publish_stats(stats, &bytes)?;
+        }
         if Instant::now() >= self.next {
             self.send()?;
         }
         Ok(())
+    }
+
+    fn publish_stats(
+        &self,
+        stats: &SlicePub<u8, crate::msg::Header>,
+        bytes: &[u8],
+    ) -> Result<(), ChannelError> {
+        let header = crate::msg::Header::new(self.seq, 0, self.sender);
+        stats.send_copy(header, bytes)
     }
 
     fn send(&mut self) -> Result<(), ChannelError> {
@@ -720,5 +813,18 @@ impl Heartbeat {
             first_publish_mono_ns: self.first_publish_mono_ns,
             sent: sent(),
         })
+    }
+}
+
+/// A latency snapshot's size to start with; the channel's samples grow if needed.
+const STATS_BYTES: usize = 64 * 1024;
+
+impl Drop for Heartbeat {
+    /// The process is leaving: its last latency snapshot, so that the run's record
+    /// holds everything it measured (a killed process loses its last period).
+    fn drop(&mut self) {
+        if let (Some(stats), Some(bytes)) = (&self.stats, crate::latency::encode_now()) {
+            let _ = self.publish_stats(stats, &bytes);
+        }
     }
 }

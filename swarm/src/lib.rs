@@ -11,6 +11,7 @@
 
 pub mod channel;
 pub mod geometry;
+pub mod latency;
 pub mod msg;
 pub mod resume;
 pub mod rng;

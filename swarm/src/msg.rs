@@ -22,8 +22,9 @@ pub struct Header {
     pub publish_mono_ns: u64,
     /// Sender: a robot id, or one of the `SENDER_*` constants.
     pub sender: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// The publisher's own count of messages on this channel, 1 for its first; the
+    /// channel layer sets it at send. A gap is a loss, a step back a restart.
+    pub count: u32,
 }
 
 /// Sender id of the world process.
@@ -41,7 +42,7 @@ impl Header {
             sim_time_ns,
             publish_mono_ns: crate::time::monotonic_ns(),
             sender,
-            reserved: 0,
+            count: 0,
         }
     }
 
@@ -326,3 +327,47 @@ pub mod names {
         format!("robot/{id}/status")
     }
 }
+
+/// A message that starts with a [`Header`]: the channel layer stamps it at send and
+/// measures it at receive.
+pub trait Stamped {
+    /// The message's header.
+    fn header(&self) -> &Header;
+    /// The message's header, to stamp.
+    fn header_mut(&mut self) -> &mut Header;
+}
+
+impl Stamped for Header {
+    fn header(&self) -> &Header {
+        self
+    }
+    fn header_mut(&mut self) -> &mut Header {
+        self
+    }
+}
+
+macro_rules! stamped {
+    ($($t:ty),*) => {$(
+        impl Stamped for $t {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+        }
+    )*};
+}
+
+stamped!(
+    WorldStateHeader,
+    Odometry,
+    Range,
+    WheelCmd,
+    FrameHeader,
+    PoseMsg,
+    Status,
+    Goal,
+    Tick,
+    Ack
+);

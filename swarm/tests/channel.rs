@@ -82,3 +82,65 @@ fn messages_and_slices_cross_and_the_run_leaves_no_shared_memory() {
     assert!(!run.root.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn overwritten_messages_are_counted_as_lost_and_history_is_not_a_delay() {
+    use swarm::latency::{decode_histogram, snapshot};
+    let dir = temp_run_dir("losses");
+    let run = RunSpec::create(&dir, Default::default()).unwrap();
+    let cap = Capacity::for_robots(4);
+    {
+        let a = Bus::open(&run, "agent-5", cap).unwrap();
+        let b = Bus::open(&run, "agent-6", cap).unwrap();
+        let publisher = a.polled_publisher::<PoseMsg>("robot/5/pose").unwrap();
+        let sub = b.polled_subscriber::<PoseMsg>("robot/5/pose").unwrap();
+        let pose = |k| PoseMsg {
+            header: Header::new(k, 0, 5),
+            ..Default::default()
+        };
+        publisher.send(pose(0)).unwrap();
+        assert_eq!(sub.latest().unwrap().map(|p| p.header.count), Some(1));
+        // 40 more before the subscriber looks again: its buffer keeps the newest, the
+        // rest are overwritten (safe overflow) and show as a gap in the counter.
+        for k in 1..=40 {
+            publisher.send(pose(k)).unwrap();
+        }
+        let mut seen = Vec::new();
+        sub.for_each(|p| seen.push(p.header.count)).unwrap();
+        assert_eq!(seen.len(), cap.buffer);
+        assert_eq!(*seen.last().unwrap(), 41);
+        // A subscriber that joins now finds the newest as history.
+        let late = b.polled_subscriber::<PoseMsg>("robot/5/pose").unwrap();
+        publisher.update_connections().unwrap();
+        assert_eq!(late.latest().unwrap().map(|p| p.header.count), Some(41));
+
+        let s = snapshot();
+        let pairs: Vec<_> = s
+            .pairs
+            .iter()
+            .filter(|p| p.channel == "robot/5/pose" && p.publisher == "agent-5")
+            .collect();
+        let received: u64 = pairs.iter().map(|p| p.received).sum();
+        let lost: u64 = pairs.iter().map(|p| p.lost).sum();
+        let history: u64 = pairs.iter().map(|p| p.history).sum();
+        let delays: u64 = pairs
+            .iter()
+            .map(|p| decode_histogram(&p.histogram).unwrap().len())
+            .sum();
+        assert_eq!(
+            (received, lost, history, delays),
+            (
+                1 + cap.buffer as u64 + 1,
+                40 - cap.buffer as u64,
+                1,
+                1 + cap.buffer as u64
+            )
+        );
+        assert!(s
+            .sent
+            .iter()
+            .any(|c| c.channel == "robot/5/pose" && c.sent == 41));
+    }
+    run.remove_shared_memory();
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -212,7 +212,7 @@ impl World {
                     sim_time_ns: swarm::time::s_to_ns(self.time_s()),
                     publish_mono_ns: 0,
                     sender: SENDER_WORLD,
-                    reserved: 0,
+                    count: 0,
                 },
                 contacts: self.contacts(),
                 min_separation_m: self.min_separation_m(),
