@@ -81,7 +81,7 @@ pub struct Response {
     pub run_dir: PathBuf,
     /// The answer to `latency`.
     #[serde(default)]
-    pub latency: Option<crate::profile::Report>,
+    pub latency: Option<Box<crate::profile::Report>>,
 }
 
 impl Response {

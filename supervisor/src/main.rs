@@ -485,7 +485,7 @@ fn latency(
                 pairs: pairs || json,
             },
         ) {
-            Ok(r) if r.ok => Ok(r.latency.map(|l| (r.sim_time_s, l))),
+            Ok(r) if r.ok => Ok(r.latency.map(|l| (r.sim_time_s, *l))),
             Ok(r) => bail!("{}", r.message),
             Err(_) if !dir.join(control::SOCKET).exists() => Ok(None),
             Err(e) => Err(e),

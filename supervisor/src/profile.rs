@@ -135,7 +135,7 @@ impl Book {
         }
         let mut channels: Vec<ChannelRow> =
             channels.into_values().map(ChannelRow::finish).collect();
-        channels.sort_by(|a, b| order(a).cmp(&order(b)));
+        channels.sort_by_key(order);
         Report {
             processes: lives.len(),
             channels,
@@ -344,7 +344,7 @@ impl Report {
             g.subscribers = subs.len();
             channels.push(g);
         }
-        channels.sort_by(|a, b| order(a).cmp(&order(b)));
+        channels.sort_by_key(order);
         Report {
             channels,
             ..self.clone()

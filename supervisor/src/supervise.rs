@@ -867,11 +867,11 @@ impl<'a> Supervisor<'a> {
                     let mut r = Response::done("");
                     r.run_dir = self.spec.run_dir.clone();
                     r.sim_time_s = self.sim_time_s();
-                    r.latency = Some(if pairs {
+                    r.latency = Some(Box::new(if pairs {
                         report
                     } else {
                         report.without_pairs()
-                    });
+                    }));
                     r
                 }
                 Err(e) => Response::refuse(format!("reading the statistics: {e:#}")),
