@@ -1,0 +1,149 @@
+//! The latency profile of real running swarms: `supervisor latency --json` while the
+//! swarm runs, and `latency.json` when it is over. Assertions are on what the
+//! measurement guarantees (every channel of the run listed with its counts, ordered
+//! percentiles, lockstep's loss-free hops), never on how fast the machine is.
+
+use e2e::{
+    assert_nothing_left, ctl, run_dir, start_file, topology_with, wait_running, workspace,
+};
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+fn latency_json(dir: &std::path::Path) -> Value {
+    let out = ctl(dir, &["latency", "--json"]);
+    assert!(
+        out.status.success(),
+        "supervisor latency failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("latency --json is JSON")
+}
+
+fn channel<'a>(report: &'a Value, name: &str) -> Option<&'a Value> {
+    report["channels"]
+        .as_array()
+        .expect("channels")
+        .iter()
+        .find(|c| c["channel"] == name)
+}
+
+fn n(v: &Value, key: &str) -> u64 {
+    v[key].as_u64().unwrap_or_else(|| panic!("no count {key} in {v:#}"))
+}
+
+/// Every channel a run of `file` has, and whether someone subscribes to it.
+fn channels_of(file: &std::path::Path) -> Vec<(String, bool)> {
+    let topo = swarm::topology::load(file).expect("the scenario loads");
+    let mut out: Vec<(String, bool)> = [
+        "world/state",
+        "world/status",
+        "clock/tick",
+        "clock/ack",
+        "driver/goal",
+        "camera/frame",
+        "camera/status",
+        swarm::latency::STATS_CHANNEL,
+    ]
+    .iter()
+    .map(|c| (c.to_string(), true))
+    .collect();
+    let heard: BTreeSet<u32> = topo
+        .robots
+        .iter()
+        .flat_map(|r| topo.graph.in_neighbours(r.id))
+        .collect();
+    for r in &topo.robots {
+        let id = r.id;
+        out.push((format!("robot/{id}/pose"), heard.contains(&id)));
+        for c in ["cmd", "odometry", "status"] {
+            out.push((format!("robot/{id}/{c}"), true));
+        }
+    }
+    out
+}
+
+#[test]
+fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
+    let dir = run_dir("latency-live");
+    let file = topology_with(&dir, "thesis-avoidance.toml", "");
+    let sup = start_file(&dir, &file, &["--duration", "3600"]);
+    wait_running(&sup);
+    let expected = channels_of(&file);
+    // Snapshots come every second from each process: wait (bounded) until every
+    // channel has been both sent on and, where someone listens, received.
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let report = loop {
+        let r = latency_json(&dir);
+        let missing: Vec<&str> = expected
+            .iter()
+            .filter(|(name, heard)| {
+                channel(&r, name).is_none_or(|c| {
+                    // The stats channel's own sent count is the processes', not
+                    // the supervisor's: it is only received here.
+                    (n(c, "sent") == 0 && name != swarm::latency::STATS_CHANNEL)
+                        || (*heard && n(c, "received") == 0)
+                })
+            })
+            .map(|(name, _)| name.as_str())
+            .collect();
+        if missing.is_empty() {
+            break r;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "channels without counts after 120 s: {missing:?}\n{r:#}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    for (name, heard) in &expected {
+        let c = channel(&report, name).unwrap();
+        if !heard {
+            continue;
+        }
+        let q = &c["latency"];
+        assert!(n(q, "count") > 0, "{name} has no delay: {c:#}");
+        let (p50, p99, max) = (
+            q["p50_us"].as_f64().unwrap(),
+            q["p99_us"].as_f64().unwrap(),
+            q["max_us"].as_f64().unwrap(),
+        );
+        assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{name}: {q:#}");
+        // Lockstep: the world announces step k+1 only once every agent answered k,
+        // having read everything of step k: its hops lose nothing.
+        if name.starts_with("clock/") || name.ends_with("/cmd") || name.ends_with("/pose") {
+            assert_eq!(n(c, "lost"), 0, "{name} lost messages: {c:#}");
+        }
+        // Every pair names a real publisher and subscriber of the run.
+        for p in c["pairs"].as_array().unwrap() {
+            assert!(!p["publisher"].as_str().unwrap().is_empty());
+            assert!(!p["subscriber"].as_str().unwrap().is_empty());
+        }
+    }
+    // The table of the same answer, for people.
+    let table = String::from_utf8_lossy(&ctl(&dir, &["latency", "--group"]).stdout).into_owned();
+    assert!(table.contains("robot/*/pose"), "{table}");
+
+    let out = ctl(&dir, &["shutdown"]);
+    assert!(out.status.success());
+    let done = sup.wait(Duration::from_secs(60));
+    assert_nothing_left(&dir);
+    assert!(done.status.code().is_some(), "{}", done.stderr);
+    // The run's record: latency.json, also what `latency` shows of a finished run.
+    let file: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("latency.json")).unwrap()).unwrap();
+    let pose = channel(&file, "robot/1/pose").expect("robot/1/pose in latency.json");
+    assert!(n(pose, "received") >= n(channel(&report, "robot/1/pose").unwrap(), "received"));
+    let after = latency_json(&dir);
+    assert_eq!(after, file);
+    assert!(done.stdout.contains("latency ("), "{}", done.stdout);
+}
+
+#[test]
+fn latency_of_a_directory_that_is_no_run_is_a_clear_error() {
+    let dir = workspace().join("target").join("no-such-run");
+    let out = ctl(&dir, &["latency"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is not a run directory"), "{err}");
+}
