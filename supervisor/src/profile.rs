@@ -205,7 +205,7 @@ pub struct PairRow {
     pub restarts: u64,
     pub history: u64,
     pub latency: Percentiles,
-    /// Base64 HdrHistogram V2 (deflate) of the delays in nanoseconds.
+    /// Base64 HdrHistogram V2 of the delays in nanoseconds.
     pub histogram: String,
 }
 
