@@ -218,6 +218,8 @@ pub struct ChannelRow {
     pub mixed: bool,
     pub publishers: usize,
     pub subscribers: usize,
+    /// The processes that subscribe.
+    pub subscriber_names: Vec<String>,
     /// Messages its publishers sent (0 for an end-to-end figure).
     pub sent: u64,
     /// Messages its subscribers took, over every pair.
@@ -230,9 +232,11 @@ pub struct ChannelRow {
     pub restarts: u64,
     pub history: u64,
     pub latency: Percentiles,
+    /// Base64 HdrHistogram V2 of every pair's delays together.
+    pub histogram: String,
     pub pairs: Vec<PairRow>,
     #[serde(skip)]
-    histogram: Option<Histogram<u64>>,
+    merged: Option<Histogram<u64>>,
 }
 
 impl ChannelRow {
@@ -243,6 +247,7 @@ impl ChannelRow {
             mixed: false,
             publishers: 0,
             subscribers: 0,
+            subscriber_names: Vec::new(),
             sent: 0,
             received: 0,
             rate_hz: 0.0,
@@ -251,8 +256,9 @@ impl ChannelRow {
             restarts: 0,
             history: 0,
             latency: Percentiles::default(),
+            histogram: String::new(),
             pairs: Vec::new(),
-            histogram: Some(empty()),
+            merged: Some(empty()),
         }
     }
 
@@ -275,7 +281,7 @@ impl ChannelRow {
         }
         self.restarts += p.restarts;
         self.history += p.history;
-        if let Some(h) = &mut self.histogram {
+        if let Some(h) = &mut self.merged {
             let _ = h.add(&p.histogram);
         }
     }
@@ -287,8 +293,10 @@ impl ChannelRow {
             self.pairs.iter().map(|p| p.subscriber.as_str()).collect();
         self.publishers = pubs.len();
         self.subscribers = subs.len();
-        if let Some(h) = self.histogram.take() {
+        self.subscriber_names = subs.iter().map(|s| s.to_string()).collect();
+        if let Some(h) = self.merged.take() {
             self.latency = Percentiles::of(&h);
+            self.histogram = encode_histogram(&h);
         }
         self
     }
@@ -332,14 +340,13 @@ impl Report {
                 g.restarts += r.restarts;
                 g.history += r.history;
                 pubs += r.publishers;
-                for p in &r.pairs {
-                    subs.insert(p.subscriber.clone());
-                    if let (Some(h), Ok(ph)) = (&mut g.histogram, decode_histogram(&p.histogram)) {
-                        let _ = h.add(&ph);
-                    }
+                subs.extend(r.subscriber_names.iter().cloned());
+                if let (Some(h), Ok(rh)) = (&mut g.merged, decode_histogram(&r.histogram)) {
+                    let _ = h.add(&rh);
                 }
             }
             let mut g = g.finish();
+            g.subscriber_names = subs.iter().cloned().collect();
             g.publishers = pubs;
             g.subscribers = subs.len();
             channels.push(g);
