@@ -3,9 +3,7 @@
 //! measurement guarantees (every channel of the run listed with its counts, ordered
 //! percentiles, lockstep's loss-free hops), never on how fast the machine is.
 
-use e2e::{
-    assert_nothing_left, ctl, run_dir, start_file, topology_with, wait_running, workspace,
-};
+use e2e::{assert_nothing_left, ctl, run_dir, start_file, topology_with, wait_running, workspace};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
@@ -29,7 +27,9 @@ fn channel<'a>(report: &'a Value, name: &str) -> Option<&'a Value> {
 }
 
 fn n(v: &Value, key: &str) -> u64 {
-    v[key].as_u64().unwrap_or_else(|| panic!("no count {key} in {v:#}"))
+    v[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no count {key} in {v:#}"))
 }
 
 /// Every channel a run of `file` has, and whether someone subscribes to it.
@@ -124,9 +124,20 @@ fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
     let table = String::from_utf8_lossy(&ctl(&dir, &["latency", "--group"]).stdout).into_owned();
     assert!(table.contains("robot/*/pose"), "{table}");
 
+    // A live view follows the run and ends with it.
+    let watch = std::process::Command::new(e2e::bin_dir().join("supervisor"))
+        .args(["latency", "--watch", "0.2", "--group", "--run"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("supervisor latency --watch");
+    std::thread::sleep(Duration::from_millis(500));
     let out = ctl(&dir, &["shutdown"]);
     assert!(out.status.success());
     let done = sup.wait(Duration::from_secs(60));
+    let watched = wait_output(watch, Duration::from_secs(30));
+    assert!(watched.contains("robot/*/pose"), "{watched}");
+    assert!(watched.contains("the run ended"), "{watched}");
     assert_nothing_left(&dir);
     assert!(done.status.code().is_some(), "{}", done.stderr);
     // The run's record: latency.json, also what `latency` shows of a finished run.
@@ -137,6 +148,28 @@ fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
     let after = latency_json(&dir);
     assert_eq!(after, file);
     assert!(done.stdout.contains("latency ("), "{}", done.stdout);
+}
+
+/// The output of `child` once it exits by itself (killed, and the test failed, past `limit`).
+fn wait_output(mut child: std::process::Child, limit: Duration) -> String {
+    // Read as it writes: a full pipe would stall it.
+    let mut stdout = child.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        use std::io::Read;
+        stdout.read_to_string(&mut text).unwrap();
+        text
+    });
+    let deadline = Instant::now() + limit;
+    while child.try_wait().expect("waiting").is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    reader.join().unwrap()
 }
 
 #[test]
