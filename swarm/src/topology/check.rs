@@ -45,7 +45,19 @@ const TOP_KEYS: &[&str] = &[
     "robot",
     "graph",
     "supervision",
+    "ipc",
 ];
+
+/// The longest spin budget of `spin-then-wait`: a longer one is a `spin`.
+pub const MAX_SPIN_BUDGET_S: f64 = 1.0;
+
+/// `[ipc] wake` as written, before its budget is attached.
+#[derive(Clone, Copy, PartialEq)]
+enum WakeKind {
+    Waitset,
+    Spin,
+    SpinThenWait,
+}
 
 type Span = Range<usize>;
 type Tree<'i> = toml::Spanned<DeValue<'i>>;
@@ -107,6 +119,7 @@ struct Sections<'i> {
     robot: Option<Tree<'i>>,
     graph: Option<Tree<'i>>,
     supervision: Option<Tree<'i>>,
+    ipc: Option<Tree<'i>>,
 }
 
 /// A robot as read, before the checks that involve other robots.
@@ -445,6 +458,7 @@ impl<'a> Checker<'a> {
                 "robot" => &mut s.robot,
                 "graph" => &mut s.graph,
                 "supervision" => &mut s.supervision,
+                "ipc" => &mut s.ipc,
                 other => {
                     let msg = unknown_key_message(other, "at the top level", TOP_KEYS);
                     self.err(&k.span(), msg);
@@ -595,6 +609,11 @@ impl<'a> Checker<'a> {
         let layers = self.supervision_tables(s.supervision.as_ref());
         let supervision = self.supervision(&layers, robots.as_deref());
 
+        let ipc = match &s.ipc {
+            Some(t) => self.de::<RawIpc>(t, "", "ipc").and_then(|i| self.ipc(&i)),
+            None => Some(Ipc::default()),
+        };
+
         Some(Topology {
             name: name?,
             seed: seed?,
@@ -604,6 +623,7 @@ impl<'a> Checker<'a> {
             camera: camera?,
             algorithm: algorithm?,
             supervision: supervision?,
+            ipc: ipc?,
             robots: {
                 let mut r: Vec<RobotSpec> = robots?.into_iter().map(|r| r.spec).collect();
                 r.sort_by_key(|r| r.id);
@@ -774,6 +794,62 @@ impl<'a> Checker<'a> {
             lockstep_timeout_s: timeout?.unwrap_or(2.0),
             neighbour_lag_steps: neighbour_lag?,
         })
+    }
+
+    // ---------- [ipc] ----------
+
+    fn ipc(&mut self, t: &S<RawIpc>) -> Option<Ipc> {
+        let r = t.get_ref();
+        let kind = match &r.wake {
+            None => Some(WakeKind::Waitset),
+            Some(w) => self.keyword(
+                w,
+                "wake strategy",
+                &[
+                    ("waitset", WakeKind::Waitset),
+                    ("spin", WakeKind::Spin),
+                    ("spin-then-wait", WakeKind::SpinThenWait),
+                ],
+            ),
+        };
+        let measure = r.measure.as_ref().is_none_or(|m| *m.get_ref());
+        let wake = match (kind?, &r.spin_budget_us) {
+            (WakeKind::SpinThenWait, None) => WakeStrategy::SpinThenWait {
+                budget_s: DEFAULT_SPIN_BUDGET_S,
+            },
+            (WakeKind::SpinThenWait, Some(b)) => {
+                let us = *b.get_ref();
+                let max_us = MAX_SPIN_BUDGET_S * 1e6;
+                if !(us.is_finite() && us > 0.0 && us <= max_us) {
+                    let got = self.got(&b.span(), "us");
+                    self.err(
+                        &b.span(),
+                        format!(
+                            "ipc.spin_budget_us must be above 0 and at most {} us (1 s), got {got}",
+                            show(max_us)
+                        ),
+                    );
+                    return None;
+                }
+                WakeStrategy::SpinThenWait { budget_s: us / 1e6 }
+            }
+            (kind, Some(b)) => {
+                // Said once: whatever the budget's value, it has no strategy to go with.
+                let what = if kind == WakeKind::Spin {
+                    "wake = \"spin\" polls until a message comes"
+                } else {
+                    "wake = \"waitset\" (the default) never spins"
+                };
+                self.err(
+                    &b.span(),
+                    format!("ipc.spin_budget_us applies only to wake = \"spin-then-wait\"; {what}"),
+                );
+                return None;
+            }
+            (WakeKind::Spin, None) => WakeStrategy::Spin,
+            (WakeKind::Waitset, None) => WakeStrategy::Waitset,
+        };
+        Some(Ipc { wake, measure })
     }
 
     // ---------- [field] ----------

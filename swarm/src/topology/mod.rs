@@ -98,6 +98,13 @@
 //! world = { restart = "always" }  # any of the keys above, over the keys above, for the world
 //! camera = { }                #   ... for the camera
 //! agents = { }                #   ... for every agent (and a robot's `supervision` over these)
+//!
+//! [ipc]                       # optional; how the processes use the shared-memory transport
+//! wake = "waitset"            # how a receiver waits: "waitset" (default: sleeps until
+//!                             # notified) | "spin" (busy-polls: a core per waiting process)
+//!                             # | "spin-then-wait" (polls up to spin_budget_us, then sleeps)
+//! spin_budget_us = 50         # spin-then-wait only (default 50): 0 < budget <= 1000000
+//! measure = true              # record each received message's latency in-band (default true)
 //! ```
 //!
 //! Chains and rings take the robots in increasing order of id; a directed chain's robot
@@ -128,10 +135,12 @@ mod check;
 mod defaults;
 mod error;
 pub mod graph;
+#[cfg(test)]
+mod ipc_tests;
 mod model;
 mod raw;
 
-pub use check::{MAX_DIAGNOSTICS, MAX_ROBOTS, MAX_ROBOT_ID, MIN_PHYSICS_HZ};
+pub use check::{MAX_DIAGNOSTICS, MAX_ROBOTS, MAX_ROBOT_ID, MAX_SPIN_BUDGET_S, MIN_PHYSICS_HZ};
 pub use defaults::{
     default_supervision, field_centre, CAMERA_MARGIN, DEFAULT_POLICY, DEFAULT_WORLD_POLICY,
     IDEAL_CONTROL_PERIOD_S,

@@ -253,6 +253,8 @@ pub struct Topology {
     pub graph: Graph,
     /// How the supervisor restarts what ends.
     pub supervision: Supervision,
+    /// How the processes use the shared-memory transport (`[ipc]`).
+    pub ipc: Ipc,
     /// Things that are legal but probably not what was meant.
     #[serde(skip)]
     pub warnings: Vec<String>,
@@ -339,6 +341,45 @@ impl Supervision {
                 .strip_prefix("agent-")
                 .and_then(|id| id.parse::<u32>().ok())
                 .and_then(|id| self.agents.get(&id)),
+        }
+    }
+}
+
+/// How a receiver waits for messages (`[ipc] wake`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WakeStrategy {
+    /// Sleep in an iceoryx2 WaitSet until a publisher's notification: no CPU while
+    /// waiting, a wake-up (a few microseconds, a context switch) per message.
+    Waitset,
+    /// Busy-poll the ports: the lowest latency, and a whole core per waiting process,
+    /// which starves the machine when processes outnumber cores.
+    Spin,
+    /// Busy-poll up to `budget_s`, then sleep in the WaitSet.
+    SpinThenWait {
+        /// How long to poll before sleeping, 0 < budget <= 1 s.
+        budget_s: f64,
+    },
+}
+
+/// The default spin budget of `spin-then-wait`: 50 us.
+pub const DEFAULT_SPIN_BUDGET_S: f64 = 50e-6;
+
+/// How the processes use the shared-memory transport.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ipc {
+    /// How every waiting receiver waits.
+    pub wake: WakeStrategy,
+    /// Record each received message's latency in-band (default true).
+    pub measure: bool,
+}
+
+impl Default for Ipc {
+    /// `waitset`, measured: what a file without `[ipc]` gets.
+    fn default() -> Self {
+        Ipc {
+            wake: WakeStrategy::Waitset,
+            measure: true,
         }
     }
 }

@@ -94,6 +94,15 @@ pub(crate) struct RawTime {
     pub neighbour_poses: Option<S<String>>,
 }
 
+/// `[ipc]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawIpc {
+    pub wake: Option<S<String>>,
+    pub spin_budget_us: Option<S<f64>>,
+    pub measure: Option<S<bool>>,
+}
+
 /// `[field]`
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
