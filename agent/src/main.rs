@@ -13,11 +13,12 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
+use swarm::channel::{Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
 use swarm::msg::{self, names, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
 use swarm::run::RunSpec;
 use swarm::time::ns_to_s;
 use swarm::topology::{Mode, Topology};
+use swarm::wake::{WaitSet, Waker};
 
 #[derive(Parser)]
 #[command(about = "One robot's agent process in a swarm run")]
@@ -198,6 +199,7 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
     for (_, s) in &ports.neighbours {
         nb_guards.push(s.attach(&nb_ws)?);
     }
+    let waker = Waker::new(bus, topo.ipc.wake);
     let mut frames = FrameQueue::new();
     let mut next_step: Option<u64> = None;
     let mut running = false;
@@ -227,7 +229,8 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             // Short waits: while the world is stalled (on a dead agent, say), hand our
             // newest pose to neighbours that restarted meanwhile, and keep beating.
             let began = Instant::now();
-            if wait(&tick_ws, Duration::from_secs(1))? == Wake::Terminate {
+            let ticked = || ports.tick.has_samples();
+            if waker.wait(&tick_ws, began + Duration::from_secs(1), ticked)? == Wake::Terminate {
                 return Ok(());
             }
             if began.elapsed() >= STALLED {
@@ -273,7 +276,8 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
                 }
                 break;
             }
-            if nb_guards.is_empty() || wait(&nb_ws, deadline - now)? == Wake::Terminate {
+            let heard = || ports.neighbours.iter().any(|(_, s)| s.has_samples());
+            if nb_guards.is_empty() || waker.wait(&nb_ws, deadline, heard)? == Wake::Terminate {
                 return Ok(());
             }
             if now.elapsed() >= STALLED {
@@ -292,6 +296,12 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
 fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Result<()> {
     let period = topo.timing.control_period_s;
     let wall = Duration::from_secs_f64(period / topo.timing.rate.max(1e-9));
+    let nb_ws = bus.waitset()?;
+    let mut nb_guards = Vec::new();
+    for (_, s) in &ports.neighbours {
+        nb_guards.push(s.attach(&nb_ws)?);
+    }
+    let waker = Waker::new(bus, topo.ipc.wake);
     let mut frames = FrameQueue::new();
     let start = Instant::now();
     let mut cycle: u64 = 0;
@@ -310,12 +320,40 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         phase(ports, brain, running)?;
         cycle += 1;
         let next = start + wall.mul_f64(cycle as f64);
-        let now = Instant::now();
-        if next > now && !bus.sleep(next - now) {
+        let on_time = if nb_guards.is_empty() {
+            // Nobody to hear: a plain sleep (an empty WaitSet cannot be waited on).
+            let now = Instant::now();
+            next <= now || bus.sleep(next - now)
+        } else {
+            hear_neighbours_until(&waker, &nb_ws, ports, brain, next)?
+        };
+        if !on_time || bus.terminating() {
             return Ok(());
         }
-        if bus.terminating() {
-            return Ok(());
+    }
+}
+
+/// Realtime, between cycles: hands the neighbours' poses to the brain as they come
+/// (so that a pose's latency is the transport's, not the control period's), until
+/// `until`; false on a termination signal. The law reads them at the next cycle, as
+/// it read the poses queued by then before.
+fn hear_neighbours_until(
+    waker: &Waker,
+    ws: &WaitSet,
+    ports: &Ports,
+    brain: &mut Brain,
+    until: Instant,
+) -> Result<bool> {
+    loop {
+        for (j, s) in &ports.neighbours {
+            s.for_each(|p| brain.on_neighbour(*j, &p))?;
+        }
+        if Instant::now() >= until {
+            return Ok(true);
+        }
+        let heard = || ports.neighbours.iter().any(|(_, s)| s.has_samples());
+        if waker.wait(ws, until, heard)? == Wake::Terminate {
+            return Ok(false);
         }
     }
 }

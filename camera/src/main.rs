@@ -21,13 +21,14 @@ use nalgebra::{Isometry2, Vector2};
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
-use swarm::channel::{wait, Bus, Capacity, Heartbeat, Wake};
+use std::time::{Duration, Instant};
+use swarm::channel::{Bus, Capacity, Heartbeat, Wake};
 use swarm::msg::{self, names, Ack, Detection, FrameHeader, Header, RobotTruth};
 use swarm::resume::CameraResume;
 use swarm::run::RunSpec;
 use swarm::time::{monotonic_ns, s_to_ns};
 use swarm::topology::Mode;
+use swarm::wake::Waker;
 
 #[derive(Parser)]
 #[command(about = "The camera process of a swarm run (started by the supervisor)")]
@@ -97,6 +98,9 @@ fn run(args: &Args) -> Result<()> {
 
     let ws = bus.waitset()?;
     let _g = state.attach(&ws)?;
+    // A camera that spins sees every state, not only those the world woke it for; it
+    // handles them alike: no frame is due on the others, so it only acks them too.
+    let waker = Waker::new(&bus, topo.ipc.wake);
     let mut robots: Vec<TrueRobot> = Vec::with_capacity(n);
     let mut done = false;
     let mut first = true;
@@ -107,7 +111,8 @@ fn run(args: &Args) -> Result<()> {
             } else {
                 FIRST_STATE_POLL
             };
-            if wait(&ws, sleep)? == Wake::Terminate {
+            let until = Instant::now() + sleep;
+            if waker.wait(&ws, until, || state.has_samples())? == Wake::Terminate {
                 break;
             }
             status.beat()?;

@@ -649,6 +649,11 @@ where
             }
         }
     }
+
+    /// True when a sample is queued (without taking it or draining events).
+    pub fn has_samples(&self) -> bool {
+        self.subscriber.has_samples().unwrap_or(false)
+    }
 }
 
 /// How often a running process repeats its [`Status`](crate::msg::Status).

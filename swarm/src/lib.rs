@@ -8,6 +8,7 @@
 //! - [`run`]: per-run isolation (iceoryx2 prefix and root) and cleanup; [`resume`]:
 //!   what a restarted world or camera takes up.
 //! - [`rng`]: random streams keyed by (seed, process, stream); [`time`]: clocks.
+//! - [`wake`]: how a receiver waits for messages (`[ipc] wake` of the topology).
 
 pub mod channel;
 pub mod geometry;
@@ -17,3 +18,4 @@ pub mod rng;
 pub mod run;
 pub mod time;
 pub mod topology;
+pub mod wake;

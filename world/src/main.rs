@@ -26,6 +26,7 @@ use swarm::resume::WorldResume;
 use swarm::run::RunSpec;
 use swarm::time::{ns_to_s, s_to_ns};
 use swarm::topology::{Mode, Topology};
+use swarm::wake::Waker;
 use world::{Command, World};
 
 #[derive(Parser)]
@@ -301,12 +302,6 @@ fn apply(world: &mut World, topo: &Topology, i: usize, c: &WheelCmd, outcome: &m
     }
 }
 
-/// Lockstep: how long the world polls for the step's last commands before it sleeps.
-/// The agents answer within tens of microseconds of each other, and a WaitSet wake-up
-/// costs about as much again; a short spin saves a sleep and a wake per step at the
-/// price of at most this much of one core.
-const SPIN: Duration = Duration::from_micros(50);
-
 /// Lockstep: how often a world still waiting for a step's answers hands its newest
 /// state, tick and odometry to subscribers that joined since its last send. iceoryx2
 /// delivers history only from the publisher's side, so an agent or a camera restarted
@@ -352,6 +347,7 @@ fn lockstep(
         guards.push(c.attach(&ws)?);
     }
     guards.push(ports.ack.attach(&ws)?);
+    let waker = Waker::new(bus, topo.ipc.wake);
 
     let mut outcome = Outcome::from(start);
     let mut absent = vec![false; n];
@@ -438,28 +434,17 @@ fn lockstep(
                 hand_over(ports)?;
                 next_hand_over = now + HAND_OVER;
             }
-            let spin_until = now + SPIN;
-            let mut arrived = false;
-            while Instant::now() < spin_until {
-                if ports
+            // Only the ports still awaited: a spinning world is not held up by
+            // commands that came twice, nor by acks of steps it does not wait for.
+            let arrived = || {
+                ports
                     .cmds
                     .iter()
                     .enumerate()
                     .any(|(i, c)| pending[i].is_none() && c.has_samples())
                     || (!camera_done && ports.ack.has_samples())
-                {
-                    arrived = true;
-                    break;
-                }
-                std::hint::spin_loop();
-            }
-            if arrived {
-                continue;
-            }
-            let sleep = deadline
-                .min(next_hand_over)
-                .saturating_duration_since(Instant::now());
-            if wait(&ws, sleep)? == Wake::Terminate {
+            };
+            if waker.wait(&ws, deadline.min(next_hand_over), arrived)? == Wake::Terminate {
                 outcome.terminated_early = true;
                 return Ok(outcome);
             }
@@ -494,6 +479,15 @@ fn realtime(
     let mut k = start.step;
     let mut heard = vec![k; ports.cmds.len()];
     let mut silent = vec![false; ports.cmds.len()];
+    let ws = bus.waitset()?;
+    let mut guards = Vec::with_capacity(ports.cmds.len());
+    for c in &ports.cmds {
+        guards.push(c.attach(&ws)?);
+    }
+    let waker = Waker::new(bus, topo.ipc.wake);
+    // Each robot's newest command of the period, taken as it comes (so that its
+    // latency is the transport's, not the period's), applied at the period's end.
+    let mut newest: Vec<Option<WheelCmd>> = vec![None; ports.cmds.len()];
     loop {
         let last = world.time_s() + 1e-9 >= topo.timing.duration_s;
         publish(ports, world, k, last, true, &outcome)?;
@@ -503,17 +497,12 @@ fn realtime(
         }
         k += 1;
         let next = began + wall_period.mul_f64((k - start.step) as f64);
-        let now = Instant::now();
-        if next > now && !bus.sleep(next - now) {
+        if !take_commands_until(&waker, &ws, ports, next, &mut newest)? || bus.terminating() {
             outcome.terminated_early = true;
             break;
         }
-        if bus.terminating() {
-            outcome.terminated_early = true;
-            break;
-        }
-        for (i, sub) in ports.cmds.iter().enumerate() {
-            if let Some(c) = sub.latest()? {
+        for (i, c) in newest.iter_mut().enumerate() {
+            if let Some(c) = c.take() {
                 if silent[i] {
                     silent[i] = false;
                     eprintln!(
@@ -536,6 +525,29 @@ fn realtime(
         world.advance(dt);
     }
     Ok(outcome)
+}
+
+/// Realtime: keeps each robot's newest command in `newest` as commands come, until
+/// `until` (and what is queued then); false on a termination signal.
+fn take_commands_until(
+    waker: &Waker,
+    ws: &swarm::wake::WaitSet,
+    ports: &Ports,
+    until: Instant,
+    newest: &mut [Option<WheelCmd>],
+) -> Result<bool> {
+    loop {
+        for (sub, slot) in ports.cmds.iter().zip(newest.iter_mut()) {
+            sub.for_each(|c| *slot = Some(c))?;
+        }
+        if Instant::now() >= until {
+            return Ok(true);
+        }
+        let arrived = || ports.cmds.iter().any(|c| c.has_samples());
+        if waker.wait(ws, until, arrived)? == Wake::Terminate {
+            return Ok(false);
+        }
+    }
 }
 
 /// Realtime: control periods without a command after which a robot is stopped. Agents
