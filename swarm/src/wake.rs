@@ -111,3 +111,98 @@ impl<'b> Waker<'b> {
 fn sleep(ws: &WaitSet, deadline: Instant) -> Result<Wake, ChannelError> {
     channel::wait(ws, deadline.saturating_duration_since(Instant::now()))
 }
+
+#[cfg(test)]
+mod tests {
+    //! Against real iceoryx2 shared memory, two nodes in one process. A deadline far
+    //! away (30 s) that a wait comes back before means it came back for the message.
+
+    use super::*;
+    use crate::channel::Capacity;
+    use crate::msg::{Header, Tick};
+    use crate::run::RunSpec;
+
+    const STRATEGIES: [WakeStrategy; 4] = [
+        WakeStrategy::Waitset,
+        WakeStrategy::Spin,
+        WakeStrategy::SpinThenWait { budget_s: 50e-6 },
+        // Longer than the sender's delay below: the message comes while it spins.
+        WakeStrategy::SpinThenWait { budget_s: 0.5 },
+    ];
+
+    fn tick(seq: u64) -> Tick {
+        Tick {
+            header: Header::new(seq, 0, 0),
+            dt_ns: 1,
+            last: 0,
+            reserved: 0,
+        }
+    }
+
+    #[test]
+    fn every_strategy_wakes_for_a_message_before_or_during_the_wait() {
+        let dir = std::env::temp_dir().join(format!("swarm-wake-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let run = RunSpec::create(&dir, Default::default()).unwrap();
+        let cap = Capacity::for_robots(1);
+        for (n, strategy) in STRATEGIES.into_iter().enumerate() {
+            let channel = format!("wake/test/{n}");
+            let bus = Bus::open(&run, &format!("rx-{n}"), cap).unwrap();
+            let sub = bus.subscriber::<Tick>(&channel).unwrap();
+            let ws = bus.waitset().unwrap();
+            let _g = sub.attach(&ws).unwrap();
+            let waker = Waker::new(&bus, strategy);
+            let tx_bus = Bus::open(&run, &format!("tx-{n}"), cap).unwrap();
+            let publisher = tx_bus.publisher::<Tick>(&channel).unwrap();
+
+            // Sent after the receiver looked, before it waits: not lost.
+            assert_eq!(sub.latest().unwrap(), None);
+            publisher.send(tick(1)).unwrap();
+            let deadline = Instant::now() + Duration::from_secs(30);
+            let w = waker.wait(&ws, deadline, || sub.has_samples()).unwrap();
+            assert_eq!(w, Wake::Ready, "{strategy:?}");
+            assert!(
+                Instant::now() < deadline,
+                "{strategy:?}: the message was lost"
+            );
+            assert_eq!(sub.latest().unwrap().map(|t| t.header.seq), Some(1));
+
+            // Nothing comes: back by the deadline, with nothing to take.
+            let soon = Instant::now() + Duration::from_millis(5);
+            let w = waker.wait(&ws, soon, || sub.has_samples()).unwrap();
+            assert_eq!(w, Wake::Ready, "{strategy:?}");
+            assert_eq!(sub.latest().unwrap(), None, "{strategy:?}");
+
+            // Sent from another thread (its own node) while the receiver waits; the
+            // receiver loops as the processes do, for early returns.
+            let sender = std::thread::spawn({
+                let run = run.clone();
+                let channel = channel.clone();
+                move || {
+                    let bus = Bus::open(&run, &format!("tx2-{n}"), cap).unwrap();
+                    let p = bus.publisher::<Tick>(&channel).unwrap();
+                    std::thread::sleep(Duration::from_millis(20));
+                    p.send(tick(2)).unwrap();
+                    // Kept until the receiver took the message (a publisher's samples
+                    // go with it).
+                    std::thread::sleep(Duration::from_millis(500));
+                }
+            });
+            let deadline = Instant::now() + Duration::from_secs(30);
+            let got = loop {
+                if let Some(t) = sub.latest().unwrap() {
+                    break Some(t.header.seq);
+                }
+                if Instant::now() >= deadline {
+                    break None;
+                }
+                let w = waker.wait(&ws, deadline, || sub.has_samples()).unwrap();
+                assert_eq!(w, Wake::Ready, "{strategy:?}");
+            };
+            assert_eq!(got, Some(2), "{strategy:?}");
+            sender.join().unwrap();
+        }
+        run.remove_shared_memory();
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
