@@ -716,6 +716,11 @@ where
             ..self
         }
     }
+
+    /// True when a sample is queued (without taking it or draining events).
+    pub fn has_samples(&self) -> bool {
+        self.subscriber.has_samples().unwrap_or(false)
+    }
 }
 
 /// How often a running process repeats its [`Status`](crate::msg::Status).
