@@ -299,23 +299,30 @@ impl Measure {
         })
     }
 
-    /// Runs `rt(seq)` (one round trip of message `seq`, from 1) and times each.
+    /// Runs `rt(seq)` (one round trip of message `seq`, from 1) and times each. The
+    /// cap bounds the recording, a fifth of it the warm-up, so a capped case still
+    /// records.
     pub fn run(&mut self, mut rt: impl FnMut(u64) -> Result<()>) -> Result<()> {
-        let start = now_ns();
         let cap = self.cap.map(|c| c.as_nanos() as u64);
-        for i in 0..self.warmup + self.iterations {
-            let seq = i + 1;
+        let mut seq = 0;
+        let start = now_ns();
+        for _ in 0..self.warmup {
+            seq += 1;
+            rt(seq)?;
+            if cap.is_some_and(|c| now_ns() - start > c / 5) {
+                break;
+            }
+        }
+        let start = now_ns();
+        for i in 0..self.iterations {
+            seq += 1;
             let t0 = now_ns();
             rt(seq)?;
             let t1 = now_ns();
-            if i >= self.warmup {
-                self.hist.saturating_record(t1 - t0);
-            }
-            if let Some(c) = cap {
-                if t1 - start > c && i + 1 < self.warmup + self.iterations {
-                    self.capped = true;
-                    break;
-                }
+            self.hist.saturating_record(t1 - t0);
+            if cap.is_some_and(|c| t1 - start > c) && i + 1 < self.iterations {
+                self.capped = true;
+                break;
             }
         }
         if self.hist.is_empty() {

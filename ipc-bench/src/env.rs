@@ -44,6 +44,7 @@ impl Scratch {
         }
         Ok(Scratch { tmp, chan, bare })
     }
+}
 
 impl Drop for Scratch {
     fn drop(&mut self) {
@@ -57,8 +58,11 @@ impl Drop for Scratch {
 
 /// What the initiator side of every case needs.
 pub struct Env {
-    /// The channel layer's node in its run.
+    /// The channel layer's node in its run, sized for round trips.
     pub bus: Bus,
+    /// A second channel-layer node sized for the fan-out (a `Bus` has one capacity,
+    /// and every opener of a service must ask for the same).
+    pub fan_bus: Bus,
     /// Bare iceoryx2's node in its run.
     pub node: iceoryx2::node::Node<Ipc>,
     /// The channel layer's run directory.
@@ -79,11 +83,19 @@ pub struct Env {
 
 impl Env {
     /// Opens both nodes.
-    pub fn open(s: &Scratch, cpu: usize, other_cpu: usize, unix_chunk: usize) -> Result<Env> {
+    pub fn open(
+        s: &Scratch,
+        cpu: usize,
+        other_cpu: usize,
+        unix_chunk: usize,
+        subscribers: usize,
+    ) -> Result<Env> {
         let bus = Bus::open(&s.chan, "ipc-bench", capacity(1))?;
+        let fan_bus = Bus::open(&s.chan, "ipc-bench-fan", capacity(subscribers))?;
         let node = bare_node(&s.bare, "ipc-bench")?;
         Ok(Env {
             bus,
+            fan_bus,
             node,
             chan_dir: s.chan.run_dir.clone(),
             bare_dir: s.bare.run_dir.clone(),
@@ -93,6 +105,15 @@ impl Env {
             unix_chunk,
             sock_buf: crate::sock::SOCK_BUF,
         })
+    }
+
+    /// The channel-layer node for `case`.
+    pub fn bus_for(&self, case: &Case) -> &Bus {
+        if case.subscribers > 1 {
+            &self.fan_bus
+        } else {
+            &self.bus
+        }
     }
 
     /// The echo's CPU for `case`.

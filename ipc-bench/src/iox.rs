@@ -131,7 +131,7 @@ where
 {
     let blocking = case.wait == Wait::Blocking;
     let (ping, pong) = names(key);
-    let bus = &env.bus;
+    let bus = env.bus_for(case);
     let tx: Pub<[u64; N]> = chan_pub(bus, &ping, blocking)?;
     let rx: Sub<[u64; N]> = chan_sub(bus, &pong, blocking)?;
     let ws = bus.waitset()?;
@@ -166,7 +166,7 @@ where
 fn channel_slice(env: &Env, case: &Case, key: &str, m: &mut Measure, len: usize) -> Result<()> {
     let blocking = case.wait == Wait::Blocking;
     let (ping, pong) = names(key);
-    let bus = &env.bus;
+    let bus = env.bus_for(case);
     let tx = chan_slice_pub(bus, &ping, len, blocking)?;
     let rx = chan_slice_sub(bus, &pong, blocking)?;
     let ws = bus.waitset()?;

@@ -59,9 +59,10 @@ struct Cli {
     /// Subscriber processes of the fan-out (0: no fan-out).
     #[arg(long, default_value_t = 16)]
     subscribers: usize,
-    /// Longest a busy fan-out case records per round, seconds (it may starve).
+    /// Longest a busy case that shares a core records per round, seconds: busy
+    /// fan-out and busy on one core, where the spinners take turns by time slice.
     #[arg(long)]
-    fanout_cap: Option<f64>,
+    busy_cap: Option<f64>,
     /// Only the fan-out.
     #[arg(long)]
     fanout_only: bool,
@@ -156,7 +157,7 @@ struct Machine {
     cpu_model: String,
 }
 
-fn machine() -> Machine {
+fn machine(nproc: usize) -> Machine {
     let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
         .unwrap_or_default()
         .trim()
@@ -167,7 +168,7 @@ fn machine() -> Machine {
         .find_map(|l| l.strip_prefix("model name").map(|r| r.trim_start_matches([' ', '\t', ':']).to_string()))
         .unwrap_or_default();
     Machine {
-        nproc: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        nproc,
         kernel,
         cpu_model,
     }
@@ -195,13 +196,15 @@ fn bench_main(cli: &Cli) -> Result<bool> {
     sys::take_termination_signals()?;
     let started = Instant::now();
     let cpus = sys::allowed_cpus();
+    // SAFETY: sysconf has no preconditions.
+    let nproc = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize;
     let cpu = cpus[0];
     sys::pin_to(cpu)?;
     let other = cpus.get(1).copied();
     let quick = cli.quick;
     let base = cli.iterations.unwrap_or(if quick { 200 } else { 20_000 });
     let rounds = cli.rounds.unwrap_or(if quick { 1 } else { 3 }).max(1);
-    let cap = Duration::from_secs_f64(cli.fanout_cap.unwrap_or(if quick { 0.3 } else { 2.0 }));
+    let cap = Duration::from_secs_f64(cli.busy_cap.unwrap_or(if quick { 0.2 } else { 0.5 }).max(0.001));
 
     let mut notes = Vec::new();
     let (usnd, urcv, unix_chunk) = sock::probe_unix()?;
@@ -273,7 +276,7 @@ fn bench_main(cli: &Cli) -> Result<bool> {
     let prefixes = vec![scratch.chan.prefix.clone(), scratch.bare.prefix.clone()];
     let mut merged: BTreeMap<Case, Merged> = BTreeMap::new();
     {
-        let env = env::Env::open(&scratch, cpu, other.unwrap_or(cpu), unix_chunk)?;
+        let env = env::Env::open(&scratch, cpu, other.unwrap_or(cpu), unix_chunk, cli.subscribers.max(1))?;
         eprintln!(
             "ipc-bench: {} cases x {rounds} rounds; iceoryx2 prefixes {} (channel layer), {} (bare)",
             cases.len(),
@@ -286,7 +289,8 @@ fn bench_main(cli: &Cli) -> Result<bool> {
                 n += 1;
                 let per_round = total_iterations(base, case).div_ceil(rounds);
                 let warmup = (per_round / 10).max(if quick { 20 } else { 100 });
-                let case_cap = (case.subscribers > 1 && case.wait == Wait::Busy).then_some(cap);
+                let shares_core = case.subscribers > 1 || case.placement == Placement::Same;
+                let case_cap = (shares_core && case.wait == Wait::Busy).then_some(cap);
                 let mut m = Measure::new(warmup, per_round, case_cap)?;
                 let key = format!("r{round}c{n}");
                 let r = match case.transport {
@@ -336,7 +340,7 @@ fn bench_main(cli: &Cli) -> Result<bool> {
         .unwrap_or_default();
     let report = Report {
         command: std::env::args().collect::<Vec<_>>().join(" "),
-        machine: machine(),
+        machine: machine(nproc),
         rounds,
         iterations: base,
         prefixes,
@@ -425,27 +429,27 @@ fn print_report(r: &Report) {
             println!();
             println!("Fan-out: one publisher to {} subscriber processes, 64 B; time until the last subscriber's answer is back (microseconds)", row.subscribers);
             println!();
-            println!("| transport | subscribers | placement | wait | samples | p50 | p99 | p99.9 | max | x iceoryx2 | rounds capped |");
-            println!("|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|");
+            println!("| transport | subscribers | placement | wait | samples | p50 | p99 | p99.9 | max | x iceoryx2 |");
+            println!("|---|---:|---|---|---:|---:|---:|---:|---:|---:|");
         }
         let nums = if let Some(e) = &row.error {
-            format!("FAILED: {e} | | | | |")
+            format!("FAILED: {e} | | | |")
         } else {
+            let capped = if row.capped_rounds > 0 { " (capped)" } else { "" };
             format!(
-                "{} | {:.2} | {:.2} | {:.2} | {:.2}",
+                "{}{capped} | {:.2} | {:.2} | {:.2} | {:.2}",
                 row.samples, row.p50_us, row.p99_us, row.p999_us, row.max_us
             )
         };
         if fan {
             println!(
-                "| {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} |",
                 row.transport.name(),
                 row.subscribers,
                 row.placement.name(),
                 row.wait.name(),
                 nums,
-                fmt_ratio(row.ratio_iceoryx2),
-                row.capped_rounds
+                fmt_ratio(row.ratio_iceoryx2)
             );
         } else {
             println!(
