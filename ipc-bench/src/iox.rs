@@ -286,8 +286,7 @@ fn channel_echo_slice(bus: &Bus, a: &EchoArgs, len: usize) -> Result<()> {
 
 // ---------------------------------------------------------------- bare iceoryx2
 
-type PubSubFactory<P> =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, P, ()>;
+type PubSubFactory<P> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, P, ()>;
 
 fn service_name(ch: &str) -> Result<ServiceName> {
     ch.try_into().map_err(e("service name"))
@@ -340,7 +339,12 @@ fn bare_event(
         .map_err(e(ch))
 }
 
-fn bare_notifier(node: &Node<Ipc>, ch: &str, c: Capacity, on: bool) -> Result<Option<Notifier<Ipc>>> {
+fn bare_notifier(
+    node: &Node<Ipc>,
+    ch: &str,
+    c: Capacity,
+    on: bool,
+) -> Result<Option<Notifier<Ipc>>> {
     if !on {
         return Ok(None);
     }
@@ -352,7 +356,12 @@ fn bare_notifier(node: &Node<Ipc>, ch: &str, c: Capacity, on: bool) -> Result<Op
     ))
 }
 
-fn bare_listener(node: &Node<Ipc>, ch: &str, c: Capacity, on: bool) -> Result<Option<Listener<Ipc>>> {
+fn bare_listener(
+    node: &Node<Ipc>,
+    ch: &str,
+    c: Capacity,
+    on: bool,
+) -> Result<Option<Listener<Ipc>>> {
     if !on {
         return Ok(None);
     }
@@ -417,7 +426,9 @@ where
     let kids = spawn_echoes(env, case, key, &env.bare_dir)?;
     let send = |seq: u64| -> Result<()> {
         let s = tx.loan_uninit().map_err(e("loan"))?;
-        s.write_payload(message::<N>(seq)).send().map_err(e("send"))?;
+        s.write_payload(message::<N>(seq))
+            .send()
+            .map_err(e("send"))?;
         notify(&notifier)
     };
     m.run(|seq| {
@@ -465,7 +476,9 @@ fn bare_slice(env: &Env, case: &Case, key: &str, m: &mut Measure, len: usize) ->
     let kids = spawn_echoes(env, case, key, &env.bare_dir)?;
     let send = |seq: u64| -> Result<()> {
         let s = tx.loan_slice_uninit(len).map_err(e("loan"))?;
-        s.write_from_fn(|i| word(i, seq)).send().map_err(e("send"))?;
+        s.write_from_fn(|i| word(i, seq))
+            .send()
+            .map_err(e("send"))?;
         notify(&notifier)
     };
     m.run(|seq| {
@@ -539,7 +552,9 @@ where
             return Ok(());
         }
         let s = tx.loan_uninit().map_err(e("loan"))?;
-        s.write_payload(message::<N>(seq)).send().map_err(e("send"))?;
+        s.write_payload(message::<N>(seq))
+            .send()
+            .map_err(e("send"))?;
         notify(&notifier)?;
     }
 }
@@ -584,7 +599,9 @@ fn bare_echo_slice(node: &Node<Ipc>, a: &EchoArgs, len: usize) -> Result<()> {
             return Ok(());
         }
         let s = tx.loan_slice_uninit(len).map_err(e("loan"))?;
-        s.write_from_fn(|i| word(i, seq)).send().map_err(e("send"))?;
+        s.write_from_fn(|i| word(i, seq))
+            .send()
+            .map_err(e("send"))?;
         notify(&notifier)?;
     }
 }

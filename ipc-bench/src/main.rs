@@ -165,7 +165,10 @@ fn machine(nproc: usize) -> Machine {
     let cpu_model = std::fs::read_to_string("/proc/cpuinfo")
         .unwrap_or_default()
         .lines()
-        .find_map(|l| l.strip_prefix("model name").map(|r| r.trim_start_matches([' ', '\t', ':']).to_string()))
+        .find_map(|l| {
+            l.strip_prefix("model name")
+                .map(|r| r.trim_start_matches([' ', '\t', ':']).to_string())
+        })
         .unwrap_or_default();
     Machine {
         nproc,
@@ -204,7 +207,11 @@ fn bench_main(cli: &Cli) -> Result<bool> {
     let quick = cli.quick;
     let base = cli.iterations.unwrap_or(if quick { 200 } else { 20_000 });
     let rounds = cli.rounds.unwrap_or(if quick { 1 } else { 3 }).max(1);
-    let cap = Duration::from_secs_f64(cli.busy_cap.unwrap_or(if quick { 0.2 } else { 0.5 }).max(0.001));
+    let cap = Duration::from_secs_f64(
+        cli.busy_cap
+            .unwrap_or(if quick { 0.2 } else { 0.5 })
+            .max(0.001),
+    );
 
     let mut notes = Vec::new();
     let (usnd, urcv, unix_chunk) = sock::probe_unix()?;
@@ -226,14 +233,22 @@ fn bench_main(cli: &Cli) -> Result<bool> {
         if v.is_empty() {
             Transport::ALL.to_vec()
         } else {
-            Transport::ALL.iter().copied().filter(|t| v.contains(t)).collect()
+            Transport::ALL
+                .iter()
+                .copied()
+                .filter(|t| v.contains(t))
+                .collect()
         }
     };
     let transports = pick(&cli.transport);
     let payloads: Vec<usize> = if cli.payload.is_empty() {
         case::PAYLOADS.to_vec()
     } else {
-        case::PAYLOADS.iter().copied().filter(|p| cli.payload.contains(p)).collect()
+        case::PAYLOADS
+            .iter()
+            .copied()
+            .filter(|p| cli.payload.contains(p))
+            .collect()
     };
     let placements: Vec<Placement> = [Placement::Same, Placement::Across]
         .into_iter()
@@ -250,7 +265,13 @@ fn bench_main(cli: &Cli) -> Result<bool> {
             for &placement in &placements {
                 for &wait in &waits {
                     for &transport in &transports {
-                        cases.push(Case { transport, payload, placement, wait, subscribers: 1 });
+                        cases.push(Case {
+                            transport,
+                            payload,
+                            placement,
+                            wait,
+                            subscribers: 1,
+                        });
                     }
                 }
             }
@@ -261,7 +282,13 @@ fn bench_main(cli: &Cli) -> Result<bool> {
             for &wait in &waits {
                 for &transport in &transports {
                     if matches!(transport, Transport::Channel | Transport::Iceoryx2) {
-                        cases.push(Case { transport, payload: 64, placement, wait, subscribers: cli.subscribers });
+                        cases.push(Case {
+                            transport,
+                            payload: 64,
+                            placement,
+                            wait,
+                            subscribers: cli.subscribers,
+                        });
                     }
                 }
             }
@@ -276,7 +303,13 @@ fn bench_main(cli: &Cli) -> Result<bool> {
     let prefixes = vec![scratch.chan.prefix.clone(), scratch.bare.prefix.clone()];
     let mut merged: BTreeMap<Case, Merged> = BTreeMap::new();
     {
-        let env = env::Env::open(&scratch, cpu, other.unwrap_or(cpu), unix_chunk, cli.subscribers.max(1))?;
+        let env = env::Env::open(
+            &scratch,
+            cpu,
+            other.unwrap_or(cpu),
+            unix_chunk,
+            cli.subscribers.max(1),
+        )?;
         eprintln!(
             "ipc-bench: {} cases x {rounds} rounds; iceoryx2 prefixes {} (channel layer), {} (bare)",
             cases.len(),
@@ -377,8 +410,14 @@ fn rows(merged: &BTreeMap<Case, Merged>) -> Vec<Row> {
         let ok = m.error.is_none() && !m.hist.is_empty();
         let h = &m.hist;
         let mine = p50(c);
-        let floor = p50(&Case { transport: Transport::Cacheline, ..*c });
-        let bare = p50(&Case { transport: Transport::Iceoryx2, ..*c });
+        let floor = p50(&Case {
+            transport: Transport::Cacheline,
+            ..*c
+        });
+        let bare = p50(&Case {
+            transport: Transport::Iceoryx2,
+            ..*c
+        });
         let ratio = |base: Option<u64>| match (mine, base) {
             (Some(a), Some(b)) if b > 0 => Some(a as f64 / b as f64),
             _ => None,
@@ -391,9 +430,21 @@ fn rows(merged: &BTreeMap<Case, Merged>) -> Vec<Row> {
             wait: c.wait,
             subscribers: c.subscribers,
             samples: if ok { h.len() } else { 0 },
-            p50_us: if ok { us(h.value_at_quantile(0.5)) } else { 0.0 },
-            p99_us: if ok { us(h.value_at_quantile(0.99)) } else { 0.0 },
-            p999_us: if ok { us(h.value_at_quantile(0.999)) } else { 0.0 },
+            p50_us: if ok {
+                us(h.value_at_quantile(0.5))
+            } else {
+                0.0
+            },
+            p99_us: if ok {
+                us(h.value_at_quantile(0.99))
+            } else {
+                0.0
+            },
+            p999_us: if ok {
+                us(h.value_at_quantile(0.999))
+            } else {
+                0.0
+            },
             max_us: if ok { us(h.max()) } else { 0.0 },
             ratio_floor: ratio(floor),
             ratio_iceoryx2: ratio(bare),
@@ -435,7 +486,11 @@ fn print_report(r: &Report) {
         let nums = if let Some(e) = &row.error {
             format!("FAILED: {e} | | | |")
         } else {
-            let capped = if row.capped_rounds > 0 { " (capped)" } else { "" };
+            let capped = if row.capped_rounds > 0 {
+                " (capped)"
+            } else {
+                ""
+            };
             format!(
                 "{}{capped} | {:.2} | {:.2} | {:.2} | {:.2}",
                 row.samples, row.p50_us, row.p99_us, row.p999_us, row.max_us

@@ -77,7 +77,10 @@ pub fn pin_to(cpu: usize) -> Result<()> {
         libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
     };
     if rc != 0 {
-        bail!("sched_setaffinity(cpu {cpu}): {}", std::io::Error::last_os_error());
+        bail!(
+            "sched_setaffinity(cpu {cpu}): {}",
+            std::io::Error::last_os_error()
+        );
     }
     Ok(())
 }
