@@ -320,7 +320,9 @@ fn bench_main(cli: &Cli) -> Result<bool> {
         for round in 0..rounds {
             for case in &cases {
                 n += 1;
-                let per_round = total_iterations(base, case).div_ceil(rounds);
+                // The total split over the rounds, the remainder to the first ones.
+                let total = total_iterations(base, case);
+                let per_round = total / rounds + u64::from(round < total % rounds);
                 let warmup = (per_round / 10).max(if quick { 20 } else { 100 });
                 let shares_core = case.subscribers > 1 || case.placement == Placement::Same;
                 let case_cap = (shares_core && case.wait == Wait::Busy).then_some(cap);
@@ -522,5 +524,89 @@ fn print_report(r: &Report) {
     if !r.leftover_shm_files.is_empty() {
         println!("\nLEFT IN /dev/shm: {:?}", r.leftover_shm_files);
     }
+    print_summary(&r.rows);
     println!("\niceoryx2 prefixes: {}", r.prefixes.join(" "));
+}
+
+/// The three statements BENCHMARKS.md makes, computed from the rows.
+fn print_summary(rows: &[Row]) {
+    let p50 = |t: Transport, payload: usize, pl: Placement, w: Wait| {
+        rows.iter()
+            .find(|r| {
+                r.kind == "rtt"
+                    && r.transport == t
+                    && r.payload_bytes == payload
+                    && r.placement == pl
+                    && r.wait == w
+                    && r.error.is_none()
+            })
+            .map(|r| r.p50_us)
+    };
+    let cells = [
+        (Placement::Across, Wait::Busy),
+        (Placement::Across, Wait::Blocking),
+        (Placement::Same, Wait::Blocking),
+        (Placement::Same, Wait::Busy),
+    ];
+    println!();
+    println!("Summary (p50):");
+    for (pl, w) in cells {
+        let mut parts = Vec::new();
+        for p in case::PAYLOADS {
+            if let (Some(c), Some(b)) = (
+                p50(Transport::Channel, p, pl, w),
+                p50(Transport::Iceoryx2, p, pl, w),
+            ) {
+                parts.push(format!(
+                    "{} {:+.1}%",
+                    payload_name(p),
+                    (c / b - 1.0) * 100.0
+                ));
+            }
+        }
+        if !parts.is_empty() {
+            println!(
+                "- channel layer over bare iceoryx2, {} {}: {} (goal: under 10%)",
+                pl.name(),
+                w.name(),
+                parts.join(", ")
+            );
+        }
+    }
+    let mut parts = Vec::new();
+    let mut met = true;
+    for p in case::PAYLOADS {
+        if let (Some(u), Some(b)) = (
+            p50(Transport::Unix, p, Placement::Across, Wait::Busy),
+            p50(Transport::Iceoryx2, p, Placement::Across, Wait::Busy),
+        ) {
+            met &= u / b >= 20.0;
+            parts.push(format!("{} {:.1}x", payload_name(p), u / b));
+        }
+    }
+    if !parts.is_empty() {
+        println!(
+            "- bare iceoryx2 faster than the Unix socket, across busy: {} (goal: 20x: {})",
+            parts.join(", "),
+            if met { "met" } else { "not met" }
+        );
+    }
+    for t in [Transport::Iceoryx2, Transport::Channel, Transport::Unix] {
+        let mut parts = Vec::new();
+        for p in case::PAYLOADS {
+            if let (Some(x), Some(f)) = (
+                p50(t, p, Placement::Across, Wait::Busy),
+                p50(Transport::Cacheline, p, Placement::Across, Wait::Busy),
+            ) {
+                parts.push(format!("{} {:.1}x", payload_name(p), x / f));
+            }
+        }
+        if !parts.is_empty() {
+            println!(
+                "- {} over the floor (cacheline), across busy: {}",
+                t.name(),
+                parts.join(", ")
+            );
+        }
+    }
 }
