@@ -221,7 +221,12 @@ fn bench_main(cli: &Cli) -> Result<bool> {
         format!("unix: SO_SNDBUF/SO_RCVBUF raised to {usnd}/{urcv} B: the largest datagram that passes is {unix_chunk} B, so larger payloads are split into datagrams of {unix_chunk} B")
     });
     let (dsnd, drcv) = sock::probe_udp()?;
-    notes.push(format!("udp: one datagram carries at most {} B: 1 MiB is split into 17 datagrams (16 x {} + 1 x {}); SO_SNDBUF/SO_RCVBUF {dsnd}/{drcv} B", sock::UDP_MAX, sock::UDP_MAX, (1 << 20) - 16 * sock::UDP_MAX));
+    let m = sock::UDP_MAX;
+    notes.push(format!(
+        "udp: one datagram carries at most {m} B: 64 KiB is split into 2 datagrams ({m} + {}), 1 MiB into 17 (16 x {m} + {}); SO_SNDBUF/SO_RCVBUF raised to {dsnd}/{drcv} B",
+        (64 << 10) - m,
+        (1 << 20) - 16 * m
+    ));
     notes.push("every sender writes the whole payload on every message (in place in shared memory for iceoryx2 and the cache line, into its user buffer for sockets, which the kernel then copies in and out); every receiver reads the sequence number (word 0)".into());
     notes.push("cacheline: 64 B is one line ping-ponged (turn word + 7 words); larger payloads also write their other bytes in place in a shared region before handing over the turn".into());
     if other.is_none() {
