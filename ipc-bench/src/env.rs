@@ -30,6 +30,7 @@ pub struct Scratch {
 impl Scratch {
     /// Makes the temp directory and both runs.
     pub fn create() -> Result<Scratch> {
+        clear_stale_temp_dirs();
         let tmp = std::env::temp_dir().join(format!("ipc-bench-{}", std::process::id()));
         let chan_dir = tmp.join("channel");
         let bare_dir = tmp.join("iceoryx2");
@@ -43,6 +44,23 @@ impl Scratch {
             bare = RunSpec::create(&bare_dir, Overrides::default())?;
         }
         Ok(Scratch { tmp, chan, bare })
+    }
+}
+
+/// Removes the temp directories of benches that died without cleaning up (killed
+/// outright); their shared memory goes with `swarm::run::clear_stale_runs`.
+fn clear_stale_temp_dirs() {
+    let Ok(dir) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for e in dir.filter_map(|e| e.ok()) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix("ipc-bench-") else {
+            continue;
+        };
+        if pid.parse::<u32>().is_ok() && !std::path::Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
     }
 }
 

@@ -121,6 +121,9 @@ fn quick_matrix_has_every_row_sane_and_leaves_nothing_behind() {
     assert!(report["leftover_shm_files"].as_array().unwrap().is_empty());
     assert_eq!(shm_of(&prefixes), Vec::<String>::new());
     assert_eq!(echoes_of(pid), Vec::<u32>::new());
+    assert!(!std::env::temp_dir()
+        .join(format!("ipc-bench-{pid}"))
+        .exists());
 }
 
 /// Starts a bench whose children spin (busy fan-out of 16 subscribers) and returns
@@ -177,6 +180,9 @@ fn ctrl_c_ends_children_and_removes_shared_memory() {
     assert_eq!(status.code(), Some(130), "{status}");
     assert_eq!(echoes_of(pid), Vec::<u32>::new());
     assert_eq!(shm_of(&prefixes), Vec::<String>::new());
+    assert!(!std::env::temp_dir()
+        .join(format!("ipc-bench-{pid}"))
+        .exists());
 }
 
 #[test]
@@ -196,6 +202,7 @@ fn a_killed_bench_takes_its_children_along() {
     // A SIGKILLed bench cannot clean up: the next run removes its remains
     // (`clear_stale_runs`); do it here so the test leaves nothing.
     let _ = swarm::run::clear_stale_runs();
+    let _ = std::fs::remove_dir_all(std::env::temp_dir().join(format!("ipc-bench-{pid}")));
     for n in shm_of(&prefixes) {
         let p = PathBuf::from("/dev/shm").join(n);
         let _ = std::fs::remove_file(&p);
