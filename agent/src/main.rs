@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
+use swarm::latency::{Kind, Probe};
 use swarm::msg::{self, names, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
 use swarm::run::RunSpec;
 use swarm::time::ns_to_s;
@@ -45,6 +46,8 @@ struct Ports {
     pose: Pub<PoseMsg>,
     cmd: Pub<WheelCmd>,
     status: RefCell<Heartbeat>,
+    /// End-to-end: the camera's exposure to the command made with it.
+    exposure_to_command: Probe,
 }
 
 /// Frames held until the agent's clock reaches their delivery time.
@@ -70,6 +73,7 @@ fn run(args: &Args) -> Result<()> {
     // One agent per robot, whoever starts it: a second one (typed by hand while the
     // supervisor's runs, say) leaves at once.
     let _lock = swarm::run::lock_or_exit(&spec.run_dir, &format!("agent-{id}"))?;
+    swarm::latency::set_enabled(topo.ipc.measure);
     let bus = Bus::open(
         &spec,
         &format!("agent-{id}"),
@@ -89,6 +93,7 @@ fn run(args: &Args) -> Result<()> {
         pose: bus.publisher(&names::pose(id))?,
         cmd: bus.publisher(&names::cmd(id))?,
         status: RefCell::new(Heartbeat::new(&bus, &names::status(id), id)?),
+        exposure_to_command: Probe::new(swarm::latency::E2E_EXPOSURE_TO_COMMAND, Kind::EndToEnd),
     };
     let mut brain = Brain::new(&topo, &me);
     ports.status.borrow_mut().phase(msg::phase::READY)?;
@@ -155,6 +160,10 @@ fn act(
 ) -> Result<WheelCmd> {
     let cmd = brain.command(seq, limit, now_ns, running);
     ports.cmd.send(cmd)?;
+    if cmd.exposure_mono_ns != 0 {
+        let age = swarm::time::monotonic_ns().saturating_sub(cmd.exposure_mono_ns);
+        ports.exposure_to_command.delay(msg::SENDER_CAMERA, age);
+    }
     Ok(cmd)
 }
 

@@ -73,8 +73,12 @@ fn run(args: &Args) -> Result<()> {
     let n = topo.robots.len();
     // One camera per run, whoever starts it.
     let _lock = swarm::run::lock_or_exit(&spec.run_dir, "camera")?;
+    swarm::latency::set_enabled(topo.ipc.measure);
     let bus = Bus::open(&spec, "camera", Capacity::for_robots(n))?;
-    let state = bus.slice_subscriber::<RobotTruth, msg::WorldStateHeader>(names::WORLD_STATE)?;
+    // It samples the truth at its exposures: the states between them it skips.
+    let state = bus
+        .slice_subscriber::<RobotTruth, msg::WorldStateHeader>(names::WORLD_STATE)?
+        .sampled();
     // Agents and the supervisor poll the frames: nobody sleeps on them.
     let frames = bus.polled_slice_publisher::<Detection, FrameHeader>(names::CAMERA_FRAME, n)?;
     let ack = bus.publisher::<Ack>(names::CLOCK_ACK)?;

@@ -2,9 +2,11 @@
 //! (`swarm::channel`, exactly as the processes use it) and bare iceoryx2 ports with
 //! the same service settings.
 //!
-//! 64 B and 1 KiB are fixed-size messages (`[u64; 8]`, `[u64; 128]`); 64 KiB and
-//! 1 MiB are slices of `u64` written in place, as the world state and camera frames
-//! are. Busy waiting uses the polled ports (no event service: nobody to notify);
+//! 64 B and 1 KiB are fixed-size messages (bare: `[u64; 8]`, `[u64; 128]`; the
+//! channel layer: the swarm's 32-byte `Header` and the rest in words, as every
+//! message of the swarm); 64 KiB and 1 MiB are slices of `u64` written in place, as
+//! the world state and camera frames are (the channel layer's with a `Header` as
+//! user header). Busy waiting uses the polled ports (no event service: nobody to notify);
 //! blocking uses ports with an event service, a notifier per publisher and a
 //! listener per subscriber attached to a WaitSet.
 
@@ -19,6 +21,54 @@ use iceoryx2::prelude::*;
 use std::fmt::Debug;
 use std::time::Duration;
 use swarm::channel::{wait, Bus, Capacity, Ipc, Pub, SlicePub, SliceSub, Sub, Wake};
+use swarm::msg::Header;
+
+/// The channel layer's messages start with the swarm's [`Header`] (it stamps and
+/// measures every one): 64 B and 1 KiB in all, the sequence number in `header.seq`
+/// (word 0, as for the other transports), the rest of the payload after it.
+pub trait Framed: swarm::channel::Message {
+    /// A message carrying `seq`, every word written.
+    fn with_seq(seq: u64) -> Self;
+    /// Its sequence number.
+    fn seq(&self) -> u64;
+}
+
+macro_rules! framed {
+    ($name:ident, $words:expr, $type_name:expr) => {
+        #[derive(Debug, Clone, Copy, ZeroCopySend)]
+        #[type_name($type_name)]
+        #[repr(C)]
+        pub struct $name {
+            header: Header,
+            words: [u64; $words],
+        }
+
+        impl swarm::msg::Stamped for $name {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+        }
+
+        impl Framed for $name {
+            #[inline(always)]
+            fn with_seq(seq: u64) -> Self {
+                $name {
+                    header: Header::new(seq, 0, 0),
+                    words: message::<$words>(seq),
+                }
+            }
+            fn seq(&self) -> u64 {
+                self.header.seq
+            }
+        }
+    };
+}
+
+framed!(Framed64, 4, "ipcb::Framed64");
+framed!(Framed1K, 124, "ipcb::Framed1K");
 
 fn names(key: &str) -> (String, String) {
     (format!("ipcb/{key}/ping"), format!("ipcb/{key}/pong"))
@@ -49,17 +99,13 @@ fn spawn_echoes(
 /// The initiator of a channel-layer case.
 pub fn channel_initiate(env: &Env, case: &Case, key: &str, m: &mut Measure) -> Result<()> {
     match case.payload {
-        64 => channel_fixed::<8>(env, case, key, m),
-        1024 => channel_fixed::<128>(env, case, key, m),
+        64 => channel_fixed::<Framed64>(env, case, key, m),
+        1024 => channel_fixed::<Framed1K>(env, case, key, m),
         n => channel_slice(env, case, key, m, n / 8),
     }
 }
 
-fn chan_pub<T: Debug + ZeroCopySend + Copy + 'static>(
-    bus: &Bus,
-    ch: &str,
-    blocking: bool,
-) -> Result<Pub<T>> {
+fn chan_pub<T: swarm::channel::Message>(bus: &Bus, ch: &str, blocking: bool) -> Result<Pub<T>> {
     Ok(if blocking {
         bus.publisher(ch)?
     } else {
@@ -67,11 +113,7 @@ fn chan_pub<T: Debug + ZeroCopySend + Copy + 'static>(
     })
 }
 
-fn chan_sub<T: Debug + ZeroCopySend + Copy + 'static>(
-    bus: &Bus,
-    ch: &str,
-    blocking: bool,
-) -> Result<Sub<T>> {
+fn chan_sub<T: swarm::channel::Message>(bus: &Bus, ch: &str, blocking: bool) -> Result<Sub<T>> {
     Ok(if blocking {
         bus.subscriber(ch)?
     } else {
@@ -79,7 +121,12 @@ fn chan_sub<T: Debug + ZeroCopySend + Copy + 'static>(
     })
 }
 
-fn chan_slice_pub(bus: &Bus, ch: &str, len: usize, blocking: bool) -> Result<SlicePub<u64, ()>> {
+fn chan_slice_pub(
+    bus: &Bus,
+    ch: &str,
+    len: usize,
+    blocking: bool,
+) -> Result<SlicePub<u64, Header>> {
     Ok(if blocking {
         bus.slice_publisher(ch, len)?
     } else {
@@ -87,7 +134,7 @@ fn chan_slice_pub(bus: &Bus, ch: &str, len: usize, blocking: bool) -> Result<Sli
     })
 }
 
-fn chan_slice_sub(bus: &Bus, ch: &str, blocking: bool) -> Result<SliceSub<u64, ()>> {
+fn chan_slice_sub(bus: &Bus, ch: &str, blocking: bool) -> Result<SliceSub<u64, Header>> {
     Ok(if blocking {
         bus.slice_subscriber(ch)?
     } else {
@@ -125,15 +172,12 @@ fn await_answers(
     }
 }
 
-fn channel_fixed<const N: usize>(env: &Env, case: &Case, key: &str, m: &mut Measure) -> Result<()>
-where
-    [u64; N]: Debug + ZeroCopySend + Copy,
-{
+fn channel_fixed<M: Framed>(env: &Env, case: &Case, key: &str, m: &mut Measure) -> Result<()> {
     let blocking = case.wait == Wait::Blocking;
     let (ping, pong) = names(key);
     let bus = env.bus_for(case);
-    let tx: Pub<[u64; N]> = chan_pub(bus, &ping, blocking)?;
-    let rx: Sub<[u64; N]> = chan_sub(bus, &pong, blocking)?;
+    let tx: Pub<M> = chan_pub(bus, &ping, blocking)?;
+    let rx: Sub<M> = chan_sub(bus, &pong, blocking)?;
     let ws = bus.waitset()?;
     let _guard = if blocking {
         Some(rx.attach(&ws)?)
@@ -142,24 +186,24 @@ where
     };
     let kids = spawn_echoes(env, case, key, &env.chan_dir)?;
     m.run(|seq| {
-        tx.send(message::<N>(seq))?;
+        tx.send(M::with_seq(seq))?;
         if blocking {
             await_answers(&ws, true, case.subscribers, || {
                 let mut n = 0;
-                rx.for_each(|a| n += usize::from(a[0] == seq))?;
+                rx.for_each(|a| n += usize::from(a.seq() == seq))?;
                 Ok(n)
             })
         } else {
             await_answers(&ws, false, case.subscribers, || {
                 let mut n = 0;
                 while let Some(a) = rx.receive()? {
-                    n += usize::from(a[0] == seq);
+                    n += usize::from(a.seq() == seq);
                 }
                 Ok(n)
             })
         }
     })?;
-    tx.send(message::<N>(STOP_SEQ))?;
+    tx.send(M::with_seq(STOP_SEQ))?;
     finish_all(kids)
 }
 
@@ -177,14 +221,14 @@ fn channel_slice(env: &Env, case: &Case, key: &str, m: &mut Measure, len: usize)
     };
     let kids = spawn_echoes(env, case, key, &env.chan_dir)?;
     m.run(|seq| {
-        tx.send_with((), len, |i| word(i, seq))?;
+        tx.send_with(Header::new(seq, 0, 0), len, |i| word(i, seq))?;
         await_answers(&ws, blocking, case.subscribers, || {
             let mut n = 0;
             rx.for_each(|_, a| n += usize::from(a[0] == seq))?;
             Ok(n)
         })
     })?;
-    tx.send_with((), len, |i| word(i, STOP_SEQ))?;
+    tx.send_with(Header::new(STOP_SEQ, 0, 0), len, |i| word(i, STOP_SEQ))?;
     finish_all(kids)
 }
 
@@ -201,8 +245,8 @@ pub fn channel_echo(a: &EchoArgs) -> Result<()> {
         capacity(a.subscribers),
     )?;
     match a.payload {
-        64 => channel_echo_fixed::<8>(&bus, a),
-        1024 => channel_echo_fixed::<128>(&bus, a),
+        64 => channel_echo_fixed::<Framed64>(&bus, a),
+        1024 => channel_echo_fixed::<Framed1K>(&bus, a),
         n => channel_echo_slice(&bus, a, n / 8),
     }
 }
@@ -227,14 +271,11 @@ fn next_request(
     }
 }
 
-fn channel_echo_fixed<const N: usize>(bus: &Bus, a: &EchoArgs) -> Result<()>
-where
-    [u64; N]: Debug + ZeroCopySend + Copy,
-{
+fn channel_echo_fixed<M: Framed>(bus: &Bus, a: &EchoArgs) -> Result<()> {
     let blocking = a.blocking();
     let (ping, pong) = names(&a.key);
-    let rx: Sub<[u64; N]> = chan_sub(bus, &ping, blocking)?;
-    let tx: Pub<[u64; N]> = chan_pub(bus, &pong, blocking)?;
+    let rx: Sub<M> = chan_sub(bus, &ping, blocking)?;
+    let tx: Pub<M> = chan_pub(bus, &pong, blocking)?;
     let ws = bus.waitset()?;
     let _guard = if blocking {
         Some(rx.attach(&ws)?)
@@ -246,16 +287,16 @@ where
         let seq = if blocking {
             next_request(&ws, true, || {
                 let mut s = None;
-                rx.for_each(|m| s = Some(m[0]))?;
+                rx.for_each(|m| s = Some(m.seq()))?;
                 Ok(s)
             })?
         } else {
-            next_request(&ws, false, || Ok(rx.receive()?.map(|m| m[0])))?
+            next_request(&ws, false, || Ok(rx.receive()?.map(|m| m.seq())))?
         };
         if seq == STOP_SEQ {
             return Ok(());
         }
-        tx.send(message::<N>(seq))?;
+        tx.send(M::with_seq(seq))?;
     }
 }
 
@@ -280,7 +321,7 @@ fn channel_echo_slice(bus: &Bus, a: &EchoArgs, len: usize) -> Result<()> {
         if seq == STOP_SEQ {
             return Ok(());
         }
-        tx.send_with((), len, |i| word(i, seq))?;
+        tx.send_with(Header::new(seq, 0, 0), len, |i| word(i, seq))?;
     }
 }
 

@@ -338,6 +338,7 @@ fn supervise(
     quiet: bool,
     wall_start: Instant,
 ) -> Result<ExitCode> {
+    swarm::latency::set_enabled(topo.ipc.measure);
     let bus = Bus::open(spec, "supervisor", Capacity::for_robots(topo.robots.len()))?;
     let bar = if quiet {
         ProgressBar::hidden()

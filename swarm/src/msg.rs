@@ -35,12 +35,12 @@ pub const SENDER_CAMERA: u32 = 0x1_0001;
 pub const SENDER_SUPERVISOR: u32 = 0x1_0002;
 
 impl Header {
-    /// A header stamped now.
+    /// A header; the channel layer stamps its publish time and count at send.
     pub fn new(seq: u64, sim_time_ns: u64, sender: u32) -> Self {
         Header {
             seq,
             sim_time_ns,
-            publish_mono_ns: crate::time::monotonic_ns(),
+            publish_mono_ns: 0,
             sender,
             count: 0,
         }

@@ -21,6 +21,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, Sub, Wake};
+use swarm::latency::{self, Kind, Probe};
 use swarm::msg::{self, names, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
 use swarm::resume::WorldResume;
 use swarm::run::RunSpec;
@@ -52,6 +53,9 @@ struct Ports {
     ack: Sub<Ack>,
     status: RefCell<Heartbeat>,
     goal: Sub<Goal>,
+    /// End-to-end: an agent's command (and the exposure behind it) to its actuation.
+    actuation: Probe,
+    control_loop: Probe,
 }
 
 /// Where the loop starts: step 0, or the step of a resumed state and the run's
@@ -85,6 +89,7 @@ fn run(args: &Args) -> Result<()> {
     };
     // One world per run, whoever starts it.
     let _lock = swarm::run::lock_or_exit(&spec.run_dir, "world")?;
+    swarm::latency::set_enabled(topo.ipc.measure);
     let bus = Bus::open(&spec, "world", Capacity::for_robots(topo.robots.len()))?;
     let n = topo.robots.len();
     let ports = Ports {
@@ -108,6 +113,8 @@ fn run(args: &Args) -> Result<()> {
             msg::SENDER_WORLD,
         )?),
         goal: bus.subscriber(names::DRIVER_GOAL)?,
+        actuation: Probe::new(latency::E2E_COMMAND_TO_ACTUATION, Kind::EndToEnd),
+        control_loop: Probe::new(latency::E2E_EXPOSURE_TO_ACTUATION, Kind::EndToEnd),
     };
     ports.status.borrow_mut().phase(msg::phase::READY)?;
     // A resumed world was started long ago: the goal it would wait for was sent
@@ -284,7 +291,24 @@ fn to_command(c: &WheelCmd) -> Option<Command> {
     }
 }
 
-fn apply(world: &mut World, topo: &Topology, i: usize, c: &WheelCmd, outcome: &mut Outcome) {
+fn apply(
+    world: &mut World,
+    ports: &Ports,
+    topo: &Topology,
+    i: usize,
+    c: &WheelCmd,
+    outcome: &mut Outcome,
+) {
+    let now = swarm::time::monotonic_ns();
+    ports.actuation.delay(
+        c.header.sender,
+        now.saturating_sub(c.header.publish_mono_ns),
+    );
+    if c.exposure_mono_ns != 0 {
+        ports
+            .control_loop
+            .delay(msg::SENDER_CAMERA, now.saturating_sub(c.exposure_mono_ns));
+    }
     match to_command(c) {
         Some(cmd) => world.command(i, cmd),
         None => {
@@ -451,7 +475,7 @@ fn lockstep(
         }
         for (i, p) in pending.iter().enumerate() {
             match p {
-                Some(c) => apply(world, topo, i, c, &mut outcome),
+                Some(c) => apply(world, ports, topo, i, c, &mut outcome),
                 None => world.stop(i),
             }
         }
@@ -511,7 +535,7 @@ fn realtime(
                     );
                 }
                 heard[i] = k;
-                apply(world, topo, i, &c, &mut outcome);
+                apply(world, ports, topo, i, &c, &mut outcome);
             } else if !silent[i] && k.saturating_sub(heard[i]) > REALTIME_SILENCE_STEPS {
                 // Its agent died (or hangs): a robot nobody drives stops, as in lockstep.
                 silent[i] = true;
