@@ -15,6 +15,9 @@ use std::time::Duration;
 pub enum Transport {
     /// `swarm::channel` as the swarm's processes use it.
     Channel,
+    /// The same with the in-band latency recording off (`[ipc] measure = false`):
+    /// the difference is the cost of measuring.
+    ChannelUnmeasured,
     /// iceoryx2 ports with the channel layer's service settings, no wrapper.
     Iceoryx2,
     /// A Unix datagram socket.
@@ -27,8 +30,9 @@ pub enum Transport {
 
 impl Transport {
     /// All transports, in table order.
-    pub const ALL: [Transport; 5] = [
+    pub const ALL: [Transport; 6] = [
         Transport::Channel,
+        Transport::ChannelUnmeasured,
         Transport::Iceoryx2,
         Transport::Unix,
         Transport::Udp,
@@ -39,6 +43,7 @@ impl Transport {
     pub fn name(self) -> &'static str {
         match self {
             Transport::Channel => "channel",
+            Transport::ChannelUnmeasured => "channel-unmeasured",
             Transport::Iceoryx2 => "iceoryx2",
             Transport::Unix => "unix",
             Transport::Udp => "udp",

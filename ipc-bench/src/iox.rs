@@ -190,15 +190,13 @@ fn channel_fixed<M: Framed>(env: &Env, case: &Case, key: &str, m: &mut Measure) 
         if blocking {
             await_answers(&ws, true, case.subscribers, || {
                 let mut n = 0;
-                rx.for_each(|a| n += usize::from(a.seq() == seq))?;
+                rx.for_each_ref(|a| n += usize::from(a.seq() == seq))?;
                 Ok(n)
             })
         } else {
             await_answers(&ws, false, case.subscribers, || {
                 let mut n = 0;
-                while let Some(a) = rx.receive()? {
-                    n += usize::from(a.seq() == seq);
-                }
+                rx.for_each_ref(|a| n += usize::from(a.seq() == seq))?;
                 Ok(n)
             })
         }
@@ -287,11 +285,15 @@ fn channel_echo_fixed<M: Framed>(bus: &Bus, a: &EchoArgs) -> Result<()> {
         let seq = if blocking {
             next_request(&ws, true, || {
                 let mut s = None;
-                rx.for_each(|m| s = Some(m.seq()))?;
+                rx.for_each_ref(|m| s = Some(m.seq()))?;
                 Ok(s)
             })?
         } else {
-            next_request(&ws, false, || Ok(rx.receive()?.map(|m| m.seq())))?
+            next_request(&ws, false, || {
+                let mut s = None;
+                rx.for_each_ref(|m| s = Some(m.seq()))?;
+                Ok(s)
+            })?
         };
         if seq == STOP_SEQ {
             return Ok(());

@@ -107,6 +107,10 @@ fn echo_main(a: &EchoArgs) -> Result<()> {
     sys::pin_to(a.cpu)?;
     match a.transport {
         Transport::Channel => iox::channel_echo(a),
+        Transport::ChannelUnmeasured => {
+            swarm::latency::set_enabled(false);
+            iox::channel_echo(a)
+        }
         Transport::Iceoryx2 => iox::bare_echo(a),
         Transport::Unix => sock::unix_echo(a),
         Transport::Udp => sock::udp_echo(a),
@@ -335,6 +339,12 @@ fn bench_main(cli: &Cli) -> Result<bool> {
                 let key = format!("r{round}c{n}");
                 let r = match case.transport {
                     Transport::Channel => iox::channel_initiate(&env, case, &key, &mut m),
+                    Transport::ChannelUnmeasured => {
+                        swarm::latency::set_enabled(false);
+                        let r = iox::channel_initiate(&env, case, &key, &mut m);
+                        swarm::latency::set_enabled(true);
+                        r
+                    }
                     Transport::Iceoryx2 => iox::bare_initiate(&env, case, &key, &mut m),
                     Transport::Unix => sock::unix_initiate(&env, case, &key, &mut m),
                     Transport::Udp => sock::udp_initiate(&env, case, &key, &mut m),
@@ -556,26 +566,31 @@ fn print_summary(rows: &[Row]) {
     println!();
     println!("Summary (p50):");
     for (pl, w) in cells {
-        let mut parts = Vec::new();
-        for p in case::PAYLOADS {
-            if let (Some(c), Some(b)) = (
-                p50(Transport::Channel, p, pl, w),
-                p50(Transport::Iceoryx2, p, pl, w),
-            ) {
-                parts.push(format!(
-                    "{} {:+.1}%",
-                    payload_name(p),
-                    (c / b - 1.0) * 100.0
-                ));
+        for (t, what) in [
+            (Transport::Channel, "channel layer"),
+            (
+                Transport::ChannelUnmeasured,
+                "channel layer, not measuring,",
+            ),
+        ] {
+            let mut parts = Vec::new();
+            for p in case::PAYLOADS {
+                if let (Some(c), Some(b)) = (p50(t, p, pl, w), p50(Transport::Iceoryx2, p, pl, w)) {
+                    parts.push(format!(
+                        "{} {:+.1}%",
+                        payload_name(p),
+                        (c / b - 1.0) * 100.0
+                    ));
+                }
             }
-        }
-        if !parts.is_empty() {
-            println!(
-                "- channel layer over bare iceoryx2, {} {}: {} (goal: under 10%)",
-                pl.name(),
-                w.name(),
-                parts.join(", ")
-            );
+            if !parts.is_empty() {
+                println!(
+                    "- {what} over bare iceoryx2, {} {}: {} (goal: under 10%)",
+                    pl.name(),
+                    w.name(),
+                    parts.join(", ")
+                );
+            }
         }
     }
     let mut parts = Vec::new();

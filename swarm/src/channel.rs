@@ -22,7 +22,6 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 /// A message of a fixed-size channel (or the user header of a slice channel).
@@ -85,16 +84,9 @@ pub struct Bus {
     started_mono_ns: u64,
 }
 
-/// Messages this process has sent, on every channel (for its heartbeat).
-static SENT: AtomicU64 = AtomicU64::new(0);
-
 /// Messages this process has sent so far, on every channel.
 pub fn sent() -> u64 {
-    SENT.load(Ordering::Relaxed)
-}
-
-fn count_sent() {
-    SENT.fetch_add(1, Ordering::Relaxed);
+    crate::latency::sent_total()
 }
 
 /// Outcome of waiting in a WaitSet.
@@ -478,7 +470,6 @@ impl<T: Message> Pub<T> {
             .write_payload(value)
             .send()
             .map_err(|e| err(&self.channel, e))?;
-        count_sent();
         self.notify()
     }
 
@@ -565,6 +556,25 @@ impl<T: Message> Sub<T> {
         Ok(n)
     }
 
+    /// Drains events and calls `f` on every queued message where it lies in shared
+    /// memory, oldest first: nothing is copied that `f` does not read.
+    pub fn for_each_ref(&self, mut f: impl FnMut(&T)) -> Result<usize, ChannelError> {
+        self.drain_events();
+        let mut n = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    let m = sample.payload();
+                    self.probe.received(m.header());
+                    f(m);
+                    n += 1;
+                }
+                Ok(None) => return Ok(n),
+                Err(e) => return Err(err(&self.channel, e)),
+            }
+        }
+    }
+
     /// Drains events and returns the newest queued message, if any.
     pub fn latest(&self) -> Result<Option<T>, ChannelError> {
         let mut last = None;
@@ -645,7 +655,6 @@ where
         stamp(header.header_mut(), &self.counter);
         *sample.user_header_mut() = header;
         sample.send().map_err(|e| err(&self.channel, e))?;
-        count_sent();
         if let (true, Some(n)) = (wake, &self.notifier) {
             n.notify().map_err(|e| err(&self.channel, e))?;
         }

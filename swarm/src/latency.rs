@@ -263,6 +263,15 @@ impl SendCounter {
     }
 }
 
+/// Messages this process has sent so far, on every channel.
+pub fn sent_total() -> u64 {
+    registry()
+        .sent
+        .iter()
+        .map(|(_, c)| c.load(Ordering::Relaxed))
+        .sum()
+}
+
 /// The name a sender id stands for: `agent-3`, `world`, `camera`, `supervisor`.
 pub fn sender_name(sender: u32) -> String {
     match sender {
