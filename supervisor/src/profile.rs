@@ -57,15 +57,11 @@ impl Book {
         }
     }
 
-    /// The profile of the run so far; `own` is the supervisor's snapshot taken now.
-    pub fn report(&self, own: Snapshot) -> Report {
-        let mut own_book = Book::default();
-        own_book.add(own);
-        let lives = self
-            .lives
-            .values()
-            .chain(own_book.lives.values())
-            .collect::<Vec<_>>();
+    /// The profile of the run so far; `own` is the supervisor's snapshot taken now
+    /// (kept like the others', for its rates).
+    pub fn report(&mut self, own: Snapshot) -> Report {
+        self.add(own);
+        let lives = self.lives.values().collect::<Vec<_>>();
         let mut pairs: BTreeMap<(String, String, String), PairAcc> = BTreeMap::new();
         let mut sent: BTreeMap<String, u64> = BTreeMap::new();
         let mut bad = self.bad.clone();
@@ -128,6 +124,10 @@ impl Book {
             });
         }
         for (channel, n) in sent {
+            // A port nobody used (the clock's, in realtime) is no channel of the run.
+            if n == 0 && !channels.contains_key(&channel) {
+                continue;
+            }
             channels
                 .entry(channel.clone())
                 .or_insert_with(|| ChannelRow::new(&channel, Kind::Polled))
