@@ -41,6 +41,9 @@ pub enum Request {
     Latency {
         #[serde(default)]
         pairs: bool,
+        /// Each live process's last snapshot period only, not the whole run.
+        #[serde(default)]
+        recent: bool,
     },
 }
 

@@ -137,6 +137,10 @@ enum Cmd {
         /// One row for each kind of robot channel (`robot/*/pose`) instead of one per robot.
         #[arg(long, short)]
         group: bool,
+        /// Only the last second or so (each live process's last snapshot period),
+        /// not the whole run: what the latency is now.
+        #[arg(long)]
+        recent: bool,
     },
 }
 
@@ -183,7 +187,8 @@ fn main() -> ExitCode {
             json,
             pairs,
             group,
-        } => latency(&run, watch, json, pairs, group),
+            recent,
+        } => latency(&run, watch, json, pairs, group, recent),
         Cmd::Logs {
             name,
             follow,
@@ -393,7 +398,7 @@ fn supervise(
         }
     }
     let fallback = sup.last_world_state().map(WorldReport::from_state);
-    let latency = sup.latency_report()?;
+    let latency = sup.latency_report(false)?;
     drop(sup);
     let latency_path = spec.run_dir.join(LATENCY_FILE);
     std::fs::write(
@@ -476,6 +481,7 @@ fn latency(
     json: bool,
     pairs: bool,
     group: bool,
+    recent: bool,
 ) -> Result<ExitCode> {
     let dir = control::find_run(run.dir.as_deref())?;
     let shape = |r: profile::Report| if group { r.grouped() } else { r };
@@ -484,6 +490,7 @@ fn latency(
             &dir,
             &Request::Latency {
                 pairs: pairs || json,
+                recent,
             },
         ) {
             Ok(r) if r.ok => Ok(r.latency.map(|l| (r.sim_time_s, *l))),
@@ -495,6 +502,7 @@ fn latency(
     let Some(period) = watch else {
         let (live, report) = match ask()? {
             Some((t, r)) => (Some(t), r),
+            None if recent => bail!("the run in {} is over: nothing is recent", dir.display()),
             None => {
                 let path = dir.join(LATENCY_FILE);
                 let r: profile::Report = read_json(&path).with_context(|| {
@@ -508,6 +516,9 @@ fn latency(
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
             match live {
+                Some(t) if recent => {
+                    println!("{} at sim {t:.2} s, the last second:", dir.display())
+                }
                 Some(t) => println!("{} at sim {t:.2} s:", dir.display()),
                 None => println!("{} (finished; {LATENCY_FILE}):", dir.display()),
             }
@@ -532,8 +543,9 @@ fn latency(
         if json {
             println!("{}", serde_json::to_string(&report)?);
         } else {
+            let window = if recent { ", the last second" } else { "" };
             println!(
-                "{} at sim {t:.2} s (every {period} s; Ctrl-C to stop):",
+                "{} at sim {t:.2} s{window} (every {period} s; Ctrl-C to stop):",
                 dir.display()
             );
             print!("{}", report.table(pairs));

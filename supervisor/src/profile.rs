@@ -57,9 +57,10 @@ impl Book {
         }
     }
 
-    /// The profile of the run so far; `own` is the supervisor's snapshot taken now
-    /// (kept like the others', for its rates).
-    pub fn report(&mut self, own: Snapshot) -> Report {
+    /// The profile of the run so far, or with `recent` of each live process's last
+    /// snapshot period only (its newest snapshot minus the one before); `own` is the
+    /// supervisor's snapshot taken now (kept like the others', for its rates).
+    pub fn report(&mut self, own: Snapshot, recent: bool) -> Report {
         self.add(own);
         let lives = self.lives.values().collect::<Vec<_>>();
         let mut pairs: BTreeMap<(String, String, String), PairAcc> = BTreeMap::new();
@@ -68,15 +69,37 @@ impl Book {
         let now = swarm::time::monotonic_ns();
         for life in &lives {
             let s = &life.newest;
+            // This life's last two snapshots, while it lives: rates, the recent window.
+            let live = s.taken_mono_ns + RATE_WINDOW_NS >= now;
+            let prev = life.previous.as_ref().filter(|_| live);
+            if recent && prev.is_none() {
+                continue;
+            }
             for p in &s.pairs {
+                let q = prev.and_then(|prev| {
+                    prev.pairs
+                        .iter()
+                        .find(|q| q.channel == p.channel && q.publisher == p.publisher)
+                });
                 let acc = pairs
                     .entry((p.channel.clone(), p.publisher.clone(), p.subscriber.clone()))
                     .or_insert_with(|| PairAcc::new(p.kind));
-                acc.received += p.received;
-                acc.lost += p.lost;
-                acc.restarts += p.restarts;
-                acc.history += p.history;
-                match decode_histogram(&p.histogram) {
+                let before = |f: fn(&swarm::latency::PairSnapshot) -> u64| match (recent, q) {
+                    (true, Some(q)) => f(q),
+                    _ => 0,
+                };
+                acc.received += p.received.saturating_sub(before(|q| q.received));
+                acc.lost += p.lost.saturating_sub(before(|q| q.lost));
+                acc.restarts += p.restarts.saturating_sub(before(|q| q.restarts));
+                acc.history += p.history.saturating_sub(before(|q| q.history));
+                let h = decode_histogram(&p.histogram).and_then(|mut h| {
+                    if let (true, Some(q)) = (recent, q) {
+                        h.subtract(decode_histogram(&q.histogram)?)
+                            .map_err(|e| format!("{e:?}"))?;
+                    }
+                    Ok(h)
+                });
+                match h {
                     Ok(h) => {
                         let _ = acc.histogram.add(&h);
                     }
@@ -85,23 +108,23 @@ impl Book {
                         bad.1 = format!("{} from {}: {e}", p.channel, s.process);
                     }
                 }
-                // Recent rate: this life's last two snapshots, while it lives.
-                let live = s.taken_mono_ns + RATE_WINDOW_NS >= now;
-                if let (true, Some(prev)) = (live, &life.previous) {
-                    if let Some(q) = prev
-                        .pairs
-                        .iter()
-                        .find(|q| q.channel == p.channel && q.publisher == p.publisher)
-                    {
-                        let dt = s.taken_mono_ns.saturating_sub(prev.taken_mono_ns) as f64 * 1e-9;
-                        if dt > 0.0 {
-                            acc.rate_hz += p.received.saturating_sub(q.received) as f64 / dt;
-                        }
+                if let (Some(prev), Some(q)) = (prev, q) {
+                    let dt = s.taken_mono_ns.saturating_sub(prev.taken_mono_ns) as f64 * 1e-9;
+                    if dt > 0.0 {
+                        acc.rate_hz += p.received.saturating_sub(q.received) as f64 / dt;
                     }
                 }
             }
             for c in &s.sent {
-                *sent.entry(c.channel.clone()).or_default() += c.sent;
+                let before = match (recent, prev) {
+                    (true, Some(prev)) => prev
+                        .sent
+                        .iter()
+                        .find(|d| d.channel == c.channel)
+                        .map_or(0, |d| d.sent),
+                    _ => 0,
+                };
+                *sent.entry(c.channel.clone()).or_default() += c.sent.saturating_sub(before);
             }
         }
         let mut channels: BTreeMap<String, ChannelRow> = BTreeMap::new();
@@ -137,6 +160,7 @@ impl Book {
             channels.into_values().map(ChannelRow::finish).collect();
         channels.sort_by_key(order);
         Report {
+            recent,
             processes: lives.len(),
             channels,
             bad_snapshots: bad.0,
@@ -305,6 +329,9 @@ impl ChannelRow {
 /// The run's latency profile.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
+    /// Only each live process's last snapshot period (else the whole run).
+    #[serde(default)]
+    pub recent: bool,
     /// Process lives whose figures are in (the supervisor's included).
     pub processes: usize,
     pub channels: Vec<ChannelRow>,
@@ -566,7 +593,7 @@ mod tests {
         book.add(snapshot("agent-2", 10, t - 3_000_000_000, &[10], 0));
         // The replacement after a restart: a new life, added to the dead one's.
         book.add(snapshot("agent-2", 11, t, &[50], 0));
-        let r = book.report(own());
+        let r = book.report(own(), false);
         let pose = r
             .channels
             .iter()
@@ -591,13 +618,28 @@ mod tests {
             .unwrap();
         assert_eq!((all.sent, all.received, all.latency.count), (14, 5, 5));
         assert!(r.table(true).contains("agent-1 > agent-2"));
+        // The last period of each live life: agent-2's pid 10 took 30 and 40 us in
+        // its last second; pid 11 has one snapshot only (no period yet), the
+        // supervisor's own no pairs.
+        let recent = book.report(own(), true);
+        let pose = recent
+            .channels
+            .iter()
+            .find(|c| c.channel == "robot/1/pose")
+            .unwrap();
+        assert_eq!((pose.received, pose.lost, pose.latency.count), (2, 1, 2));
+        assert!(
+            (pose.latency.p50_us - 30.0).abs() <= 0.5,
+            "{:?}",
+            pose.latency
+        );
     }
 
     #[test]
     fn a_bad_snapshot_is_counted_not_fatal() {
         let mut book = Book::default();
         book.add_encoded(b"{not json");
-        let r = book.report(own());
+        let r = book.report(own(), false);
         assert_eq!(r.bad_snapshots, 1);
         assert!(r.table(false).contains("did not decode"));
     }

@@ -161,6 +161,7 @@ pub struct Supervisor<'a> {
     /// Every process's latency snapshots, from the stats channel.
     stats_sub: SliceSub<u8, Header>,
     book: Book,
+    own_stats_at: Instant,
 }
 
 impl<'a> Supervisor<'a> {
@@ -241,22 +242,28 @@ impl<'a> Supervisor<'a> {
             bar,
             stats_sub: bus.polled_slice_subscriber(swarm::latency::STATS_CHANNEL)?,
             book: Book::default(),
+            own_stats_at: Instant::now(),
         })
     }
 
-    /// Takes the latency snapshots that came.
+    /// Takes the latency snapshots that came, and every period one of its own (so
+    /// that its pairs have a last period too).
     fn read_stats(&mut self) -> Result<()> {
         let book = &mut self.book;
         self.stats_sub
             .for_each(|_, bytes| book.add_encoded(bytes))?;
+        if self.own_stats_at.elapsed() >= swarm::latency::STATS_PERIOD {
+            self.own_stats_at = Instant::now();
+            self.book.add(swarm::latency::snapshot());
+        }
         Ok(())
     }
 
     /// The run's latency profile so far (after `stop_all`: the whole run's, every
     /// process's last word included).
-    pub fn latency_report(&mut self) -> Result<Report> {
+    pub fn latency_report(&mut self, recent: bool) -> Result<Report> {
         self.read_stats()?;
-        Ok(self.book.report(swarm::latency::snapshot()))
+        Ok(self.book.report(swarm::latency::snapshot(), recent))
     }
 
     /// The number of processes.
@@ -862,7 +869,7 @@ impl<'a> Supervisor<'a> {
     fn handle(&mut self, r: Request) -> Response {
         match r {
             Request::Status => self.status(),
-            Request::Latency { pairs } => match self.latency_report() {
+            Request::Latency { pairs, recent } => match self.latency_report(recent) {
                 Ok(report) => {
                     let mut r = Response::done("");
                     r.run_dir = self.spec.run_dir.clone();

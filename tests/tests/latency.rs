@@ -120,6 +120,30 @@ fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
             assert!(!p["subscriber"].as_str().unwrap().is_empty());
         }
     }
+    // The last second only: what it is now, smaller counts than the run's (once the
+    // agents have sent two snapshots: a period).
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let recent = loop {
+        let out = ctl(&dir, &["latency", "--json", "--recent"]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(r["recent"], true);
+        if channel(&r, "clock/tick").is_some_and(|c| n(c, "received") > 0) {
+            break r;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no recent tick after 60 s: {r:#}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let tick = channel(&recent, "clock/tick").unwrap();
+    let later = latency_json(&dir);
+    assert!(n(tick, "received") < n(channel(&later, "clock/tick").unwrap(), "received"));
     // The table of the same answer, for people.
     let table = String::from_utf8_lossy(&ctl(&dir, &["latency", "--group"]).stdout).into_owned();
     assert!(table.contains("robot/*/pose"), "{table}");
