@@ -17,6 +17,7 @@ pub enum Transport {
     Channel,
     /// The same with the in-band latency recording off (`[ipc] measure = false`):
     /// the difference is the cost of measuring.
+    #[serde(rename = "channel-unmeasured")]
     ChannelUnmeasured,
     /// iceoryx2 ports with the channel layer's service settings, no wrapper.
     Iceoryx2,

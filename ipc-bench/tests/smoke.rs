@@ -63,12 +63,19 @@ fn quick_matrix_has_every_row_sane_and_leaves_nothing_behind() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let _ = std::fs::remove_file(&json);
     let rows = report["rows"].as_array().unwrap();
-    // 5 transports x 4 payloads x 2 placements x 2 waits, and 2 x 2 x 2 fan-out.
+    // 6 transports x 4 payloads x 2 placements x 2 waits, and 2 x 2 x 2 fan-out.
     let rtt: Vec<_> = rows.iter().filter(|r| r["kind"] == "rtt").collect();
     let fan: Vec<_> = rows.iter().filter(|r| r["kind"] == "fanout").collect();
-    assert_eq!(rtt.len(), 80, "{text}");
+    assert_eq!(rtt.len(), 96, "{text}");
     assert_eq!(fan.len(), 8, "{text}");
-    for t in ["channel", "iceoryx2", "unix", "udp", "cacheline"] {
+    for t in [
+        "channel",
+        "channel-unmeasured",
+        "iceoryx2",
+        "unix",
+        "udp",
+        "cacheline",
+    ] {
         for p in [64, 1024, 65536, 1048576] {
             for pl in ["same", "across"] {
                 for w in ["busy", "blocking"] {
@@ -108,7 +115,7 @@ fn quick_matrix_has_every_row_sane_and_leaves_nothing_behind() {
         .lines()
         .filter(|l| l.starts_with("| ") && !l.starts_with("| transport"))
         .count();
-    assert_eq!(table_rows, 88, "{text}");
+    assert_eq!(table_rows, 104, "{text}");
 
     let prefixes: Vec<String> = report["prefixes"]
         .as_array()

@@ -564,6 +564,7 @@ mod tests {
                 channel: "robot/2/pose".into(),
                 sent: 7,
             }],
+            truncated: false,
         }
     }
 
@@ -574,6 +575,7 @@ mod tests {
             taken_mono_ns: 0,
             pairs: vec![],
             sent: vec![],
+            truncated: false,
         }
     }
 

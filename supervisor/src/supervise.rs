@@ -240,7 +240,7 @@ impl<'a> Supervisor<'a> {
             records: Vec::new(),
             run_start,
             bar,
-            stats_sub: bus.polled_slice_subscriber(swarm::latency::STATS_CHANNEL)?,
+            stats_sub: bus.stats_subscriber()?,
             book: Book::default(),
             own_stats_at: Instant::now(),
         })

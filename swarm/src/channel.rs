@@ -209,6 +209,74 @@ impl Bus {
             .map_err(|e| err(channel, e))
     }
 
+    /// `stats/latency`: every process publishes, only monitors (the supervisor)
+    /// subscribe, so it is sized apart. Its memory is allocated once (static): a
+    /// subscriber maps a publisher's samples when it connects, so the last snapshot
+    /// of a process that has just exited can still be read. (With a growing
+    /// segment it is mapped on the first receive, too late for a sample whose
+    /// publisher is gone.)
+    fn stats_service(
+        &self,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+            Ipc,
+            [u8],
+            crate::msg::Header,
+        >,
+        ChannelError,
+    > {
+        let channel = crate::latency::STATS_CHANNEL;
+        let c = self.capacity;
+        self.node
+            .service_builder(&Self::service_name(channel)?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<crate::msg::Header>()
+            .max_publishers(c.ports)
+            .max_subscribers(STATS_SUBSCRIBERS)
+            .max_nodes(c.nodes)
+            .subscriber_max_buffer_size(STATS_BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(channel, e))
+    }
+
+    /// This process's publisher of latency snapshots (encoded, at most
+    /// [`crate::latency::STATS_MAX_BYTES`]).
+    pub fn stats_publisher(&self) -> Result<SlicePub<u8, crate::msg::Header>, ChannelError> {
+        let channel = crate::latency::STATS_CHANNEL;
+        let publisher = self
+            .stats_service()?
+            .publisher_builder()
+            .initial_max_slice_len(crate::latency::STATS_MAX_BYTES)
+            .allocation_strategy(AllocationStrategy::Static)
+            .create()
+            .map_err(|e| err(channel, e))?;
+        Ok(SlicePub {
+            publisher,
+            notifier: None,
+            counter: SendCounter::new(channel),
+            channel: channel.to_string(),
+        })
+    }
+
+    /// A monitor's subscriber of every process's latency snapshots (polled).
+    pub fn stats_subscriber(&self) -> Result<SliceSub<u8, crate::msg::Header>, ChannelError> {
+        let channel = crate::latency::STATS_CHANNEL;
+        let subscriber = self
+            .stats_service()?
+            .subscriber_builder()
+            .buffer_size(STATS_BUFFER)
+            .create()
+            .map_err(|e| err(channel, e))?;
+        Ok(SliceSub {
+            subscriber,
+            listener: None,
+            probe: Probe::new(channel, Kind::Polled),
+            channel: channel.to_string(),
+        })
+    }
+
     /// The pub-sub service of `H` plus a slice of `T` on `channel`, opened or created.
     fn slice_service<T, H>(
         &self,
@@ -758,7 +826,7 @@ impl Heartbeat {
     pub fn new(bus: &Bus, channel: &str, sender: u32) -> Result<Heartbeat, ChannelError> {
         let stats = if crate::latency::enabled() {
             crate::latency::start();
-            Some(bus.polled_slice_publisher(crate::latency::STATS_CHANNEL, STATS_BYTES)?)
+            Some(bus.stats_publisher()?)
         } else {
             None
         };
@@ -830,8 +898,11 @@ impl Heartbeat {
     }
 }
 
-/// A latency snapshot's size to start with; the channel's samples grow if needed.
-const STATS_BYTES: usize = 64 * 1024;
+/// Monitors that may subscribe to `stats/latency` at once (the supervisor, a recorder).
+const STATS_SUBSCRIBERS: usize = 4;
+/// Snapshots a monitor queues per process: it reads them every 10 ms, they come
+/// every second.
+const STATS_BUFFER: usize = 4;
 
 impl Drop for Heartbeat {
     /// The process is leaving: its last latency snapshot, so that the run's record

@@ -33,6 +33,10 @@ use std::time::Duration;
 /// The channel on which every process publishes its [`Snapshot`].
 pub const STATS_CHANNEL: &str = "stats/latency";
 
+/// The largest encoded snapshot a process publishes (the stats channel's samples
+/// are allocated once at this size); a larger one goes without its histograms.
+pub const STATS_MAX_BYTES: usize = 512 * 1024;
+
 /// How often a process's statistics thread takes a snapshot.
 pub const STATS_PERIOD: Duration = Duration::from_secs(1);
 
@@ -322,6 +326,9 @@ pub struct Snapshot {
     pub taken_mono_ns: u64,
     pub pairs: Vec<PairSnapshot>,
     pub sent: Vec<SentSnapshot>,
+    /// The histograms were left out to fit [`STATS_MAX_BYTES`] (counts only).
+    #[serde(default)]
+    pub truncated: bool,
 }
 
 /// Encodes a histogram as base64 HdrHistogram V2 (uncompressed: half the cost of deflate to encode).
@@ -444,8 +451,24 @@ impl Totals {
             taken_mono_ns: crate::time::monotonic_ns(),
             pairs,
             sent,
+            truncated: false,
         }
     }
+}
+
+/// `s` as published: JSON of at most [`STATS_MAX_BYTES`], without the histograms
+/// if they do not fit.
+pub fn encode(s: &Snapshot) -> Vec<u8> {
+    let bytes = serde_json::to_vec(s).unwrap_or_default();
+    if bytes.len() <= STATS_MAX_BYTES {
+        return bytes;
+    }
+    let mut counts = s.clone();
+    counts.truncated = true;
+    for p in &mut counts.pairs {
+        p.histogram.clear();
+    }
+    serde_json::to_vec(&counts).unwrap_or_default()
 }
 
 static TOTALS: Mutex<Option<Totals>> = Mutex::new(None);
@@ -478,7 +501,7 @@ pub fn start() {
             .name("latency-stats".into())
             .spawn(|| loop {
                 std::thread::sleep(STATS_PERIOD);
-                let encoded = serde_json::to_vec(&snapshot()).unwrap_or_default();
+                let encoded = encode(&snapshot());
                 *OUTBOX.lock().unwrap_or_else(|e| e.into_inner()) = Some(encoded);
                 OUTBOX_FULL.store(true, Ordering::Release);
             });
@@ -501,7 +524,7 @@ pub fn take_encoded() -> Option<Vec<u8>> {
 
 /// A snapshot taken now, encoded (for a process's last word before it leaves).
 pub fn encode_now() -> Option<Vec<u8>> {
-    enabled().then(|| serde_json::to_vec(&snapshot()).unwrap_or_default())
+    enabled().then(|| encode(&snapshot()))
 }
 
 /// Percentiles of a histogram, in microseconds.

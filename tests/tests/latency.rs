@@ -204,3 +204,37 @@ fn latency_of_a_directory_that_is_no_run_is_a_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("is not a run directory"), "{err}");
 }
+
+#[test]
+fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
+    // The load case's swarm (35 processes on this machine's cores), on the world's
+    // clock: the world announces step k+1 only when every agent answered step k,
+    // having taken its tick, odometry and neighbours' poses of step k, so no queue
+    // can overflow however slow the machine is.
+    let dir = run_dir("latency-32");
+    let file = workspace().join("topologies").join("load-32.toml");
+    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "3"]);
+    let done = sup.wait(Duration::from_secs(600));
+    assert_nothing_left(&dir);
+    assert!(done.status.success(), "{}", done.stderr);
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("latency.json")).unwrap()).unwrap();
+    // Every process's last word is in, though the run was over before most of them
+    // published a periodic snapshot: 32 agents, the world, the camera, the supervisor.
+    assert_eq!(report["processes"], 35, "{report:#}");
+    let mut hops = 0;
+    for c in report["channels"].as_array().unwrap() {
+        let name = c["channel"].as_str().unwrap();
+        if ["/pose", "/cmd", "/odometry"]
+            .iter()
+            .any(|s| name.ends_with(s))
+            || name == "clock/tick"
+        {
+            hops += 1;
+            assert_eq!(n(c, "lost"), 0, "{name} lost messages: {c:#}");
+            assert!(n(c, "received") > 0 || name.ends_with("/pose"), "{c:#}");
+        }
+    }
+    // 32 robots x (pose, cmd, odometry) and the tick.
+    assert_eq!(hops, 32 * 3 + 1);
+}
