@@ -32,6 +32,12 @@ struct Cli {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum BenchArg {
+    /// The IPC transport benchmark (`ipc-bench`).
+    Ipc,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum ModeArg {
     Realtime,
     Lockstep,
@@ -120,6 +126,18 @@ enum Cmd {
         #[command(flatten)]
         run: RunArg,
     },
+    /// A benchmark: `bench ipc [ARGS...]` runs ipc-bench (round trips of the channel
+    /// layer, bare iceoryx2, Unix and UDP sockets, a shared cache line); `bench ipc
+    /// --help` for its options.
+    // Every flag after WHAT is the benchmark's, `--help` included.
+    #[command(disable_help_flag = true)]
+    Bench {
+        #[arg(value_enum)]
+        what: BenchArg,
+        /// The benchmark's own arguments.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
     /// Latency of every channel: count, rate, p50 to max, losses. On a finished run,
     /// its latency.json.
     Latency {
@@ -181,6 +199,7 @@ fn main() -> ExitCode {
         Cmd::Stop { name, run } => ask(&run, Request::Stop { name }),
         Cmd::Start { name, run } => ask(&run, Request::Start { name }),
         Cmd::Shutdown { run } => ask(&run, Request::Shutdown),
+        Cmd::Bench { what, args } => bench(what, &args),
         Cmd::Latency {
             run,
             watch,
@@ -236,7 +255,10 @@ fn check(file: &Path) -> Result<ExitCode> {
 
 /// Where the world, camera and agent binaries are: `SWARM_BIN_DIR`, else beside this one.
 /// Under `cargo run` the siblings are built first, so that they are never stale.
-fn bin_dir() -> Result<PathBuf> {
+/// The swarm's process binaries.
+const PROCESSES: [&str; 3] = ["world", "camera", "agent"];
+
+fn bin_dir(packages: &[&str]) -> Result<PathBuf> {
     if let Some(dir) = std::env::var_os("SWARM_BIN_DIR") {
         return Ok(PathBuf::from(dir));
     }
@@ -251,19 +273,24 @@ fn bin_dir() -> Result<PathBuf> {
     ) {
         let release = dir.file_name().is_some_and(|n| n == "release");
         let mut cmd = std::process::Command::new(cargo);
-        cmd.current_dir(manifest).args([
-            "build", "--quiet", "-p", "world", "-p", "camera", "-p", "agent",
-        ]);
+        cmd.current_dir(manifest).args(["build", "--quiet"]);
+        for p in packages {
+            cmd.args(["-p", p]);
+        }
         if release {
             cmd.arg("--release");
         }
-        eprintln!("building world, camera and agent (cargo build -p world -p camera -p agent)");
+        let names = packages.join(", ");
+        eprintln!(
+            "building {names} (cargo build -p {})",
+            packages.join(" -p ")
+        );
         let status = cmd.status().context("building the swarm's processes")?;
         if !status.success() {
-            bail!("building world, camera and agent failed");
+            bail!("building {names} failed");
         }
     }
-    for b in ["world", "camera", "agent"] {
+    for b in packages {
         if !dir.join(b).exists() {
             bail!(
                 "{} is missing: build the swarm first (cargo build --release --workspace)",
@@ -306,7 +333,7 @@ fn run(
     if !(topo.timing.rate > 0.0 && topo.timing.rate.is_finite()) {
         bail!("rate must be positive, got {}", topo.timing.rate);
     }
-    let bins = bin_dir()?;
+    let bins = bin_dir(&PROCESSES)?;
     let wall_start = Instant::now();
     for stale in swarm::run::clear_stale_runs() {
         eprintln!("cleared shared memory left by a dead run ({stale})");
@@ -469,6 +496,18 @@ fn status(run: &RunArg, json: bool) -> Result<ExitCode> {
         print!("{}", control::table(&r));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `supervisor bench ipc ARGS`: becomes the benchmark (its output, its exit status,
+/// Ctrl-C reaching it directly).
+fn bench(what: BenchArg, args: &[String]) -> Result<ExitCode> {
+    use std::os::unix::process::CommandExt;
+    let bin = match what {
+        BenchArg::Ipc => "ipc-bench",
+    };
+    let dir = bin_dir(&[bin])?;
+    let err = std::process::Command::new(dir.join(bin)).args(args).exec();
+    Err(anyhow!("running {}: {err}", dir.join(bin).display()))
 }
 
 /// The file a finished run keeps its latency profile in.

@@ -238,3 +238,23 @@ fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
     // 32 robots x (pose, cmd, odometry) and the tick.
     assert_eq!(hops, 32 * 3 + 1);
 }
+
+#[test]
+fn supervisor_bench_ipc_is_the_transport_benchmark() {
+    let out = std::process::Command::new(e2e::bin_dir().join("supervisor"))
+        .args(["bench", "ipc", "--help"])
+        .env("SWARM_BIN_DIR", e2e::bin_dir())
+        .env_remove("CARGO")
+        .output()
+        .expect("supervisor bench ipc --help");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("--transport") && text.contains("--payload"),
+        "{text}"
+    );
+}
