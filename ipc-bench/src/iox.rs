@@ -353,6 +353,14 @@ fn bare_fixed_service<T: Debug + ZeroCopySend + Copy + 'static>(
         .map_err(e(ch))
 }
 
+/// A WaitSet that reports termination signals, as `Bus::waitset`.
+fn bare_waitset() -> Result<WaitSet<Ipc>> {
+    WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<Ipc>()
+        .map_err(e("waitset"))
+}
+
 fn bare_slice_service(node: &Node<Ipc>, ch: &str, c: Capacity) -> Result<PubSubFactory<[u64]>> {
     node.service_builder(&service_name(ch)?)
         .publish_subscribe::<[u64]>()
@@ -458,10 +466,7 @@ where
         .create()
         .map_err(e(&pong))?;
     let listener = bare_listener(node, &pong, c, blocking)?;
-    let ws = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<Ipc>()
-        .map_err(e("waitset"))?;
+    let ws = bare_waitset()?;
     let _guard = match &listener {
         Some(l) => Some(ws.attach_notification(l).map_err(e("attach"))?),
         None => None,
@@ -508,10 +513,7 @@ fn bare_slice(env: &Env, case: &Case, key: &str, m: &mut Measure, len: usize) ->
         .create()
         .map_err(e(&pong))?;
     let listener = bare_listener(node, &pong, c, blocking)?;
-    let ws = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<Ipc>()
-        .map_err(e("waitset"))?;
+    let ws = bare_waitset()?;
     let _guard = match &listener {
         Some(l) => Some(ws.attach_notification(l).map_err(e("attach"))?),
         None => None,
@@ -573,10 +575,7 @@ where
         .create()
         .map_err(e(&pong))?;
     let notifier = bare_notifier(node, &pong, c, blocking)?;
-    let ws = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<Ipc>()
-        .map_err(e("waitset"))?;
+    let ws = bare_waitset()?;
     let _guard = match &listener {
         Some(l) => Some(ws.attach_notification(l).map_err(e("attach"))?),
         None => None,
@@ -620,10 +619,7 @@ fn bare_echo_slice(node: &Node<Ipc>, a: &EchoArgs, len: usize) -> Result<()> {
         .create()
         .map_err(e(&pong))?;
     let notifier = bare_notifier(node, &pong, c, blocking)?;
-    let ws = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<Ipc>()
-        .map_err(e("waitset"))?;
+    let ws = bare_waitset()?;
     let _guard = match &listener {
         Some(l) => Some(ws.attach_notification(l).map_err(e("attach"))?),
         None => None,
