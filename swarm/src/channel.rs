@@ -528,16 +528,16 @@ pub struct Pub<T: Message> {
 
 impl<T: Message> Pub<T> {
     /// Writes `value` into a loaned sample, stamps it, sends it and notifies.
-    pub fn send(&self, mut value: T) -> Result<(), ChannelError> {
+    pub fn send(&self, value: T) -> Result<(), ChannelError> {
         let sample = self
             .publisher
             .loan_uninit()
             .map_err(|e| err(&self.channel, e))?;
-        stamp(value.header_mut(), &self.counter);
-        sample
-            .write_payload(value)
-            .send()
-            .map_err(|e| err(&self.channel, e))?;
+        // Written as it is, then stamped where it lies: the value can be built in
+        // the loaned sample itself, not copied there.
+        let mut sample = sample.write_payload(value);
+        stamp(sample.payload_mut().header_mut(), &self.counter);
+        sample.send().map_err(|e| err(&self.channel, e))?;
         self.notify()
     }
 
