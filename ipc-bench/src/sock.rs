@@ -26,35 +26,27 @@ trait Dgram: AsRawFd {
     fn read_timeout(&self, d: Option<std::time::Duration>) -> io::Result<()>;
 }
 
-impl Dgram for UnixDatagram {
-    fn send_one(&self, b: &[u8]) -> io::Result<usize> {
-        self.send(b)
-    }
-    fn recv_one(&self, b: &mut [u8]) -> io::Result<usize> {
-        self.recv(b)
-    }
-    fn nonblocking(&self, on: bool) -> io::Result<()> {
-        self.set_nonblocking(on)
-    }
-    fn read_timeout(&self, d: Option<std::time::Duration>) -> io::Result<()> {
-        self.set_read_timeout(d)
-    }
+/// Both socket types have the same inherent methods; the trait names them once.
+macro_rules! dgram {
+    ($($t:ty),*) => {$(
+        impl Dgram for $t {
+            fn send_one(&self, b: &[u8]) -> io::Result<usize> {
+                self.send(b)
+            }
+            fn recv_one(&self, b: &mut [u8]) -> io::Result<usize> {
+                self.recv(b)
+            }
+            fn nonblocking(&self, on: bool) -> io::Result<()> {
+                self.set_nonblocking(on)
+            }
+            fn read_timeout(&self, d: Option<std::time::Duration>) -> io::Result<()> {
+                self.set_read_timeout(d)
+            }
+        }
+    )*};
 }
 
-impl Dgram for UdpSocket {
-    fn send_one(&self, b: &[u8]) -> io::Result<usize> {
-        self.send(b)
-    }
-    fn recv_one(&self, b: &mut [u8]) -> io::Result<usize> {
-        self.recv(b)
-    }
-    fn nonblocking(&self, on: bool) -> io::Result<()> {
-        self.set_nonblocking(on)
-    }
-    fn read_timeout(&self, d: Option<std::time::Duration>) -> io::Result<()> {
-        self.set_read_timeout(d)
-    }
-}
+dgram!(UnixDatagram, UdpSocket);
 
 fn again(e: &io::Error) -> bool {
     matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut)

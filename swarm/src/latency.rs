@@ -179,11 +179,7 @@ impl Probe {
     pub fn received_at(&self, header: &Header, now_ns: u64) {
         let mut r = registry();
         let pair = r.channels[self.channel].pair(header.sender);
-        pair.received += 1;
-        pair.last_mono_ns = now_ns;
-        if pair.first_mono_ns == 0 {
-            pair.first_mono_ns = now_ns;
-        }
+        pair.took(now_ns);
         let count = header.count;
         let first = pair.last_count.is_none();
         if let Some(last) = pair.last_count {
@@ -213,12 +209,19 @@ impl Probe {
         let now = crate::time::monotonic_ns();
         let mut r = registry();
         let pair = r.channels[self.channel].pair(publisher);
-        pair.received += 1;
-        pair.last_mono_ns = now;
-        if pair.first_mono_ns == 0 {
-            pair.first_mono_ns = now;
-        }
+        pair.took(now);
         record(&mut pair.interval, delay_ns);
+    }
+}
+
+impl Pair {
+    /// One more message (or end-to-end figure) taken at `now_ns`.
+    fn took(&mut self, now_ns: u64) {
+        self.received += 1;
+        self.last_mono_ns = now_ns;
+        if self.first_mono_ns == 0 {
+            self.first_mono_ns = now_ns;
+        }
     }
 }
 

@@ -291,15 +291,16 @@ fn to_command(c: &WheelCmd) -> Option<Command> {
     }
 }
 
+/// Applies robot `i`'s command; `now` (monotonic) is the step's actuation time, read
+/// once for all robots.
 fn apply(
     world: &mut World,
     ports: &Ports,
     topo: &Topology,
-    i: usize,
-    c: &WheelCmd,
+    (i, c): (usize, &WheelCmd),
+    now: u64,
     outcome: &mut Outcome,
 ) {
-    let now = swarm::time::monotonic_ns();
     ports.actuation.delay(
         c.header.sender,
         now.saturating_sub(c.header.publish_mono_ns),
@@ -473,9 +474,10 @@ fn lockstep(
                 return Ok(outcome);
             }
         }
+        let now = swarm::time::monotonic_ns();
         for (i, p) in pending.iter().enumerate() {
             match p {
-                Some(c) => apply(world, ports, topo, i, c, &mut outcome),
+                Some(c) => apply(world, ports, topo, (i, c), now, &mut outcome),
                 None => world.stop(i),
             }
         }
@@ -525,6 +527,7 @@ fn realtime(
             outcome.terminated_early = true;
             break;
         }
+        let now = swarm::time::monotonic_ns();
         for (i, c) in newest.iter_mut().enumerate() {
             if let Some(c) = c.take() {
                 if silent[i] {
@@ -535,7 +538,7 @@ fn realtime(
                     );
                 }
                 heard[i] = k;
-                apply(world, ports, topo, i, &c, &mut outcome);
+                apply(world, ports, topo, (i, &c), now, &mut outcome);
             } else if !silent[i] && k.saturating_sub(heard[i]) > REALTIME_SILENCE_STEPS {
                 // Its agent died (or hangs): a robot nobody drives stops, as in lockstep.
                 silent[i] = true;
