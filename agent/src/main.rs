@@ -17,7 +17,7 @@ use swarm::channel::{Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
 use swarm::latency::{Kind, Probe};
 use swarm::msg::{self, names, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
 use swarm::run::RunSpec;
-use swarm::time::ns_to_s;
+use swarm::time::{ns_to_s, Pacer};
 use swarm::topology::{Mode, Topology};
 use swarm::wake::{WaitSet, Waker};
 
@@ -312,7 +312,8 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
     }
     let waker = Waker::new(bus, topo.ipc.wake);
     let mut frames = FrameQueue::new();
-    let start = Instant::now();
+    // A paused agent does not send the cycles it missed back to back (see `Pacer`).
+    let mut pacer = Pacer::new(wall, Instant::now());
     let mut cycle: u64 = 0;
     let mut running = false;
     loop {
@@ -328,7 +329,7 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         act(ports, brain, cycle, u64::MAX, now_ns, running)?;
         phase(ports, brain, running)?;
         cycle += 1;
-        let next = start + wall.mul_f64(cycle as f64);
+        let next = pacer.next(Instant::now()).at;
         let on_time = if nb_guards.is_empty() {
             // Nobody to hear: a plain sleep (an empty WaitSet cannot be waited on).
             let now = Instant::now();

@@ -22,6 +22,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// A message of a fixed-size channel (or the user header of a slice channel).
@@ -142,12 +143,28 @@ impl Bus {
 
     /// True once SIGTERM or SIGINT arrived. Does not sleep.
     pub fn terminating(&self) -> bool {
-        self.node.wait(Duration::ZERO).is_err()
+        termination_requested()
     }
 
-    /// Sleeps up to `d`; false when a termination signal came.
+    /// Sleeps up to `d`; false when a termination signal came. A sleep cut short by
+    /// another signal (a stop and continue, say) sleeps on to its end.
     pub fn sleep(&self, d: Duration) -> bool {
-        self.node.wait(d).is_ok()
+        let until = Instant::now() + d;
+        loop {
+            if termination_requested() {
+                return false;
+            }
+            let left = until.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return true;
+            }
+            // The node's wait reads (and clears) iceoryx2's flag itself; any other
+            // interruption, the loop looks at the flag and the time again.
+            if let Err(iceoryx2::node::NodeWaitFailure::TerminationRequest) = self.node.wait(left) {
+                mark_termination();
+                return false;
+            }
+        }
     }
 
     /// A WaitSet that reports termination signals.
@@ -505,13 +522,50 @@ fn attach<'w, 'a>(
     ws.attach_notification(l).map_err(|e| err(channel, e))
 }
 
+/// Whether SIGTERM or SIGINT came to this process.
+///
+/// iceoryx2 keeps the last signal in one flag that whoever reads it first clears (a
+/// WaitSet on entry, a node's wait); every reader here goes through this function,
+/// which remembers it for the process, so that no loop misses a termination that
+/// another one read.
+pub fn termination_requested() -> bool {
+    if TERMINATION.load(Ordering::Relaxed) {
+        return true;
+    }
+    if iceoryx2_bb_posix::signal::SignalHandler::termination_requested() {
+        mark_termination();
+        return true;
+    }
+    false
+}
+
+/// SIGTERM or SIGINT seen by some reader of iceoryx2's flag (see
+/// [`termination_requested`]).
+static TERMINATION: AtomicBool = AtomicBool::new(false);
+
+fn mark_termination() {
+    TERMINATION.store(true, Ordering::Relaxed);
+}
+
 /// Waits in `ws` up to `timeout` (`Duration::MAX`: forever).
+///
+/// A wait interrupted by a signal other than SIGTERM or SIGINT comes back
+/// [`Wake::Ready`], early: iceoryx2 reports any interrupted wait (EINTR) as
+/// `Interrupt`, and Linux interrupts `epoll_wait` when a stopped process is continued
+/// (SIGSTOP, Ctrl-Z, a debugger), with no handler installed. Being paused is no
+/// reason to leave; the caller looks at its ports and waits again.
 pub fn wait(ws: &WaitSet<Ipc>, timeout: Duration) -> Result<Wake, ChannelError> {
     use iceoryx2::waitset::WaitSetRunResult;
+    if termination_requested() {
+        return Ok(Wake::Terminate);
+    }
     match ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
-        Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
+        Ok(WaitSetRunResult::TerminationRequest) => {
+            // The WaitSet read (and cleared) the flag: keep it for the others.
+            mark_termination();
             Ok(Wake::Terminate)
         }
+        Ok(WaitSetRunResult::Interrupt) if termination_requested() => Ok(Wake::Terminate),
         Ok(_) => Ok(Wake::Ready),
         Err(e) => Err(err("waitset", e)),
     }

@@ -25,7 +25,7 @@ use swarm::latency::{self, Kind, Probe};
 use swarm::msg::{self, names, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
 use swarm::resume::WorldResume;
 use swarm::run::RunSpec;
-use swarm::time::{ns_to_s, s_to_ns};
+use swarm::time::{ns_to_s, s_to_ns, Pacer};
 use swarm::topology::{Mode, Topology};
 use swarm::wake::Waker;
 use world::{Command, World};
@@ -500,8 +500,9 @@ fn realtime(
     }
     let wall_period = Duration::from_secs_f64(dt / rate);
     let mut outcome = Outcome::from(start);
-    // Paced from the (resumed) step on: a restart does not make up the wall time lost.
-    let began = Instant::now();
+    // Paced from the (resumed) step on: a restart does not make up the wall time lost,
+    // nor does a world that was paused (see `Pacer`).
+    let mut pacer = Pacer::new(wall_period, Instant::now());
     let mut k = start.step;
     let mut heard = vec![k; ports.cmds.len()];
     let mut silent = vec![false; ports.cmds.len()];
@@ -522,8 +523,14 @@ fn realtime(
             break;
         }
         k += 1;
-        let next = began + wall_period.mul_f64((k - start.step) as f64);
-        if !take_commands_until(&waker, &ws, ports, next, &mut newest)? || bus.terminating() {
+        let next = pacer.next(Instant::now());
+        if let Some(behind) = next.slipped {
+            eprintln!(
+                "world: {:.3} s behind the wall clock at step {k} (paused, or starved of CPU): simulated time resumes from now",
+                behind.as_secs_f64()
+            );
+        }
+        if !take_commands_until(&waker, &ws, ports, next.at, &mut newest)? || bus.terminating() {
             outcome.terminated_early = true;
             break;
         }
