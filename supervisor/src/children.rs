@@ -202,6 +202,21 @@ pub(crate) fn pipe() -> std::io::Result<(File, File)> {
     Ok((r, w))
 }
 
+/// Whether `pid` is stopped (SIGSTOP, Ctrl-Z's SIGTSTP, a debugger's stop): `T` or
+/// `t` in `/proc/PID/stat`.
+pub fn is_paused(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| {
+            // The command name may hold spaces and parentheses: the state follows the last ')'.
+            let rest = &s[s.rfind(')')? + 1..];
+            rest.split_whitespace()
+                .next()
+                .map(|st| st == "T" || st == "t")
+        })
+        .unwrap_or(false)
+}
+
 /// Sends `sig` to the process group `pgid` (a child and whatever it started).
 pub fn signal_group(pgid: u32, sig: i32) {
     // SAFETY: plain kill(2) on a process group.
@@ -236,5 +251,27 @@ mod tests {
         let status = live.child.wait().unwrap();
         assert_eq!(describe(&status), "killed by SIGKILL");
         assert!(live.pidfd.ended());
+    }
+
+    #[test]
+    fn a_stopped_process_is_seen_paused_until_it_is_continued() {
+        let mut s = spawn("t", Path::new("/bin/sleep"), &["30".into()]).unwrap();
+        let pid = s.child.id();
+        assert!(!is_paused(pid));
+        s.pidfd.signal(libc::SIGSTOP).unwrap();
+        // The stop takes effect when the kernel next schedules the process: bounded wait.
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        while !is_paused(pid) {
+            assert!(std::time::Instant::now() < deadline, "never seen stopped");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        s.pidfd.signal(libc::SIGCONT).unwrap();
+        while is_paused(pid) {
+            assert!(std::time::Instant::now() < deadline, "never seen continued");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        s.pidfd.signal(libc::SIGKILL).unwrap();
+        s.child.wait().unwrap();
+        assert!(!is_paused(pid), "a reaped process is not paused");
     }
 }

@@ -52,8 +52,13 @@ pub enum Request {
 pub struct Row {
     pub name: String,
     pub pid: Option<u32>,
-    /// `starting`, `running`, `localising`, `backoff`, `stopped`, `given-up`, `exited`.
+    /// `starting`, `running`, `localising`, `paused` (the kernel has it stopped:
+    /// SIGSTOP, Ctrl-Z, a debugger), `silent` (running, but no heartbeat for 2 s),
+    /// `backoff`, `stopped` (by hand), `given-up`, `exited`.
     pub state: String,
+    /// How long a `paused` or `silent` process has not been heard from, seconds.
+    #[serde(default)]
+    pub silent_s: Option<f64>,
     /// Who started the live process: `supervisor` or `hand`.
     pub started_by: Option<String>,
     pub uptime_s: Option<f64>,
@@ -361,10 +366,13 @@ pub fn table(r: &Response) -> String {
         .processes
         .iter()
         .map(|p| {
-            let state = match p.started_by.as_deref() {
-                Some("hand") => format!("{} (by hand)", p.state),
-                _ => p.state.clone(),
-            };
+            let mut state = p.state.clone();
+            if let Some(quiet) = p.silent_s {
+                state = format!("{state} {}", duration_text(quiet));
+            }
+            if p.started_by.as_deref() == Some("hand") {
+                state.push_str(" (by hand)");
+            }
             [
                 p.name.clone(),
                 p.pid.map_or("-".into(), |x| x.to_string()),
@@ -506,6 +514,7 @@ mod tests {
             name: "agent-12".into(),
             pid: Some(4242),
             state: "running".into(),
+            silent_s: None,
             started_by: Some("hand".into()),
             uptime_s: Some(75.0),
             restarts: 3,

@@ -4,6 +4,7 @@
 mod children;
 mod control;
 mod logs;
+mod policy;
 mod profile;
 mod summary;
 mod supervise;

@@ -11,14 +11,15 @@
 //! back-off. A process whose name is held by another live process (an agent typed
 //! in a terminal) is adopted, not started twice: its pidfd is watched like a child's.
 
-use crate::children::{describe, signal_group, signal_name, spawn, PidFd};
+use crate::children::{describe, is_paused, signal_group, signal_name, spawn, PidFd};
 use crate::control::{Request, Response, Row, Server};
 use crate::logs::{clock_stamp, Log};
+use crate::policy::{self, Asked, Death, Decision, Restarts, RunPhase};
 use crate::profile::{Book, Report};
 use crate::summary::{ExitStatus, FinalPose, RestartRecord};
 use anyhow::{bail, Result};
 use indicatif::ProgressBar;
-use std::collections::{HashSet, VecDeque};
+use std::collections::HashSet;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Child;
@@ -30,7 +31,7 @@ use swarm::msg::{
 use swarm::resume::{CameraResume, WorldResume};
 use swarm::run::{ProcessLock, RunSpec, EXIT_ALREADY_RUNNING};
 use swarm::time::monotonic_ns;
-use swarm::topology::{GiveUp, Policy, Restart, Topology};
+use swarm::topology::{Policy, Restart, Topology};
 
 /// How long a process asked to stop has before SIGKILL.
 pub const GRACE: Duration = Duration::from_secs(2);
@@ -76,6 +77,23 @@ struct Life {
     kill_at: Option<Instant>,
 }
 
+impl Life {
+    /// SIGTERM (to a child's whole group) and SIGKILL after the grace. Then SIGCONT:
+    /// a paused process (SIGSTOP, Ctrl-Z, a debugger) keeps SIGTERM pending until it
+    /// runs again, and would otherwise be killed without writing its report.
+    fn ask_to_leave(&mut self) {
+        for sig in [libc::SIGTERM, libc::SIGCONT] {
+            match self.child {
+                Some(_) => signal_group(self.pid, sig),
+                None => {
+                    let _ = self.pidfd.signal(sig);
+                }
+            }
+        }
+        self.kill_at = Some(Instant::now() + GRACE);
+    }
+}
+
 /// How a life ended.
 #[derive(Debug, Clone)]
 struct Exit {
@@ -83,14 +101,6 @@ struct Exit {
     success: bool,
     at: Instant,
     log: Vec<String>,
-}
-
-/// What `supervisor restart` or `stop` asked of the live process.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Asked {
-    Nothing,
-    Restart,
-    Stop,
 }
 
 /// One process of the run, through all its lives.
@@ -104,10 +114,8 @@ struct Proc {
     life: Option<Life>,
     asked: Asked,
     restarts: u32,
-    /// Restarts since the last stable life, for the back-off.
-    consecutive: u32,
-    /// Times of automatic restarts, for the intensity limit.
-    recent: VecDeque<Instant>,
+    /// Automatic restarts, for the back-off and the intensity limit.
+    history: Restarts,
     exit: Option<Exit>,
     /// The death being recovered from: index into the run's restart records.
     recovering: Option<usize>,
@@ -116,6 +124,8 @@ struct Proc {
     dead_pids: HashSet<u32>,
     rate_mark: Option<(Instant, u64)>,
     msgs_per_s: Option<f64>,
+    /// When the live process's status was last heard.
+    heard_at: Option<Instant>,
 }
 
 /// How the run ended.
@@ -193,8 +203,7 @@ impl<'a> Supervisor<'a> {
                 life: None,
                 asked: Asked::Nothing,
                 restarts: 0,
-                consecutive: 0,
-                recent: VecDeque::new(),
+                history: Restarts::default(),
                 exit: None,
                 recovering: None,
                 status_sub: bus.polled_subscriber(status)?,
@@ -202,6 +211,7 @@ impl<'a> Supervisor<'a> {
                 dead_pids: HashSet::new(),
                 rate_mark: None,
                 msgs_per_s: None,
+                heard_at: None,
             });
             Ok(())
         };
@@ -364,7 +374,16 @@ impl<'a> Supervisor<'a> {
                 last_move = Instant::now();
             }
             if last_move.elapsed() > STALL {
-                bail!("simulated time has not moved for {STALL:?}: the swarm is stuck");
+                // A paused process (a debugger, Ctrl-Z) holds the swarm up on purpose.
+                let paused = self
+                    .procs
+                    .iter()
+                    .filter_map(|p| p.life.as_ref())
+                    .any(|l| is_paused(l.pid));
+                if !paused {
+                    bail!("simulated time has not moved for {STALL:?}: the swarm is stuck");
+                }
+                last_move = Instant::now();
             }
         }
     }
@@ -520,6 +539,7 @@ impl<'a> Supervisor<'a> {
         if p.state == State::Starting {
             p.state = State::Running;
         }
+        p.heard_at = Some(now);
         match p.rate_mark {
             Some((t, n)) if now.duration_since(t) >= Duration::from_secs(1) => {
                 p.msgs_per_s = Some(s.sent.saturating_sub(n) as f64 / (now - t).as_secs_f64());
@@ -583,6 +603,7 @@ impl<'a> Supervisor<'a> {
         p.status = None;
         p.rate_mark = None;
         p.msgs_per_s = None;
+        p.heard_at = None;
         if let Some(r) = p.recovering {
             self.records[r].new_pid = Some(pid);
         }
@@ -644,6 +665,8 @@ impl<'a> Supervisor<'a> {
         p.state = State::Starting;
         p.status = None;
         p.rate_mark = None;
+        p.msgs_per_s = None;
+        p.heard_at = None;
         if let Some(r) = p.recovering {
             self.records[r].new_pid = Some(pid);
             self.records[r].by = "hand".into();
@@ -701,95 +724,93 @@ impl<'a> Supervisor<'a> {
             }
         }
         let asked = std::mem::replace(&mut p.asked, Asked::Nothing);
-        if !self.started || self.ending || self.end.is_some() {
-            p.state = State::Exited;
-            // The world leaves after its last state: the run is complete.
-            if name == "world" && self.ending && self.end.is_none() {
-                self.end = Some(Ended::Completed);
-            }
-            return Ok(());
-        }
+        let run = if !self.started {
+            RunPhase::Starting
+        } else if self.end.is_some() {
+            RunPhase::Ending
+        } else if self.ending {
+            RunPhase::LastState
+        } else {
+            RunPhase::Running
+        };
+        let death = Death {
+            success,
+            uptime: up,
+            asked,
+            world: name == "world",
+            run,
+        };
+        let policy = p.policy;
+        let now = Instant::now();
         let pid = life.pid;
         let upt = up.as_secs_f64();
-        if asked == Asked::Stop {
-            p.state = State::Stopped;
-            self.say(format!(
-                "{name} (pid {pid}) {reason}: stopped by hand, stays down"
-            ));
-            return Ok(());
-        }
-        if asked == Asked::Restart {
-            self.say(format!("{name} (pid {pid}) {reason}: restarting, as asked"));
-            self.record(i, died_mono_ns, &reason, "hand", pid, 0.0);
-            return self.launch(i, Origin::Hand);
-        }
-        let policy = p.policy;
-        let restart = match policy.restart {
-            Restart::Always => true,
-            Restart::OnFailure => !success,
-            Restart::Never => false,
-        };
-        if !restart {
-            p.state = State::Exited;
-            self.say(format!(
-                "{name} (pid {pid}) {reason} after {upt:.1} s; stays down (restart = {})",
-                restart_name(policy.restart)
-            ));
-            // Without a world there is no run (`supervisor stop world` pauses it instead).
-            if name == "world" {
-                self.end = Some(Ended::GaveUp(name));
-            }
-            return Ok(());
-        }
-        let now = Instant::now();
-        let window = Duration::from_secs_f64(policy.intensity.window_s);
-        while p
-            .recent
-            .front()
-            .is_some_and(|t| now.duration_since(*t) > window)
-        {
-            p.recent.pop_front();
-        }
-        if p.recent.len() >= policy.intensity.max_restarts as usize {
-            p.state = State::GivenUp;
-            let text = format!(
-                "{name} (pid {pid}) {reason}: given up after {} restarts within {:.0} s{}",
-                p.recent.len(),
-                policy.intensity.window_s,
-                match policy.on_give_up {
-                    GiveUp::Continue => "; the run goes on without it",
-                    GiveUp::EndRun => "; the run ends",
+        match policy::decide(&policy, &mut p.history, &death, now) {
+            Decision::Ends { completes_run } => {
+                p.state = State::Exited;
+                if completes_run {
+                    self.end = Some(Ended::Completed);
                 }
-            );
-            p.log.event(&text);
-            self.say(text);
-            if policy.on_give_up == GiveUp::EndRun {
-                self.end = Some(Ended::GaveUp(name));
+                Ok(())
             }
-            return Ok(());
-        }
-        if upt >= policy.backoff.reset_after_s {
-            p.consecutive = 0;
-        }
-        let delay = policy.backoff.delay_s(p.consecutive).max(0.0);
-        p.consecutive += 1;
-        p.recent.push_back(now);
-        self.say(format!(
-            "{name} (pid {pid}) {reason} after {upt:.1} s; restarting{}",
-            if delay > 0.0 {
-                format!(" in {delay:.2} s")
-            } else {
-                " now".to_string()
+            Decision::Stopped => {
+                p.state = State::Stopped;
+                self.say(format!(
+                    "{name} (pid {pid}) {reason}: stopped by hand, stays down"
+                ));
+                Ok(())
             }
-        ));
-        self.record(i, died_mono_ns, &reason, "policy", pid, delay);
-        if delay > 0.0 {
-            self.procs[i].state = State::Backoff {
-                until: now + Duration::from_secs_f64(delay),
-            };
-            Ok(())
-        } else {
-            self.launch(i, Origin::Supervisor)
+            Decision::RestartAsked => {
+                self.say(format!("{name} (pid {pid}) {reason}: restarting, as asked"));
+                self.record(i, died_mono_ns, &reason, "hand", pid, 0.0);
+                self.launch(i, Origin::Hand)
+            }
+            Decision::StaysDown { ends_run } => {
+                p.state = State::Exited;
+                self.say(format!(
+                    "{name} (pid {pid}) {reason} after {upt:.1} s; stays down (restart = {})",
+                    restart_name(policy.restart)
+                ));
+                if ends_run {
+                    self.end = Some(Ended::GaveUp(name));
+                }
+                Ok(())
+            }
+            Decision::GivenUp { restarts, ends_run } => {
+                p.state = State::GivenUp;
+                let text = format!(
+                    "{name} (pid {pid}) {reason}: given up after {restarts} restarts within {:.0} s{}",
+                    policy.intensity.window_s,
+                    if ends_run {
+                        "; the run ends"
+                    } else {
+                        "; the run goes on without it"
+                    }
+                );
+                p.log.event(&text);
+                self.say(text);
+                if ends_run {
+                    self.end = Some(Ended::GaveUp(name));
+                }
+                Ok(())
+            }
+            Decision::Restart { delay } => {
+                let delay_s = delay.as_secs_f64();
+                self.say(format!(
+                    "{name} (pid {pid}) {reason} after {upt:.1} s; restarting{}",
+                    if delay_s > 0.0 {
+                        format!(" in {delay_s:.2} s")
+                    } else {
+                        " now".to_string()
+                    }
+                ));
+                self.record(i, died_mono_ns, &reason, "policy", pid, delay_s);
+                if delay.is_zero() {
+                    self.launch(i, Origin::Supervisor)
+                } else {
+                    self.procs[i].state = State::Backoff { until: now + delay };
+                    Ok(())
+                }
+            }
         }
     }
 
@@ -860,8 +881,7 @@ impl<'a> Supervisor<'a> {
     /// Asks the live process `i` to stop: SIGTERM now, SIGKILL after the grace.
     fn terminate(&mut self, i: usize) {
         if let Some(l) = &mut self.procs[i].life {
-            let _ = l.pidfd.signal(libc::SIGTERM);
-            l.kill_at = Some(Instant::now() + GRACE);
+            l.ask_to_leave();
         }
     }
 
@@ -910,8 +930,7 @@ impl<'a> Supervisor<'a> {
                     }
                     let p = &mut self.procs[i];
                     // A restart by hand is never refused: it clears the limits too.
-                    p.recent.clear();
-                    p.consecutive = 0;
+                    p.history.clear();
                     if p.life.is_some() {
                         p.asked = Asked::Restart;
                         self.terminate(i);
@@ -951,7 +970,7 @@ impl<'a> Supervisor<'a> {
                             l.pid
                         ));
                     }
-                    self.procs[i].recent.clear();
+                    self.procs[i].history.clear();
                     match self.launch(i, Origin::Hand) {
                         Ok(()) => Response::done(format!("started {name}")),
                         Err(e) => Response::refuse(format!("starting {name}: {e:#}")),
@@ -976,24 +995,29 @@ impl<'a> Supervisor<'a> {
         r.processes = self
             .procs
             .iter()
-            .map(|p| Row {
-                name: p.name.clone(),
-                pid: p.life.as_ref().map(|l| l.pid),
-                state: state_name(p),
-                started_by: p.life.as_ref().map(|l| match l.origin {
-                    Origin::Hand => "hand".to_string(),
-                    Origin::Supervisor => "supervisor".to_string(),
-                }),
-                uptime_s: p.life.as_ref().map(|l| (now - l.started).as_secs_f64()),
-                restarts: p.restarts,
-                last_exit: p.exit.as_ref().map(|e| e.reason.clone()),
-                last_exit_ago_s: p.exit.as_ref().map(|e| (now - e.at).as_secs_f64()),
-                last_exit_log: p.exit.as_ref().map(|e| e.log.clone()).unwrap_or_default(),
-                msgs_per_s: p.msgs_per_s,
-                first_publish_mono_ns: p
-                    .status
-                    .map(|s| s.first_publish_mono_ns)
-                    .filter(|t| *t != 0),
+            .map(|p| {
+                let (state, silent_s) = shown_state(p, now);
+                Row {
+                    name: p.name.clone(),
+                    pid: p.life.as_ref().map(|l| l.pid),
+                    state,
+                    silent_s,
+                    started_by: p.life.as_ref().map(|l| match l.origin {
+                        Origin::Hand => "hand".to_string(),
+                        Origin::Supervisor => "supervisor".to_string(),
+                    }),
+                    uptime_s: p.life.as_ref().map(|l| (now - l.started).as_secs_f64()),
+                    restarts: p.restarts,
+                    last_exit: p.exit.as_ref().map(|e| e.reason.clone()),
+                    last_exit_ago_s: p.exit.as_ref().map(|e| (now - e.at).as_secs_f64()),
+                    last_exit_log: p.exit.as_ref().map(|e| e.log.clone()).unwrap_or_default(),
+                    // A rate last measured before a silence is not the rate now.
+                    msgs_per_s: p.msgs_per_s.filter(|_| silent_s.is_none()),
+                    first_publish_mono_ns: p
+                        .status
+                        .map(|s| s.first_publish_mono_ns)
+                        .filter(|t| *t != 0),
+                }
             })
             .collect();
         r
@@ -1006,13 +1030,7 @@ impl<'a> Supervisor<'a> {
         self.ending = true;
         for p in &mut self.procs {
             if let Some(l) = &mut p.life {
-                match l.child {
-                    Some(_) => signal_group(l.pid, libc::SIGTERM),
-                    None => {
-                        let _ = l.pidfd.signal(libc::SIGTERM);
-                    }
-                }
-                l.kill_at = Some(Instant::now() + GRACE);
+                l.ask_to_leave();
             }
         }
         let deadline = Instant::now() + GRACE + Duration::from_secs(1);
@@ -1103,6 +1121,27 @@ fn restart_name(r: Restart) -> &'static str {
         Restart::OnFailure => "on-failure",
         Restart::Never => "never",
     }
+}
+
+/// A running process not heard from this long is shown `silent`: each beats every
+/// 250 ms, and at least every second while it waits on a stalled swarm.
+const SILENT: Duration = Duration::from_secs(2);
+
+/// The state `status` shows, and how long a live process has been silent if it is
+/// paused or silent: `paused` when the kernel has it stopped (SIGSTOP, Ctrl-Z, a
+/// debugger), `silent` when it runs but has not beaten for [`SILENT`].
+fn shown_state(p: &Proc, now: Instant) -> (String, Option<f64>) {
+    let Some(l) = &p.life else {
+        return (state_name(p), None);
+    };
+    let quiet = now.duration_since(p.heard_at.unwrap_or(l.started));
+    if is_paused(l.pid) {
+        return ("paused".into(), Some(quiet.as_secs_f64()));
+    }
+    if p.state == State::Running && quiet >= SILENT {
+        return ("silent".into(), Some(quiet.as_secs_f64()));
+    }
+    (state_name(p), None)
 }
 
 fn state_name(p: &Proc) -> String {
