@@ -45,18 +45,8 @@ fn main() -> ExitCode {
     swarm::run::exit_code("camera", run(&Args::parse()))
 }
 
-/// `camera.json`: frames, detections and dropouts over the whole run (every
-/// restart); out-of-view and lights-off counts since this camera started (the frame
-/// header carries no totals of those).
-#[derive(Default, serde::Serialize)]
-struct Totals {
-    frames: u64,
-    detections: u64,
-    dropouts: u64,
-    out_of_view: u64,
-    lights_off_frames: u64,
-    restarts: u32,
-}
+/// The camera's totals, written as `camera.json` at the end.
+type Totals = swarm::report::CameraReport;
 
 /// Until the first state comes, the camera looks this often: the world hands its last
 /// state to a camera that joined late without waking it (iceoryx2 delivers history
@@ -162,9 +152,10 @@ fn run(args: &Args) -> Result<()> {
             }
         }
     }
-    let path = spec.run_dir.join("camera.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&shutter.totals)?)
-        .with_context(|| format!("writing {}", path.display()))?;
+    swarm::report::write_json(
+        &spec.run_dir.join(swarm::report::CAMERA_FILE),
+        &shutter.totals,
+    )?;
     Ok(())
 }
 

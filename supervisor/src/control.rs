@@ -11,7 +11,8 @@ use std::os::fd::AsRawFd;
 use std::os::unix::fs::PermissionsExt;
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// The socket's name in the run directory.
 pub const SOCKET: &str = "control.sock";
@@ -45,6 +46,14 @@ pub enum Request {
         #[serde(default)]
         recent: bool,
     },
+}
+
+impl Request {
+    /// A question that changes nothing (`status`, `latency`): clients asking the
+    /// same at once can share one answer.
+    pub fn is_query(&self) -> bool {
+        matches!(self, Request::Status | Request::Latency { .. })
+    }
 }
 
 /// One process as `status` shows it.
@@ -158,7 +167,10 @@ fn peer_uid(stream: &UnixStream) -> Option<u32> {
     (r == 0).then_some(cred.uid)
 }
 
-/// The listening side, owned by `supervisor run`.
+/// The listening side, owned by `supervisor run`. Nothing it does blocks the
+/// supervisor's loop: requests are read and answers written without blocking, as far
+/// as each socket takes them, and a client that does not read its answer in time is
+/// dropped (a slow or hostile client cannot delay a restart or another's `status`).
 pub struct Server {
     listener: UnixListener,
     path: PathBuf,
@@ -168,13 +180,29 @@ pub struct Server {
 struct Client {
     stream: UnixStream,
     request: Vec<u8>,
-    since: std::time::Instant,
+    since: Instant,
     /// The client closed its end before a whole request.
     gone: bool,
+    /// The answer, and how much of it the socket has taken.
+    answer: Option<(Arc<[u8]>, usize)>,
 }
 
 /// A client that has not sent a whole request by then is dropped.
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(5);
+/// A client that has not read its whole answer by then, counted from the request,
+/// is dropped.
+const ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
+/// Connections held at once; more are closed as they come, so that descriptors and
+/// memory stay bounded whatever clients do.
+const MAX_CLIENTS: usize = 64;
+
+/// How to poll one of the server's descriptors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Interest {
+    pub fd: i32,
+    /// `POLLIN` or `POLLOUT`.
+    pub events: i16,
+}
 
 impl Server {
     /// Listens on `<run_dir>/control.sock` (a stale socket of a dead run is replaced).
@@ -194,11 +222,22 @@ impl Server {
         })
     }
 
-    /// Descriptors to poll for reading: the listener and every client.
-    pub fn fds(&self) -> Vec<i32> {
-        std::iter::once(self.listener.as_raw_fd())
-            .chain(self.clients.iter().map(|c| c.stream.as_raw_fd()))
-            .collect()
+    /// Descriptors to poll: the listener and each client, for its request or, once
+    /// answered, for room to write the rest of its answer.
+    pub fn interests(&self) -> Vec<Interest> {
+        std::iter::once(Interest {
+            fd: self.listener.as_raw_fd(),
+            events: libc::POLLIN,
+        })
+        .chain(self.clients.iter().map(|c| Interest {
+            fd: c.stream.as_raw_fd(),
+            events: if c.answer.is_some() {
+                libc::POLLOUT
+            } else {
+                libc::POLLIN
+            },
+        }))
+        .collect()
     }
 
     /// Accepts new clients and reads what the others sent; returns the complete
@@ -207,20 +246,24 @@ impl Server {
         while let Ok((stream, _)) = self.listener.accept() {
             // SAFETY: geteuid(2) cannot fail.
             let me = unsafe { libc::geteuid() };
-            if peer_uid(&stream) != Some(me) {
+            if peer_uid(&stream) != Some(me) || self.clients.len() >= MAX_CLIENTS {
                 continue;
             }
             if stream.set_nonblocking(true).is_ok() {
                 self.clients.push(Client {
                     stream,
                     request: Vec::new(),
-                    since: std::time::Instant::now(),
+                    since: Instant::now(),
                     gone: false,
+                    answer: None,
                 });
             }
         }
         let mut ready = Vec::new();
         for (i, c) in self.clients.iter_mut().enumerate() {
+            if c.answer.is_some() || c.gone {
+                continue;
+            }
             let mut buf = [0u8; 4096];
             loop {
                 match c.stream.read(&mut buf) {
@@ -229,6 +272,7 @@ impl Server {
                         break;
                     }
                     Ok(n) => c.request.extend_from_slice(&buf[..n]),
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
                     Err(_) => break,
                 }
                 if c.request.len() > MAX_REQUEST {
@@ -248,31 +292,63 @@ impl Server {
         ready
     }
 
-    /// Drops clients that left, or stalled, without a whole request: each holds a
-    /// descriptor. Call between a `poll` and the next, not between `poll` and `answer`.
+    /// Drops clients that left, or stalled, without a whole request, and those that
+    /// did not read their answer in time: each holds a descriptor. Call between a
+    /// `poll` and the next, not between `poll` and `answer`.
     pub fn prune(&mut self) {
-        self.clients
-            .retain(|c| !c.gone && c.since.elapsed() < REQUEST_TIMEOUT);
+        self.clients.retain(|c| {
+            let limit = if c.answer.is_some() {
+                ANSWER_TIMEOUT
+            } else {
+                REQUEST_TIMEOUT
+            };
+            !(c.gone && c.answer.is_none()) && c.since.elapsed() < limit
+        });
     }
 
-    /// Answers the clients `answers` name and closes their connections.
-    pub fn answer(&mut self, answers: Vec<(usize, Response)>) {
-        let mut done = Vec::new();
-        for (i, response) in answers {
+    /// Gives each client `answers` names its answer (encoded once by
+    /// [`Server::encode`], shared by clients that asked the same) and writes what
+    /// the sockets take now; the rest goes out as they drain ([`Server::flush`]).
+    pub fn answer(&mut self, answers: Vec<(usize, Arc<[u8]>)>) {
+        for (i, text) in answers {
             if let Some(c) = self.clients.get_mut(i) {
-                let mut text = serde_json::to_string(&response).unwrap_or_default();
-                text.push('\n');
-                // A client that does not read is dropped, not waited for long.
-                let _ = c.stream.set_nonblocking(false);
-                let _ = c.stream.set_write_timeout(Some(Duration::from_millis(200)));
-                let _ = c.stream.write_all(text.as_bytes());
-                done.push(i);
+                c.answer = Some((text, 0));
             }
         }
-        done.sort_unstable();
-        for i in done.into_iter().rev() {
-            self.clients.remove(i);
-        }
+        self.flush();
+    }
+
+    /// An answer as it goes on the wire: one JSON line.
+    pub fn encode(response: &Response) -> Arc<[u8]> {
+        let mut text = serde_json::to_vec(response).unwrap_or_default();
+        text.push(b'\n');
+        text.into()
+    }
+
+    /// Writes what the sockets take of the pending answers, without blocking;
+    /// closes the connections whose answer is out, or whose client is gone.
+    pub fn flush(&mut self) {
+        self.clients.retain_mut(|c| {
+            let Some((text, sent)) = &mut c.answer else {
+                return true;
+            };
+            while *sent < text.len() {
+                match c.stream.write(&text[*sent..]) {
+                    Ok(0) => return false,
+                    Ok(n) => *sent += n,
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return true,
+                    Err(_) => return false,
+                }
+            }
+            false
+        });
+    }
+
+    /// Connections held now (for tests).
+    #[cfg(test)]
+    fn clients(&self) -> usize {
+        self.clients.len()
     }
 }
 
@@ -461,7 +537,7 @@ mod tests {
             let ready = server.poll();
             if let Some((i, req)) = ready.into_iter().next() {
                 assert_eq!(req, Ok(Request::Status));
-                server.answer(vec![(i, Response::done("fine"))]);
+                server.answer(vec![(i, Server::encode(&Response::done("fine")))]);
                 answered = true;
                 break;
             }
@@ -488,21 +564,83 @@ mod tests {
         let mut seen = 0;
         for _ in 0..1000 {
             assert!(server.poll().is_empty(), "no whole request came");
-            seen = seen.max(server.clients.len());
+            seen = seen.max(server.clients());
             server.prune();
-            if seen == 2 && server.clients.len() == 1 {
+            if seen == 2 && server.clients() == 1 {
                 break;
             }
             std::thread::sleep(Duration::from_millis(1));
         }
         assert_eq!(seen, 2, "both clients were accepted");
-        assert_eq!(server.clients.len(), 1, "the one that left is dropped");
+        assert_eq!(server.clients(), 1, "the one that left is dropped");
         server.clients[0].since -= REQUEST_TIMEOUT;
         server.prune();
         assert!(
             server.clients.is_empty(),
             "the stalled one is dropped in time"
         );
+        drop(server);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_client_that_never_reads_its_answer_holds_up_nobody_and_is_dropped_in_time() {
+        let dir = std::env::temp_dir().join(format!("swarm-control-slow-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut server = Server::bind(&dir).unwrap();
+        let mut take = |server: &mut Server| loop {
+            if let Some((i, r)) = server.poll().into_iter().next() {
+                assert_eq!(r, Ok(Request::Status));
+                return i;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        // Far more than a socket buffer holds: a blocking write would never return.
+        let big: Arc<[u8]> = vec![b'x'; 16 << 20].into();
+        let mut hostile = Vec::new();
+        for _ in 0..3 {
+            let mut c = UnixStream::connect(dir.join(SOCKET)).unwrap();
+            c.write_all(b"{\"verb\":\"status\"}\n").unwrap();
+            let i = take(&mut server);
+            server.answer(vec![(i, big.clone())]);
+            hostile.push(c);
+        }
+        assert_eq!(server.clients(), 3, "their answers are still pending");
+        let wanting = server.interests();
+        assert!(wanting[1..].iter().all(|w| w.events == libc::POLLOUT));
+        // Another client is answered in full meanwhile.
+        let d = dir.clone();
+        let reader = std::thread::spawn(move || request(&d, &Request::Status));
+        let i = take(&mut server);
+        server.answer(vec![(i, Server::encode(&Response::done("here")))]);
+        let got = reader.join().unwrap().unwrap();
+        assert_eq!(got.message, "here");
+        assert_eq!(server.clients(), 3, "the answered one is closed");
+        for c in &mut server.clients {
+            c.since -= ANSWER_TIMEOUT;
+        }
+        server.prune();
+        assert_eq!(server.clients(), 0, "the ones that never read are dropped");
+        drop(hostile);
+        drop(server);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn connections_past_the_limit_are_closed_at_once() {
+        let dir = std::env::temp_dir().join(format!("swarm-control-many-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut server = Server::bind(&dir).unwrap();
+        let held: Vec<UnixStream> = (0..MAX_CLIENTS + 5)
+            .map(|_| UnixStream::connect(dir.join(SOCKET)).unwrap())
+            .collect();
+        server.poll();
+        assert_eq!(server.clients(), MAX_CLIENTS);
+        // The last ones were closed: reading gives end of file, not a wait.
+        let mut last = &held[held.len() - 1];
+        last.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+        let mut buf = [0u8; 1];
+        assert_eq!(last.read(&mut buf).unwrap(), 0);
         drop(server);
         let _ = std::fs::remove_dir_all(&dir);
     }

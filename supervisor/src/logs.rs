@@ -106,6 +106,91 @@ impl Log {
     }
 }
 
+/// iceoryx2's own messages in the supervisor ("Lost chunk", "No config file was
+/// loaded", ...): into the run's `logs/supervisor.log`, in the format of the other
+/// logs, not onto the terminal, which shows the run's lifecycle alone (`--quiet`
+/// means quiet). The other processes' messages reach their logs through their
+/// output pipes already. Until the log file is opened they are held (at most
+/// [`HELD_MAX`] bytes).
+pub struct Iceoryx2Log {
+    sink: std::sync::Mutex<Sink>,
+}
+
+enum Sink {
+    Held(Vec<u8>),
+    File(File),
+}
+
+/// What [`Iceoryx2Log`] holds before its file is open.
+const HELD_MAX: usize = 64 * 1024;
+
+/// The name of the supervisor's own log in `<run>/logs/`.
+pub const SUPERVISOR_LOG: &str = "supervisor";
+
+static ICEORYX2_LOG: Iceoryx2Log = Iceoryx2Log::new();
+
+impl Iceoryx2Log {
+    const fn new() -> Iceoryx2Log {
+        Iceoryx2Log {
+            sink: std::sync::Mutex::new(Sink::Held(Vec::new())),
+        }
+    }
+
+    /// Makes iceoryx2 log through this process's [`Iceoryx2Log`]; call before the
+    /// first iceoryx2 call (iceoryx2 takes one logger, the first time it logs).
+    pub fn install() {
+        iceoryx2::prelude::set_logger(&ICEORYX2_LOG);
+    }
+
+    /// From now on into `<run>/logs/supervisor.log`, what was held first.
+    pub fn into_run(run_dir: &Path) -> io::Result<PathBuf> {
+        ICEORYX2_LOG.open_in(run_dir)
+    }
+
+    fn open_in(&self, run_dir: &Path) -> io::Result<PathBuf> {
+        let dir = run_dir.join("logs");
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
+        let path = dir.join(format!("{SUPERVISOR_LOG}.log"));
+        let mut file = File::options()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+        let mut sink = self.sink.lock().unwrap_or_else(|e| e.into_inner());
+        if let Sink::Held(held) = &*sink {
+            let _ = file.write_all(held);
+        }
+        *sink = Sink::File(file);
+        Ok(path)
+    }
+}
+
+impl iceoryx2_log::Log for Iceoryx2Log {
+    fn log(
+        &self,
+        level: iceoryx2_log::LogLevel,
+        origin: std::fmt::Arguments,
+        message: std::fmt::Arguments,
+    ) {
+        let line = format!(
+            "{} {SUPERVISOR_LOG}[{}] iceoryx2 {level:?}: {origin}: {message}\n",
+            utc_stamp(SystemTime::now()),
+            std::process::id()
+        )
+        .into_bytes();
+        let mut sink = self.sink.lock().unwrap_or_else(|e| e.into_inner());
+        match &mut *sink {
+            Sink::Held(held) if held.len() + line.len() <= HELD_MAX => held.extend(line),
+            Sink::Held(_) => {}
+            // A full disk loses the line, as in the processes' logs.
+            Sink::File(f) => {
+                let _ = f.write_all(&line);
+            }
+        }
+    }
+}
+
 /// The last `lines` process lines of the log at `path`, without their stamps.
 pub fn tail_of(path: &Path, lines: usize) -> Vec<String> {
     use std::io::Seek;
@@ -174,7 +259,35 @@ pub fn civil_from_days(z: i64) -> (i64, u32, u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use iceoryx2_log::{Log as _, LogLevel};
     use std::time::Duration;
+
+    #[test]
+    fn iceoryx2_messages_are_held_then_go_into_the_supervisor_log_in_order() {
+        let dir = std::env::temp_dir().join(format!("swarm-ioxlog-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let log = Iceoryx2Log::new();
+        log.log(
+            LogLevel::Warn,
+            format_args!("Config::global_config()"),
+            format_args!("No config file was loaded"),
+        );
+        let path = log.open_in(&dir).unwrap();
+        log.log(
+            LogLevel::Warn,
+            format_args!("Subscriber"),
+            format_args!("Lost chunk"),
+        );
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 2, "{text}");
+        assert!(lines[0].ends_with(
+            "iceoryx2 Warn: Config::global_config(): No config file was loaded"
+        ));
+        assert!(lines[0].contains(" supervisor["), "{text}");
+        assert!(lines[1].ends_with("iceoryx2 Warn: Subscriber: Lost chunk"), "{text}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn stamps_are_utc_with_milliseconds() {

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use summary::{CameraReport, WorldReport};
 use supervise::{Ended, Supervisor};
 use swarm::channel::{Bus, Capacity};
-use swarm::run::{Overrides, RunSpec};
+use swarm::run::{Overrides, ProcessLock, RunSpec};
 use swarm::topology::{Mode, Topology};
 
 #[derive(Parser)]
@@ -238,9 +238,9 @@ fn check(file: &Path) -> Result<ExitCode> {
     let opt = summary::optimum(&topo);
     let mode = mode_name(topo.timing.mode);
     println!(
-        "{}: {} robots, {mode}, {} s, optimum at ({:.4}, {:.4}) m",
+        "{}: {}, {mode}, {} s, optimum at ({:.4}, {:.4}) m",
         topo.name,
-        topo.robots.len(),
+        robots_text(topo.robots.len()),
         topo.timing.duration_s,
         opt.x,
         opt.y
@@ -335,6 +335,7 @@ fn run(
         bail!("rate must be positive, got {}", topo.timing.rate);
     }
     let bins = bin_dir(&PROCESSES)?;
+    logs::Iceoryx2Log::install();
     let wall_start = Instant::now();
     for stale in swarm::run::clear_stale_runs() {
         eprintln!("cleared shared memory left by a dead run ({stale})");
@@ -342,13 +343,31 @@ fn run(
     let run_dir = run_dir.unwrap_or_else(|| default_run_dir(&topo));
     std::fs::create_dir_all(&run_dir)
         .with_context(|| format!("creating run directory {}", run_dir.display()))?;
-    let run_dir = run_dir.canonicalize()?;
-    std::fs::copy(file, run_dir.join(swarm::run::TOPOLOGY_FILE))
+    let run_dir = run_dir
+        .canonicalize()
+        .with_context(|| format!("resolving run directory {}", run_dir.display()))?;
+    // A run directory belongs to one live supervisor: a second one would take over
+    // the first one's processes, files and control socket.
+    let _lock = match ProcessLock::acquire(&run_dir, SUPERVISOR_LOCK)? {
+        Ok(lock) => lock,
+        Err(pid) => bail!(
+            "{} belongs to a running supervisor (pid {pid}); give this run another --run-dir, or end that one first (supervisor shutdown --run {})",
+            run_dir.display(),
+            run_dir.display()
+        ),
+    };
+    let copy = run_dir.join(swarm::run::TOPOLOGY_FILE);
+    let text = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
+    swarm::report::write_atomic(&copy, &text)
         .with_context(|| format!("copying {} into the run directory", file.display()))?;
     let spec = RunSpec::create(&run_dir, overrides)?;
     let _cleanup = Cleanup(&spec);
+    logs::Iceoryx2Log::into_run(&run_dir)?;
     supervise(&spec, &topo, &bins, quiet, wall_start)
 }
+
+/// The name the supervisor holds in its run directory's locks.
+const SUPERVISOR_LOCK: &str = "supervisor";
 
 /// Removes the run's shared memory when the run ends, however it ends (a panic
 /// included: printing to a closed pipe, say), once every child has been reaped.
@@ -373,6 +392,8 @@ fn supervise(
 ) -> Result<ExitCode> {
     swarm::latency::set_enabled(topo.ipc.measure);
     let bus = Bus::open(spec, "supervisor", Capacity::for_robots(topo.robots.len()))?;
+    // The supervisor's node is the run's first: what it made is made private.
+    spec.restrict_shared_memory()?;
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -387,10 +408,10 @@ fn supervise(
     );
     let mut sup = Supervisor::new(spec, topo, &bus, bins, bar.clone(), wall_start)?;
     eprintln!(
-        "started {} processes for {} ({} robots, {}); run directory {}",
+        "started {} processes for {} ({}, {}); run directory {}",
         sup.len(),
         topo.name,
-        topo.robots.len(),
+        robots_text(topo.robots.len()),
         mode_name(topo.timing.mode),
         spec.run_dir.display()
     );
@@ -428,30 +449,22 @@ fn supervise(
     let fallback = sup.last_world_state().map(WorldReport::from_state);
     let latency = sup.latency_report(false)?;
     drop(sup);
-    let latency_path = spec.run_dir.join(LATENCY_FILE);
-    std::fs::write(
-        &latency_path,
-        serde_json::to_string_pretty(&latency)? + "\n",
-    )
-    .with_context(|| format!("writing {}", latency_path.display()))?;
     drop(bus);
     let ended = result?;
     // Without the world's own report (it was given up, say), the last state the
-    // supervisor read stands in: the summary is written either way.
-    let world: WorldReport = match read_json(&spec.run_dir.join("world.json")) {
+    // supervisor read stands in: the summary is made either way.
+    let world: WorldReport = match read_json(&spec.run_dir.join(swarm::report::WORLD_FILE)) {
         Ok(w) => w,
-        Err(e) => {
-            match fallback {
-                Some(w) => {
-                    eprintln!("the world wrote no final report ({e:#}); using the last state it published");
-                    w
-                }
-                None => return Err(e.context("the world wrote no final report")),
+        Err(e) => match fallback {
+            Some(w) => {
+                eprintln!("the world wrote no final report ({e:#}); using the last state it published");
+                w
             }
-        }
+            None => return Err(e.context("the world wrote no final report")),
+        },
     };
     let camera: CameraReport = if topo.camera.enabled {
-        read_json(&spec.run_dir.join("camera.json")).unwrap_or_default()
+        read_json(&spec.run_dir.join(swarm::report::CAMERA_FILE)).unwrap_or_default()
     } else {
         CameraReport::default()
     };
@@ -465,11 +478,35 @@ fn supervise(
         outcome.restarts,
         outcome.given_up,
     );
+    // The summary reaches the terminal whatever becomes of the files (a full disk):
+    // the run's results are never lost with them.
     let path = spec.run_dir.join("summary.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&s)? + "\n")
-        .with_context(|| format!("writing {}", path.display()))?;
+    let latency_path = spec.run_dir.join(LATENCY_FILE);
+    let mut unwritten = Vec::new();
+    for (file, written) in [
+        (&path, swarm::report::write_json(&path, &s)),
+        (&latency_path, swarm::report::write_json(&latency_path, &latency)),
+    ] {
+        if let Err(e) = written {
+            unwritten.push((file.clone(), e));
+        }
+    }
     print_summary(&s, &path);
     print_latency(&latency, &latency_path);
+    if !unwritten.is_empty() {
+        for (_, e) in &unwritten {
+            eprintln!("supervisor: error: {e}");
+        }
+        let names: Vec<String> = unwritten
+            .iter()
+            .map(|(p, _)| p.display().to_string())
+            .collect();
+        eprintln!(
+            "supervisor: the run's results above are not all on disk ({} missing)",
+            names.join(", ")
+        );
+        return Ok(ExitCode::from(2));
+    }
     Ok(match ended {
         Ended::Completed | Ended::Shutdown if clean => ExitCode::SUCCESS,
         Ended::Completed | Ended::Shutdown => ExitCode::from(1),
@@ -482,9 +519,7 @@ fn supervise(
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    Ok(swarm::report::read_json(path)?)
 }
 
 /// `supervisor status`.
@@ -707,6 +742,15 @@ fn print_latency(r: &profile::Report, path: &Path) {
     }
 }
 
+/// `1 robot`, `4 robots`.
+fn robots_text(n: usize) -> String {
+    if n == 1 {
+        "1 robot".into()
+    } else {
+        format!("{n} robots")
+    }
+}
+
 fn mode_name(mode: Mode) -> &'static str {
     match mode {
         Mode::Lockstep => "lockstep",
@@ -717,9 +761,9 @@ fn mode_name(mode: Mode) -> &'static str {
 fn print_summary(s: &summary::Summary, path: &Path) {
     let mode = mode_name(s.mode);
     println!(
-        "{}: {} robots, {mode}, {:.2} s simulated in {:.2} s wall ({:.1}x real time)",
+        "{}: {}, {mode}, {:.2} s simulated in {:.2} s wall ({:.1}x real time)",
         s.name,
-        s.robots,
+        robots_text(s.robots),
         s.sim_time_s,
         s.wall_time_s,
         s.sim_time_s / s.wall_time_s.max(1e-9)

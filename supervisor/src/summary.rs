@@ -4,63 +4,8 @@
 use nalgebra::Point2;
 use serde::Serialize;
 use swarm::geometry::team_optimum;
+pub use swarm::report::{CameraReport, FinalPose, WorldReport};
 use swarm::topology::Topology;
-
-/// One robot's final true pose.
-#[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq)]
-pub struct FinalPose {
-    pub id: u32,
-    pub x_m: f64,
-    pub y_m: f64,
-    pub heading_rad: f64,
-}
-
-impl FinalPose {
-    /// The pose in a world state's record.
-    pub fn of(r: &swarm::msg::RobotTruth) -> FinalPose {
-        FinalPose {
-            id: r.id,
-            x_m: r.x_m,
-            y_m: r.y_m,
-            heading_rad: r.heading_rad,
-        }
-    }
-}
-
-/// What `world.json` holds.
-#[derive(Debug, Clone, serde::Deserialize)]
-pub struct WorldReport {
-    pub sim_time_s: f64,
-    pub contacts: u64,
-    pub min_separation_m: f64,
-    pub max_overlap_m: f64,
-    pub missed_commands: u64,
-    pub bad_commands: u64,
-    pub robots: Vec<FinalPose>,
-}
-
-impl WorldReport {
-    /// The report a world state amounts to.
-    pub fn from_state(s: &swarm::resume::WorldResume) -> WorldReport {
-        WorldReport {
-            sim_time_s: s.header.header.sim_time_s(),
-            contacts: s.header.contacts,
-            min_separation_m: s.header.min_separation_m,
-            max_overlap_m: s.header.max_overlap_m,
-            missed_commands: s.header.missed_commands,
-            bad_commands: s.header.bad_commands,
-            robots: s.robots.iter().map(FinalPose::of).collect(),
-        }
-    }
-}
-
-/// What `camera.json` holds.
-#[derive(Debug, Clone, Default, serde::Deserialize)]
-pub struct CameraReport {
-    pub frames: u64,
-    pub detections: u64,
-    pub dropouts: u64,
-}
 
 /// How one process ended (its last life).
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -196,10 +141,7 @@ pub fn build(
         mean_error_m: mean_error,
         max_robot_error_m: max_error,
         disagreement_m: disagreement,
-        min_separation_m: world
-            .min_separation_m
-            .is_finite()
-            .then_some(world.min_separation_m),
+        min_separation_m: world.min_separation_m,
         max_overlap_m: world.max_overlap_m,
         contacts: world.contacts,
         missed_commands: world.missed_commands,

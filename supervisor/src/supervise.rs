@@ -23,6 +23,7 @@ use std::collections::HashSet;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Child;
+use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime};
 use swarm::channel::{Bus, Pub, SliceSub, Sub};
 use swarm::msg::{
@@ -405,11 +406,11 @@ impl<'a> Supervisor<'a> {
         // pollfds: [control..., (pidfd, output?) per live process]
         let mut fds: Vec<libc::pollfd> = self
             .server
-            .fds()
+            .interests()
             .into_iter()
-            .map(|fd| libc::pollfd {
-                fd,
-                events: libc::POLLIN,
+            .map(|w| libc::pollfd {
+                fd: w.fd,
+                events: w.events,
                 revents: 0,
             })
             .collect();
@@ -458,17 +459,27 @@ impl<'a> Supervisor<'a> {
             self.died(i)?;
         }
         if fds[..control_fds].iter().any(|f| f.revents != 0) {
+            self.server.flush();
             let requests = self.server.poll();
-            let answers = requests
-                .into_iter()
-                .map(|(c, r)| {
-                    let response = match r {
-                        Ok(r) => self.handle(r),
-                        Err(e) => Response::refuse(e),
-                    };
-                    (c, response)
-                })
-                .collect();
+            // Clients that asked the same question at once share one answer (a burst
+            // of `latency --pairs` costs one report, not one each).
+            let mut asked: Vec<(Request, Arc<[u8]>)> = Vec::new();
+            let mut answers = Vec::with_capacity(requests.len());
+            for (c, r) in requests {
+                let text = match r {
+                    Ok(r) if r.is_query() => match asked.iter().find(|(q, _)| *q == r) {
+                        Some((_, text)) => text.clone(),
+                        None => {
+                            let text = Server::encode(&self.handle(r.clone()));
+                            asked.push((r, text.clone()));
+                            text
+                        }
+                    },
+                    Ok(r) => Server::encode(&self.handle(r)),
+                    Err(e) => Server::encode(&Response::refuse(e)),
+                };
+                answers.push((c, text));
+            }
             self.server.answer(answers);
         }
         self.look()?;

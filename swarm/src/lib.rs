@@ -6,7 +6,8 @@
 //! - [`geometry`]: convex regions, projections, the team optimum.
 //! - [`msg`]: the payload of every channel; [`channel`]: typed iceoryx2 ports.
 //! - [`run`]: per-run isolation (iceoryx2 prefix and root) and cleanup; [`resume`]:
-//!   what a restarted world or camera takes up.
+//!   what a restarted world or camera takes up; [`report`]: the processes' final
+//!   reports, and how every file of a run is written (atomically, errors naming it).
 //! - [`rng`]: random streams keyed by (seed, process, stream); [`time`]: clocks.
 //! - [`wake`]: how a receiver waits for messages (`[ipc] wake` of the topology).
 
@@ -14,6 +15,7 @@ pub mod channel;
 pub mod geometry;
 pub mod latency;
 pub mod msg;
+pub mod report;
 pub mod resume;
 pub mod rng;
 pub mod run;

@@ -27,20 +27,10 @@ pub struct CameraResume {
 
 /// Writes `value` to `path` as JSON, atomically (a temporary file, then a rename).
 pub fn write<T: Serialize>(path: &Path, value: &T) -> io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    let text = serde_json::to_string_pretty(value).map_err(io::Error::other)?;
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path)
+    crate::report::write_json(path, value)
 }
 
 /// Reads what [`write()`] wrote; errors name the file.
 pub fn read<T: DeserializeOwned>(path: &Path) -> io::Result<T> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| {
-        io::Error::new(
-            io::ErrorKind::InvalidData,
-            format!("{}: {e}", path.display()),
-        )
-    })
+    crate::report::read_json(path)
 }

@@ -18,6 +18,8 @@ const ROOT_PREFIX: &str = "swarm-run-";
 const STAGING_PREFIX: &str = "swarm-stage-";
 /// Where POSIX shared memory lives on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
+/// How long a process waits for a service that another is creating.
+pub const CREATION_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
 /// Name of the run description in a run directory.
 pub const RUN_FILE: &str = "run.json";
 
@@ -90,14 +92,23 @@ impl RunSpec {
         // name, then renamed), so that another run's `clear_stale_runs` never takes
         // it for the leftover of a dead run.
         let staging = Path::new(RUNS_ROOT).join(format!("{STAGING_PREFIX}{id}"));
-        std::fs::create_dir_all(&staging)?;
-        std::fs::write(staging.join("owner"), owner_stamp(std::process::id()))?;
-        // Where the run lives, so that `supervisor status` finds it from anywhere.
-        std::fs::write(
-            staging.join("run_dir"),
-            run_dir.as_os_str().as_encoded_bytes(),
-        )?;
-        std::fs::rename(&staging, &root)?;
+        let named = |path: &Path| {
+            let path = path.to_path_buf();
+            move |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+        };
+        let made = (|| {
+            std::fs::create_dir_all(&staging).map_err(named(&staging))?;
+            let owner = staging.join("owner");
+            std::fs::write(&owner, owner_stamp(std::process::id())).map_err(named(&owner))?;
+            // Where the run lives, so that `supervisor status` finds it from anywhere.
+            let dir = staging.join("run_dir");
+            std::fs::write(&dir, run_dir.as_os_str().as_encoded_bytes()).map_err(named(&dir))?;
+            std::fs::rename(&staging, &root).map_err(named(&root))
+        })();
+        if let Err(e) = made {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e);
+        }
         let spec = RunSpec {
             prefix,
             root,
@@ -105,8 +116,12 @@ impl RunSpec {
             owner_pid: std::process::id(),
             overrides,
         };
-        let json = serde_json::to_string_pretty(&spec).map_err(io::Error::other)?;
-        std::fs::write(run_dir.join(RUN_FILE), json)?;
+        // Nothing of the run is left in shared memory if its run directory takes no
+        // run.json (a full disk, say).
+        if let Err(e) = crate::report::write_json(&run_dir.join(RUN_FILE), &spec) {
+            spec.remove_shared_memory();
+            return Err(e);
+        }
         Ok(spec)
     }
 
@@ -143,6 +158,12 @@ impl RunSpec {
         // would cost a restarted agent most of its start-up.
         config.global.service.cleanup_dead_nodes_on_open = false;
         config.global.node.cleanup_dead_nodes_on_creation = false;
+        // A service another process is creating is waited for this long. iceoryx2's
+        // 1 s is too short on a loaded host: with every process of a run opening the
+        // same services at its start on two busy cores, an agent gave up with
+        // `PublishSubscribeOpenError(DoesNotExist)` while the world was still
+        // creating its command channel.
+        config.global.creation_timeout = CREATION_TIMEOUT;
         config.global.prefix = FileName::new(self.prefix.as_bytes())
             .map_err(|e| format!("run prefix {:?}: {e:?}", self.prefix))?;
         let mut root = self.root.to_string_lossy().into_owned();
@@ -158,6 +179,27 @@ impl RunSpec {
     /// Every shared-memory file of this run that exists now.
     pub fn shared_memory_files(&self) -> Vec<PathBuf> {
         files_with_prefix(&self.prefix)
+    }
+
+    /// Makes every shared-memory file of the run readable and writable by its owner
+    /// alone. iceoryx2 creates one, the node counter of the run's domain
+    /// (`…_node.<version>.global_mgmt`), open to every user whatever its
+    /// configuration says; every process of a run is one user's. Returns how many
+    /// files it changed.
+    pub fn restrict_shared_memory(&self) -> io::Result<usize> {
+        use std::os::unix::fs::PermissionsExt;
+        let mut changed = 0;
+        for f in self.shared_memory_files() {
+            let Ok(meta) = std::fs::metadata(&f) else {
+                continue;
+            };
+            if meta.permissions().mode() & 0o077 != 0 {
+                std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o600))
+                    .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", f.display())))?;
+                changed += 1;
+            }
+        }
+        Ok(changed)
     }
 
     /// Removes the run's shared memory and root directory. Only call this when no

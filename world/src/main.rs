@@ -127,7 +127,7 @@ fn run(args: &Args) -> Result<()> {
         Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut world, start)?,
         Mode::Realtime => realtime(&bus, &ports, &topo, &mut world, start)?,
     };
-    write_final(&spec, &topo, &world, &outcome)?;
+    write_final(&spec, &world, &outcome)?;
     Ok(())
 }
 
@@ -208,7 +208,7 @@ fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
 }
 
 /// The run's totals (over every restart of the world).
-#[derive(Default, serde::Serialize)]
+#[derive(Default)]
 struct Outcome {
     steps: u64,
     /// Lockstep: commands that did not come within the bounded wait.
@@ -588,34 +588,24 @@ fn take_commands_until(
 /// send one per period; ten missed in a row is a dead or stuck agent, not jitter.
 const REALTIME_SILENCE_STEPS: u64 = 10;
 
-/// `world.json` in the run directory: the final truth, for the supervisor's summary.
-/// Contacts, missed and bad commands are totals over the whole run, every restart of
-/// the world included (each resumed world takes them up from the state it resumes);
-/// `restarts` is how many times the world was restarted.
-fn write_final(spec: &RunSpec, topo: &Topology, world: &World, outcome: &Outcome) -> Result<()> {
-    let robots: Vec<serde_json::Value> = (0..world.len())
-        .filter_map(|i| world.truth(i))
-        .map(|r| {
-            serde_json::json!({
-                "id": r.id, "x_m": r.x_m, "y_m": r.y_m, "heading_rad": r.heading_rad,
-            })
-        })
-        .collect();
-    let doc = serde_json::json!({
-        "sim_time_s": ns_to_s(s_to_ns(world.time_s())),
-        "steps": outcome.steps,
-        "contacts": world.contacts(),
-        "min_separation_m": world.min_separation_m(),
-        "max_overlap_m": world.max_overlap_m(),
-        "missed_commands": outcome.missed_commands,
-        "bad_commands": outcome.bad_commands,
-        "terminated_early": outcome.terminated_early,
-        "restarts": world.restarts(),
-        "robots": robots,
-        "mode": topo.timing.mode,
-    });
-    let path = spec.run_dir.join("world.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&doc)?)
-        .with_context(|| format!("writing {}", path.display()))?;
+/// `world.json` in the run directory ([`swarm::report::WorldReport`]): the final
+/// truth, for the supervisor's summary.
+fn write_final(spec: &RunSpec, world: &World, outcome: &Outcome) -> Result<()> {
+    let report = swarm::report::WorldReport {
+        sim_time_s: ns_to_s(s_to_ns(world.time_s())),
+        steps: outcome.steps,
+        contacts: world.contacts(),
+        min_separation_m: swarm::report::separation(world.min_separation_m()),
+        max_overlap_m: world.max_overlap_m(),
+        missed_commands: outcome.missed_commands,
+        bad_commands: outcome.bad_commands,
+        terminated_early: outcome.terminated_early,
+        restarts: world.restarts(),
+        robots: (0..world.len())
+            .filter_map(|i| world.truth(i))
+            .map(|r| swarm::report::FinalPose::of(&r))
+            .collect(),
+    };
+    swarm::report::write_json(&spec.run_dir.join(swarm::report::WORLD_FILE), &report)?;
     Ok(())
 }

@@ -1,0 +1,212 @@
+//! The files a run leaves, and how they are written.
+//!
+//! The world and the camera each write a final report into the run directory
+//! (`world.json`, `camera.json`); the supervisor reads them for the summary. Each is
+//! one type here, written and read by both sides, so that what one writes the other
+//! can read (a closest approach with a single robot is `null`, not a number).
+//!
+//! Every file of a run is written by [`write_json`]: to a temporary name beside it,
+//! then renamed over the target, so that a reader (or a crash, or a full disk) finds
+//! the old file or the new one, never half of one. Every error names the file.
+
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// `world.json`: the world's final truth. Contacts, missed and bad commands are
+/// totals over the whole run, every restart of the world included (each resumed
+/// world takes them up from the state it resumes).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorldReport {
+    pub sim_time_s: f64,
+    /// The last step published.
+    #[serde(default)]
+    pub steps: u64,
+    pub contacts: u64,
+    /// The closest two bodies came, surface to surface; `None` with fewer than two
+    /// robots (or before the first substep).
+    pub min_separation_m: Option<f64>,
+    pub max_overlap_m: f64,
+    pub missed_commands: u64,
+    pub bad_commands: u64,
+    /// The world stopped before the run's end (a termination signal).
+    #[serde(default)]
+    pub terminated_early: bool,
+    /// How many times the world was restarted.
+    #[serde(default)]
+    pub restarts: u32,
+    pub robots: Vec<FinalPose>,
+}
+
+/// One robot's final true pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalPose {
+    pub id: u32,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+}
+
+impl FinalPose {
+    /// The pose in a world state's record.
+    pub fn of(r: &crate::msg::RobotTruth) -> FinalPose {
+        FinalPose {
+            id: r.id,
+            x_m: r.x_m,
+            y_m: r.y_m,
+            heading_rad: r.heading_rad,
+        }
+    }
+}
+
+impl WorldReport {
+    /// The report a published world state amounts to (what the supervisor falls back
+    /// on when the world could not write its own).
+    pub fn from_state(s: &crate::resume::WorldResume) -> WorldReport {
+        WorldReport {
+            sim_time_s: s.header.header.sim_time_s(),
+            steps: s.header.header.seq,
+            contacts: s.header.contacts,
+            min_separation_m: separation(s.header.min_separation_m),
+            max_overlap_m: s.header.max_overlap_m,
+            missed_commands: s.header.missed_commands,
+            bad_commands: s.header.bad_commands,
+            terminated_early: false,
+            restarts: s.header.restarts,
+            robots: s.robots.iter().map(FinalPose::of).collect(),
+        }
+    }
+}
+
+/// A closest approach as reported: none while it is not finite (no pair of robots).
+pub fn separation(m: f64) -> Option<f64> {
+    m.is_finite().then_some(m)
+}
+
+/// `camera.json`: the camera's totals over the run (frames, detections and
+/// dropouts over every restart; out-of-view and lights-off counts since this camera
+/// started, which the frame header does not carry).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CameraReport {
+    pub frames: u64,
+    pub detections: u64,
+    pub dropouts: u64,
+    #[serde(default)]
+    pub out_of_view: u64,
+    #[serde(default)]
+    pub lights_off_frames: u64,
+    #[serde(default)]
+    pub restarts: u32,
+}
+
+/// The name of the world's report in a run directory.
+pub const WORLD_FILE: &str = "world.json";
+/// The name of the camera's report in a run directory.
+pub const CAMERA_FILE: &str = "camera.json";
+
+/// Writes `value` to `path` as pretty JSON (with a final newline), atomically.
+pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> io::Result<()> {
+    let mut text = serde_json::to_vec_pretty(value)
+        .map_err(|e| io::Error::other(format!("{}: {e}", path.display())))?;
+    text.push(b'\n');
+    write_atomic(path, &text)
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory,
+/// then a rename over `path`. On failure the temporary file is removed (a full disk
+/// gets its space back) and `path` is as it was. The error names `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let tmp = temporary(path);
+    let named = |e: io::Error| io::Error::new(e.kind(), format!("writing {}: {e}", path.display()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        // Written and closed before the rename: a short write surfaces here.
+        f.flush()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(named)
+}
+
+/// `.name.tmp-PID` beside `path`: hidden, and one per writer.
+fn temporary(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Reads a JSON file written by [`write_json`]; errors name the file.
+pub fn read_json<T: DeserializeOwned>(path: &Path) -> io::Result<T> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| io::Error::new(e.kind(), format!("reading {}: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("parsing {}: {e}", path.display()),
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(test: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("swarm-report-{test}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_world_report_with_one_robot_reads_back_as_written() {
+        let d = dir("one");
+        let r = WorldReport {
+            sim_time_s: 1.5,
+            steps: 100,
+            contacts: 0,
+            min_separation_m: separation(f64::INFINITY),
+            max_overlap_m: 0.0,
+            missed_commands: 0,
+            bad_commands: 0,
+            terminated_early: false,
+            restarts: 0,
+            robots: vec![FinalPose {
+                id: 1,
+                x_m: 1.0,
+                y_m: 2.0,
+                heading_rad: 0.5,
+            }],
+        };
+        let path = d.join(WORLD_FILE);
+        write_json(&path, &r).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("\"min_separation_m\": null"), "{text}");
+        assert_eq!(read_json::<WorldReport>(&path).unwrap(), r);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_old_file_and_no_temporary_and_names_the_file() {
+        let d = dir("fail");
+        let path = d.join("summary.json");
+        write_json(&path, &[1, 2, 3]).unwrap();
+        // A directory where the temporary file would go: creating it fails.
+        std::fs::create_dir(temporary(&path)).unwrap();
+        let e = write_json(&path, &[4]).unwrap_err();
+        assert!(e.to_string().contains(&path.display().to_string()), "{e}");
+        assert_eq!(read_json::<Vec<i32>>(&path).unwrap(), [1, 2, 3]);
+        std::fs::remove_dir(temporary(&path)).unwrap();
+        let left: Vec<_> = std::fs::read_dir(&d).unwrap().collect();
+        assert_eq!(left.len(), 1, "only the file itself: {left:?}");
+        let e = read_json::<Vec<i32>>(&d.join("absent.json")).unwrap_err();
+        assert!(e.to_string().contains("absent.json"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
