@@ -600,3 +600,91 @@ fn without_avoidance_the_head_on_robots_collide() {
     }
     assert!(closest < 0.01, "{closest}");
 }
+
+// --- When law 3.2 can hold a robot back (README, "When law 3.2 keeps robots apart"). ---
+
+#[test]
+fn avoidance_opposes_the_pull_of_the_region_by_at_most_sqrt2_alpha() {
+    // A non-neighbour touching the robot (centres 0.34 m apart) stands right in its way
+    // to its region, in every direction n. The avoidance term is -alpha sgn(G) whatever
+    // the distance, so the command's component along n is exactly
+    // beta delta - alpha (|n_x| + |n_y|): the robot is held back where
+    // beta delta < alpha (|n_x| + |n_y|) (always within alpha/beta of its region, never
+    // beyond sqrt(2) alpha/beta), and pushes into the other robot otherwise.
+    let mut a = algorithm(Law::Avoidance, 0.1, 0.1);
+    a.safe_distance_m = 0.5;
+    a.vision_radius_m = 1.0;
+    let rho = 0.1;
+    for k in 0..48 {
+        let theta = f64::from(k) * PI / 24.0 + 0.01;
+        let n = Vector2::new(theta.cos(), theta.sin());
+        let opposition = a.alpha_m_s * (n.x.abs() + n.y.abs());
+        let other = [Peer {
+            id: 1,
+            position: Point2::from(n * 0.34),
+            offset: Vector2::zeros(),
+        }];
+        for delta in [0.5, 0.99, 1.01, 1.2, 1.42, 3.0] {
+            let region = Region::Circle {
+                center: Point2::from(n * (delta + rho)),
+                radius: rho,
+            };
+            let u = control(&avoidance_inputs(
+                0,
+                Point2::origin(),
+                &region,
+                &[],
+                &other,
+                &a,
+            ));
+            let along = u.dot(&n);
+            let expected = a.beta_per_s * delta - opposition;
+            assert!(
+                (along - expected).abs() < 1e-12,
+                "{along} at {theta}, {delta}"
+            );
+            if delta < a.alpha_m_s / a.beta_per_s {
+                assert!(along < 0.0, "not held at {theta}, delta {delta}");
+            }
+            if delta > 2f64.sqrt() * a.alpha_m_s / a.beta_per_s {
+                assert!(along > 0.0, "held at {theta}, delta {delta}");
+            }
+        }
+    }
+}
+
+/// Two non-neighbours head-on along a diagonal, starting 2.1 m from the middle, each
+/// with its region (radius 0.1 m) centred 1.41 m past the middle on the other's side;
+/// returns their closest approach.
+fn diagonal_stand_off(alpha: f64) -> f64 {
+    let mut a = algorithm(Law::Avoidance, alpha, 0.1);
+    a.safe_distance_m = 0.5;
+    a.vision_radius_m = 1.0;
+    let mut team = Team {
+        regions: vec![circle(1.0, 1.0, 0.1), circle(-1.0, -1.0, 0.1)],
+        offsets: vec![Vector2::zeros(); 2],
+        x: vec![Point2::new(-1.5, -1.5), Point2::new(1.5, 1.5)],
+        neighbours: vec![vec![], vec![]],
+    };
+    let mut closest = f64::INFINITY;
+    for _ in 0..(120.0 / DT) as usize {
+        team.step(&a, ZoneOffsetReading::AsPrinted);
+        closest = closest.min((team.x[0] - team.x[1]).norm());
+    }
+    closest
+}
+
+#[test]
+fn avoidance_stops_robots_where_the_pull_of_the_region_is_sqrt2_alpha() {
+    // With alpha = 0.1 m/s and beta = 0.1 /s the robots meet 1.56 m from their regions,
+    // beyond sqrt(2) alpha/beta = 1.41 m: they creep on and stop where the pull has
+    // fallen to sqrt(2) alpha, 1.51 m from each region's centre, that is 0.1 m short
+    // of the middle: 0.2 m apart, whatever d_ij. (thesis-avoidance.toml stops so,
+    // 0.42 m apart, and touches for alpha below 96 mm/s.)
+    let closest = diagonal_stand_off(0.1);
+    assert!((closest - 0.2).abs() < 0.005, "{closest}");
+    // With alpha = 0.15 m/s they meet within sqrt(2) alpha/beta = 2.1 m of their
+    // regions and are held about d_ij apart.
+    let closest = diagonal_stand_off(0.15);
+    assert!(closest > 0.45, "{closest}");
+}
