@@ -152,6 +152,12 @@ fn consensus(
 /// With a boundary layer `w`, `sgn` becomes `clamp(g / w, -1, 1)` of the
 /// gradient sum `g` as for the other laws; note that `g` is not a length
 /// (the neighbour term is in 1/m), so `w` is compared with it as a number.
+///
+/// The avoidance term is `alpha` per coordinate however close the other robot
+/// is, so it opposes the pull `beta |P(x) - x|` by at most `sqrt(2) alpha`: a
+/// robot farther than `sqrt(2) alpha / beta` from its region is not held back
+/// by anyone, and the sign of `g` is the repulsion's only while it outweighs
+/// every other term (README, "When law 3.2 keeps robots apart").
 pub fn avoidance(inputs: &LawInputs<'_>) -> Vector2<f64> {
     let me = inputs.position;
     if !finite_point(&me) {
