@@ -588,7 +588,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("swarm-control-slow-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let mut server = Server::bind(&dir).unwrap();
-        let mut take = |server: &mut Server| loop {
+        let take = |server: &mut Server| loop {
             if let Some((i, r)) = server.poll().into_iter().next() {
                 assert_eq!(r, Ok(Request::Status));
                 return i;
@@ -638,7 +638,8 @@ mod tests {
         assert_eq!(server.clients(), MAX_CLIENTS);
         // The last ones were closed: reading gives end of file, not a wait.
         let mut last = &held[held.len() - 1];
-        last.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+        last.set_read_timeout(Some(Duration::from_secs(30)))
+            .unwrap();
         let mut buf = [0u8; 1];
         assert_eq!(last.read(&mut buf).unwrap(), 0);
         drop(server);

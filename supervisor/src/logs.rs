@@ -281,11 +281,14 @@ mod tests {
         let text = std::fs::read_to_string(&path).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 2, "{text}");
-        assert!(lines[0].ends_with(
-            "iceoryx2 Warn: Config::global_config(): No config file was loaded"
-        ));
+        assert!(
+            lines[0].ends_with("iceoryx2 Warn: Config::global_config(): No config file was loaded")
+        );
         assert!(lines[0].contains(" supervisor["), "{text}");
-        assert!(lines[1].ends_with("iceoryx2 Warn: Subscriber: Lost chunk"), "{text}");
+        assert!(
+            lines[1].ends_with("iceoryx2 Warn: Subscriber: Lost chunk"),
+            "{text}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

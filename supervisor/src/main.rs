@@ -455,13 +455,15 @@ fn supervise(
     // supervisor read stands in: the summary is made either way.
     let world: WorldReport = match read_json(&spec.run_dir.join(swarm::report::WORLD_FILE)) {
         Ok(w) => w,
-        Err(e) => match fallback {
-            Some(w) => {
-                eprintln!("the world wrote no final report ({e:#}); using the last state it published");
-                w
+        Err(e) => {
+            match fallback {
+                Some(w) => {
+                    eprintln!("the world wrote no final report ({e:#}); using the last state it published");
+                    w
+                }
+                None => return Err(e.context("the world wrote no final report")),
             }
-            None => return Err(e.context("the world wrote no final report")),
-        },
+        }
     };
     let camera: CameraReport = if topo.camera.enabled {
         read_json(&spec.run_dir.join(swarm::report::CAMERA_FILE)).unwrap_or_default()
@@ -485,7 +487,10 @@ fn supervise(
     let mut unwritten = Vec::new();
     for (file, written) in [
         (&path, swarm::report::write_json(&path, &s)),
-        (&latency_path, swarm::report::write_json(&latency_path, &latency)),
+        (
+            &latency_path,
+            swarm::report::write_json(&latency_path, &latency),
+        ),
     ] {
         if let Err(e) = written {
             unwritten.push((file.clone(), e));

@@ -90,9 +90,15 @@ impl Finished {
 impl Supervisor {
     /// Starts `supervisor ARGS...` with its output captured to files in the run directory.
     pub fn start(args: &[&str], run_dir: &Path) -> Supervisor {
+        Supervisor::start_program(&bin_dir().join("supervisor"), args, run_dir)
+    }
+
+    /// Starts `program ARGS...` (the supervisor, or a wrapper that starts it) as
+    /// [`Supervisor::start`] does.
+    pub fn start_program(program: &Path, args: &[&str], run_dir: &Path) -> Supervisor {
         let out = std::fs::File::create(run_dir.join("supervisor.out")).expect("stdout file");
         let err = std::fs::File::create(run_dir.join("supervisor.err")).expect("stderr file");
-        let child = Command::new(bin_dir().join("supervisor"))
+        let child = Command::new(program)
             .args(args)
             .current_dir(workspace())
             .env("SWARM_BIN_DIR", bin_dir())
@@ -353,4 +359,47 @@ pub fn alive(pid: u32) -> bool {
                 .map(|state| state != 'Z' && state != 'X')
         })
         .unwrap_or(false)
+}
+
+/// The kernel's state letter of process `pid` (`R`, `S`, `T` for stopped, ...).
+pub fn proc_state(pid: u32) -> Option<char> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    s[s.rfind(')')? + 1..]
+        .split_whitespace()
+        .next()?
+        .chars()
+        .next()
+}
+
+/// Run roots in `/dev/shm` (made or being made) whose owner file names `run_dir`.
+pub fn roots_naming(run_dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir("/dev/shm") else {
+        return Vec::new();
+    };
+    entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            let name = p
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned();
+            (name.starts_with("swarm-run-") || name.starts_with("swarm-stage-"))
+                && std::fs::read(p.join("run_dir"))
+                    .is_ok_and(|d| d == run_dir.as_os_str().as_encoded_bytes())
+        })
+        .collect()
+}
+
+/// Files in `/dev/shm` whose name starts with `prefix`.
+pub fn shm_files(prefix: &str) -> Vec<PathBuf> {
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default()
 }
