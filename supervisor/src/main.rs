@@ -447,6 +447,7 @@ fn supervise(
         }
     }
     let fallback = sup.last_world_state().map(WorldReport::from_state);
+    let camera_fallback = sup.last_camera_report();
     let latency = sup.latency_report(false)?;
     drop(sup);
     drop(bus);
@@ -466,7 +467,13 @@ fn supervise(
         }
     };
     let camera: CameraReport = if topo.camera.enabled {
-        read_json(&spec.run_dir.join(swarm::report::CAMERA_FILE)).unwrap_or_default()
+        match read_json(&spec.run_dir.join(swarm::report::CAMERA_FILE)) {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("the camera wrote no final report ({e:#}); using the totals of its last frame");
+                camera_fallback.unwrap_or_default()
+            }
+        }
     } else {
         CameraReport::default()
     };
@@ -496,8 +503,9 @@ fn supervise(
             unwritten.push((file.clone(), e));
         }
     }
-    print_summary(&s, &path);
-    print_latency(&latency, &latency_path);
+    let written = |p: &Path| !unwritten.iter().any(|(u, _)| u == p);
+    print_summary(&s, &path, written(&path));
+    print_latency(&latency, &latency_path, written(&latency_path));
     if !unwritten.is_empty() {
         for (_, e) in &unwritten {
             eprintln!("supervisor: error: {e}");
@@ -714,7 +722,7 @@ fn show_logs(run: &RunArg, name: &str, follow: bool, lines: Option<usize>) -> Re
 }
 
 /// The end of the summary: the run's latency, one row per kind of channel.
-fn print_latency(r: &profile::Report, path: &Path) {
+fn print_latency(r: &profile::Report, path: &Path, written: bool) {
     let g = r.grouped();
     let shown: Vec<_> = g
         .channels
@@ -724,10 +732,14 @@ fn print_latency(r: &profile::Report, path: &Path) {
     if shown.is_empty() {
         return;
     }
-    println!(
-        "latency ({}; `supervisor latency --run DIR` for every channel):",
-        path.display()
-    );
+    if written {
+        println!(
+            "latency ({}; `supervisor latency --run DIR` for every channel):",
+            path.display()
+        );
+    } else {
+        println!("latency ({} could not be written):", path.display());
+    }
     println!(
         "  {:<26} {:<10} {:>9} {:>9} {:>9} {:>9} {:>6}",
         "channel", "kind", "p50", "p99", "p99.9", "max", "lost"
@@ -763,7 +775,7 @@ fn mode_name(mode: Mode) -> &'static str {
     }
 }
 
-fn print_summary(s: &summary::Summary, path: &Path) {
+fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
     let mode = mode_name(s.mode);
     println!(
         "{}: {}, {mode}, {:.2} s simulated in {:.2} s wall ({:.1}x real time)",
@@ -827,5 +839,9 @@ fn print_summary(s: &summary::Summary, path: &Path) {
     } else {
         println!("  failures: {}", failed.join(", "));
     }
-    println!("  summary: {}", path.display());
+    if written {
+        println!("  summary: {}", path.display());
+    } else {
+        println!("  summary: {} could not be written", path.display());
+    }
 }

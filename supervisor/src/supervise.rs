@@ -288,6 +288,14 @@ impl<'a> Supervisor<'a> {
         self.last_state.as_ref()
     }
 
+    /// The camera's totals as its newest frame said them: what the summary falls back
+    /// on when the camera could not write its own report.
+    pub fn last_camera_report(&self) -> Option<crate::summary::CameraReport> {
+        self.last_frame
+            .as_ref()
+            .map(crate::summary::CameraReport::from_frame)
+    }
+
     /// The newest world state read, as poses.
     pub fn final_poses(&self) -> Option<(f64, Vec<FinalPose>)> {
         let s = self.last_state.as_ref()?;

@@ -99,6 +99,19 @@ pub struct CameraReport {
     pub restarts: u32,
 }
 
+impl CameraReport {
+    /// The totals a published frame header carries (what the supervisor falls back
+    /// on when the camera could not write its own report).
+    pub fn from_frame(h: &crate::msg::FrameHeader) -> CameraReport {
+        CameraReport {
+            frames: h.total_frames,
+            detections: h.total_detections,
+            dropouts: h.total_dropouts,
+            ..CameraReport::default()
+        }
+    }
+}
+
 /// The name of the world's report in a run directory.
 pub const WORLD_FILE: &str = "world.json";
 /// The name of the camera's report in a run directory.

@@ -400,6 +400,16 @@ fn a_disk_that_fills_during_the_run_loses_no_figure_from_the_terminal_and_leaves
     for line in ["closest approach", "camera:", "latency ("] {
         assert!(done.stdout.contains(line), "{line} in:\n{}", done.stdout);
     }
+    // The camera could not write its report: its last frame's totals stand in.
+    assert!(!done.stdout.contains("camera: 0 frames"), "{}", done.stdout);
+    assert!(
+        done.stdout.contains(&format!(
+            "summary: {}/summary.json could not be written",
+            t.run.display()
+        )),
+        "{}",
+        done.stdout
+    );
     // Each file it could not write is named.
     for file in ["summary.json", "latency.json"] {
         let said = format!(
