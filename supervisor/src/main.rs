@@ -470,7 +470,9 @@ fn supervise(
         match read_json(&spec.run_dir.join(swarm::report::CAMERA_FILE)) {
             Ok(c) => c,
             Err(e) => {
-                eprintln!("the camera wrote no final report ({e:#}); using the totals of its last frame");
+                eprintln!(
+                    "the camera wrote no final report ({e:#}); using the totals of its last frame"
+                );
                 camera_fallback.unwrap_or_default()
             }
         }

@@ -433,6 +433,9 @@ fn connect(dir: &Path) -> UnixStream {
     UnixStream::connect(path).expect("connecting to the control socket")
 }
 
+/// `supervisor latency --pairs`'s request: the largest answer there is.
+const LATENCY_PAIRS: &[u8] = b"{\"verb\":\"latency\",\"pairs\":true}\n";
+
 #[test]
 fn clients_that_never_read_their_answers_hold_up_neither_status_nor_a_restart() {
     let dir = run_dir("hostile-clients");
@@ -445,16 +448,24 @@ fn clients_that_never_read_their_answers_hold_up_neither_status_nor_a_restart() 
         .trim()
         .parse()
         .unwrap();
+    let ask = || {
+        use std::io::Read;
+        let mut c = connect(&dir);
+        c.write_all(LATENCY_PAIRS).unwrap();
+        let mut answer = Vec::new();
+        c.read_to_end(&mut answer).unwrap();
+        answer.len()
+    };
+    // Half as much again, so that every hostile client's answer outgrows it.
     wait_until(
         BACK,
         "a latency profile larger than a socket buffer",
-        || ctl(&dir, &["latency", "--json"]).stdout.len() > buffer,
+        || ask() > buffer * 3 / 2,
     );
     let hostile: Vec<UnixStream> = (0..50)
         .map(|_| {
             let mut c = connect(&dir);
-            c.write_all(b"{\"verb\":\"latency\",\"pairs\":true}\n")
-                .unwrap();
+            c.write_all(LATENCY_PAIRS).unwrap();
             c
         })
         .collect();
