@@ -273,6 +273,12 @@ edges = []
     .unwrap();
     let done = start_file(&dir, &file, &[]).wait(LIMIT);
     let s = completed(&done);
+    // The world's own report was read (before, its null closest approach was not).
+    assert!(
+        !done.stderr.contains("wrote no final report"),
+        "{}",
+        done.stderr
+    );
     assert!(
         done.stdout
             .starts_with("one-robot: 1 robot, lockstep, 120.00 s simulated"),
