@@ -189,15 +189,6 @@ struct Faults {
     pauses: Vec<(String, u64, Duration, bool)>,
 }
 
-fn state_letter(pid: u64) -> Option<char> {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    s[s.rfind(')')? + 1..]
-        .split_whitespace()
-        .next()?
-        .chars()
-        .next()
-}
-
 fn signal(pid: u64, sig: i32) {
     // SAFETY: kill(2) on a process of this bench's run.
     unsafe { libc::kill(pid as libc::pid_t, sig) };
@@ -244,7 +235,7 @@ fn inflict(r: &Run, rng: &mut Rng, until: Instant) -> Faults {
             let hold = rng.between_ms(50, 500);
             signal(pid, libc::SIGSTOP);
             let t = Instant::now();
-            while state_letter(pid) != Some('T') && t.elapsed() < BACK {
+            while e2e::proc_state(pid as u32) != Some('T') && t.elapsed() < BACK {
                 std::thread::sleep(Duration::from_millis(1));
             }
             std::thread::sleep(hold);
