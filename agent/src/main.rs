@@ -33,6 +33,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    swarm::channel::handle_termination_signals();
     let args = Args::parse();
     swarm::run::exit_code(&format!("agent-{}", args.id), run(&args))
 }

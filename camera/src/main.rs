@@ -42,6 +42,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    swarm::channel::handle_termination_signals();
     swarm::run::exit_code("camera", run(&Args::parse()))
 }
 
@@ -205,6 +206,22 @@ impl Shutter {
         }
     }
 
+    /// When a frame due at `deliver_at_s` and handed out while handling step `k` is
+    /// delivered. Lockstep: not before just after tick k. Agents answer tick k while
+    /// the camera handles state k, and release the frames delivered by t(k): a frame
+    /// due by then (a camera without latency) would reach some agents at tick k and
+    /// others at k + 1, as the processes happen to be scheduled. Delivered after tick
+    /// k, every agent takes it at tick k + 1, before which the world waits for this
+    /// step's ack.
+    fn delivery_ns(&self, deliver_at_s: f64, k: u64) -> u64 {
+        let due = s_to_ns(deliver_at_s);
+        if self.lockstep {
+            due.max(k.saturating_mul(s_to_ns(self.dt_s)).saturating_add(1))
+        } else {
+            due
+        }
+    }
+
     /// The state `h` with the robots `truth`, at monotonic time `mono_ns`: takes a
     /// frame if one is due, hands out every held frame due (lockstep: by the next
     /// step), and acks the step (lockstep). A state no newer than one handled already
@@ -231,6 +248,7 @@ impl Shutter {
                 .is_some_and(|(f, _)| f.deliver_at_s <= horizon + 1e-12)
             {
                 let (f, mono) = self.pending.pop_front().expect("front exists");
+                let delivery_ns = self.delivery_ns(f.deliver_at_s, h.header.seq);
                 let totals = &mut self.totals;
                 totals.frames += 1;
                 totals.detections += f.detections.len() as u64;
@@ -239,7 +257,7 @@ impl Shutter {
                 totals.lights_off_frames += u64::from(f.lights_off);
                 self.seq += 1;
                 let header = FrameHeader {
-                    header: Header::new(self.seq, s_to_ns(f.deliver_at_s), msg::SENDER_CAMERA),
+                    header: Header::new(self.seq, delivery_ns, msg::SENDER_CAMERA),
                     exposure_sim_ns: s_to_ns(f.exposure_time_s),
                     exposure_mono_ns: mono,
                     exposure_s: f.exposure_s,
@@ -425,6 +443,28 @@ mod tests {
         assert_eq!(t.detections, 19 + f.detections.len() as u64);
         assert_eq!(t.dropouts, 2 + u64::from(f.dropouts));
         assert_eq!(t.restarts, 1);
+    }
+
+    #[test]
+    fn in_lockstep_a_frame_without_latency_is_delivered_after_the_tick_of_its_step() {
+        let instant = CameraParams {
+            latency_s: 0.0,
+            ..params()
+        };
+        let mut shutter = Shutter::new(CameraModel::new(&instant, 3), true, DT, None);
+        let out = shutter.handle(&state(40), &robots(), 0);
+        let (h, f) = &out.frames[0];
+        assert_eq!(f.exposure_time_s, state(40).header.sim_time_s());
+        let tick = |k: u64| k * s_to_ns(DT);
+        // Agents answering tick 40 do not take it (nothing orders them and the
+        // camera), those answering tick 41 all do.
+        assert!(h.header.sim_time_ns > tick(40), "{}", h.header.sim_time_ns);
+        assert!(h.header.sim_time_ns <= tick(41));
+        // With latency, the due time stands; in realtime, always.
+        let late = Shutter::new(CameraModel::new(&params(), 3), true, DT, None);
+        assert_eq!(late.delivery_ns(0.7, 40), s_to_ns(0.7));
+        let realtime = Shutter::new(CameraModel::new(&instant, 3), false, DT, None);
+        assert_eq!(realtime.delivery_ns(0.6, 40), s_to_ns(0.6));
     }
 
     #[test]

@@ -155,6 +155,17 @@ pub fn spawn(name: &str, program: &Path, args: &[String]) -> std::io::Result<Spa
             if libc::setpgid(0, 0) != 0 {
                 return Err(std::io::Error::last_os_error());
             }
+            // SIGTERM and SIGINT wait, blocked, until the process has its handler
+            // (`swarm::channel::handle_termination_signals`): one asked to stop while
+            // it starts then leaves cleanly instead of dying of the default action.
+            // The mask survives exec.
+            let mut set: libc::sigset_t = std::mem::zeroed();
+            libc::sigemptyset(&mut set);
+            libc::sigaddset(&mut set, libc::SIGTERM);
+            libc::sigaddset(&mut set, libc::SIGINT);
+            if libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut()) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
             if libc::prctl(
                 libc::PR_SET_PDEATHSIG,
                 libc::SIGTERM as libc::c_ulong,

@@ -76,6 +76,8 @@ struct Life {
     origin: Origin,
     /// Set when the supervisor asked it to stop: SIGKILL then.
     kill_at: Option<Instant>,
+    /// The supervisor sent it SIGKILL after the grace: it did not leave when asked.
+    killed: bool,
 }
 
 impl Life {
@@ -501,6 +503,7 @@ impl<'a> Supervisor<'a> {
             if let Some(l) = &mut self.procs[i].life {
                 if l.kill_at.is_some_and(|k| now >= k) {
                     l.kill_at = None;
+                    l.killed = true;
                     let _ = l.pidfd.signal(libc::SIGKILL);
                 }
             }
@@ -617,6 +620,7 @@ impl<'a> Supervisor<'a> {
             started: Instant::now(),
             origin: Origin::Supervisor,
             kill_at: None,
+            killed: false,
         });
         p.state = State::Starting;
         p.status = None;
@@ -680,6 +684,7 @@ impl<'a> Supervisor<'a> {
             started: Instant::now(),
             origin: Origin::Hand,
             kill_at: None,
+            killed: false,
         });
         p.state = State::Starting;
         p.status = None;
@@ -708,7 +713,16 @@ impl<'a> Supervisor<'a> {
                 Ok(status) => (describe(&status), status.success(), status.code()),
                 Err(e) => (format!("could not be reaped: {e}"), false, None),
             },
-            // Not our child: its status went to its own parent. Asked to stop, it did.
+            // Not our child: its status went to its own parent. Asked to stop, it did,
+            // unless it had to be killed.
+            None if life.killed => (
+                format!(
+                    "killed by SIGKILL after the grace of {:.0} s (started by hand)",
+                    GRACE.as_secs_f64()
+                ),
+                false,
+                None,
+            ),
             None => (
                 "ended (started by hand: its exit status went to its own parent)".to_string(),
                 self.ending || self.procs[i].asked != Asked::Nothing,

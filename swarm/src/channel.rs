@@ -44,12 +44,17 @@ pub struct ChannelError {
     pub channel: String,
     /// What failed.
     pub what: String,
+    /// A termination request (SIGTERM, SIGINT) had come when it failed: iceoryx2
+    /// gives up a wait for a service being created when a signal interrupts it, and
+    /// a process asked to stop while it starts fails so.
+    pub stopping: bool,
 }
 
 fn err(channel: &str, what: impl Debug) -> ChannelError {
     ChannelError {
         channel: channel.to_string(),
         what: format!("{what:?}"),
+        stopping: termination_requested(),
     }
 }
 
@@ -537,6 +542,24 @@ pub fn termination_requested() -> bool {
         return true;
     }
     false
+}
+
+/// Installs the handler of SIGTERM and SIGINT (iceoryx2's, which sets the flag that
+/// [`termination_requested`] reads) and lets both signals in. Every process calls it
+/// first thing in `main`, before any thread starts: the supervisor starts its
+/// children with both blocked, so that a stop asked while one starts waits, pending,
+/// until here, and the process then leaves as asked instead of dying of the signal.
+/// A process started by hand has them unblocked already; it only gains the handler.
+pub fn handle_termination_signals() {
+    let _ = termination_requested();
+    // SAFETY: sigset manipulation on a local set; pthread_sigmask on this thread.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        libc::sigaddset(&mut set, libc::SIGTERM);
+        libc::sigaddset(&mut set, libc::SIGINT);
+        libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
+    }
 }
 
 /// SIGTERM or SIGINT seen by some reader of iceoryx2's flag (see

@@ -252,12 +252,30 @@ fn owner_alive(stamp: &str) -> bool {
 }
 
 /// A process's exit: 0, or 1 with the error and its causes on stderr, named by process.
-pub fn exit_code<E: std::fmt::Display>(
-    process: &str,
-    result: Result<(), E>,
-) -> std::process::ExitCode {
+/// A process whose opening of a channel was cut short by a termination request
+/// ([`ChannelError::stopping`](crate::channel::ChannelError)) left as asked: 0.
+pub fn exit_code<E>(process: &str, result: Result<(), E>) -> std::process::ExitCode
+where
+    E: std::fmt::Display + AsRef<dyn std::error::Error>,
+{
+    let stopping = |e: &E| {
+        let mut cause: Option<&dyn std::error::Error> = Some(e.as_ref());
+        while let Some(c) = cause {
+            if c.downcast_ref::<crate::channel::ChannelError>()
+                .is_some_and(|c| c.stopping)
+            {
+                return true;
+            }
+            cause = c.source();
+        }
+        false
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if stopping(&e) => {
+            eprintln!("{process}: asked to stop while starting: {e:#}");
+            std::process::ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("{process}: error: {e:#}");
             std::process::ExitCode::FAILURE

@@ -42,6 +42,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    swarm::channel::handle_termination_signals();
     swarm::run::exit_code("world", run(&Args::parse()))
 }
 
