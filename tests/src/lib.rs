@@ -56,6 +56,11 @@ pub fn run_dir(test: &str) -> PathBuf {
     dir
 }
 
+/// A `--duration` no test outlives, for lockstep runs (which go as fast as the
+/// machine allows) that a test ends itself with `supervisor shutdown`: simulated
+/// seconds, some thirty years.
+pub const UNENDING: &str = "1000000000";
+
 /// A running supervisor. Dropping it (also when a test panics) stops it: SIGTERM,
 /// a grace period, SIGKILL; then the run is checked for leftovers.
 pub struct Supervisor {
@@ -224,10 +229,72 @@ pub fn processes_naming(needle: &str) -> Vec<(u32, String)> {
 }
 
 /// Asserts that no process of the run in `dir` is alive and that none of its
-/// shared-memory files is in `/dev/shm` (waiting a bounded time for exits).
+/// shared-memory files is in `/dev/shm` (waiting a bounded time for exits). The run
+/// must have started: its `run.json` (which names its prefix and root) must be
+/// there, or the check fails; for a start that was refused, see
+/// [`assert_no_run_started`].
 pub fn assert_nothing_left(dir: &Path) {
+    assert_no_process_naming(dir);
+    let path = dir.join(swarm::run::RUN_FILE);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}: a run that started has a run.json; without it nothing can be checked.\nsupervisor stderr:\n{}",
+            path.display(),
+            read(&dir.join("supervisor.err"))
+        )
+    });
+    let run: serde_json::Value = serde_json::from_str(&text).expect("run.json is JSON");
+    let prefix = run["prefix"].as_str().expect("a prefix").to_string();
+    assert!(!prefix.is_empty(), "run.json has an empty prefix: {run}");
+    let left: Vec<String> = shm_names()
+        .into_iter()
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+    let root = run["root"].as_str().expect("a root");
+    assert!(
+        !Path::new(root).exists(),
+        "iceoryx2 root {root} left behind"
+    );
+    let roots = roots_naming(dir);
+    assert!(
+        roots.is_empty(),
+        "run roots naming {}: {roots:?}",
+        dir.display()
+    );
+}
+
+/// Asserts that no run was ever started under `dir` (a start the supervisor
+/// refused, say): no `run.json` anywhere under it, no process naming it, and no run
+/// root in `/dev/shm` (those name their run directory) pointing into it.
+pub fn assert_no_run_started(dir: &Path) {
+    assert_no_process_naming(dir);
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            assert!(
+                e.file_name() != swarm::run::RUN_FILE,
+                "{} exists: a run was started",
+                p.display()
+            );
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                stack.push(p);
+            }
+        }
+    }
+    let roots = roots_naming(dir);
+    assert!(
+        roots.is_empty(),
+        "run roots naming {}: {roots:?}",
+        dir.display()
+    );
+}
+
+/// Waits (bounded) until no process names `dir` on its command line.
+fn assert_no_process_naming(dir: &Path) {
     let needle = dir.to_string_lossy().into_owned();
-    let deadline = Instant::now() + Duration::from_secs(5);
+    let deadline = Instant::now() + Duration::from_secs(30);
     let mut alive = processes_naming(&needle);
     while !alive.is_empty() && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(20));
@@ -237,24 +304,160 @@ pub fn assert_nothing_left(dir: &Path) {
         alive.is_empty(),
         "processes of the run still alive: {alive:?}"
     );
-    if let Ok(text) = std::fs::read_to_string(dir.join("run.json")) {
-        let run: serde_json::Value = serde_json::from_str(&text).expect("run.json is JSON");
-        let prefix = run["prefix"].as_str().expect("a prefix").to_string();
-        let left: Vec<String> = std::fs::read_dir("/dev/shm")
-            .map(|d| {
-                d.filter_map(|e| e.ok())
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .filter(|n| n.starts_with(&prefix))
-                    .collect()
-            })
-            .unwrap_or_default();
-        assert!(left.is_empty(), "left in /dev/shm: {left:?}");
-        let root = run["root"].as_str().expect("a root");
-        assert!(
-            !Path::new(root).exists(),
-            "iceoryx2 root {root} left behind"
-        );
+}
+
+/// The names in `/dev/shm`.
+fn shm_names() -> Vec<String> {
+    std::fs::read_dir(swarm::run::SHM_DIR)
+        .expect("/dev/shm is readable")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+/// Run roots (and roots being made) in `/dev/shm` whose `run_dir` file points into `dir`.
+fn roots_naming(dir: &Path) -> Vec<PathBuf> {
+    let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    shm_names()
+        .into_iter()
+        .filter(|n| n.starts_with("swarm-run-") || n.starts_with("swarm-stage-"))
+        .map(|n| Path::new(swarm::run::SHM_DIR).join(n))
+        .filter(|root| {
+            std::fs::read(root.join("run_dir"))
+                .is_ok_and(|raw| Path::new(&*String::from_utf8_lossy(&raw)).starts_with(&dir))
+        })
+        .collect()
+}
+
+/// The processes of the run in `dir`, as its topology names them: `world`, `camera`
+/// (when it has one), `agent-N` for every robot.
+pub fn process_names(dir: &Path) -> Vec<String> {
+    let spec = swarm::run::RunSpec::load(dir).expect("the run's run.json");
+    let topo = spec.topology().expect("the run's topology");
+    let mut names = vec!["world".to_string()];
+    if topo.camera.enabled {
+        names.push("camera".into());
     }
+    names.extend(topo.robots.iter().map(|r| format!("agent-{}", r.id)));
+    names
+}
+
+/// A process whose last life is expected to end otherwise than `exited 0`.
+#[derive(Debug, Clone, Copy)]
+pub struct LastLife<'a> {
+    pub process: &'a str,
+    /// Its `status` in `summary.json`'s `exits`: `killed by SIGKILL`, ...
+    pub status: &'a str,
+    pub success: bool,
+}
+
+impl Finished {
+    /// Asserts how the run ended: the supervisor's exit code is `code`, and
+    /// `summary.json` lists every process of the run in `exits`, each `exited 0`
+    /// and a success but those in `unusual`, which ended as said. Returns the summary.
+    pub fn assert_ended(&self, code: i32, unusual: &[LastLife]) -> serde_json::Value {
+        assert_eq!(
+            self.status.code(),
+            Some(code),
+            "the supervisor's exit status ({}); stderr:\n{}",
+            self.status,
+            self.stderr
+        );
+        let summary = self.summary();
+        let exits = summary["exits"].as_array().expect("exits in summary.json");
+        let listed: Vec<&str> = exits
+            .iter()
+            .map(|e| e["process"].as_str().expect("a process name"))
+            .collect();
+        assert_eq!(
+            listed,
+            process_names(&self.run_dir),
+            "every process of the run, once: {summary:#}"
+        );
+        for u in unusual {
+            assert!(
+                listed.contains(&u.process),
+                "{} is not a process of the run",
+                u.process
+            );
+        }
+        for e in exits {
+            let name = e["process"].as_str().unwrap();
+            let (status, success) = unusual
+                .iter()
+                .find(|u| u.process == name)
+                .map_or(("exited 0", true), |u| (u.status, u.success));
+            assert_eq!(e["status"], status, "{name}'s last life: {e}");
+            assert_eq!(e["success"], success, "{name}'s last life: {e}");
+        }
+        // The README's rule for a run that completed or was shut down: 0 when every
+        // process exited cleanly (and none was given up), 1 otherwise.
+        if code == 0 {
+            assert!(
+                exits.iter().all(|e| e["success"] == true),
+                "exit 0 with a failed process: {summary:#}"
+            );
+            assert_eq!(summary["given_up"], serde_json::json!([]), "{summary:#}");
+        }
+        summary
+    }
+}
+
+/// Waits (at most two minutes) until every live process of the run in `dir` is
+/// steady: the supervisor has heard its heartbeat twice a second apart (its
+/// `msgs_per_s`), so it has been in its loop, past its start-up, for a second.
+/// (A process told to stop while still starting can die of the SIGTERM instead
+/// of exiting 0: the termination handler is installed at its first wait.)
+pub fn wait_steady(dir: &Path) {
+    wait_status(
+        dir,
+        Duration::from_secs(120),
+        "every live process steady",
+        |s| {
+            s["processes"]
+                .as_array()
+                .expect("processes")
+                .iter()
+                .filter(|p| p["pid"].is_u64())
+                .all(|p| p["msgs_per_s"].is_number())
+        },
+    );
+}
+
+/// Ends a running swarm with `supervisor shutdown` once every live process is
+/// steady ([`wait_steady`]), waits for the supervisor (at most two minutes), checks
+/// it left nothing, and that it exited 0 with every process's last life `exited 0`
+/// (see [`shut_down_expecting`]). Returns what it left.
+pub fn shut_down(sup: Supervisor) -> Finished {
+    shut_down_expecting(sup, 0, &[])
+}
+
+/// As [`shut_down`], for a run whose supervisor must exit with `code` and whose
+/// processes in `unusual` ended as said.
+pub fn shut_down_expecting(sup: Supervisor, code: i32, unusual: &[LastLife]) -> Finished {
+    let dir = sup.run_dir.clone();
+    wait_steady(&dir);
+    let out = ctl(&dir, &["shutdown"]);
+    assert!(
+        out.status.success(),
+        "supervisor shutdown failed: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        "shutting the swarm down"
+    );
+    let done = sup.wait(Duration::from_secs(120));
+    assert_nothing_left(&dir);
+    assert!(
+        done.stderr
+            .contains("shutdown asked over the control socket"),
+        "{}",
+        done.stderr
+    );
+    done.assert_ended(code, unusual);
+    done
 }
 
 /// `supervisor VERB ARGS... --run DIR`, run to its end.

@@ -67,7 +67,7 @@ fn channels_of(file: &std::path::Path) -> Vec<(String, bool)> {
 fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
     let dir = run_dir("latency-live");
     let file = topology_with(&dir, "thesis-avoidance.toml", "");
-    let sup = start_file(&dir, &file, &["--duration", "3600"]);
+    let sup = start_file(&dir, &file, &["--duration", e2e::UNENDING]);
     wait_running(&sup);
     let expected = channels_of(&file);
     // Snapshots come every second from each process: wait (bounded) until every
@@ -156,14 +156,10 @@ fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
         .spawn()
         .expect("supervisor latency --watch");
     std::thread::sleep(Duration::from_millis(500));
-    let out = ctl(&dir, &["shutdown"]);
-    assert!(out.status.success());
-    let done = sup.wait(Duration::from_secs(60));
+    let done = e2e::shut_down(sup);
     let watched = wait_output(watch, Duration::from_secs(30));
     assert!(watched.contains("robot/*/pose"), "{watched}");
     assert!(watched.contains("the run ended"), "{watched}");
-    assert_nothing_left(&dir);
-    assert!(done.status.code().is_some(), "{}", done.stderr);
     // The run's record: latency.json, also what `latency` shows of a finished run.
     let file: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("latency.json")).unwrap()).unwrap();

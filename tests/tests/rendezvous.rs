@@ -2,8 +2,8 @@
 //! world, camera and agent processes; the assertions are on `summary.json`.
 
 use e2e::{
-    assert_nothing_left, run_dir, run_scenario, start_scenario, wait_running, wait_until,
-    Supervisor,
+    assert_no_run_started, assert_nothing_left, run_dir, run_scenario, start_scenario,
+    wait_running, wait_until, Supervisor,
 };
 use std::time::Duration;
 
@@ -15,12 +15,6 @@ fn f(v: &serde_json::Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("summary has no number {key}: {v:#}"))
 }
 
-fn all_exited_cleanly(s: &serde_json::Value) {
-    for e in s["exits"].as_array().expect("exits") {
-        assert_eq!(e["success"], true, "process failed: {e}");
-    }
-}
-
 #[test]
 fn ideal_robots_meet_at_the_optimum_in_lockstep() {
     let done = run_scenario(
@@ -29,9 +23,7 @@ fn ideal_robots_meet_at_the_optimum_in_lockstep() {
         &["--mode", "lockstep"],
         LIMIT,
     );
-    assert!(done.status.success(), "{}", done.stderr);
-    let s = done.summary();
-    all_exited_cleanly(&s);
+    let s = done.assert_ended(0, &[]);
     assert_eq!(s["mode"], "lockstep");
     assert!(f(&s, "mean_error_m") <= 1e-3, "{s:#}");
     assert!(f(&s, "max_robot_error_m") <= 5e-3, "{s:#}");
@@ -46,9 +38,7 @@ fn creates_with_avoidance_never_touch_and_meet_near_the_optimum() {
         &["--mode", "lockstep"],
         LIMIT,
     );
-    assert!(done.status.success(), "{}", done.stderr);
-    let s = done.summary();
-    all_exited_cleanly(&s);
+    let s = done.assert_ended(0, &[]);
     assert_eq!(s["contacts"], 0, "{s:#}");
     assert!(f(&s, "min_separation_m") >= 0.34, "{s:#}");
     assert!(f(&s, "mean_error_m") <= 0.05, "{s:#}");
@@ -79,13 +69,7 @@ fn lockstep_runs_repeat_bit_for_bit() {
         &["--mode", "lockstep", "--duration", "20"],
         LIMIT,
     );
-    assert!(
-        a.status.success() && b.status.success(),
-        "{}\n{}",
-        a.stderr,
-        b.stderr
-    );
-    let (sa, sb) = (a.summary(), b.summary());
+    let (sa, sb) = (a.assert_ended(0, &[]), b.assert_ended(0, &[]));
     // Final poses are printed with shortest round-trip formatting: equal text is equal bits.
     assert_eq!(sa["final_poses"], sb["final_poses"]);
     assert_eq!(without_wall_clock(sa), without_wall_clock(sb));
@@ -99,9 +83,7 @@ fn creates_in_realtime_converge_within_the_duration() {
         &["--mode", "realtime", "--rate", "1"],
         LIMIT,
     );
-    assert!(done.status.success(), "{}", done.stderr);
-    let s = done.summary();
-    all_exited_cleanly(&s);
+    let s = done.assert_ended(0, &[]);
     assert_eq!(s["mode"], "realtime");
     assert!(f(&s, "mean_error_m") <= 0.10, "{s:#}");
 }
@@ -129,7 +111,7 @@ fn a_bad_topology_file_is_refused_with_its_line_and_column() {
     assert!(done.stderr.contains("bad.toml:19:"), "{}", done.stderr);
     assert!(done.stderr.contains("radius"), "{}", done.stderr);
     assert!(!dir.join("run").exists(), "no run starts from a bad file");
-    assert_nothing_left(&dir);
+    assert_no_run_started(&dir);
 }
 
 #[test]

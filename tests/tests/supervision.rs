@@ -6,7 +6,7 @@
 
 use e2e::{
     alive, assert_nothing_left, bin_dir, ctl, is_back, kill, processes_naming, row, run_dir,
-    start_file, status, topology_with, wait_running, wait_status, wait_until, workspace,
+    shut_down, start_file, status, topology_with, wait_running, wait_status, wait_until, workspace,
     Supervisor,
 };
 use serde_json::Value;
@@ -49,16 +49,6 @@ fn long_swarm(test: &str, extra_toml: &str) -> Supervisor {
     sup
 }
 
-/// Ends a swarm with `supervisor shutdown` and checks it left nothing.
-fn shut_down(sup: Supervisor) -> Value {
-    let dir = sup.run_dir.clone();
-    ok(&ctl(&dir, &["shutdown"]));
-    let done = sup.wait(Duration::from_secs(60));
-    assert_nothing_left(&dir);
-    assert!(done.status.code().is_some(), "{}", done.stderr);
-    done.summary()
-}
-
 #[test]
 fn status_shows_every_process_with_its_pid_and_state() {
     let sup = long_swarm("status", "");
@@ -82,7 +72,7 @@ fn status_shows_every_process_with_its_pid_and_state() {
     assert!(lines[1].contains("RESTARTS") && lines[1].contains("LAST EXIT"));
     assert_eq!(lines.len(), 2 + 6, "{table}");
     assert!(lines.iter().any(|l| l.starts_with("agent-3 ")), "{table}");
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     assert!(summary["restarts"].as_array().unwrap().is_empty());
 }
 
@@ -110,7 +100,7 @@ fn kill_through_the_supervisor_is_followed_by_a_restart() {
         err.contains("no process \"agent-9\"") && err.contains("agent-4"),
         "{err}"
     );
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     let r = &summary["restarts"][0];
     assert_eq!(r["process"], "agent-2");
     assert_eq!(r["reason"], "killed by SIGKILL");
@@ -130,12 +120,9 @@ fn kill_minus_9_from_outside_is_noticed_and_the_agent_restarted() {
         });
         assert_eq!(row(&s, "agent-3")["restarts"], round);
     }
-    let summary = shut_down(sup);
+    // Every process's last life ended cleanly at the shutdown (checked by shut_down).
+    let summary = shut_down(sup).summary();
     assert_eq!(summary["restarts"].as_array().unwrap().len(), 3);
-    // Every process's last life ended cleanly at the shutdown.
-    for e in summary["exits"].as_array().unwrap() {
-        assert_eq!(e["success"], true, "{e}");
-    }
 }
 
 #[test]
@@ -170,7 +157,7 @@ fn restart_by_hand_is_honoured_even_for_a_process_given_up() {
     wait_status(&dir, BACK, "a new world, and time moving on", |s| {
         is_back(s, "world", Some(world)) && f(s, "sim_time_s") > t0 + 1.0
     });
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     assert_eq!(summary["given_up"].as_array().unwrap().len(), 0);
     let by: Vec<&str> = summary["restarts"]
         .as_array()
@@ -318,7 +305,7 @@ fn an_agent_started_by_hand_joins_and_a_second_one_is_refused() {
         is_back(s, "agent-3", Some(hand))
     });
     assert_eq!(row(&s, "agent-3")["started_by"], "supervisor");
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     let r = summary["restarts"].as_array().unwrap();
     assert_eq!(r.len(), 1, "{summary:#}");
     assert_eq!(r[0]["old_pid"], hand);

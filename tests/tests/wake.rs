@@ -3,7 +3,7 @@
 //! ends alike to the last bit; a spinning swarm still runs in realtime, and still
 //! stops when told to.
 
-use e2e::{assert_nothing_left, ctl, run_dir, start_file, topology_with, wait_running};
+use e2e::{assert_nothing_left, run_dir, shut_down, start_file, topology_with, wait_running};
 use serde_json::Value;
 use std::time::Duration;
 
@@ -29,12 +29,7 @@ fn run(test: &str, base: &str, extra: &str, flags: &[&str]) -> Value {
     let file = topology_with(&dir, base, extra);
     let done = start_file(&dir, &file, flags).wait(LIMIT);
     assert_nothing_left(&dir);
-    assert!(done.status.success(), "{test}: {}", done.stderr);
-    let s = done.summary();
-    for e in s["exits"].as_array().expect("exits") {
-        assert_eq!(e["success"], true, "{test}: process failed: {e}");
-    }
-    s
+    done.assert_ended(0, &[])
 }
 
 /// Everything but the wall clock.
@@ -91,19 +86,16 @@ fn a_spinning_swarm_stops_when_told_to() {
     // supervisor's SIGTERM by itself, or it is killed and its exit is not a success.
     let dir = run_dir("wake-spin-stop");
     let file = topology_with(&dir, "thesis-avoidance.toml", "[ipc]\nwake = \"spin\"");
-    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "100000"]);
-    wait_running(&sup);
-    std::thread::sleep(Duration::from_secs(1));
-    let out = ctl(&dir, &["shutdown"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let sup = start_file(
+        &dir,
+        &file,
+        &["--mode", "lockstep", "--duration", e2e::UNENDING],
     );
-    let done = sup.wait(Duration::from_secs(120));
-    assert_nothing_left(&dir);
-    let s = done.summary();
-    for e in s["exits"].as_array().expect("exits") {
-        assert_eq!(e["success"], true, "not stopped by itself: {e}");
-    }
+    wait_running(&sup);
+    // Simulated time has moved: every process is in its spinning loop.
+    e2e::wait_status(&dir, Duration::from_secs(120), "the swarm runs", |s| {
+        s["sim_time_s"].as_f64().unwrap_or(0.0) > 0.5
+    });
+    // Every process exited 0 by itself (a killed one is `killed by SIGKILL`).
+    shut_down(sup);
 }
