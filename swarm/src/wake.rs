@@ -139,11 +139,23 @@ mod tests {
         }
     }
 
+    /// Removes the run's shared memory and directory when the test ends, passed or
+    /// failed (declared before the nodes, it is dropped after them).
+    struct Cleanup(RunSpec, std::path::PathBuf);
+
+    impl Drop for Cleanup {
+        fn drop(&mut self) {
+            self.0.remove_shared_memory();
+            let _ = std::fs::remove_dir_all(&self.1);
+        }
+    }
+
     #[test]
     fn every_strategy_wakes_for_a_message_before_or_during_the_wait() {
         let dir = std::env::temp_dir().join(format!("swarm-wake-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let run = RunSpec::create(&dir, Default::default()).unwrap();
+        let cleanup = Cleanup(run.clone(), dir);
         let cap = Capacity::for_robots(1);
         for (n, strategy) in STRATEGIES.into_iter().enumerate() {
             let channel = format!("wake/test/{n}");
@@ -173,21 +185,27 @@ mod tests {
             assert_eq!(w, Wake::Ready, "{strategy:?}");
             assert_eq!(sub.latest().unwrap(), None, "{strategy:?}");
 
-            // Sent from another thread (its own node) while the receiver waits; the
-            // receiver loops as the processes do, for early returns.
+            // Sent from another thread (its own node) once the receiver is about to
+            // wait (the delay makes it likely, not certain, that the message comes
+            // during the wait; before it is the case above); the receiver loops as
+            // the processes do, for early returns.
+            let (waiting_tx, waiting_rx) = std::sync::mpsc::channel::<()>();
+            let (took_tx, took_rx) = std::sync::mpsc::channel::<()>();
             let sender = std::thread::spawn({
                 let run = run.clone();
                 let channel = channel.clone();
                 move || {
                     let bus = Bus::open(&run, &format!("tx2-{n}"), cap).unwrap();
                     let p = bus.publisher::<Tick>(&channel).unwrap();
+                    waiting_rx.recv().unwrap();
                     std::thread::sleep(Duration::from_millis(20));
                     p.send(tick(2)).unwrap();
                     // Kept until the receiver took the message (a publisher's samples
-                    // go with it).
-                    std::thread::sleep(Duration::from_millis(500));
+                    // go with it), however long that takes.
+                    let _ = took_rx.recv();
                 }
             });
+            waiting_tx.send(()).unwrap();
             let deadline = Instant::now() + Duration::from_secs(30);
             let got = loop {
                 if let Some(t) = sub.latest().unwrap() {
@@ -199,10 +217,12 @@ mod tests {
                 let w = waker.wait(&ws, deadline, || sub.has_samples()).unwrap();
                 assert_eq!(w, Wake::Ready, "{strategy:?}");
             };
+            drop(took_tx);
             assert_eq!(got, Some(2), "{strategy:?}");
             sender.join().unwrap();
         }
-        run.remove_shared_memory();
-        let _ = std::fs::remove_dir_all(&dir);
+        drop(cleanup);
+        assert!(run.shared_memory_files().is_empty());
+        assert!(!run.root.exists());
     }
 }

@@ -527,6 +527,63 @@ pub fn topology_with(dir: &Path, base: &str, extra: &str) -> PathBuf {
     path
 }
 
+/// The `lockstep_timeout` of a [`patient`] run, seconds.
+pub const PATIENT_TIMEOUT_S: u32 = 600;
+
+/// `text`, a topology file, made a patient lockstep run: `mode = "lockstep"` and a
+/// `lockstep_timeout` of [`PATIENT_TIMEOUT_S`] in its `[time]` table. Lockstep's
+/// bounded waits are on the wall clock (an agent silent for the timeout is marked
+/// absent, a silent neighbour or camera is not waited for): on a loaded machine a
+/// default 2 s one may expire, and the run is then another run. The runs a test
+/// compares to the bit, or whose counts it checks exactly, wait patiently instead.
+pub fn patient(text: &str) -> String {
+    let mut out = Vec::new();
+    let mut in_time = false;
+    for line in text.lines() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            in_time = t.starts_with("[time]");
+            out.push(line.to_string());
+            if in_time {
+                out.push(format!("lockstep_timeout = {PATIENT_TIMEOUT_S}"));
+            }
+            continue;
+        }
+        if in_time && t.starts_with("lockstep_timeout") {
+            continue;
+        }
+        if in_time && t.starts_with("mode") {
+            out.push("mode = \"lockstep\"".into());
+            continue;
+        }
+        out.push(line.to_string());
+    }
+    assert!(
+        out.iter().any(|l| l.starts_with("lockstep_timeout")),
+        "no [time] table in the topology"
+    );
+    out.join("\n") + "\n"
+}
+
+/// A topology file in `dir`: a [`patient`] `base` of `topologies/` with `extra` appended.
+pub fn patient_topology(dir: &Path, base: &str, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(workspace().join("topologies").join(base))
+        .expect("reading a scenario");
+    let path = dir.join(format!("patient-{base}"));
+    std::fs::write(&path, format!("{}\n{extra}\n", patient(&text))).expect("writing a topology");
+    path
+}
+
+/// Runs a [`patient`] `base` of `topologies/` with extra flags to its end, in a
+/// fresh run directory, and checks it left nothing.
+pub fn run_patient(test: &str, base: &str, extra: &[&str], limit: Duration) -> Finished {
+    let dir = run_dir(test);
+    let file = patient_topology(&dir, base, "");
+    let finished = start_file(&dir, &file, extra).wait(limit);
+    assert_nothing_left(&dir);
+    finished
+}
+
 /// Starts `supervisor run FILE --run-dir DIR --quiet EXTRA...`.
 pub fn start_file(dir: &Path, file: &Path, extra: &[&str]) -> Supervisor {
     let mut args = vec![

@@ -3,7 +3,7 @@
 //! measurement guarantees (every channel of the run listed with its counts, ordered
 //! percentiles, lockstep's loss-free hops), never on how fast the machine is.
 
-use e2e::{assert_nothing_left, ctl, run_dir, start_file, topology_with, wait_running, workspace};
+use e2e::{assert_nothing_left, ctl, run_dir, start_file, wait_running, workspace};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
@@ -66,7 +66,7 @@ fn channels_of(file: &std::path::Path) -> Vec<(String, bool)> {
 #[test]
 fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
     let dir = run_dir("latency-live");
-    let file = topology_with(&dir, "thesis-avoidance.toml", "");
+    let file = e2e::patient_topology(&dir, "thesis-avoidance.toml", "");
     let sup = start_file(&dir, &file, &["--duration", e2e::UNENDING]);
     wait_running(&sup);
     let expected = channels_of(&file);
@@ -120,45 +120,42 @@ fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
             assert!(!p["subscriber"].as_str().unwrap().is_empty());
         }
     }
-    // The last second only: what it is now, smaller counts than the run's (once the
-    // agents have sent two snapshots: a period).
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let recent = loop {
+    // The last second only: what it is now. Each live process's newest snapshot
+    // minus the one before: never more than the whole run's, and less once the
+    // process had ticks in the period before its last (bounded wait for that).
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
         let out = ctl(&dir, &["latency", "--json", "--recent"]);
         assert!(
             out.status.success(),
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let r: Value = serde_json::from_slice(&out.stdout).unwrap();
-        assert_eq!(r["recent"], true);
-        if channel(&r, "clock/tick").is_some_and(|c| n(c, "received") > 0) {
-            break r;
+        let recent: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(recent["recent"], true);
+        let whole = latency_json(&dir);
+        let ticks = |r: &Value| channel(r, "clock/tick").map_or(0, |c| n(c, "received"));
+        let (now, all) = (ticks(&recent), ticks(&whole));
+        assert!(now <= all, "recent {now} ticks, whole run {all}");
+        if now > 0 && now < all {
+            break;
         }
         assert!(
             Instant::now() < deadline,
-            "no recent tick after 60 s: {r:#}"
+            "no recent tick below the run's after 120 s: {recent:#}\n{whole:#}"
         );
         std::thread::sleep(Duration::from_millis(200));
-    };
-    let tick = channel(&recent, "clock/tick").unwrap();
-    let later = latency_json(&dir);
-    assert!(n(tick, "received") < n(channel(&later, "clock/tick").unwrap(), "received"));
+    }
     // The table of the same answer, for people.
     let table = String::from_utf8_lossy(&ctl(&dir, &["latency", "--group"]).stdout).into_owned();
     assert!(table.contains("robot/*/pose"), "{table}");
 
-    // A live view follows the run and ends with it.
-    let watch = std::process::Command::new(e2e::bin_dir().join("supervisor"))
-        .args(["latency", "--watch", "0.2", "--group", "--run"])
-        .arg(&dir)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .expect("supervisor latency --watch");
-    std::thread::sleep(Duration::from_millis(500));
+    // A live view follows the run and ends with it: once it has drawn a table, the
+    // run is shut down.
+    let watch = Watch::start(&dir);
+    watch.wait_for("robot/*/pose", Duration::from_secs(60));
     let done = e2e::shut_down(sup);
-    let watched = wait_output(watch, Duration::from_secs(30));
-    assert!(watched.contains("robot/*/pose"), "{watched}");
+    let watched = watch.finish(Duration::from_secs(60));
     assert!(watched.contains("the run ended"), "{watched}");
     // The run's record: latency.json, also what `latency` shows of a finished run.
     let file: Value =
@@ -170,26 +167,70 @@ fn latency_json_lists_every_channel_of_a_running_swarm_with_its_counts() {
     assert!(done.stdout.contains("latency ("), "{}", done.stdout);
 }
 
-/// The output of `child` once it exits by itself (killed, and the test failed, past `limit`).
-fn wait_output(mut child: std::process::Child, limit: Duration) -> String {
-    // Read as it writes: a full pipe would stall it.
-    let mut stdout = child.stdout.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut text = String::new();
-        use std::io::Read;
-        stdout.read_to_string(&mut text).unwrap();
-        text
-    });
-    let deadline = Instant::now() + limit;
-    while child.try_wait().expect("waiting").is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("still running after {limit:?}");
+/// `supervisor latency --watch` on a run, its output read as it comes.
+struct Watch {
+    child: std::process::Child,
+    text: std::sync::Arc<std::sync::Mutex<String>>,
+    reader: std::thread::JoinHandle<()>,
+}
+
+impl Watch {
+    fn start(dir: &std::path::Path) -> Watch {
+        let mut child = std::process::Command::new(e2e::bin_dir().join("supervisor"))
+            .args(["latency", "--watch", "0.2", "--group", "--run"])
+            .arg(dir)
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .expect("supervisor latency --watch");
+        // Read as it writes: a full pipe would stall it.
+        let mut stdout = child.stdout.take().unwrap();
+        let text = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+        let reader = std::thread::spawn({
+            let text = text.clone();
+            move || {
+                use std::io::Read;
+                let mut buf = [0u8; 4096];
+                while let Ok(k) = stdout.read(&mut buf) {
+                    if k == 0 {
+                        break;
+                    }
+                    text.lock()
+                        .unwrap()
+                        .push_str(&String::from_utf8_lossy(&buf[..k]));
+                }
+            }
+        });
+        Watch {
+            child,
+            text,
+            reader,
         }
-        std::thread::sleep(Duration::from_millis(20));
     }
-    reader.join().unwrap()
+
+    /// Waits (at most `limit`) until the output holds `what`.
+    fn wait_for(&self, what: &str, limit: Duration) {
+        e2e::wait_until(limit, &format!("the watch prints {what:?}"), || {
+            self.text.lock().unwrap().contains(what)
+        });
+    }
+
+    /// Its whole output once it exits by itself (killed, and the test failed, past `limit`).
+    fn finish(mut self, limit: Duration) -> String {
+        let deadline = Instant::now() + limit;
+        while self.child.try_wait().expect("waiting").is_none() {
+            if Instant::now() > deadline {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!("still running after {limit:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let status = self.child.wait().expect("waiting");
+        assert!(status.success(), "latency --watch: {status}");
+        self.reader.join().unwrap();
+        let text = self.text.lock().unwrap().clone();
+        text
+    }
 }
 
 #[test]
@@ -208,7 +249,7 @@ fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
     // having taken its tick, odometry and neighbours' poses of step k, so no queue
     // can overflow however slow the machine is.
     let dir = run_dir("latency-32");
-    let file = workspace().join("topologies").join("load-32.toml");
+    let file = e2e::patient_topology(&dir, "load-32.toml", "");
     let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "3"]);
     let done = sup.wait(Duration::from_secs(600));
     assert_nothing_left(&dir);

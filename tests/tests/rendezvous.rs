@@ -2,8 +2,9 @@
 //! world, camera and agent processes; the assertions are on `summary.json`.
 
 use e2e::{
-    assert_no_run_started, assert_nothing_left, run_dir, run_scenario, start_scenario,
-    wait_running, wait_until, Supervisor,
+    assert_no_run_started, assert_nothing_left, row, run_dir, run_patient, run_scenario,
+    shut_down_expecting, start_scenario, status, wait_running, wait_status, LastLife, Supervisor,
+    UNENDING,
 };
 use std::time::Duration;
 
@@ -17,7 +18,7 @@ fn f(v: &serde_json::Value, key: &str) -> f64 {
 
 #[test]
 fn ideal_robots_meet_at_the_optimum_in_lockstep() {
-    let done = run_scenario(
+    let done = run_patient(
         "ideal",
         "ideal-rendezvous.toml",
         &["--mode", "lockstep"],
@@ -32,7 +33,7 @@ fn ideal_robots_meet_at_the_optimum_in_lockstep() {
 
 #[test]
 fn creates_with_avoidance_never_touch_and_meet_near_the_optimum() {
-    let done = run_scenario(
+    let done = run_patient(
         "avoid",
         "thesis-avoidance.toml",
         &["--mode", "lockstep"],
@@ -57,13 +58,13 @@ fn without_wall_clock(mut s: serde_json::Value) -> serde_json::Value {
 
 #[test]
 fn lockstep_runs_repeat_bit_for_bit() {
-    let a = run_scenario(
+    let a = run_patient(
         "repeat-a",
         "thesis-ellipses.toml",
         &["--mode", "lockstep", "--duration", "20"],
         LIMIT,
     );
-    let b = run_scenario(
+    let b = run_patient(
         "repeat-b",
         "thesis-ellipses.toml",
         &["--mode", "lockstep", "--duration", "20"],
@@ -129,44 +130,53 @@ fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
 
 #[test]
 fn an_agent_killed_for_good_stops_its_robot_and_the_swarm_goes_on() {
-    // No restarts: the robot of the dead agent must stop, its neighbours go on.
+    // No restarts: the robot of the dead agent must stop, its neighbours go on. The
+    // run lasts until the test ends it, so the kill falls inside it however fast
+    // the machine runs the lockstep.
     let dir = run_dir("kill-agent");
     let file = e2e::topology_with(
         &dir,
         "thesis-avoidance.toml",
         "[supervision]\nagents = { restart = \"never\" }",
     );
-    let sup = e2e::start_file(&dir, &file, &["--mode", "lockstep"]);
-    // Kill agent 2 as soon as the swarm runs (the run takes seconds; the world's wait
-    // for a silent agent is bounded, and the neighbours stop waiting for it too).
+    let sup = e2e::start_file(&dir, &file, &["--mode", "lockstep", "--duration", UNENDING]);
     wait_running(&sup);
-    let mut victim = None;
-    wait_until(Duration::from_secs(10), "agent 2 is found", || {
-        victim = e2e::processes_naming(dir.to_str().unwrap())
-            .into_iter()
-            .find(|(_, cmd)| cmd.contains("agent") && cmd.contains("--id 2"))
-            .map(|(pid, _)| pid);
-        victim.is_some()
+    let s = status(&dir);
+    let victim = row(&s, "agent-2")["pid"].as_u64().expect("agent-2 runs");
+    e2e::kill(victim, libc::SIGKILL);
+    // The world's wait for a silent agent is bounded, and the neighbours stop
+    // waiting for it too: simulated time goes on, a minute past the kill.
+    let t0 = f(&s, "sim_time_s");
+    let s = wait_status(&dir, LIMIT, "agent-2 down and the swarm going on", |s| {
+        row(s, "agent-2")["state"] == "exited" && f(s, "sim_time_s") >= t0 + 60.0
     });
-    // SAFETY: plain kill(2) on a process of this test's run.
-    unsafe { libc::kill(victim.expect("found") as libc::pid_t, libc::SIGKILL) };
-    let done = sup.wait(LIMIT);
-    assert_nothing_left(&dir);
-    let s = done.summary();
-    assert!(
-        f(&s, "sim_time_s") >= 180.0,
-        "the run went to its end: {s:#}"
+    assert!(row(&s, "agent-2")["pid"].is_null(), "{s:#}");
+    // The supervisor reports the failure in its exit status, after a complete summary.
+    let done = shut_down_expecting(
+        sup,
+        1,
+        &[LastLife {
+            process: "agent-2",
+            status: "killed by SIGKILL",
+            success: false,
+        }],
     );
+    let s = done.summary();
+    assert!(f(&s, "sim_time_s") >= t0 + 60.0, "{s:#}");
     assert!(f(&s, "missed_commands") >= 1.0, "{s:#}");
+    // The world stopped robot 2 (its whole output is in its log once it is reaped).
+    let world_log = std::fs::read_to_string(dir.join("logs/world.log")).unwrap();
+    assert!(
+        world_log
+            .lines()
+            .any(|l| l.contains("robot 2: no command for step")
+                && l.contains("robot stopped until its agent answers")),
+        "{world_log}"
+    );
     for e in s["exits"].as_array().unwrap() {
         if e["process"] == "agent-2" {
-            assert_eq!(e["status"], "killed by SIGKILL", "{e}");
             assert_eq!(e["state"], "exited", "{e}");
-        } else {
-            assert_eq!(e["success"], true, "{e}");
         }
     }
     assert!(s["restarts"].as_array().unwrap().is_empty(), "{s:#}");
-    // The supervisor reports the failure in its exit status, after a complete summary.
-    assert_eq!(done.status.code(), Some(1), "{}", done.stderr);
 }

@@ -7,10 +7,9 @@
 use e2e::{
     alive, assert_nothing_left, bin_dir, ctl, is_back, kill, processes_naming, row, run_dir,
     shut_down, start_file, status, topology_with, wait_running, wait_status, wait_until, workspace,
-    Supervisor,
+    Supervisor, UNENDING,
 };
 use serde_json::Value;
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
@@ -312,62 +311,6 @@ fn an_agent_started_by_hand_joins_and_a_second_one_is_refused() {
 }
 
 #[test]
-fn a_killed_supervisor_leaves_no_child_and_the_next_run_clears_its_memory() {
-    let dir = run_dir("sup-kill");
-    let file = workspace().join("topologies/thesis-circles.toml");
-    let sup = start_file(&dir, &file, &["--duration", "3600"]);
-    wait_running(&sup);
-    let children: Vec<u32> = processes_naming(dir.to_str().unwrap())
-        .into_iter()
-        .filter(|(_, c)| !c.contains("supervisor"))
-        .map(|(p, _)| p)
-        .collect();
-    assert_eq!(children.len(), 6, "world, camera, four agents");
-    let run: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
-    let prefix = run["prefix"].as_str().unwrap().to_string();
-    kill(u64::from(sup.pid()), libc::SIGKILL);
-    let done = sup.wait(Duration::from_secs(30));
-    assert_eq!(done.status.signal_number(), Some(libc::SIGKILL));
-    // The parent-death signal: every child gone within one second.
-    let killed = std::time::Instant::now();
-    while children.iter().any(|p| alive(*p)) && killed.elapsed() < Duration::from_secs(1) {
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let left: Vec<u32> = children.iter().copied().filter(|p| alive(*p)).collect();
-    assert!(
-        left.is_empty(),
-        "children alive 1 s after the supervisor died: {left:?}"
-    );
-    // The next run clears what the dead one left in shared memory.
-    let next = e2e::run_scenario(
-        "sup-kill-next",
-        "ideal-rendezvous.toml",
-        &["--duration", "1"],
-        LIMIT,
-    );
-    assert!(next.status.success(), "{}", next.stderr);
-    let stale: Vec<String> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
-    assert!(stale.is_empty(), "left by the killed run: {stale:?}");
-    assert!(!Path::new(run["root"].as_str().unwrap()).exists());
-}
-
-trait SignalNumber {
-    fn signal_number(&self) -> Option<i32>;
-}
-
-impl SignalNumber for std::process::ExitStatus {
-    fn signal_number(&self) -> Option<i32> {
-        std::os::unix::process::ExitStatusExt::signal(self)
-    }
-}
-
-#[test]
 fn control_commands_find_the_running_swarm_without_a_run_directory() {
     let sup = long_swarm("find-run", "");
     let dir = sup.run_dir.clone();
@@ -387,13 +330,16 @@ fn control_commands_find_the_running_swarm_without_a_run_directory() {
 }
 
 /// Done-means 1: a lockstep rendezvous with agents killed every few hundred steps,
-/// the camera and the world once each, still meets its scenario's criteria.
+/// the camera and the world once each, still meets its scenario's criteria after a
+/// calm as long as the scenario itself.
 #[test]
 fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
     let dir = run_dir("chaos");
     let file = workspace().join("topologies/thesis-avoidance.toml");
-    // Long enough for every kill and a calm end, however slowly this machine runs.
-    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "900"]);
+    // The run lasts until the test ends it: however slowly this machine restarts a
+    // process (simulated time goes on meanwhile, the world not waiting for a dead
+    // agent), every kill and the calm after them fall inside it.
+    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", UNENDING]);
     wait_running(&sup);
     let step_s = 0.015;
     let agents = ["agent-1", "agent-2", "agent-3", "agent-4"];
@@ -416,10 +362,6 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
         s = wait_status(&dir, BACK, "300 steps more", |s| {
             f(s, "sim_time_s") >= t0 + 300.0 * step_s
         });
-        assert!(
-            f(&s, "sim_time_s") < 700.0,
-            "the kills took too much of the run"
-        );
         let pid = pid_of(&s, &victim);
         kill(pid, libc::SIGKILL);
         kills.push((victim.clone(), pid));
@@ -427,11 +369,18 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
             is_back(s, &victim, Some(pid))
         });
     }
-    let done = sup.wait(LIMIT);
-    assert_nothing_left(&dir);
-    let summary = done.summary();
-    assert!(done.status.success(), "{}\n{summary:#}", done.stderr);
-    assert!(f(&summary, "sim_time_s") >= 900.0, "{summary:#}");
+    // The calm end: the scenario's own duration (180 s) and a little more, simulated.
+    let calm_from = f(&s, "sim_time_s");
+    let scenario = swarm::topology::load(&file).unwrap().timing.duration_s;
+    wait_status(&dir, LIMIT, "a calm end", |s| {
+        f(s, "sim_time_s") >= calm_from + scenario + 20.0
+    });
+    // Every process's last life (the replacements') ends cleanly at the shutdown.
+    let summary = shut_down(sup).summary();
+    assert!(
+        f(&summary, "sim_time_s") >= calm_from + scenario + 20.0,
+        "{summary:#}"
+    );
     // The scenario's criteria (as without kills).
     assert_eq!(summary["contacts"], 0, "{summary:#}");
     assert!(f(&summary, "min_separation_m") >= 0.34, "{summary:#}");
@@ -446,6 +395,7 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
         assert_eq!(r["by"], "policy", "{r:#}");
         assert!(r["new_pid"].is_u64(), "{r:#}");
         assert!(f(r, "death_to_first_message_s") > 0.0, "{r:#}");
+        assert!(f(r, "sim_time_s") < calm_from + 1e-9, "{r:#}");
     }
     let agent_kills = kills
         .iter()

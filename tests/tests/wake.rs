@@ -23,10 +23,15 @@ const STRATEGIES: [(&str, &str); 4] = [
     ),
 ];
 
-/// Runs `base` of `topologies/` with `extra` appended, to its end; its summary.
-fn run(test: &str, base: &str, extra: &str, flags: &[&str]) -> Value {
+/// Runs `base` of `topologies/` with `extra` appended (made [`e2e::patient`] if
+/// `patient`), to its end; its summary.
+fn run(test: &str, base: &str, extra: &str, flags: &[&str], patient: bool) -> Value {
     let dir = run_dir(test);
-    let file = topology_with(&dir, base, extra);
+    let file = if patient {
+        e2e::patient_topology(&dir, base, extra)
+    } else {
+        topology_with(&dir, base, extra)
+    };
     let done = start_file(&dir, &file, flags).wait(LIMIT);
     assert_nothing_left(&dir);
     done.assert_ended(0, &[])
@@ -45,7 +50,10 @@ fn every_strategy_runs_the_same_lockstep_run_to_the_same_end() {
         .iter()
         .map(|(name, extra)| {
             let test = format!("wake-{name}");
-            (*name, run(&test, "thesis-avoidance.toml", extra, &flags))
+            (
+                *name,
+                run(&test, "thesis-avoidance.toml", extra, &flags, true),
+            )
         })
         .collect();
     let (_, first) = &runs[0];
@@ -75,6 +83,7 @@ fn a_spinning_swarm_runs_in_realtime_to_its_end() {
         "thesis-circles.toml",
         "[ipc]\nwake = \"spin\"",
         &["--mode", "realtime", "--rate", "1", "--duration", "3"],
+        false,
     );
     assert_eq!(s["mode"], "realtime");
     assert!(s["sim_time_s"].as_f64().expect("sim time") >= 3.0, "{s:#}");
