@@ -6,8 +6,8 @@
 
 use e2e::{
     alive, assert_nothing_left, bin_dir, ctl, is_back, kill, processes_naming, row, run_dir,
-    shut_down, start_file, status, topology_with, wait_running, wait_status, wait_until, workspace,
-    Supervisor, UNENDING,
+    shut_down, start_file, status, topology_with, wait_running, wait_status, wait_steady,
+    wait_until, workspace, Supervisor, UNENDING,
 };
 use serde_json::Value;
 use std::process::{Command, Stdio};
@@ -39,12 +39,15 @@ fn ok(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// A realtime swarm of four Creates that runs until the test ends it.
+/// A realtime swarm of four Creates that runs until the test ends it, every process
+/// steady.
 fn long_swarm(test: &str, extra_toml: &str) -> Supervisor {
     let dir = run_dir(test);
     let file = topology_with(&dir, "thesis-circles.toml", extra_toml);
     let sup = start_file(&dir, &file, &["--duration", "3600"]);
     wait_running(&sup);
+    // Past their start-up: a SIGTERM (stop, restart) now is answered by a clean exit.
+    wait_steady(&sup.run_dir);
     sup
 }
 
@@ -143,7 +146,9 @@ fn restart_by_hand_is_honoured_even_for_a_process_given_up() {
         is_back(s, "agent-1", Some(first))
     });
     let second = pid_of(&s, "agent-1");
-    // A live process is stopped and replaced: SIGTERM, so its exit is clean.
+    // A live process is stopped and replaced: SIGTERM, so its exit is clean (once
+    // it is past its start-up).
+    wait_steady(&dir);
     ok(&ctl(&dir, &["restart", "agent-1"]));
     let s = wait_status(&dir, BACK, "agent-1 replaced", |s| {
         is_back(s, "agent-1", Some(second))
@@ -451,6 +456,7 @@ fn policies_decide_what_comes_back_and_a_given_up_process_can_end_the_run() {
     .unwrap();
     let sup = start_file(&dir, &file, &["--duration", "3600"]);
     wait_running(&sup);
+    wait_steady(&dir);
     // A clean exit (SIGTERM handled): on-failure leaves it down, always restarts it.
     let one = pid_of(&status(&dir), "agent-1");
     let two = pid_of(&status(&dir), "agent-2");
