@@ -115,17 +115,42 @@ fn a_bad_topology_file_is_refused_with_its_line_and_column() {
     assert_no_run_started(&dir);
 }
 
+/// Ctrl-C or SIGTERM (README): the swarm stopped cleanly, exit status 130, the
+/// summary written, nothing left.
+fn a_signal_stops_the_swarm(test: &str, signal: i32) {
+    let sup = start_scenario(test, "thesis-circles.toml", &["--mode", "realtime"]);
+    wait_running(&sup);
+    let dir = sup.run_dir.clone();
+    // Every process in its loop, past its start-up.
+    e2e::wait_steady(&dir);
+    e2e::kill(u64::from(sup.pid()), signal);
+    let done = sup.wait(Duration::from_secs(120));
+    assert_nothing_left(&dir);
+    assert!(
+        done.stderr.contains("interrupted: stopping the swarm"),
+        "{}",
+        done.stderr
+    );
+    // Every child got SIGTERM and left by itself.
+    let s = done.assert_ended(130, &[]);
+    assert!(f(&s, "sim_time_s") > 0.0, "{s:#}");
+    assert!(s["restarts"].as_array().unwrap().is_empty(), "{s:#}");
+    assert!(dir.join("latency.json").exists());
+    assert!(
+        done.stdout.contains("all 6 processes exited cleanly"),
+        "{}",
+        done.stdout
+    );
+}
+
 #[test]
 fn sigint_stops_the_whole_swarm_and_leaves_nothing() {
-    let sup = start_scenario("sigint", "thesis-circles.toml", &["--mode", "realtime"]);
-    wait_running(&sup);
-    std::thread::sleep(Duration::from_secs(2));
-    // SAFETY: plain kill(2) on our own child.
-    unsafe { libc::kill(sup.pid() as libc::pid_t, libc::SIGINT) };
-    let dir = sup.run_dir.clone();
-    let done = sup.wait(Duration::from_secs(60));
-    assert_eq!(done.status.code(), Some(130), "{}", done.stderr);
-    assert_nothing_left(&dir);
+    a_signal_stops_the_swarm("sigint", libc::SIGINT);
+}
+
+#[test]
+fn sigterm_stops_the_whole_swarm_and_leaves_nothing() {
+    a_signal_stops_the_swarm("sigterm", libc::SIGTERM);
 }
 
 #[test]

@@ -10,6 +10,7 @@ use e2e::{
     wait_until, workspace, Supervisor, UNENDING,
 };
 use serde_json::Value;
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
@@ -498,4 +499,329 @@ fn policies_decide_what_comes_back_and_a_given_up_process_can_end_the_run() {
         .map(|r| r["process"].as_str().unwrap())
         .collect();
     assert_eq!(who, ["agent-2", "agent-3", "agent-3"], "{summary:#}");
+}
+
+#[test]
+fn a_world_given_up_ends_the_run_with_a_summary_from_its_last_state() {
+    // Two ways of not restarting the world: its policy says never, or its intensity
+    // allows no restart at all. Either way no world means no run.
+    let cases = [
+        (
+            "world-never",
+            "[supervision]\nworld = { restart = \"never\" }",
+            "stays down (restart = never)",
+            "exited",
+        ),
+        (
+            "world-intensity-0",
+            "[supervision]\nworld = { intensity = { restarts = 0, within = 600 } }",
+            "given up after 0 restarts within 600 s; the run ends",
+            "given-up",
+        ),
+    ];
+    for (test, toml, why, state) in cases {
+        let sup = long_swarm(test, toml);
+        let dir = sup.run_dir.clone();
+        let s = wait_status(&dir, BACK, "time moving", |s| f(s, "sim_time_s") > 1.0);
+        let world = pid_of(&s, "world");
+        let before = f(&s, "sim_time_s");
+        kill(world, libc::SIGKILL);
+        let done = sup.wait(Duration::from_secs(120));
+        assert_nothing_left(&dir);
+        // The console says why.
+        let killed = format!("world (pid {world}) killed by SIGKILL");
+        for said in [
+            killed.as_str(),
+            why,
+            "the run ended because world is down for good",
+            "the world wrote no final report",
+            "using the last state it published",
+        ] {
+            assert!(
+                done.stderr.contains(said),
+                "{test}: {said:?} not in:\n{}",
+                done.stderr
+            );
+        }
+        assert!(
+            !dir.join("world.json").exists(),
+            "{test}: a killed world wrote its report"
+        );
+        // Exit 1, and the summary from the last state the supervisor read.
+        let summary = done.assert_ended(
+            1,
+            &[e2e::LastLife {
+                process: "world",
+                status: "killed by SIGKILL",
+                success: false,
+            }],
+        );
+        let world_exit = &summary["exits"][0];
+        assert_eq!(world_exit["state"], state, "{test}: {world_exit}");
+        assert_eq!(world_exit["restarts"], 0, "{test}: {world_exit}");
+        assert!(f(&summary, "sim_time_s") >= before, "{test}: {summary:#}");
+        assert_eq!(
+            summary["final_poses"].as_array().unwrap().len(),
+            4,
+            "{summary:#}"
+        );
+        assert!(f(&summary, "mean_error_m").is_finite(), "{summary:#}");
+        assert!(
+            summary["restarts"].as_array().unwrap().is_empty(),
+            "{summary:#}"
+        );
+        let given_up = if state == "given-up" {
+            serde_json::json!(["world"])
+        } else {
+            serde_json::json!([])
+        };
+        assert_eq!(summary["given_up"], given_up, "{test}: {summary:#}");
+        assert!(dir.join("latency.json").exists(), "{test}");
+    }
+}
+
+/// When process `pid` started, in seconds of `CLOCK_BOOTTIME` (to a clock tick).
+fn start_time_s(pid: u64) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("a live process");
+    let rest = &stat[stat.rfind(')').expect("(comm)") + 2..];
+    let ticks: f64 = rest.split_whitespace().nth(19).unwrap().parse().unwrap();
+    // SAFETY: sysconf(3) has no preconditions.
+    ticks / unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64
+}
+
+/// `CLOCK_BOOTTIME` now, in seconds.
+fn boot_time_s() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime(2) fills `t`.
+    unsafe { libc::clock_gettime(libc::CLOCK_BOOTTIME, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// The time of day of a log line's stamp (`2026-12-13T07:00:32.219Z ...`), in seconds.
+fn stamp_s(line: &str) -> f64 {
+    let t = &line[11..23];
+    let h: f64 = t[0..2].parse().unwrap();
+    let m: f64 = t[3..5].parse().unwrap();
+    let s: f64 = t[6..].parse().unwrap();
+    h * 3600.0 + m * 60.0 + s
+}
+
+#[test]
+fn a_configured_back_off_delays_the_replacement_and_a_long_life_resets_it() {
+    // first = 1 s, next = 2 s; a life of 20 s starts the count over. Kill 1 comes
+    // after a stable period (first), kill 2 as soon as the replacement is back
+    // (next), kill 3 after a life of reset_after (first again).
+    const RESET_S: f64 = 20.0;
+    let sup = long_swarm(
+        "backoff",
+        &format!(
+            "[supervision]\nagents = {{ backoff = {{ first = 1, next = 2, factor = 2, max = 5, reset_after = {RESET_S} }} }}"
+        ),
+    );
+    let dir = sup.run_dir.clone();
+    let expected = [1.0, 2.0, 1.0];
+    // (old pid, boot time just before the kill, new pid, its start in boot time)
+    let mut lives = Vec::new();
+    for (round, delay) in expected.iter().enumerate() {
+        let s = if round == 2 {
+            wait_status(
+                &dir,
+                Duration::from_secs_f64(RESET_S) + BACK,
+                "a life of reset_after",
+                |s| row(s, "agent-1")["uptime_s"].as_f64().unwrap_or(0.0) >= RESET_S,
+            )
+        } else {
+            status(&dir)
+        };
+        let old = pid_of(&s, "agent-1");
+        let before = boot_time_s();
+        kill(old, libc::SIGKILL);
+        let s = wait_status(&dir, BACK, "agent-1 back", |s| {
+            is_back(s, "agent-1", Some(old))
+        });
+        let new = pid_of(&s, "agent-1");
+        let started = start_time_s(new);
+        // The OS's own record: the replacement was not started before the delay
+        // (its start time is truncated to a clock tick, 10 ms).
+        assert!(
+            started + 0.011 >= before + delay,
+            "round {round}: pid {new} started {:.3} s after the kill, before the {delay} s back-off",
+            started - before
+        );
+        lives.push((old, new));
+    }
+    let done = shut_down(sup);
+    let summary = done.summary();
+    // The supervisor's record: each delay as configured, and the replacement's first
+    // message after it.
+    let restarts = summary["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 3, "{summary:#}");
+    for ((r, delay), (old, new)) in restarts.iter().zip(expected).zip(&lives) {
+        assert_eq!(r["process"], "agent-1", "{r:#}");
+        assert_eq!(r["by"], "policy", "{r:#}");
+        assert_eq!(r["old_pid"], *old, "{r:#}");
+        assert_eq!(r["new_pid"], *new, "{r:#}");
+        assert_eq!(f(r, "delay_s"), delay, "{r:#}");
+        assert!(f(r, "death_to_first_message_s") >= delay, "{r:#}");
+    }
+    // The console, in order: the death with the life it ended and the delay, then
+    // the replacement.
+    let lines: Vec<&str> = done.stderr.lines().collect();
+    for (round, ((old, new), delay)) in lives.iter().zip(expected).enumerate() {
+        let died = format!("agent-1 (pid {old}) killed by SIGKILL after ");
+        let d = lines
+            .iter()
+            .position(|l| l.contains(&died))
+            .unwrap_or_else(|| panic!("{died:?} not in:\n{}", done.stderr));
+        let restarting = format!("; restarting in {delay:.2} s");
+        assert!(lines[d].ends_with(&restarting), "{}", lines[d]);
+        let life: f64 = lines[d][lines[d].find(&died).unwrap() + died.len()..]
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        match round {
+            1 => assert!(
+                life < RESET_S,
+                "the second life lasted {life} s: not shorter than reset_after, the test cannot tell next from first"
+            ),
+            2 => assert!(life >= RESET_S, "{}", lines[d]),
+            _ => {}
+        }
+        let back = format!("agent-1 restarted: pid {new}");
+        let b = lines
+            .iter()
+            .position(|l| l.contains(&back))
+            .unwrap_or_else(|| panic!("{back:?} not in:\n{}", done.stderr));
+        assert!(d < b, "{}", done.stderr);
+    }
+    // The log, stamped: each replacement started at least the delay after the death.
+    let log = std::fs::read_to_string(dir.join("logs/agent-1.log")).unwrap();
+    let log: Vec<&str> = log.lines().collect();
+    for ((_, new), delay) in lives.iter().zip(expected) {
+        let restarted = format!("--- restarted as pid {new} ---");
+        let r = log
+            .iter()
+            .position(|l| l.contains(&restarted))
+            .unwrap_or_else(|| panic!("{restarted:?} not in the log"));
+        let d = log[..r]
+            .iter()
+            .rposition(|l| l.contains("--- killed by SIGKILL after"))
+            .expect("the death before");
+        let gap = stamp_s(log[r]) - stamp_s(log[d]);
+        assert!(gap + 0.001 >= delay, "{gap} s:\n{}\n{}", log[d], log[r]);
+    }
+}
+
+/// Starts `agent --id ID --run DIR` by hand (as from a terminal) with SIGTERM
+/// blocked in its signal mask, which exec keeps: it never sees a polite stop.
+fn agent_deaf_to_sigterm(dir: &Path, id: u32) -> std::process::Child {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(bin_dir().join("agent"));
+    cmd.args(["--id", &id.to_string(), "--run"])
+        .arg(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            let mut set: libc::sigset_t = std::mem::zeroed();
+            libc::sigemptyset(&mut set);
+            libc::sigaddset(&mut set, libc::SIGTERM);
+            if libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut()) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    cmd.spawn().expect("starting an agent by hand")
+}
+
+/// True when every thread of `pid` blocks SIGTERM (`SigBlk` in its status).
+fn blocks_sigterm(pid: u32) -> bool {
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).expect("the process's threads");
+    let bit = 1u64 << (libc::SIGTERM - 1);
+    let mut n = 0;
+    for t in tasks.filter_map(|t| t.ok()) {
+        let text = std::fs::read_to_string(t.path().join("status")).unwrap_or_default();
+        let Some(mask) = text.lines().find_map(|l| l.strip_prefix("SigBlk:")) else {
+            continue;
+        };
+        n += 1;
+        if u64::from_str_radix(mask.trim(), 16).unwrap() & bit == 0 {
+            return false;
+        }
+    }
+    n > 0
+}
+
+/// Waits for `child` on a thread of its own: its exit status, and when it was seen.
+fn reaper(
+    mut child: std::process::Child,
+) -> std::sync::mpsc::Receiver<(std::process::ExitStatus, std::time::Instant)> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let status = child.wait().expect("waiting for the agent");
+        let _ = tx.send((status, std::time::Instant::now()));
+    });
+    rx
+}
+
+#[test]
+fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
+    let sup = long_swarm("grace", "");
+    let dir = sup.run_dir.clone();
+    ok(&ctl(&dir, &["stop", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    // Typed in a terminal, deaf to SIGTERM: the supervisor adopts it.
+    let deaf = agent_deaf_to_sigterm(&dir, 3);
+    let pid = deaf.id();
+    wait_status(&dir, BACK, "the deaf agent joins and speaks", |s| {
+        row(s, "agent-3")["pid"].as_u64() == Some(u64::from(pid)) && is_back(s, "agent-3", None)
+    });
+    assert!(blocks_sigterm(pid), "the agent unblocked SIGTERM");
+    let died = reaper(deaf);
+    let asked = std::time::Instant::now();
+    assert!(ok(&ctl(&dir, &["stop", "agent-3"])).contains("stopping agent-3"));
+    // SIGTERM changes nothing; SIGKILL comes once the grace (2 s) is over. The test,
+    // its parent, sees how it ended. (A bounded wait, generous: no back-off is
+    // involved, a stopped process stays down.)
+    let (status, seen) = died
+        .recv_timeout(Duration::from_secs(2) + BACK)
+        .expect("the deaf agent gone after the grace");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc::SIGKILL), "{status}");
+    assert!(
+        seen.duration_since(asked) >= Duration::from_secs(2),
+        "killed {:?} after the stop, within the grace",
+        seen.duration_since(asked)
+    );
+    let s = wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    assert!(row(&s, "agent-3")["pid"].is_null(), "{s:#}");
+    assert!(
+        row(&s, "agent-3")["last_exit"]
+            .as_str()
+            .unwrap()
+            .contains("started by hand"),
+        "{s:#}"
+    );
+    // The supervisor's own agent-3 again: the run ends cleanly.
+    ok(&ctl(&dir, &["start", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 back", |s| {
+        is_back(s, "agent-3", Some(u64::from(pid)))
+            && row(s, "agent-3")["started_by"] == "supervisor"
+    });
+    let summary = shut_down(sup).summary();
+    assert!(
+        summary["restarts"].as_array().unwrap().is_empty(),
+        "{summary:#}"
+    );
 }
