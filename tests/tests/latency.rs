@@ -276,6 +276,137 @@ fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
     assert_eq!(hops, 32 * 3 + 1);
 }
 
+/// Runs `thesis-avoidance.toml` with `extra` appended, in lockstep for `duration`
+/// simulated seconds, to its end; (summary, latency.json, world.json, stdout).
+fn lockstep_run(test: &str, extra: &str, duration: &str) -> (Value, Value, Value, String) {
+    let dir = run_dir(test);
+    let file = e2e::patient_topology(&dir, "thesis-avoidance.toml", extra);
+    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", duration]);
+    let done = sup.wait(Duration::from_secs(600));
+    assert_nothing_left(&dir);
+    let summary = done.assert_ended(0, &[]);
+    let read = |name: &str| -> Value {
+        let path = dir.join(name);
+        serde_json::from_str(
+            &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    };
+    (
+        summary,
+        read("latency.json"),
+        read("world.json"),
+        done.stdout,
+    )
+}
+
+fn names<'a>(v: &'a Value, key: &str) -> Vec<&'a str> {
+    v["pairs"]
+        .as_array()
+        .expect("pairs")
+        .iter()
+        .map(|p| p[key].as_str().expect("a name"))
+        .collect()
+}
+
+#[test]
+fn a_lockstep_run_records_its_end_to_end_latency() {
+    let (summary, report, world, stdout) = lockstep_run("latency-e2e", "", "10");
+    assert_eq!(summary["missed_commands"], 0, "{summary:#}");
+    assert!(summary["restarts"].as_array().unwrap().is_empty());
+    // Every process's last word: the world, the camera, four agents, the supervisor.
+    assert_eq!(report["processes"], 7, "{report:#}");
+    let steps = world["steps"].as_u64().expect("world.json steps");
+    assert!(steps > 0, "{world:#}");
+    let e2e = |name: &str| {
+        let c = channel(&report, name).unwrap_or_else(|| panic!("no {name}: {report:#}"));
+        assert_eq!(c["kind"], "end-to-end", "{c:#}");
+        let q = &c["latency"];
+        assert!(n(q, "count") > 0, "{name} has no figure: {c:#}");
+        assert_eq!(n(q, "count"), n(c, "received"), "{name}: {c:#}");
+        let p = |k: &str| q[k].as_f64().unwrap();
+        assert!(
+            0.0 < p("p50_us")
+                && p("p50_us") <= p("p90_us")
+                && p("p90_us") <= p("p99_us")
+                && p("p99_us") <= p("p999_us")
+                && p("p999_us") <= p("max_us"),
+            "{name}: {q:#}"
+        );
+        assert_eq!(n(c, "lost"), 0, "{name}: {c:#}");
+        c
+    };
+    let agents = ["agent-1", "agent-2", "agent-3", "agent-4"];
+    // The world applies every agent's command of every step but the last (lockstep,
+    // no command missed): one command-to-actuation figure each.
+    let actuation = e2e("e2e/command-to-actuation");
+    assert_eq!(names(actuation, "publisher"), agents, "{actuation:#}");
+    assert_eq!(
+        names(actuation, "subscriber"),
+        ["world"; 4],
+        "{actuation:#}"
+    );
+    for p in actuation["pairs"].as_array().unwrap() {
+        assert_eq!(n(p, "received"), steps, "one per step: {p:#}");
+    }
+    // Each agent's commands that had a camera fix behind them, and the world's
+    // actuation of those same commands.
+    let command = e2e("e2e/exposure-to-command");
+    assert_eq!(names(command, "publisher"), ["camera"; 4], "{command:#}");
+    assert_eq!(names(command, "subscriber"), agents, "{command:#}");
+    let control_loop = e2e("e2e/exposure-to-actuation");
+    assert_eq!(
+        names(control_loop, "publisher"),
+        ["camera"],
+        "{control_loop:#}"
+    );
+    assert_eq!(
+        names(control_loop, "subscriber"),
+        ["world"],
+        "{control_loop:#}"
+    );
+    assert_eq!(
+        n(control_loop, "received"),
+        n(command, "received"),
+        "every command with an exposure behind it was applied once"
+    );
+    assert!(n(command, "received") <= 4 * steps);
+    // The summary's table shows them.
+    for name in [
+        "e2e/command-to-actuation",
+        "e2e/exposure-to-actuation",
+        "e2e/exposure-to-command",
+    ] {
+        assert!(
+            stdout.lines().any(|l| l.trim_start().starts_with(name)),
+            "{name} not in the table:\n{stdout}"
+        );
+    }
+}
+
+#[test]
+fn with_measure_false_no_latency_is_recorded() {
+    let (summary, report, _, stdout) = lockstep_run("latency-off", "[ipc]\nmeasure = false", "10");
+    assert_eq!(summary["missed_commands"], 0, "{summary:#}");
+    // No process publishes a snapshot (no statistics thread, no last word): the
+    // profile holds the supervisor's own alone, and it received nothing measured.
+    assert_eq!(report["processes"], 1, "{report:#}");
+    assert_eq!(report["bad_snapshots"], 0, "{report:#}");
+    for c in report["channels"].as_array().unwrap() {
+        let name = c["channel"].as_str().unwrap();
+        assert!(!name.starts_with("e2e/"), "{c:#}");
+        assert_ne!(name, swarm::latency::STATS_CHANNEL, "{c:#}");
+        assert_eq!(n(c, "received"), 0, "{c:#}");
+        assert_eq!(n(&c["latency"], "count"), 0, "{c:#}");
+        assert!(c["pairs"].as_array().unwrap().is_empty(), "{c:#}");
+    }
+    // Nothing to show: the summary prints no latency table.
+    assert!(!stdout.contains("latency ("), "{stdout}");
+    // The run itself is the same one: measuring changes no result.
+    let (measured, _, _, _) = lockstep_run("latency-on", "", "10");
+    assert_eq!(summary["final_poses"], measured["final_poses"]);
+}
+
 #[test]
 fn supervisor_bench_ipc_is_the_transport_benchmark() {
     let out = std::process::Command::new(e2e::bin_dir().join("supervisor"))

@@ -26,9 +26,13 @@ fn ideal_robots_meet_at_the_optimum_in_lockstep() {
     );
     let s = done.assert_ended(0, &[]);
     assert_eq!(s["mode"], "lockstep");
-    assert!(f(&s, "mean_error_m") <= 1e-3, "{s:#}");
-    assert!(f(&s, "max_robot_error_m") <= 5e-3, "{s:#}");
     assert_eq!(s["missed_commands"], 0, "{s:#}");
+    // The README's claim: the team mean within micrometres of the optimum (7.3 um
+    // measured). Over the undirected ring the signum terms cancel in the mean, which
+    // closes on the optimum with beta alone; each robot strays by the signum's
+    // chatter, alpha x period = 0.5 mm a step and neighbour (0.7 to 1.6 mm measured).
+    assert!(f(&s, "mean_error_m") <= 10e-6, "{s:#}");
+    assert!(f(&s, "max_robot_error_m") <= 5e-3, "{s:#}");
 }
 
 #[test]
@@ -204,4 +208,86 @@ fn an_agent_killed_for_good_stops_its_robot_and_the_swarm_goes_on() {
         }
     }
     assert!(s["restarts"].as_array().unwrap().is_empty(), "{s:#}");
+}
+
+#[test]
+fn the_zone_offset_scenario_holds_its_formation_in_lockstep() {
+    // thesis-zone-offset.toml: each robot steers x_i + h_i, four offsets of 300 mm
+    // (+x, +y, -x, -y), so that the Creates end around the meeting point, apart.
+    let done = run_patient(
+        "zone-offset",
+        "thesis-zone-offset.toml",
+        &["--mode", "lockstep"],
+        LIMIT,
+    );
+    let s = done.assert_ended(0, &[]);
+    assert_eq!(s["mode"], "lockstep");
+    assert_eq!(f(&s, "sim_time_s").round(), 60.0, "{s:#}");
+    assert_eq!(s["missed_commands"], 0, "{s:#}");
+    // Never touching (two Creates touch at 0.34 m), so no contact either.
+    assert_eq!(s["contacts"], 0, "{s:#}");
+    assert!(f(&s, "min_separation_m") >= 0.34, "{s:#}");
+    // The offsets sum to zero: the team mean is at the optimum, up to the camera
+    // tilt's bias of a few centimetres (as for the other Create scenarios).
+    assert!(f(&s, "mean_error_m") <= 0.05, "{s:#}");
+    // Not on top of one another: in a formation, each robot nearer its own place
+    // (optimum - h_i) than any other's (measured: 0.14 to 0.21 m from it at 60 s,
+    // the places 0.42 m apart).
+    let opt = [
+        s["optimum"][0].as_f64().unwrap(),
+        s["optimum"][1].as_f64().unwrap(),
+    ];
+    let offsets = [
+        (1, [0.3, 0.0]),
+        (2, [0.0, 0.3]),
+        (3, [-0.3, 0.0]),
+        (4, [0.0, -0.3]),
+    ];
+    let place = |id: u64| {
+        let h = offsets.iter().find(|(i, _)| *i == id).unwrap().1;
+        [opt[0] - h[0], opt[1] - h[1]]
+    };
+    let poses = s["final_poses"].as_array().unwrap();
+    assert_eq!(poses.len(), 4);
+    for p in poses {
+        let id = p["id"].as_u64().unwrap();
+        let (x, y) = (f(p, "x_m"), f(p, "y_m"));
+        let d = |q: [f64; 2]| (x - q[0]).hypot(y - q[1]);
+        let own = d(place(id));
+        assert!(own <= 0.25, "robot {id} {own} m from its place: {s:#}");
+        for (other, _) in offsets.iter().filter(|(i, _)| *i != id) {
+            assert!(
+                own < d(place(*other)),
+                "robot {id} nearer robot {other}'s place: {s:#}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_seed_repeats_its_run_bit_for_bit_and_another_seed_does_not() {
+    let flags = |seed: &'static str| ["--mode", "lockstep", "--duration", "10", "--seed", seed];
+    let run = |test: &str, seed: &'static str| {
+        run_patient(test, "thesis-avoidance.toml", &flags(seed), LIMIT).assert_ended(0, &[])
+    };
+    let a = run("seed-a", "11");
+    let b = run("seed-b", "11");
+    let c = run("seed-c", "12");
+    for s in [&a, &b] {
+        assert_eq!(s["seed"], 11, "{s:#}");
+    }
+    assert_eq!(c["seed"], 12, "{c:#}");
+    // Poses are printed with shortest round-trip formatting: equal text is equal bits.
+    assert_eq!(a["final_poses"], b["final_poses"]);
+    assert_eq!(without_wall_clock(a.clone()), without_wall_clock(b));
+    // Another seed draws other noise (camera, encoders, radio): other poses, every one.
+    let (pa, pc) = (
+        a["final_poses"].as_array().unwrap(),
+        c["final_poses"].as_array().unwrap(),
+    );
+    assert_eq!(pa.len(), pc.len());
+    for (p, q) in pa.iter().zip(pc) {
+        assert_eq!(p["id"], q["id"]);
+        assert_ne!(p, q, "robot {} ends alike under seeds 11 and 12", p["id"]);
+    }
 }
