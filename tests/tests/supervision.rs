@@ -825,3 +825,63 @@ fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
         "{summary:#}"
     );
 }
+
+/// Whether process `pid` has a handler for SIGTERM (`SigCgt` in its status).
+fn catches_sigterm(pid: u32) -> Option<bool> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let mask = text.lines().find_map(|l| l.strip_prefix("SigCgt:"))?;
+    let bit = 1u64 << (libc::SIGTERM - 1);
+    Some(u64::from_str_radix(mask.trim(), 16).ok()? & bit != 0)
+}
+
+#[test]
+fn a_process_told_to_stop_while_it_starts_exits_cleanly() {
+    // README: SIGTERM stops a process cleanly. An agent that has taken its lock (it
+    // runs its own code: its pid is in locks/agent-3.lock) and is told to stop,
+    // before it entered its loop, must leave as it does later: exit 0.
+    let sup = long_swarm("stop-starting", "");
+    let dir = sup.run_dir.clone();
+    ok(&ctl(&dir, &["stop", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    let lock = dir.join("locks/agent-3.lock");
+    let mut agent = Command::new(bin_dir().join("agent"))
+        .args(["--id", "3", "--run"])
+        .arg(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("starting an agent by hand");
+    let pid = agent.id();
+    wait_until(BACK, "the agent takes its lock", || {
+        std::fs::read_to_string(&lock).is_ok_and(|t| t.trim() == pid.to_string())
+    });
+    let caught = catches_sigterm(pid);
+    kill(u64::from(pid), libc::SIGTERM);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(agent.wait().expect("waiting for the agent"));
+    });
+    let ended = rx.recv_timeout(BACK).expect("the agent ends");
+    assert_eq!(
+        ended.code(),
+        Some(0),
+        "the agent, told to stop once it held its lock (SIGTERM handled then: {caught:?}), ended {ended}"
+    );
+    // The supervisor's own agent-3 again (started now, or by its policy if it had
+    // adopted the hand-started one), and a clean end.
+    if status(&dir)["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|p| p["name"] == "agent-3" && p["state"] == "stopped")
+    {
+        ok(&ctl(&dir, &["start", "agent-3"]));
+    }
+    wait_status(&dir, BACK, "agent-3 back", |s| {
+        is_back(s, "agent-3", Some(u64::from(pid)))
+            && row(s, "agent-3")["started_by"] == "supervisor"
+    });
+    shut_down(sup);
+}
