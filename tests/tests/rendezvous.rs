@@ -291,3 +291,81 @@ fn a_seed_repeats_its_run_bit_for_bit_and_another_seed_does_not() {
         assert_ne!(p, q, "robot {} ends alike under seeds 11 and 12", p["id"]);
     }
 }
+
+/// Puts the camera and the agents of the run in `dir` on CPU 0 as soon as they exist
+/// (before the swarm starts), the camera at the lowest priority: when both are ready
+/// to run, the agents run first.
+fn camera_last(dir: &std::path::Path) {
+    let mut done = std::collections::BTreeSet::new();
+    e2e::wait_until(
+        Duration::from_secs(60),
+        "the camera and four agents",
+        || {
+            for (pid, cmd) in e2e::processes_naming(dir.to_str().unwrap()) {
+                let camera = cmd.contains("/camera ");
+                if !(camera || cmd.contains("/agent ")) || !done.insert(pid) {
+                    continue;
+                }
+                // SAFETY: sched_setaffinity(2) and setpriority(2) on a process of this
+                // test's run, with a set made here.
+                unsafe {
+                    let mut set: libc::cpu_set_t = std::mem::zeroed();
+                    libc::CPU_SET(0, &mut set);
+                    libc::sched_setaffinity(
+                        pid as libc::pid_t,
+                        std::mem::size_of::<libc::cpu_set_t>(),
+                        &set,
+                    );
+                    if camera {
+                        libc::setpriority(libc::PRIO_PROCESS, pid, 19);
+                    }
+                }
+            }
+            done.len() == 5
+        },
+    );
+}
+
+#[test]
+fn the_ideal_scenario_repeats_bit_for_bit_however_its_processes_are_scheduled() {
+    // README: a lockstep run repeats bit for bit, however the processes are
+    // scheduled. The ideal scenario (perfect camera: frames without latency) runs
+    // once as it comes, then with the camera scheduled after the agents, patient
+    // (no bounded wait expires), 1 s simulated each.
+    let flags = ["--mode", "lockstep", "--duration", "1"];
+    let frames = |done: &e2e::Finished| {
+        // What each agent took of the camera, for the failure message.
+        let report: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(done.run_dir.join("latency.json")).unwrap(),
+        )
+        .unwrap();
+        let taken: Vec<String> = report["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["channel"] == "camera/frame" || c["channel"] == "e2e/exposure-to-command")
+            .flat_map(|c| c["pairs"].as_array().unwrap().clone())
+            .filter(|p| p["subscriber"].as_str().unwrap().starts_with("agent-"))
+            .map(|p| format!("{} {} {}", p["subscriber"], p["received"], p["publisher"]))
+            .collect();
+        format!("frames taken, then commands with a fix behind them: {taken:?}")
+    };
+    let plain = run_patient("ideal-plain", "ideal-rendezvous.toml", &flags, LIMIT);
+    let first = plain.assert_ended(0, &[]);
+    for n in 0..3 {
+        let dir = run_dir(&format!("ideal-camera-last-{n}"));
+        let file = e2e::patient_topology(&dir, "ideal-rendezvous.toml", "");
+        let sup = e2e::start_file(&dir, &file, &flags);
+        camera_last(&dir);
+        let done = sup.wait(LIMIT);
+        assert_nothing_left(&dir);
+        let s = done.assert_ended(0, &[]);
+        assert_eq!(
+            without_wall_clock(s),
+            without_wall_clock(first.clone()),
+            "camera scheduled last, run {n}: {}\nas it came: {}",
+            frames(&done),
+            frames(&plain)
+        );
+    }
+}
