@@ -885,3 +885,44 @@ fn a_process_told_to_stop_while_it_starts_exits_cleanly() {
     });
     shut_down(sup);
 }
+
+#[test]
+fn a_process_killed_after_the_grace_at_shutdown_is_not_a_clean_exit() {
+    // README: the supervisor exits 0 if every process exited cleanly, 1 otherwise.
+    // An adopted agent deaf to SIGTERM is killed by SIGKILL after the grace: it did
+    // not exit cleanly, and the supervisor, which sent the SIGKILL, knows it.
+    let sup = long_swarm("grace-shutdown", "");
+    let dir = sup.run_dir.clone();
+    ok(&ctl(&dir, &["stop", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    let deaf = agent_deaf_to_sigterm(&dir, 3);
+    let pid = deaf.id();
+    wait_status(&dir, BACK, "the deaf agent joins and speaks", |s| {
+        row(s, "agent-3")["pid"].as_u64() == Some(u64::from(pid)) && is_back(s, "agent-3", None)
+    });
+    assert!(blocks_sigterm(pid), "the agent unblocked SIGTERM");
+    let died = reaper(deaf);
+    let asked = std::time::Instant::now();
+    ok(&ctl(&dir, &["shutdown"]));
+    let done = sup.wait(Duration::from_secs(120));
+    let (status, seen) = died.recv_timeout(BACK).expect("the deaf agent gone");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc::SIGKILL), "{status}");
+    assert!(seen.duration_since(asked) >= Duration::from_secs(2));
+    assert_nothing_left(&dir);
+    let summary = done.summary();
+    let three = summary["exits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["process"] == "agent-3")
+        .expect("agent-3 in exits")
+        .clone();
+    assert_eq!(
+        three["success"], false,
+        "SIGKILLed at the shutdown: {three}"
+    );
+    assert_eq!(done.status.code(), Some(1), "{}\n{summary:#}", done.stderr);
+}
