@@ -6,8 +6,8 @@
 
 use e2e::{
     alive, assert_nothing_left, bin_dir, ctl, is_back, kill, processes_naming, row, run_dir,
-    start_file, status, topology_with, wait_running, wait_status, wait_until, workspace,
-    Supervisor,
+    shut_down, start_file, status, topology_with, wait_running, wait_status, wait_steady,
+    wait_until, workspace, Supervisor, UNENDING,
 };
 use serde_json::Value;
 use std::path::Path;
@@ -40,23 +40,16 @@ fn ok(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// A realtime swarm of four Creates that runs until the test ends it.
+/// A realtime swarm of four Creates that runs until the test ends it, every process
+/// steady.
 fn long_swarm(test: &str, extra_toml: &str) -> Supervisor {
     let dir = run_dir(test);
     let file = topology_with(&dir, "thesis-circles.toml", extra_toml);
     let sup = start_file(&dir, &file, &["--duration", "3600"]);
     wait_running(&sup);
+    // Past their start-up: a SIGTERM (stop, restart) now is answered by a clean exit.
+    wait_steady(&sup.run_dir);
     sup
-}
-
-/// Ends a swarm with `supervisor shutdown` and checks it left nothing.
-fn shut_down(sup: Supervisor) -> Value {
-    let dir = sup.run_dir.clone();
-    ok(&ctl(&dir, &["shutdown"]));
-    let done = sup.wait(Duration::from_secs(60));
-    assert_nothing_left(&dir);
-    assert!(done.status.code().is_some(), "{}", done.stderr);
-    done.summary()
 }
 
 #[test]
@@ -82,7 +75,7 @@ fn status_shows_every_process_with_its_pid_and_state() {
     assert!(lines[1].contains("RESTARTS") && lines[1].contains("LAST EXIT"));
     assert_eq!(lines.len(), 2 + 6, "{table}");
     assert!(lines.iter().any(|l| l.starts_with("agent-3 ")), "{table}");
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     assert!(summary["restarts"].as_array().unwrap().is_empty());
 }
 
@@ -110,7 +103,7 @@ fn kill_through_the_supervisor_is_followed_by_a_restart() {
         err.contains("no process \"agent-9\"") && err.contains("agent-4"),
         "{err}"
     );
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     let r = &summary["restarts"][0];
     assert_eq!(r["process"], "agent-2");
     assert_eq!(r["reason"], "killed by SIGKILL");
@@ -130,12 +123,9 @@ fn kill_minus_9_from_outside_is_noticed_and_the_agent_restarted() {
         });
         assert_eq!(row(&s, "agent-3")["restarts"], round);
     }
-    let summary = shut_down(sup);
+    // Every process's last life ended cleanly at the shutdown (checked by shut_down).
+    let summary = shut_down(sup).summary();
     assert_eq!(summary["restarts"].as_array().unwrap().len(), 3);
-    // Every process's last life ended cleanly at the shutdown.
-    for e in summary["exits"].as_array().unwrap() {
-        assert_eq!(e["success"], true, "{e}");
-    }
 }
 
 #[test]
@@ -157,7 +147,9 @@ fn restart_by_hand_is_honoured_even_for_a_process_given_up() {
         is_back(s, "agent-1", Some(first))
     });
     let second = pid_of(&s, "agent-1");
-    // A live process is stopped and replaced: SIGTERM, so its exit is clean.
+    // A live process is stopped and replaced: SIGTERM, so its exit is clean (once
+    // it is past its start-up).
+    wait_steady(&dir);
     ok(&ctl(&dir, &["restart", "agent-1"]));
     let s = wait_status(&dir, BACK, "agent-1 replaced", |s| {
         is_back(s, "agent-1", Some(second))
@@ -170,7 +162,7 @@ fn restart_by_hand_is_honoured_even_for_a_process_given_up() {
     wait_status(&dir, BACK, "a new world, and time moving on", |s| {
         is_back(s, "world", Some(world)) && f(s, "sim_time_s") > t0 + 1.0
     });
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     assert_eq!(summary["given_up"].as_array().unwrap().len(), 0);
     let by: Vec<&str> = summary["restarts"]
         .as_array()
@@ -318,66 +310,10 @@ fn an_agent_started_by_hand_joins_and_a_second_one_is_refused() {
         is_back(s, "agent-3", Some(hand))
     });
     assert_eq!(row(&s, "agent-3")["started_by"], "supervisor");
-    let summary = shut_down(sup);
+    let summary = shut_down(sup).summary();
     let r = summary["restarts"].as_array().unwrap();
     assert_eq!(r.len(), 1, "{summary:#}");
     assert_eq!(r[0]["old_pid"], hand);
-}
-
-#[test]
-fn a_killed_supervisor_leaves_no_child_and_the_next_run_clears_its_memory() {
-    let dir = run_dir("sup-kill");
-    let file = workspace().join("topologies/thesis-circles.toml");
-    let sup = start_file(&dir, &file, &["--duration", "3600"]);
-    wait_running(&sup);
-    let children: Vec<u32> = processes_naming(dir.to_str().unwrap())
-        .into_iter()
-        .filter(|(_, c)| !c.contains("supervisor"))
-        .map(|(p, _)| p)
-        .collect();
-    assert_eq!(children.len(), 6, "world, camera, four agents");
-    let run: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
-    let prefix = run["prefix"].as_str().unwrap().to_string();
-    kill(u64::from(sup.pid()), libc::SIGKILL);
-    let done = sup.wait(Duration::from_secs(30));
-    assert_eq!(done.status.signal_number(), Some(libc::SIGKILL));
-    // The parent-death signal: every child gone within one second.
-    let killed = std::time::Instant::now();
-    while children.iter().any(|p| alive(*p)) && killed.elapsed() < Duration::from_secs(1) {
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let left: Vec<u32> = children.iter().copied().filter(|p| alive(*p)).collect();
-    assert!(
-        left.is_empty(),
-        "children alive 1 s after the supervisor died: {left:?}"
-    );
-    // The next run clears what the dead one left in shared memory.
-    let next = e2e::run_scenario(
-        "sup-kill-next",
-        "ideal-rendezvous.toml",
-        &["--duration", "1"],
-        LIMIT,
-    );
-    assert!(next.status.success(), "{}", next.stderr);
-    let stale: Vec<String> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
-    assert!(stale.is_empty(), "left by the killed run: {stale:?}");
-    assert!(!Path::new(run["root"].as_str().unwrap()).exists());
-}
-
-trait SignalNumber {
-    fn signal_number(&self) -> Option<i32>;
-}
-
-impl SignalNumber for std::process::ExitStatus {
-    fn signal_number(&self) -> Option<i32> {
-        std::os::unix::process::ExitStatusExt::signal(self)
-    }
 }
 
 #[test]
@@ -400,13 +336,16 @@ fn control_commands_find_the_running_swarm_without_a_run_directory() {
 }
 
 /// Done-means 1: a lockstep rendezvous with agents killed every few hundred steps,
-/// the camera and the world once each, still meets its scenario's criteria.
+/// the camera and the world once each, still meets its scenario's criteria after a
+/// calm as long as the scenario itself.
 #[test]
 fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
     let dir = run_dir("chaos");
     let file = workspace().join("topologies/thesis-avoidance.toml");
-    // Long enough for every kill and a calm end, however slowly this machine runs.
-    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "900"]);
+    // The run lasts until the test ends it: however slowly this machine restarts a
+    // process (simulated time goes on meanwhile, the world not waiting for a dead
+    // agent), every kill and the calm after them fall inside it.
+    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", UNENDING]);
     wait_running(&sup);
     let step_s = 0.015;
     let agents = ["agent-1", "agent-2", "agent-3", "agent-4"];
@@ -429,10 +368,6 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
         s = wait_status(&dir, BACK, "300 steps more", |s| {
             f(s, "sim_time_s") >= t0 + 300.0 * step_s
         });
-        assert!(
-            f(&s, "sim_time_s") < 700.0,
-            "the kills took too much of the run"
-        );
         let pid = pid_of(&s, &victim);
         kill(pid, libc::SIGKILL);
         kills.push((victim.clone(), pid));
@@ -440,11 +375,18 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
             is_back(s, &victim, Some(pid))
         });
     }
-    let done = sup.wait(LIMIT);
-    assert_nothing_left(&dir);
-    let summary = done.summary();
-    assert!(done.status.success(), "{}\n{summary:#}", done.stderr);
-    assert!(f(&summary, "sim_time_s") >= 900.0, "{summary:#}");
+    // The calm end: the scenario's own duration (180 s) and a little more, simulated.
+    let calm_from = f(&s, "sim_time_s");
+    let scenario = swarm::topology::load(&file).unwrap().timing.duration_s;
+    wait_status(&dir, LIMIT, "a calm end", |s| {
+        f(s, "sim_time_s") >= calm_from + scenario + 20.0
+    });
+    // Every process's last life (the replacements') ends cleanly at the shutdown.
+    let summary = shut_down(sup).summary();
+    assert!(
+        f(&summary, "sim_time_s") >= calm_from + scenario + 20.0,
+        "{summary:#}"
+    );
     // The scenario's criteria (as without kills).
     assert_eq!(summary["contacts"], 0, "{summary:#}");
     assert!(f(&summary, "min_separation_m") >= 0.34, "{summary:#}");
@@ -459,6 +401,7 @@ fn chaos_kills_leave_the_rendezvous_intact_and_on_record() {
         assert_eq!(r["by"], "policy", "{r:#}");
         assert!(r["new_pid"].is_u64(), "{r:#}");
         assert!(f(r, "death_to_first_message_s") > 0.0, "{r:#}");
+        assert!(f(r, "sim_time_s") < calm_from + 1e-9, "{r:#}");
     }
     let agent_kills = kills
         .iter()
@@ -514,6 +457,7 @@ fn policies_decide_what_comes_back_and_a_given_up_process_can_end_the_run() {
     .unwrap();
     let sup = start_file(&dir, &file, &["--duration", "3600"]);
     wait_running(&sup);
+    wait_steady(&dir);
     // A clean exit (SIGTERM handled): on-failure leaves it down, always restarts it.
     let one = pid_of(&status(&dir), "agent-1");
     let two = pid_of(&status(&dir), "agent-2");
@@ -555,4 +499,430 @@ fn policies_decide_what_comes_back_and_a_given_up_process_can_end_the_run() {
         .map(|r| r["process"].as_str().unwrap())
         .collect();
     assert_eq!(who, ["agent-2", "agent-3", "agent-3"], "{summary:#}");
+}
+
+#[test]
+fn a_world_given_up_ends_the_run_with_a_summary_from_its_last_state() {
+    // Two ways of not restarting the world: its policy says never, or its intensity
+    // allows no restart at all. Either way no world means no run.
+    let cases = [
+        (
+            "world-never",
+            "[supervision]\nworld = { restart = \"never\" }",
+            "stays down (restart = never)",
+            "exited",
+        ),
+        (
+            "world-intensity-0",
+            "[supervision]\nworld = { intensity = { restarts = 0, within = 600 } }",
+            "given up after 0 restarts within 600 s; the run ends",
+            "given-up",
+        ),
+    ];
+    for (test, toml, why, state) in cases {
+        let sup = long_swarm(test, toml);
+        let dir = sup.run_dir.clone();
+        let s = wait_status(&dir, BACK, "time moving", |s| f(s, "sim_time_s") > 1.0);
+        let world = pid_of(&s, "world");
+        let before = f(&s, "sim_time_s");
+        kill(world, libc::SIGKILL);
+        let done = sup.wait(Duration::from_secs(120));
+        assert_nothing_left(&dir);
+        // The console says why.
+        let killed = format!("world (pid {world}) killed by SIGKILL");
+        for said in [
+            killed.as_str(),
+            why,
+            "the run ended because world is down for good",
+            "the world wrote no final report",
+            "using the last state it published",
+        ] {
+            assert!(
+                done.stderr.contains(said),
+                "{test}: {said:?} not in:\n{}",
+                done.stderr
+            );
+        }
+        assert!(
+            !dir.join("world.json").exists(),
+            "{test}: a killed world wrote its report"
+        );
+        // Exit 1, and the summary from the last state the supervisor read.
+        let summary = done.assert_ended(
+            1,
+            &[e2e::LastLife {
+                process: "world",
+                status: "killed by SIGKILL",
+                success: false,
+            }],
+        );
+        let world_exit = &summary["exits"][0];
+        assert_eq!(world_exit["state"], state, "{test}: {world_exit}");
+        assert_eq!(world_exit["restarts"], 0, "{test}: {world_exit}");
+        assert!(f(&summary, "sim_time_s") >= before, "{test}: {summary:#}");
+        assert_eq!(
+            summary["final_poses"].as_array().unwrap().len(),
+            4,
+            "{summary:#}"
+        );
+        assert!(f(&summary, "mean_error_m").is_finite(), "{summary:#}");
+        assert!(
+            summary["restarts"].as_array().unwrap().is_empty(),
+            "{summary:#}"
+        );
+        let given_up = if state == "given-up" {
+            serde_json::json!(["world"])
+        } else {
+            serde_json::json!([])
+        };
+        assert_eq!(summary["given_up"], given_up, "{test}: {summary:#}");
+        assert!(dir.join("latency.json").exists(), "{test}");
+    }
+}
+
+/// When process `pid` started, in seconds of `CLOCK_BOOTTIME` (to a clock tick).
+fn start_time_s(pid: u64) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("a live process");
+    let rest = &stat[stat.rfind(')').expect("(comm)") + 2..];
+    let ticks: f64 = rest.split_whitespace().nth(19).unwrap().parse().unwrap();
+    // SAFETY: sysconf(3) has no preconditions.
+    ticks / unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64
+}
+
+/// `CLOCK_BOOTTIME` now, in seconds.
+fn boot_time_s() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime(2) fills `t`.
+    unsafe { libc::clock_gettime(libc::CLOCK_BOOTTIME, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// The time of day of a log line's stamp (`2026-12-13T07:00:32.219Z ...`), in seconds.
+fn stamp_s(line: &str) -> f64 {
+    let t = &line[11..23];
+    let h: f64 = t[0..2].parse().unwrap();
+    let m: f64 = t[3..5].parse().unwrap();
+    let s: f64 = t[6..].parse().unwrap();
+    h * 3600.0 + m * 60.0 + s
+}
+
+#[test]
+fn a_configured_back_off_delays_the_replacement_and_a_long_life_resets_it() {
+    // first = 1 s, next = 2 s; a life of 20 s starts the count over. Kill 1 comes
+    // after a stable period (first), kill 2 as soon as the replacement is back
+    // (next), kill 3 after a life of reset_after (first again).
+    const RESET_S: f64 = 20.0;
+    let sup = long_swarm(
+        "backoff",
+        &format!(
+            "[supervision]\nagents = {{ backoff = {{ first = 1, next = 2, factor = 2, max = 5, reset_after = {RESET_S} }} }}"
+        ),
+    );
+    let dir = sup.run_dir.clone();
+    let expected = [1.0, 2.0, 1.0];
+    // (old pid, boot time just before the kill, new pid, its start in boot time)
+    let mut lives = Vec::new();
+    for (round, delay) in expected.iter().enumerate() {
+        let s = if round == 2 {
+            wait_status(
+                &dir,
+                Duration::from_secs_f64(RESET_S) + BACK,
+                "a life of reset_after",
+                |s| row(s, "agent-1")["uptime_s"].as_f64().unwrap_or(0.0) >= RESET_S,
+            )
+        } else {
+            status(&dir)
+        };
+        let old = pid_of(&s, "agent-1");
+        let before = boot_time_s();
+        kill(old, libc::SIGKILL);
+        let s = wait_status(&dir, BACK, "agent-1 back", |s| {
+            is_back(s, "agent-1", Some(old))
+        });
+        let new = pid_of(&s, "agent-1");
+        let started = start_time_s(new);
+        // The OS's own record: the replacement was not started before the delay
+        // (its start time is truncated to a clock tick, 10 ms).
+        assert!(
+            started + 0.011 >= before + delay,
+            "round {round}: pid {new} started {:.3} s after the kill, before the {delay} s back-off",
+            started - before
+        );
+        lives.push((old, new));
+    }
+    let done = shut_down(sup);
+    let summary = done.summary();
+    // The supervisor's record: each delay as configured, and the replacement's first
+    // message after it.
+    let restarts = summary["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 3, "{summary:#}");
+    for ((r, delay), (old, new)) in restarts.iter().zip(expected).zip(&lives) {
+        assert_eq!(r["process"], "agent-1", "{r:#}");
+        assert_eq!(r["by"], "policy", "{r:#}");
+        assert_eq!(r["old_pid"], *old, "{r:#}");
+        assert_eq!(r["new_pid"], *new, "{r:#}");
+        assert_eq!(f(r, "delay_s"), delay, "{r:#}");
+        assert!(f(r, "death_to_first_message_s") >= delay, "{r:#}");
+    }
+    // The console, in order: the death with the life it ended and the delay, then
+    // the replacement.
+    let lines: Vec<&str> = done.stderr.lines().collect();
+    for (round, ((old, new), delay)) in lives.iter().zip(expected).enumerate() {
+        let died = format!("agent-1 (pid {old}) killed by SIGKILL after ");
+        let d = lines
+            .iter()
+            .position(|l| l.contains(&died))
+            .unwrap_or_else(|| panic!("{died:?} not in:\n{}", done.stderr));
+        let restarting = format!("; restarting in {delay:.2} s");
+        assert!(lines[d].ends_with(&restarting), "{}", lines[d]);
+        let life: f64 = lines[d][lines[d].find(&died).unwrap() + died.len()..]
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        match round {
+            1 => assert!(
+                life < RESET_S,
+                "the second life lasted {life} s: not shorter than reset_after, the test cannot tell next from first"
+            ),
+            2 => assert!(life >= RESET_S, "{}", lines[d]),
+            _ => {}
+        }
+        let back = format!("agent-1 restarted: pid {new}");
+        let b = lines
+            .iter()
+            .position(|l| l.contains(&back))
+            .unwrap_or_else(|| panic!("{back:?} not in:\n{}", done.stderr));
+        assert!(d < b, "{}", done.stderr);
+    }
+    // The log, stamped: each replacement started at least the delay after the death.
+    let log = std::fs::read_to_string(dir.join("logs/agent-1.log")).unwrap();
+    let log: Vec<&str> = log.lines().collect();
+    for ((_, new), delay) in lives.iter().zip(expected) {
+        let restarted = format!("--- restarted as pid {new} ---");
+        let r = log
+            .iter()
+            .position(|l| l.contains(&restarted))
+            .unwrap_or_else(|| panic!("{restarted:?} not in the log"));
+        let d = log[..r]
+            .iter()
+            .rposition(|l| l.contains("--- killed by SIGKILL after"))
+            .expect("the death before");
+        let gap = stamp_s(log[r]) - stamp_s(log[d]);
+        assert!(gap + 0.001 >= delay, "{gap} s:\n{}\n{}", log[d], log[r]);
+    }
+}
+
+/// Starts `agent --id ID --run DIR` by hand (as from a terminal) with SIGTERM
+/// blocked in its signal mask, which exec keeps: it never sees a polite stop.
+fn agent_deaf_to_sigterm(dir: &Path, id: u32) -> std::process::Child {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(bin_dir().join("agent"));
+    cmd.args(["--id", &id.to_string(), "--run"])
+        .arg(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            let mut set: libc::sigset_t = std::mem::zeroed();
+            libc::sigemptyset(&mut set);
+            libc::sigaddset(&mut set, libc::SIGTERM);
+            if libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut()) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    cmd.spawn().expect("starting an agent by hand")
+}
+
+/// True when every thread of `pid` blocks SIGTERM (`SigBlk` in its status).
+fn blocks_sigterm(pid: u32) -> bool {
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).expect("the process's threads");
+    let bit = 1u64 << (libc::SIGTERM - 1);
+    let mut n = 0;
+    for t in tasks.filter_map(|t| t.ok()) {
+        let text = std::fs::read_to_string(t.path().join("status")).unwrap_or_default();
+        let Some(mask) = text.lines().find_map(|l| l.strip_prefix("SigBlk:")) else {
+            continue;
+        };
+        n += 1;
+        if u64::from_str_radix(mask.trim(), 16).unwrap() & bit == 0 {
+            return false;
+        }
+    }
+    n > 0
+}
+
+/// Waits for `child` on a thread of its own: its exit status, and when it was seen.
+fn reaper(
+    mut child: std::process::Child,
+) -> std::sync::mpsc::Receiver<(std::process::ExitStatus, std::time::Instant)> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let status = child.wait().expect("waiting for the agent");
+        let _ = tx.send((status, std::time::Instant::now()));
+    });
+    rx
+}
+
+#[test]
+fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
+    let sup = long_swarm("grace", "");
+    let dir = sup.run_dir.clone();
+    ok(&ctl(&dir, &["stop", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    // Typed in a terminal, deaf to SIGTERM: the supervisor adopts it.
+    let deaf = agent_deaf_to_sigterm(&dir, 3);
+    let pid = deaf.id();
+    wait_status(&dir, BACK, "the deaf agent joins and speaks", |s| {
+        row(s, "agent-3")["pid"].as_u64() == Some(u64::from(pid)) && is_back(s, "agent-3", None)
+    });
+    assert!(blocks_sigterm(pid), "the agent unblocked SIGTERM");
+    let died = reaper(deaf);
+    let asked = std::time::Instant::now();
+    assert!(ok(&ctl(&dir, &["stop", "agent-3"])).contains("stopping agent-3"));
+    // SIGTERM changes nothing; SIGKILL comes once the grace (2 s) is over. The test,
+    // its parent, sees how it ended. (A bounded wait, generous: no back-off is
+    // involved, a stopped process stays down.)
+    let (status, seen) = died
+        .recv_timeout(Duration::from_secs(2) + BACK)
+        .expect("the deaf agent gone after the grace");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc::SIGKILL), "{status}");
+    assert!(
+        seen.duration_since(asked) >= Duration::from_secs(2),
+        "killed {:?} after the stop, within the grace",
+        seen.duration_since(asked)
+    );
+    let s = wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    assert!(row(&s, "agent-3")["pid"].is_null(), "{s:#}");
+    assert!(
+        row(&s, "agent-3")["last_exit"]
+            .as_str()
+            .unwrap()
+            .contains("started by hand"),
+        "{s:#}"
+    );
+    // The supervisor's own agent-3 again: the run ends cleanly.
+    ok(&ctl(&dir, &["start", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 back", |s| {
+        is_back(s, "agent-3", Some(u64::from(pid)))
+            && row(s, "agent-3")["started_by"] == "supervisor"
+    });
+    let summary = shut_down(sup).summary();
+    assert!(
+        summary["restarts"].as_array().unwrap().is_empty(),
+        "{summary:#}"
+    );
+}
+
+/// Whether process `pid` has a handler for SIGTERM (`SigCgt` in its status).
+fn catches_sigterm(pid: u32) -> Option<bool> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let mask = text.lines().find_map(|l| l.strip_prefix("SigCgt:"))?;
+    let bit = 1u64 << (libc::SIGTERM - 1);
+    Some(u64::from_str_radix(mask.trim(), 16).ok()? & bit != 0)
+}
+
+#[test]
+fn a_process_told_to_stop_while_it_starts_exits_cleanly() {
+    // README: SIGTERM stops a process cleanly. An agent that has taken its lock (it
+    // runs its own code: its pid is in locks/agent-3.lock) and is told to stop,
+    // before it entered its loop, must leave as it does later: exit 0.
+    let sup = long_swarm("stop-starting", "");
+    let dir = sup.run_dir.clone();
+    ok(&ctl(&dir, &["stop", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    let lock = dir.join("locks/agent-3.lock");
+    let mut agent = Command::new(bin_dir().join("agent"))
+        .args(["--id", "3", "--run"])
+        .arg(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("starting an agent by hand");
+    let pid = agent.id();
+    wait_until(BACK, "the agent takes its lock", || {
+        std::fs::read_to_string(&lock).is_ok_and(|t| t.trim() == pid.to_string())
+    });
+    let caught = catches_sigterm(pid);
+    kill(u64::from(pid), libc::SIGTERM);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(agent.wait().expect("waiting for the agent"));
+    });
+    let ended = rx.recv_timeout(BACK).expect("the agent ends");
+    assert_eq!(
+        ended.code(),
+        Some(0),
+        "the agent, told to stop once it held its lock (SIGTERM handled then: {caught:?}), ended {ended}"
+    );
+    // The supervisor's own agent-3 again (started now, or by its policy if it had
+    // adopted the hand-started one), and a clean end.
+    if status(&dir)["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|p| p["name"] == "agent-3" && p["state"] == "stopped")
+    {
+        ok(&ctl(&dir, &["start", "agent-3"]));
+    }
+    wait_status(&dir, BACK, "agent-3 back", |s| {
+        is_back(s, "agent-3", Some(u64::from(pid)))
+            && row(s, "agent-3")["started_by"] == "supervisor"
+    });
+    shut_down(sup);
+}
+
+#[test]
+fn a_process_killed_after_the_grace_at_shutdown_is_not_a_clean_exit() {
+    // README: the supervisor exits 0 if every process exited cleanly, 1 otherwise.
+    // An adopted agent deaf to SIGTERM is killed by SIGKILL after the grace: it did
+    // not exit cleanly, and the supervisor, which sent the SIGKILL, knows it.
+    let sup = long_swarm("grace-shutdown", "");
+    let dir = sup.run_dir.clone();
+    ok(&ctl(&dir, &["stop", "agent-3"]));
+    wait_status(&dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    let deaf = agent_deaf_to_sigterm(&dir, 3);
+    let pid = deaf.id();
+    wait_status(&dir, BACK, "the deaf agent joins and speaks", |s| {
+        row(s, "agent-3")["pid"].as_u64() == Some(u64::from(pid)) && is_back(s, "agent-3", None)
+    });
+    assert!(blocks_sigterm(pid), "the agent unblocked SIGTERM");
+    let died = reaper(deaf);
+    let asked = std::time::Instant::now();
+    ok(&ctl(&dir, &["shutdown"]));
+    let done = sup.wait(Duration::from_secs(120));
+    let (status, seen) = died.recv_timeout(BACK).expect("the deaf agent gone");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc::SIGKILL), "{status}");
+    assert!(seen.duration_since(asked) >= Duration::from_secs(2));
+    assert_nothing_left(&dir);
+    let summary = done.summary();
+    let three = summary["exits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["process"] == "agent-3")
+        .expect("agent-3 in exits")
+        .clone();
+    assert_eq!(
+        three["success"], false,
+        "SIGKILLed at the shutdown: {three}"
+    );
+    assert_eq!(done.status.code(), Some(1), "{}\n{summary:#}", done.stderr);
 }

@@ -3,7 +3,7 @@
 //! ends alike to the last bit; a spinning swarm still runs in realtime, and still
 //! stops when told to.
 
-use e2e::{assert_nothing_left, ctl, run_dir, start_file, topology_with, wait_running};
+use e2e::{assert_nothing_left, run_dir, shut_down, start_file, topology_with, wait_running};
 use serde_json::Value;
 use std::time::Duration;
 
@@ -23,18 +23,18 @@ const STRATEGIES: [(&str, &str); 4] = [
     ),
 ];
 
-/// Runs `base` of `topologies/` with `extra` appended, to its end; its summary.
-fn run(test: &str, base: &str, extra: &str, flags: &[&str]) -> Value {
+/// Runs `base` of `topologies/` with `extra` appended (made [`e2e::patient`] if
+/// `patient`), to its end; its summary.
+fn run(test: &str, base: &str, extra: &str, flags: &[&str], patient: bool) -> Value {
     let dir = run_dir(test);
-    let file = topology_with(&dir, base, extra);
+    let file = if patient {
+        e2e::patient_topology(&dir, base, extra)
+    } else {
+        topology_with(&dir, base, extra)
+    };
     let done = start_file(&dir, &file, flags).wait(LIMIT);
     assert_nothing_left(&dir);
-    assert!(done.status.success(), "{test}: {}", done.stderr);
-    let s = done.summary();
-    for e in s["exits"].as_array().expect("exits") {
-        assert_eq!(e["success"], true, "{test}: process failed: {e}");
-    }
-    s
+    done.assert_ended(0, &[])
 }
 
 /// Everything but the wall clock.
@@ -50,7 +50,10 @@ fn every_strategy_runs_the_same_lockstep_run_to_the_same_end() {
         .iter()
         .map(|(name, extra)| {
             let test = format!("wake-{name}");
-            (*name, run(&test, "thesis-avoidance.toml", extra, &flags))
+            (
+                *name,
+                run(&test, "thesis-avoidance.toml", extra, &flags, true),
+            )
         })
         .collect();
     let (_, first) = &runs[0];
@@ -80,6 +83,7 @@ fn a_spinning_swarm_runs_in_realtime_to_its_end() {
         "thesis-circles.toml",
         "[ipc]\nwake = \"spin\"",
         &["--mode", "realtime", "--rate", "1", "--duration", "3"],
+        false,
     );
     assert_eq!(s["mode"], "realtime");
     assert!(s["sim_time_s"].as_f64().expect("sim time") >= 3.0, "{s:#}");
@@ -91,19 +95,16 @@ fn a_spinning_swarm_stops_when_told_to() {
     // supervisor's SIGTERM by itself, or it is killed and its exit is not a success.
     let dir = run_dir("wake-spin-stop");
     let file = topology_with(&dir, "thesis-avoidance.toml", "[ipc]\nwake = \"spin\"");
-    let sup = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "100000"]);
-    wait_running(&sup);
-    std::thread::sleep(Duration::from_secs(1));
-    let out = ctl(&dir, &["shutdown"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let sup = start_file(
+        &dir,
+        &file,
+        &["--mode", "lockstep", "--duration", e2e::UNENDING],
     );
-    let done = sup.wait(Duration::from_secs(120));
-    assert_nothing_left(&dir);
-    let s = done.summary();
-    for e in s["exits"].as_array().expect("exits") {
-        assert_eq!(e["success"], true, "not stopped by itself: {e}");
-    }
+    wait_running(&sup);
+    // Simulated time has moved: every process is in its spinning loop.
+    e2e::wait_status(&dir, Duration::from_secs(120), "the swarm runs", |s| {
+        s["sim_time_s"].as_f64().unwrap_or(0.0) > 0.5
+    });
+    // Every process exited 0 by itself (a killed one is `killed by SIGKILL`).
+    shut_down(sup);
 }
