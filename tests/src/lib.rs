@@ -322,7 +322,7 @@ fn shm_names() -> Vec<String> {
 }
 
 /// Run roots (and roots being made) in `/dev/shm` whose `run_dir` file points into `dir`.
-fn roots_naming(dir: &Path) -> Vec<PathBuf> {
+pub fn roots_naming(dir: &Path) -> Vec<PathBuf> {
     let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
     shm_names()
         .into_iter()
@@ -412,8 +412,8 @@ impl Finished {
 /// Waits (at most two minutes) until every live process of the run in `dir` is
 /// steady: the supervisor has heard its heartbeat twice a second apart (its
 /// `msgs_per_s`), so it has been in its loop, past its start-up, for a second.
-/// (A process told to stop while still starting can die of the SIGTERM instead
-/// of exiting 0: the termination handler is installed at its first wait.)
+/// (A stop while a process starts is a test of its own,
+/// `a_process_told_to_stop_while_it_starts_exits_cleanly`.)
 pub fn wait_steady(dir: &Path) {
     wait_status(
         dir,
@@ -631,35 +631,11 @@ pub fn proc_state(pid: u32) -> Option<char> {
         .next()
 }
 
-/// Run roots in `/dev/shm` (made or being made) whose owner file names `run_dir`.
-pub fn roots_naming(run_dir: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir("/dev/shm") else {
-        return Vec::new();
-    };
-    entries
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
-        .filter(|p| {
-            let name = p
-                .file_name()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .into_owned();
-            (name.starts_with("swarm-run-") || name.starts_with("swarm-stage-"))
-                && std::fs::read(p.join("run_dir"))
-                    .is_ok_and(|d| d == run_dir.as_os_str().as_encoded_bytes())
-        })
-        .collect()
-}
-
 /// Files in `/dev/shm` whose name starts with `prefix`.
 pub fn shm_files(prefix: &str) -> Vec<PathBuf> {
-    std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
-                .map(|e| e.path())
-                .collect()
-        })
-        .unwrap_or_default()
+    shm_names()
+        .into_iter()
+        .filter(|n| n.starts_with(prefix))
+        .map(|n| Path::new(swarm::run::SHM_DIR).join(n))
+        .collect()
 }

@@ -11,9 +11,9 @@
 //! where it took twenty before.
 
 use e2e::{
-    assert_nothing_left, bin_dir, ctl, is_back, kill, proc_state, roots_naming, row, run_dir,
-    shm_files, start_file, status, wait_running, wait_status, wait_until, workspace, Finished,
-    Supervisor,
+    assert_nothing_left, bin_dir, is_back, kill, patient_topology, proc_state, roots_naming, row,
+    run_dir, shm_files, shut_down, start_file, status, wait_running, wait_status, wait_until,
+    workspace, Finished, Supervisor,
 };
 use serde_json::Value;
 use std::io::Write;
@@ -53,42 +53,11 @@ fn pids(s: &Value) -> Vec<(String, u64)> {
         .collect()
 }
 
-/// `base` of `topologies/` with `line` (`key = value`) in its `[time]` table, in
-/// place of the file's own `key`.
-fn with_time(dir: &Path, base: &str, line: &str) -> PathBuf {
-    let text = std::fs::read_to_string(workspace().join("topologies").join(base))
-        .expect("reading a scenario");
-    let key = line.split('=').next().expect("a key").trim();
-    let text: String = text
-        .lines()
-        .filter(|l| !l.trim_start().starts_with(key))
-        .map(|l| format!("{l}\n"))
-        .collect();
-    assert!(text.contains("\n[time]\n"), "{base} has a [time] table");
-    let text = text.replacen("\n[time]\n", &format!("\n[time]\n{line}\n"), 1);
-    let path = dir.join(base);
-    std::fs::write(&path, text).expect("writing a topology");
-    path
-}
-
 /// A run that ended by itself: its exit code 0, every process's last life clean,
 /// nothing left behind.
 fn completed(done: &Finished) -> Value {
-    assert_eq!(done.status.code(), Some(0), "{}", done.stderr);
     assert_nothing_left(&done.run_dir);
-    let s = done.summary();
-    for e in s["exits"].as_array().expect("exits") {
-        assert_eq!(e["success"], true, "{e}\n{}", done.stderr);
-    }
-    s
-}
-
-/// Ends a swarm with `supervisor shutdown`: exit 0, every process out cleanly.
-fn shut_down(sup: Supervisor) -> Value {
-    let dir = sup.run_dir.clone();
-    let out = ctl(&dir, &["shutdown"]);
-    assert!(out.status.success(), "{out:?}");
-    completed(&sup.wait(BACK))
+    done.assert_ended(0, &[])
 }
 
 /// Stops `pid`, waits until the kernel has it stopped, holds it for `hold`,
@@ -115,15 +84,14 @@ const VICTIMS: [&str; 3] = ["world", "camera", "agent-2"];
 
 #[test]
 fn stopping_and_continuing_any_process_in_lockstep_changes_nothing() {
-    // No pause of this test comes near the bounded wait (30 s), so that the run must
-    // end bit for bit as the same run without pauses.
-    let timeout = "lockstep_timeout = 30";
+    // No pause of this test comes near the bounded wait (a patient run's), so that
+    // the run must end bit for bit as the same run without pauses.
     let dir = run_dir("pause-lockstep-ref");
-    let file = with_time(&dir, "thesis-avoidance.toml", timeout);
+    let file = patient_topology(&dir, "thesis-avoidance.toml", "");
     let reference = completed(&start_file(&dir, &file, &["--duration", "1200"]).wait(LIMIT));
 
     let dir = run_dir("pause-lockstep");
-    let file = with_time(&dir, "thesis-avoidance.toml", timeout);
+    let file = patient_topology(&dir, "thesis-avoidance.toml", "");
     let sup = start_file(&dir, &file, &["--duration", "1200"]);
     wait_running(&sup);
     let before = pids(&status(&dir));
@@ -230,7 +198,7 @@ fn a_second_supervisor_on_a_live_run_directory_is_refused_and_the_first_goes_on(
         let mode = std::fs::metadata(&file).unwrap().permissions().mode();
         assert_eq!(mode & 0o077, 0, "{} is mode {mode:o}", file.display());
     }
-    let s = shut_down(sup);
+    let s = shut_down(sup).summary();
     assert!(s["restarts"].as_array().unwrap().is_empty());
 }
 
@@ -489,6 +457,6 @@ fn clients_that_never_read_their_answers_hold_up_neither_status_nor_a_restart() 
     let err = std::fs::read_to_string(dir.join("supervisor.err")).unwrap();
     assert!(err.contains(&said), "{said} in:\n{err}");
     drop(hostile);
-    let s = shut_down(sup);
+    let s = shut_down(sup).summary();
     assert_eq!(s["restarts"].as_array().unwrap().len(), 1);
 }

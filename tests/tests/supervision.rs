@@ -717,46 +717,79 @@ fn a_configured_back_off_delays_the_replacement_and_a_long_life_resets_it() {
     }
 }
 
-/// Starts `agent --id ID --run DIR` by hand (as from a terminal) with SIGTERM
-/// blocked in its signal mask, which exec keeps: it never sees a polite stop.
-fn agent_deaf_to_sigterm(dir: &Path, id: u32) -> std::process::Child {
+/// A process that holds the name `name` in the run of `dir` (its lock, with its pid,
+/// as a process of the run does) and ignores SIGTERM: `sleep`, started with the lock
+/// taken and SIGTERM ignored, both of which exec keeps. Such a process hangs as far
+/// as the supervisor can tell (it never speaks either); the supervisor adopts it
+/// when asked to start `name`. (An agent itself cannot be made deaf from outside: it
+/// installs its handler and lets SIGTERM in first thing.)
+fn deaf_holder(dir: &Path, name: &str) -> std::process::Child {
     use std::os::unix::process::CommandExt;
-    let mut cmd = Command::new(bin_dir().join("agent"));
-    cmd.args(["--id", &id.to_string(), "--run"])
-        .arg(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
-    // SAFETY: only async-signal-safe calls between fork and exec.
+    let lock = std::ffi::CString::new(
+        dir.join("locks")
+            .join(format!("{name}.lock"))
+            .to_str()
+            .unwrap(),
+    )
+    .unwrap();
+    let mut cmd = Command::new("sleep");
+    cmd.arg("3600").stdout(Stdio::null()).stderr(Stdio::null());
+    // SAFETY: only async-signal-safe calls between fork and exec (open, flock,
+    // getpid, write, signal); the path was made before the fork.
     unsafe {
-        cmd.pre_exec(|| {
-            let mut set: libc::sigset_t = std::mem::zeroed();
-            libc::sigemptyset(&mut set);
-            libc::sigaddset(&mut set, libc::SIGTERM);
-            if libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut()) != 0 {
+        cmd.pre_exec(move || {
+            let fd = libc::open(
+                lock.as_ptr(),
+                libc::O_RDWR | libc::O_CREAT | libc::O_TRUNC,
+                0o600,
+            );
+            if fd < 0 || libc::flock(fd, libc::LOCK_EX | libc::LOCK_NB) != 0 {
                 return Err(std::io::Error::last_os_error());
             }
+            let mut digits = [0u8; 12];
+            let mut n = libc::getpid() as u32;
+            let mut at = digits.len();
+            loop {
+                at -= 1;
+                digits[at] = b'0' + (n % 10) as u8;
+                n /= 10;
+                if n == 0 {
+                    break;
+                }
+            }
+            libc::write(fd, digits[at..].as_ptr().cast(), digits.len() - at);
+            libc::signal(libc::SIGTERM, libc::SIG_IGN);
             Ok(())
         });
     }
-    cmd.spawn().expect("starting an agent by hand")
+    cmd.spawn().expect("starting a deaf holder of the name")
 }
 
-/// True when every thread of `pid` blocks SIGTERM (`SigBlk` in its status).
-fn blocks_sigterm(pid: u32) -> bool {
-    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).expect("the process's threads");
+/// Whether process `pid` ignores SIGTERM (`SigIgn` in its status).
+fn ignores_sigterm(pid: u32) -> bool {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
     let bit = 1u64 << (libc::SIGTERM - 1);
-    let mut n = 0;
-    for t in tasks.filter_map(|t| t.ok()) {
-        let text = std::fs::read_to_string(t.path().join("status")).unwrap_or_default();
-        let Some(mask) = text.lines().find_map(|l| l.strip_prefix("SigBlk:")) else {
-            continue;
-        };
-        n += 1;
-        if u64::from_str_radix(mask.trim(), 16).unwrap() & bit == 0 {
-            return false;
-        }
-    }
-    n > 0
+    text.lines()
+        .find_map(|l| l.strip_prefix("SigIgn:"))
+        .is_some_and(|m| u64::from_str_radix(m.trim(), 16).unwrap_or(0) & bit != 0)
+}
+
+/// Adopts a [`deaf_holder`] of `agent-3` in place of the stopped agent-3.
+fn adopt_deaf_agent_3(dir: &Path) -> std::process::Child {
+    ok(&ctl(dir, &["stop", "agent-3"]));
+    wait_status(dir, BACK, "agent-3 stopped", |s| {
+        row(s, "agent-3")["state"] == "stopped"
+    });
+    let deaf = deaf_holder(dir, "agent-3");
+    let pid = deaf.id();
+    wait_until(BACK, "the holder ignores SIGTERM", || ignores_sigterm(pid));
+    let said = ok(&ctl(dir, &["start", "agent-3"]));
+    assert!(said.contains("started agent-3"), "{said}");
+    let s = wait_status(dir, BACK, "the holder adopted", |s| {
+        row(s, "agent-3")["pid"].as_u64() == Some(u64::from(pid))
+    });
+    assert_eq!(row(&s, "agent-3")["started_by"], "hand", "{s:#}");
+    deaf
 }
 
 /// Waits for `child` on a thread of its own: its exit status, and when it was seen.
@@ -775,17 +808,8 @@ fn reaper(
 fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
     let sup = long_swarm("grace", "");
     let dir = sup.run_dir.clone();
-    ok(&ctl(&dir, &["stop", "agent-3"]));
-    wait_status(&dir, BACK, "agent-3 stopped", |s| {
-        row(s, "agent-3")["state"] == "stopped"
-    });
-    // Typed in a terminal, deaf to SIGTERM: the supervisor adopts it.
-    let deaf = agent_deaf_to_sigterm(&dir, 3);
+    let deaf = adopt_deaf_agent_3(&dir);
     let pid = deaf.id();
-    wait_status(&dir, BACK, "the deaf agent joins and speaks", |s| {
-        row(s, "agent-3")["pid"].as_u64() == Some(u64::from(pid)) && is_back(s, "agent-3", None)
-    });
-    assert!(blocks_sigterm(pid), "the agent unblocked SIGTERM");
     let died = reaper(deaf);
     let asked = std::time::Instant::now();
     assert!(ok(&ctl(&dir, &["stop", "agent-3"])).contains("stopping agent-3"));
@@ -794,7 +818,7 @@ fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
     // involved, a stopped process stays down.)
     let (status, seen) = died
         .recv_timeout(Duration::from_secs(2) + BACK)
-        .expect("the deaf agent gone after the grace");
+        .expect("the deaf holder gone after the grace");
     use std::os::unix::process::ExitStatusExt;
     assert_eq!(status.signal(), Some(libc::SIGKILL), "{status}");
     assert!(
@@ -889,25 +913,15 @@ fn a_process_told_to_stop_while_it_starts_exits_cleanly() {
 #[test]
 fn a_process_killed_after_the_grace_at_shutdown_is_not_a_clean_exit() {
     // README: the supervisor exits 0 if every process exited cleanly, 1 otherwise.
-    // An adopted agent deaf to SIGTERM is killed by SIGKILL after the grace: it did
+    // An adopted holder of agent-3 deaf to SIGTERM is killed by SIGKILL after the grace: it did
     // not exit cleanly, and the supervisor, which sent the SIGKILL, knows it.
     let sup = long_swarm("grace-shutdown", "");
     let dir = sup.run_dir.clone();
-    ok(&ctl(&dir, &["stop", "agent-3"]));
-    wait_status(&dir, BACK, "agent-3 stopped", |s| {
-        row(s, "agent-3")["state"] == "stopped"
-    });
-    let deaf = agent_deaf_to_sigterm(&dir, 3);
-    let pid = deaf.id();
-    wait_status(&dir, BACK, "the deaf agent joins and speaks", |s| {
-        row(s, "agent-3")["pid"].as_u64() == Some(u64::from(pid)) && is_back(s, "agent-3", None)
-    });
-    assert!(blocks_sigterm(pid), "the agent unblocked SIGTERM");
-    let died = reaper(deaf);
+    let died = reaper(adopt_deaf_agent_3(&dir));
     let asked = std::time::Instant::now();
     ok(&ctl(&dir, &["shutdown"]));
     let done = sup.wait(Duration::from_secs(120));
-    let (status, seen) = died.recv_timeout(BACK).expect("the deaf agent gone");
+    let (status, seen) = died.recv_timeout(BACK).expect("the deaf holder gone");
     use std::os::unix::process::ExitStatusExt;
     assert_eq!(status.signal(), Some(libc::SIGKILL), "{status}");
     assert!(seen.duration_since(asked) >= Duration::from_secs(2));
