@@ -1149,9 +1149,14 @@ fn every_scenario_file_loads() {
         let stem = path.file_stem().unwrap().to_str().unwrap();
         assert_eq!(t.name, stem, "the name matches the file");
         assert!(t.robots.len() >= 4);
-        // Only the ellipses' graph is unbalanced (by design: the thesis's figure 4.2).
+        // Only the ellipses' graph is unbalanced (by design: the thesis's figure 4.2),
+        // and only the load case's is in parts (by design: eight cells of four that
+        // law 3.2 keeps apart; see its header).
         if stem == "thesis-ellipses" {
             assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
+        } else if stem == "load-32" {
+            assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
+            assert!(t.warnings[0].contains("no spanning tree"), "{:?}", t.warnings);
         } else {
             assert!(t.warnings.is_empty(), "{stem}: {:?}", t.warnings);
         }
