@@ -1156,7 +1156,11 @@ fn every_scenario_file_loads() {
             assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
         } else if stem == "load-32" {
             assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
-            assert!(t.warnings[0].contains("no spanning tree"), "{:?}", t.warnings);
+            assert!(
+                t.warnings[0].contains("no spanning tree"),
+                "{:?}",
+                t.warnings
+            );
         } else {
             assert!(t.warnings.is_empty(), "{stem}: {:?}", t.warnings);
         }

@@ -516,6 +516,21 @@ pub fn wait_status(
     }
 }
 
+/// The number `key` of a JSON object (a summary, a status row); the test fails
+/// naming it if there is none.
+pub fn number(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no number {key} in {v:#}"))
+}
+
+/// The pid of process `name` in a status answer; the test fails if it has none.
+pub fn pid_of(status: &serde_json::Value, name: &str) -> u64 {
+    row(status, name)["pid"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("{name} has no pid: {status:#}"))
+}
+
 /// True when process `name` runs with a live pid other than `not` and has spoken.
 pub fn is_back(status: &serde_json::Value, name: &str, not: Option<u64>) -> bool {
     let r = row(status, name);

@@ -11,9 +11,9 @@
 //! where it took twenty before.
 
 use e2e::{
-    assert_nothing_left, bin_dir, is_back, kill, patient_topology, proc_state, roots_naming, row,
-    run_dir, shm_files, shut_down, start_file, status, wait_running, wait_status, wait_until,
-    workspace, Finished, Supervisor,
+    assert_nothing_left, bin_dir, is_back, kill, number as f, patient_topology, pid_of, proc_state,
+    roots_naming, row, run_dir, shm_files, shut_down, start_file, status, wait_running,
+    wait_status, wait_until, workspace, Finished, Supervisor,
 };
 use serde_json::Value;
 use std::io::Write;
@@ -25,18 +25,6 @@ use std::time::{Duration, Instant};
 const LIMIT: Duration = Duration::from_secs(900);
 /// Bound on anything the test waits for (the swarm's own waits are milliseconds).
 const BACK: Duration = Duration::from_secs(60);
-
-fn f(v: &Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("no number {key} in {v:#}"))
-}
-
-fn pid_of(s: &Value, name: &str) -> u64 {
-    row(s, name)["pid"]
-        .as_u64()
-        .unwrap_or_else(|| panic!("{name} has no pid: {s:#}"))
-}
 
 /// Every process's pid, by name.
 fn pids(s: &Value) -> Vec<(String, u64)> {

@@ -2,19 +2,13 @@
 //! world, camera and agent processes; the assertions are on `summary.json`.
 
 use e2e::{
-    assert_no_run_started, assert_nothing_left, row, run_dir, run_patient, run_scenario,
-    shut_down_expecting, start_scenario, status, wait_running, wait_status, LastLife, Supervisor,
-    UNENDING,
+    assert_no_run_started, assert_nothing_left, number as f, row, run_dir, run_patient,
+    run_scenario, shut_down_expecting, start_scenario, status, wait_running, wait_status, LastLife,
+    Supervisor, UNENDING,
 };
 use std::time::Duration;
 
 const LIMIT: Duration = Duration::from_secs(900);
-
-fn f(v: &serde_json::Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("summary has no number {key}: {v:#}"))
-}
 
 #[test]
 fn ideal_robots_meet_at_the_optimum_in_lockstep() {

@@ -5,11 +5,10 @@
 //! fast a loaded machine happens to be.
 
 use e2e::{
-    alive, assert_nothing_left, bin_dir, ctl, is_back, kill, processes_naming, row, run_dir,
-    shut_down, start_file, status, topology_with, wait_running, wait_status, wait_steady,
-    wait_until, workspace, Supervisor, UNENDING,
+    alive, assert_nothing_left, bin_dir, ctl, is_back, kill, number as f, pid_of, processes_naming,
+    row, run_dir, shut_down, start_file, status, topology_with, wait_running, wait_status,
+    wait_steady, wait_until, workspace, Supervisor, UNENDING,
 };
-use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -17,18 +16,6 @@ use std::time::Duration;
 const LIMIT: Duration = Duration::from_secs(900);
 /// Bound on a restart seen from the test (the supervisor's own is milliseconds).
 const BACK: Duration = Duration::from_secs(60);
-
-fn f(v: &Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("no number {key} in {v:#}"))
-}
-
-fn pid_of(s: &Value, name: &str) -> u64 {
-    row(s, name)["pid"]
-        .as_u64()
-        .unwrap_or_else(|| panic!("{name} has no pid: {s:#}"))
-}
 
 fn ok(out: &std::process::Output) -> String {
     assert!(
