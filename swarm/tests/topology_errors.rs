@@ -7,6 +7,7 @@ use proptest::prelude::*;
 use swarm::geometry::Region;
 use swarm::topology::{
     load, parse, CameraParams, Law, Mode, RobotKind, RobotParams, Topology, TopologyError, Unit,
+    MAX_DURATION_S, MAX_LENGTH_M,
 };
 
 /// A complete, valid file in millimetres that the bad files below are made from.
@@ -532,6 +533,311 @@ fn physics_rate_and_duration_limits() {
         "-5",
         &["time.duration must be positive"],
     );
+}
+
+// ---------------------------------------------------------------- ranges
+
+/// `GOOD` with `[camera]` holding `keys`.
+fn with_camera(keys: &str) -> String {
+    with("[algorithm]", &format!("[camera]\n{keys}\n\n[algorithm]"))
+}
+
+#[test]
+fn an_absurd_field_size_is_refused_with_both_sides() {
+    // The example: robots that never move and an error of 0.0000 m.
+    let text = with("size = [4000, 3000]", "size = [1e308, 1e308]");
+    let e = bad(&text);
+    assert_eq!(e.diagnostics.len(), 2, "{e}");
+    expect(
+        &e,
+        pos(&text, "1e308"),
+        &[
+            "field width must be at most 1e9 mm (1000 km",
+            "got 1e308 mm",
+        ],
+    );
+    expect(
+        &e,
+        pos(&text, "1e308]"),
+        &["field height must be at most 1e9 mm"],
+    );
+    // Metres: the bound is shown in the file's unit.
+    let text = with("units = \"mm\"", "units = \"m\"");
+    let text = with_in(&text, "size = [4000, 3000]", "size = [2e6, 3000]");
+    let e = bad(&text);
+    expect(
+        &e,
+        pos(&text, "2e6"),
+        &["field width must be at most 1e6 m"],
+    );
+}
+
+#[test]
+fn absurd_times_are_refused() {
+    only(
+        &with("duration = 60", "duration = 1e308"),
+        "1e308",
+        &[
+            "time.duration must be at most 1e9 s (about 31.7 years",
+            "got 1e308 s",
+        ],
+    );
+    only(
+        &with("duration = 60", "duration = 0.001"),
+        "0.001",
+        &["time.duration must be at least one control period (0.015 s)"],
+    );
+    only(
+        &with("physics_hz = 1000", "physics_hz = 1e7"),
+        "1e7",
+        &["time.physics_hz must be at most 1e6", "got 1e7 Hz"],
+    );
+    only(
+        &with("duration = 60", "duration = 60\ncontrol_period = 11"),
+        "11",
+        &["time.control_period must be at most 10 s", "got 11 s"],
+    );
+    only(
+        &with("duration = 60", "duration = 60\nlockstep_timeout = 1e300"),
+        "1e300",
+        &[
+            "time.lockstep_timeout must be at most 3600 s",
+            "got 1e300 s",
+        ],
+    );
+    only(
+        &with("duration = 60", "duration = 60\nlockstep_timeout = 0.0001"),
+        "0.0001",
+        &["time.lockstep_timeout must be at least 0.001 s"],
+    );
+    let text = with("mode = \"lockstep\"", "mode = \"realtime\"\nrate = 1e-9");
+    only(
+        &text,
+        "1e-9",
+        &["time.rate must be at least 0.001, got 1e-9"],
+    );
+    let text = with("mode = \"lockstep\"", "mode = \"realtime\"\nrate = 5000");
+    only(&text, "5000", &["time.rate must be at most 1000"]);
+    // The other times of the file: delays, latencies, lights, restarts.
+    only(
+        &with_camera("lights_off = [[0, 1e300]]"),
+        "1e300",
+        &["camera.lights_off end must be at most 1e9 s"],
+    );
+    only(
+        &with_camera("latency = 1e10"),
+        "1e10",
+        &["camera.latency must be at most 1e9 s"],
+    );
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\nradio = { delay = 1e12 }",
+        ),
+        "1e12",
+        &["robot_model.radio.delay must be at most 1e9 s"],
+    );
+    let text = format!("{GOOD}\n[supervision]\nbackoff = {{ max = 1e300 }}\n");
+    only(
+        &text,
+        "1e300",
+        &["supervision.backoff.max must be at most 1e9 s"],
+    );
+    let text = format!("{GOOD}\n[supervision]\nintensity = {{ within = 1e300 }}\n");
+    only(
+        &text,
+        "1e300",
+        &["supervision.intensity.within must be at most 1e9 s"],
+    );
+}
+
+#[test]
+fn a_derived_control_period_is_checked_where_it_is_written() {
+    // No control_period in [time]: the model's command period is the control period.
+    let text = with(
+        "kind = \"create\"",
+        "kind = \"create\"\ncommand_period = 0.0001",
+    );
+    only(
+        &text,
+        "0.0001",
+        &[
+            "time.control_period (by default the robot model's command_period) must not be shorter than one physics step (1/1000 s)",
+            "got 0.0001 s",
+        ],
+    );
+    // With a control period of its own, the command period is checked on its own.
+    let text = with_in(
+        &text,
+        "duration = 60",
+        "duration = 60\ncontrol_period = 0.015",
+    );
+    only(
+        &text,
+        "0.0001",
+        &["robot_model.command_period must not be shorter than one physics step (1/1000 s)"],
+    );
+    let text = with("id = 2\n", "id = 2\nmodel = { command_period = 0.0002 }\n");
+    only(
+        &text,
+        "0.0002",
+        &["robot 2: model.command_period must not be shorter than one physics step"],
+    );
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\ncommand_period = 60",
+        ),
+        "command_period = @60",
+        &["robot_model.command_period must be at most 10 s"],
+    );
+}
+
+#[test]
+fn lengths_have_a_floor_and_coordinates_a_range() {
+    only(
+        &with("radius = 300", "radius = 1e-300"),
+        "1e-300",
+        &["robot 1: radius must be at least 0.001 mm (a micrometre), got 1e-300 mm"],
+    );
+    only(
+        &with("start = [500, 500]", "start = [-1e10, 500]"),
+        "-1e10",
+        &["robot 1: start x must be at least -1e9 mm"],
+    );
+    // A body radius may be 0, but not nearly 0.
+    only(
+        &with("kind = \"create\"", "kind = \"create\"\nbody_radius = 1e-9"),
+        "1e-9",
+        &["robot_model.body_radius must be 0 or at least 0.001 mm"],
+    );
+    // A coordinate near 0 is fine.
+    ok(&with("center = [3000, 2500]", "center = [3000, 1e-300]"));
+    only(
+        &with("shape = \"chain\"", "shape = \"disk\"\nradius = 1e20"),
+        "1e20",
+        &["graph.radius must be at most 1e9 mm"],
+    );
+}
+
+#[test]
+fn speeds_angles_and_pixels_have_ranges() {
+    only(
+        &with("alpha = 20", "alpha = 1e6"),
+        "1e6",
+        &[
+            "algorithm.alpha must be at most 100000 mm/s (360 km/h",
+            "got 1e6 mm/s",
+        ],
+    );
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\nmax_wheel_accel = 1e12",
+        ),
+        "1e12",
+        &["robot_model.max_wheel_accel must be at most 1e7 mm/s^2 (about a thousand g)"],
+    );
+    only(
+        &with("heading_deg = 90", "heading_deg = 1e300"),
+        "1e300",
+        &["robot 1: heading_deg must be at most 360 deg (one turn)"],
+    );
+    only(
+        &with("orientation_deg = 30", "orientation_deg = -720"),
+        "-720",
+        &["robot 2: orientation_deg must be at least -360 deg"],
+    );
+    only(
+        &with_camera("pixel_noise_px = 1e9"),
+        "1e9",
+        &["camera.pixel_noise_px must be at most 1e7 px"],
+    );
+    only(
+        &with_camera("focal_px = [1400, 1e300]"),
+        "1e300",
+        &["camera.focal_px fy must be at most 1e7 px"],
+    );
+    only(
+        &with_camera("distortion = [0.1, 1e5, 0, 0, 0]"),
+        "1e5",
+        &["camera.distortion coefficient must be between -100 and 100"],
+    );
+    only(
+        &with_camera("frame_rate_hz = 5000"),
+        "5000",
+        &["camera.frame_rate_hz must be at most time.physics_hz (1000 Hz)"],
+    );
+}
+
+#[test]
+fn encoders_must_not_wrap_within_a_control_period() {
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\ncounts_per_rev = 1e7",
+        ),
+        "1e7",
+        &["robot_model.counts_per_rev must be at most 1e6"],
+    );
+    only(
+        &with("kind = \"create\"", "kind = \"create\"\nencoder_noise = 2"),
+        "encoder_noise = @2",
+        &["robot_model.encoder_noise must be between 0 and 1"],
+    );
+    // 1e6 counts a revolution of a 72 mm wheel at 500 mm/s: 33 157 counts in 15 ms.
+    let text = with(
+        "kind = \"create\"",
+        "kind = \"create\"\ncounts_per_rev = 1e6",
+    );
+    only(
+        &text,
+        "1e6",
+        &[
+            "the wheel encoders would wrap",
+            "33157 counts in a control period (0.015 s)",
+        ],
+    );
+    // One robot's own faster wheels: said at that robot, once.
+    let text = with(
+        "id = 3\n",
+        "id = 3\nmodel = { max_wheel_speed = 50000, counts_per_rev = 20000 }\n",
+    );
+    only(
+        &text,
+        "max_wheel_speed = @50000",
+        &["robot 3: the wheel encoders would wrap"],
+    );
+    // Ideal robots have no encoders to wrap.
+    ok(&with(
+        "kind = \"create\"",
+        "kind = \"ideal\"\ncounts_per_rev = 1e6",
+    ));
+}
+
+#[test]
+fn every_bound_is_itself_accepted() {
+    // A 1000 km field in metres, a 1 um region, the longest run and the fastest
+    // physics with the shortest period, a full turn, the fastest wheels.
+    let text = GOOD
+        .replace("units = \"mm\"", "units = \"m\"")
+        .replace(
+            "size = [4000, 3000]",
+            "min = [-1e6, -1e6]\nsize = [1e6, 1e6]",
+        )
+        .replace("duration = 60", "duration = 1e9\ncontrol_period = 1e-6")
+        .replace("physics_hz = 1000", "physics_hz = 1e6")
+        .replace("alpha = 20", "alpha = 100")
+        .replace("heading_deg = 90", "heading_deg = -360")
+        .replace("radius = 300", "radius = 1e-6")
+        .replace("start = [500, 500]", "start = [-5, -5]")
+        .replace("start = [1000, 500]", "start = [-4, -5]")
+        .replace("start = [1500, 500]", "start = [-3, -5]")
+        .replace("start = [2000, 500]", "start = [-2, -5]");
+    let t = ok(&text);
+    assert_eq!(t.timing.duration_s, MAX_DURATION_S);
+    assert_eq!(t.field.min.x, -MAX_LENGTH_M);
+    assert_eq!(t.field.max.x, 0.0);
 }
 
 #[test]

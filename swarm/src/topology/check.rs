@@ -8,6 +8,7 @@
 use super::defaults::{DEFAULT_POLICY, DEFAULT_WORLD_POLICY, IDEAL_CONTROL_PERIOD_S};
 use super::error::{Diagnostic, SourceMap, TopologyError};
 use super::graph::Shape;
+use super::limits::*;
 use super::model::*;
 use super::raw::*;
 use crate::geometry::Region;
@@ -21,10 +22,6 @@ pub const MAX_ROBOTS: usize = 1024;
 
 /// Robot ids name their fiducial markers, which carry 16-bit numbers.
 pub const MAX_ROBOT_ID: i64 = u16::MAX as i64;
-
-/// The physics rate below which the world's integration is too coarse for the Create's
-/// 15 ms command period and wheel accelerations.
-pub const MIN_PHYSICS_HZ: f64 = 500.0;
 
 /// At most this many errors (and as many warnings) are kept; the rest are counted.
 pub const MAX_DIAGNOSTICS: usize = 100;
@@ -95,14 +92,63 @@ enum Rule {
     Fraction,
 }
 
-/// What kind of quantity a number is, for its unit in messages and its scale to SI.
+/// What kind of quantity a number is, for its unit in messages, its scale to SI and its
+/// range (`limits`).
 #[derive(Clone, Copy, PartialEq)]
 enum Dim {
-    /// Seconds, hertz, pixels, counts, fractions: no conversion.
+    /// Counts, fractions, factors, coefficients, 1/s: no conversion, and no range but
+    /// the rule's (and the caller's).
     Plain(&'static str),
+    /// In the file's unit: at most `MAX_LENGTH_M`, and if not 0, at least `MIN_LENGTH_M`
+    /// (unless a coordinate, which may be anything in range).
     Length,
+    /// At most `MAX_SPEED_M_S`.
     Speed,
+    /// At most `MAX_ACCEL_M_S2`.
     Accel,
+    /// Seconds: at most `MAX_DURATION_S`.
+    Time,
+    /// Hertz: a period from a microsecond (`MAX_PHYSICS_HZ`) to `MAX_DURATION_S`.
+    Hz,
+    /// Pixels: at most `MAX_PIXELS`.
+    Px,
+    /// Degrees: one turn either way at most.
+    Deg,
+}
+
+impl Dim {
+    /// The largest magnitude of this dimension in SI, and why, for messages.
+    fn max(self) -> Option<(f64, &'static str)> {
+        match self {
+            Dim::Plain(_) => None,
+            Dim::Length => Some((
+                MAX_LENGTH_M,
+                "1000 km: the world's f64 metres resolve a nanometre up to there",
+            )),
+            Dim::Speed => Some((
+                MAX_SPEED_M_S,
+                "360 km/h: faster bodies pass through each other between physics substeps",
+            )),
+            Dim::Accel => Some((MAX_ACCEL_M_S2, "about a thousand g")),
+            Dim::Time => Some((
+                MAX_DURATION_S,
+                "about 31.7 years: simulated time counts u64 nanoseconds",
+            )),
+            Dim::Hz => Some((MAX_PHYSICS_HZ, "a period of a microsecond")),
+            Dim::Px => Some((MAX_PIXELS, "a hundred times the largest image")),
+            Dim::Deg => Some((MAX_ANGLE_DEG, "one turn")),
+        }
+    }
+
+    /// The smallest non-zero magnitude of this dimension in SI (for values that are not
+    /// coordinates), and what it is, for messages.
+    fn min(self) -> Option<(f64, &'static str)> {
+        match self {
+            Dim::Length => Some((MIN_LENGTH_M, "a micrometre")),
+            Dim::Hz => Some((1.0 / MAX_DURATION_S, "a period of at most 1e9 s")),
+            _ => None,
+        }
+    }
 }
 
 /// The top-level tables, as found.
@@ -128,9 +174,40 @@ struct Robot {
     id_span: Span,
     start_span: Span,
     offset_span: Option<Span>,
+    /// Where the robot's own `model` sets what the encoders' range depends on.
+    encoder_spans: EncoderSpans,
+    /// The robot's own `model.command_period`, if written.
+    command_period: Option<S<f64>>,
     /// The robot's own `supervision` keys, and whether they were all good.
     policy: Patch,
     policy_ok: bool,
+}
+
+/// Where a model table sets the keys that decide how many encoder counts a wheel turns
+/// in a control period.
+#[derive(Clone, Default)]
+struct EncoderSpans {
+    max_wheel_speed: Option<Span>,
+    counts_per_rev: Option<Span>,
+    wheel_diameter: Option<Span>,
+}
+
+impl EncoderSpans {
+    fn of(m: &RawModel) -> EncoderSpans {
+        EncoderSpans {
+            max_wheel_speed: m.max_wheel_speed.as_ref().map(|v| v.span()),
+            counts_per_rev: m.counts_per_rev.as_ref().map(|v| v.span()),
+            wheel_diameter: m.wheel_diameter.as_ref().map(|v| v.span()),
+        }
+    }
+
+    /// The first key written, in that order.
+    fn first(&self) -> Option<Span> {
+        self.max_wheel_speed
+            .clone()
+            .or_else(|| self.counts_per_rev.clone())
+            .or_else(|| self.wheel_diameter.clone())
+    }
 }
 
 /// A value of a restart policy as written: where it is, and its key path for messages.
@@ -256,13 +333,13 @@ impl<'a> Checker<'a> {
             self.suppressed += 1;
             return;
         }
-        let d = self.src.diagnostic(span, message.into());
+        let d = self.src.diagnostic(span, one_line(message.into()));
         self.errors.push(d);
     }
 
     fn warn(&mut self, span: &Span, message: impl Into<String>) {
         if self.warnings.len() < MAX_DIAGNOSTICS {
-            let d = self.src.diagnostic(span, message.into());
+            let d = self.src.diagnostic(span, one_line(message.into()));
             self.warnings.push(d);
         }
     }
@@ -313,13 +390,17 @@ impl<'a> Checker<'a> {
             Dim::Length => ["m", "mm", "in"][u],
             Dim::Speed => ["m/s", "mm/s", "in/s"][u],
             Dim::Accel => ["m/s^2", "mm/s^2", "in/s^2"][u],
+            Dim::Time => "s",
+            Dim::Hz => "Hz",
+            Dim::Px => "px",
+            Dim::Deg => "deg",
         }
     }
 
     fn scale(&self, dim: Dim) -> f64 {
         match dim {
-            Dim::Plain(_) => 1.0,
-            _ => self.unit.metres(),
+            Dim::Length | Dim::Speed | Dim::Accel => self.unit.metres(),
+            _ => 1.0,
         }
     }
 
@@ -334,17 +415,20 @@ impl<'a> Checker<'a> {
 
     // ---------- reading values ----------
 
-    /// Checks a number against `rule` and converts it to SI. `what` names it in messages.
+    /// Checks a number against `rule` and its dimension's range, and converts it to SI.
+    /// `what` names it in messages.
     fn num(&mut self, v: &S<f64>, what: &str, dim: Dim, rule: Rule) -> Option<f64> {
         let x = *v.get_ref();
         let problem = if !x.is_finite() {
-            Some("must be a finite number")
+            Some("must be a finite number".to_string())
         } else {
             match rule {
-                Rule::Positive if x <= 0.0 => Some("must be positive"),
-                Rule::NonNegative if x < 0.0 => Some("must not be negative"),
-                Rule::Fraction if !(0.0..=1.0).contains(&x) => Some("must be between 0 and 1"),
-                _ => None,
+                Rule::Positive if x <= 0.0 => Some("must be positive".to_string()),
+                Rule::NonNegative if x < 0.0 => Some("must not be negative".to_string()),
+                Rule::Fraction if !(0.0..=1.0).contains(&x) => {
+                    Some("must be between 0 and 1".to_string())
+                }
+                _ => self.out_of_range(x * self.scale(dim), dim, rule),
             }
         };
         match problem {
@@ -355,6 +439,37 @@ impl<'a> Checker<'a> {
             }
             None => Some(x * self.scale(dim)),
         }
+    }
+
+    /// What is wrong with `si`, a finite value that obeys `rule`, for its dimension's
+    /// range (`limits`), in words: the bound is shown in the file's unit.
+    fn out_of_range(&self, si: f64, dim: Dim, rule: Rule) -> Option<String> {
+        let unit = self.unit_name(dim);
+        let in_file = |x: f64| {
+            let shown = show_number(x / self.scale(dim));
+            if unit.is_empty() {
+                shown
+            } else {
+                format!("{shown} {unit}")
+            }
+        };
+        if let Some((max, why)) = dim.max() {
+            if si.abs() > max {
+                return Some(if rule == Rule::Finite && si < 0.0 {
+                    format!("must be at least {} ({why})", in_file(-max))
+                } else {
+                    format!("must be at most {} ({why})", in_file(max))
+                });
+            }
+        }
+        if let Some((min, what)) = dim.min() {
+            let magnitude = rule != Rule::Finite; // a coordinate may be near 0
+            if magnitude && si != 0.0 && si.abs() < min {
+                let zero = if rule == Rule::Positive { "" } else { "0 or " };
+                return Some(format!("must be {zero}at least {} ({what})", in_file(min)));
+            }
+        }
+        None
     }
 
     fn opt_num(
@@ -519,13 +634,14 @@ impl<'a> Checker<'a> {
 
         // The ideal robots' command period is the control period, which defaults to the
         // robot model's command period: read the given control period first.
-        let given_period = match time
+        // The ideal robots' command period is the control period, which defaults to the
+        // robot model's command period: take the given control period first (its
+        // range is checked with the rest of the timing, below).
+        let given_period = time
             .as_ref()
             .and_then(|t| t.get_ref().control_period.as_ref())
-        {
-            Some(p) => self.num(p, "time.control_period", Dim::Plain("s"), Rule::Positive),
-            None => None,
-        };
+            .map(|p| *p.get_ref())
+            .filter(|p| p.is_finite() && *p > 0.0);
         let base = match (&model, kind) {
             (Some(m), Some(kind)) => {
                 let mut p =
@@ -536,7 +652,15 @@ impl<'a> Checker<'a> {
             _ => None,
         };
         let timing = time.as_ref().and_then(|t| {
-            let default_period = base.as_ref().map(|b| b.command_period_s);
+            // Where the default control period comes from: the model's command period,
+            // written in [robot_model] or not.
+            let default_period = base.as_ref().map(|b| {
+                let span = model
+                    .as_ref()
+                    .and_then(|m| m.get_ref().command_period.as_ref())
+                    .map(|c| c.span());
+                (b.command_period_s, span)
+            });
             // Ideal robots are the mathematics: the synchronous discrete-time law, as
             // in the thesis's MATLAB runs. Creates are the lab: a neighbour's pose is
             // a command period old when it is used, as over the lab's radio link.
@@ -544,8 +668,15 @@ impl<'a> Checker<'a> {
                 Some(RobotKind::Create) => 1,
                 _ => 0,
             };
-            self.timing(t, given_period, default_period, default_lag)
+            self.timing(t, default_period, default_lag)
         });
+        // A command period written in [robot_model] is the control period unless the
+        // file gives one: then it is checked with the timing; else here.
+        if let (Some(t), Some(m), true) = (&timing, &model, given_period.is_some()) {
+            if let Some(c) = &m.get_ref().command_period {
+                self.command_period_fits(c, "robot_model.command_period", "", t);
+            }
+        }
 
         // The camera and the algorithm are checked even when what they depend on is
         // broken (with stand-ins), so that their own errors are reported too; the
@@ -573,6 +704,7 @@ impl<'a> Checker<'a> {
                 kind.unwrap_or(RobotKind::Create),
                 field.as_ref().unwrap_or(&stand_in_field),
                 timing.as_ref().unwrap_or(&stand_in_timing),
+                timing.as_ref().map(|t| t.physics_hz),
             )
         });
 
@@ -590,6 +722,21 @@ impl<'a> Checker<'a> {
         let robots = self.robots(s.robot.as_ref(), base.as_ref());
         if let (Some(robots), Some(f)) = (&robots, &field) {
             self.robots_in_field(robots, f);
+        }
+        if let (Some(robots), Some(t)) = (&robots, &timing) {
+            for r in robots {
+                if let Some(c) = &r.command_period {
+                    let ctx = format!("robot {}: ", r.spec.id);
+                    self.command_period_fits(c, "model.command_period", &ctx, t);
+                }
+            }
+            let team = model
+                .as_ref()
+                .map_or_else(EncoderSpans::default, |m| EncoderSpans::of(m.get_ref()));
+            let period_span = time
+                .as_ref()
+                .and_then(|t| t.get_ref().control_period.as_ref().map(|p| p.span()));
+            self.encoders_fit(robots, t, &team, period_span);
         }
         if let (Some(robots), Some(a)) = (&robots, &algorithm) {
             self.unused_per_robot(robots, a);
@@ -681,8 +828,7 @@ impl<'a> Checker<'a> {
     fn timing(
         &mut self,
         t: &S<RawTime>,
-        control_period: Option<f64>,
-        default_period: Option<f64>,
+        default_period: Option<(f64, Option<Span>)>,
         default_lag: u64,
     ) -> Option<Timing> {
         let r = t.get_ref();
@@ -700,29 +846,12 @@ impl<'a> Checker<'a> {
                 None
             }
         };
-        let duration = match &r.duration {
-            Some(d) => self.num(d, "time.duration", Dim::Plain("s"), Rule::Positive),
-            None => {
-                self.err(
-                    &t.span(),
-                    "time: missing `duration`, the simulated seconds to run",
-                );
-                None
-            }
-        };
-        let rate = self.opt_num(&r.rate, "time.rate", Dim::Plain(""), Rule::Positive);
-        let physics_hz = self.opt_num(
-            &r.physics_hz,
-            "time.physics_hz",
-            Dim::Plain("Hz"),
-            Rule::Positive,
-        );
-        let timeout = self.opt_num(
-            &r.lockstep_timeout,
-            "time.lockstep_timeout",
-            Dim::Plain("s"),
-            Rule::Positive,
-        );
+        if r.duration.is_none() {
+            self.err(
+                &t.span(),
+                "time: missing `duration`, the simulated seconds to run",
+            );
+        }
         let neighbour_lag = match &r.neighbour_poses {
             Some(v) => self.keyword(
                 v,
@@ -731,44 +860,74 @@ impl<'a> Checker<'a> {
             ),
             None => Some(default_lag),
         };
-        let physics_hz = physics_hz?.unwrap_or(1000.0);
-        if let Some(p) = &r.physics_hz {
-            if physics_hz < MIN_PHYSICS_HZ {
-                self.err(
-                    &p.span(),
-                    format!(
-                        "time.physics_hz must be at least {MIN_PHYSICS_HZ}, got {}",
-                        self.got(&p.span(), "Hz")
-                    ),
-                );
-                return None;
+        // The numbers go through `check_timing` as written, the rule the supervisor's
+        // command-line overrides obey too. What is missing (reported) or defaulted gets
+        // a stand-in that raises no problem of its own.
+        let raw = |v: &Option<S<f64>>| v.as_ref().map(|v| *v.get_ref());
+        let duration = raw(&r.duration);
+        let (period, period_span) = match (&r.control_period, &default_period) {
+            (Some(p), _) => (Some(*p.get_ref()), Some(p.span())),
+            (None, Some((p, span))) => (Some(*p), span.clone()),
+            (None, None) => (None, None), // the robot model is broken: reported
+        };
+        let stand_in_period = match duration {
+            Some(d) if d.is_finite() && d > 0.0 => d.min(MAX_CONTROL_PERIOD_S),
+            _ => IDEAL_CONTROL_PERIOD_S,
+        };
+        let timing = Timing {
+            mode: mode.unwrap_or(Mode::Lockstep),
+            duration_s: duration.unwrap_or(MAX_DURATION_S),
+            rate: raw(&r.rate).unwrap_or(1.0),
+            control_period_s: period.unwrap_or(stand_in_period),
+            physics_hz: raw(&r.physics_hz).unwrap_or(1000.0),
+            lockstep_timeout_s: raw(&r.lockstep_timeout).unwrap_or(2.0),
+            neighbour_lag_steps: neighbour_lag.unwrap_or(0),
+        };
+        let problems = check_timing(&timing);
+        for p in &problems {
+            let written = match p.key {
+                TimingKey::Duration => &r.duration,
+                TimingKey::Rate => &r.rate,
+                TimingKey::ControlPeriod => &r.control_period,
+                TimingKey::PhysicsHz => &r.physics_hz,
+                TimingKey::LockstepTimeout => &r.lockstep_timeout,
+            };
+            let name = p.key.name();
+            match (written, p.key) {
+                (Some(v), _) => {
+                    let got = self.got(&v.span(), p.key.unit());
+                    self.err(&v.span(), format!("time.{name} {}, got {got}", p.rule));
+                }
+                (None, TimingKey::ControlPeriod) if period.is_some() => {
+                    // The robot model's command period, where it is written if it is.
+                    let (span, got) = match &period_span {
+                        Some(s) => (s.clone(), self.got(s, "s")),
+                        None => (t.span(), format!("{} s", show_number(p.value))),
+                    };
+                    self.err(
+                        &span,
+                        format!(
+                            "time.control_period (by default the robot model's command_period) {}, got {got}",
+                            p.rule
+                        ),
+                    );
+                }
+                // A stand-in for what is missing or broken, reported already.
+                (None, _) => {}
             }
         }
-        let period = match (r.control_period.as_ref(), control_period) {
-            (Some(_), None) => return None, // reported when it was read
-            (_, Some(p)) => p,
-            (None, None) => default_period?,
-        };
-        let span = r.control_period.as_ref().map_or(t.span(), |p| p.span());
-        let steps = period * physics_hz;
-        if steps < 1.0 - 1e-9 {
-            self.err(
-                &span,
-                format!(
-                    "time.control_period {} s is shorter than one physics step (1/{} s)",
-                    show(period),
-                    show(physics_hz)
-                ),
-            );
+        if !problems.is_empty() {
             return None;
         }
+        let span = r.control_period.as_ref().map_or(t.span(), |p| p.span());
+        let steps = timing.control_period_s * timing.physics_hz;
         if (steps - steps.round()).abs() > 1e-6 * steps {
             self.warn(
                 &span,
                 format!(
                     "time.control_period {} s is not a whole number of physics steps (1/{} s)",
-                    show(period),
-                    show(physics_hz)
+                    show(timing.control_period_s),
+                    show(timing.physics_hz)
                 ),
             );
         }
@@ -785,15 +944,33 @@ impl<'a> Checker<'a> {
                 "time.lockstep_timeout applies only to lockstep mode",
             );
         }
+        // Every value was written and good, or defaulted.
+        duration?;
+        period?;
         Some(Timing {
             mode,
-            duration_s: duration?,
-            rate: rate?.unwrap_or(1.0),
-            control_period_s: period,
-            physics_hz,
-            lockstep_timeout_s: timeout?.unwrap_or(2.0),
             neighbour_lag_steps: neighbour_lag?,
+            ..timing
         })
+    }
+
+    /// A robot command period (written at `v`, named `what` in messages, `ctx` the robot)
+    /// against the timing: the world takes commands at its substeps, so a shorter period
+    /// is no period at all.
+    fn command_period_fits(&mut self, v: &S<f64>, what: &str, ctx: &str, t: &Timing) -> bool {
+        let period = *v.get_ref();
+        if period * t.physics_hz < 1.0 - 1e-9 {
+            let got = self.got(&v.span(), "s");
+            self.err(
+                &v.span(),
+                format!(
+                    "{ctx}{what} must not be shorter than one physics step (1/{} s), got {got}",
+                    show_number(t.physics_hz)
+                ),
+            );
+            return false;
+        }
+        true
     }
 
     // ---------- [ipc] ----------
@@ -918,15 +1095,44 @@ impl<'a> Checker<'a> {
     /// in messages, `ctx` the robot.
     fn overrides(&mut self, p: &mut RobotParams, r: &RawModel, prefix: &str, ctx: &str) -> bool {
         let mut ok = true;
-        let mut set =
-            |c: &mut Self, v: &Option<S<f64>>, key: &str, dim: Dim, rule: Rule, out: &mut f64| {
-                if let Some(v) = v {
-                    match c.num(v, &format!("{ctx}{prefix}{key}"), dim, rule) {
-                        Some(x) => *out = x,
-                        None => ok = false,
-                    }
+        let mut set = |c: &mut Self,
+                       v: &Option<S<f64>>,
+                       key: &str,
+                       dim: Dim,
+                       rule: Rule,
+                       out: &mut f64| {
+            if let Some(v) = v {
+                let what = format!("{ctx}{prefix}{key}");
+                let x = c.num(v, &what, dim, rule).and_then(|x| {
+                        // Two keys have a range narrower than their dimension's.
+                        let (max, why) = match key {
+                            "command_period" => (
+                                MAX_CONTROL_PERIOD_S,
+                                "the robot takes a command this often; the world integrates a period in one go",
+                            ),
+                            "counts_per_rev" => (MAX_COUNTS_PER_REV, "beyond any wheel encoder"),
+                            _ => return Some(x),
+                        };
+                        if x <= max {
+                            return Some(x);
+                        }
+                        let got = c.got(&v.span(), c.unit_name(dim));
+                        let unit = match c.unit_name(dim) {
+                            "" => String::new(),
+                            u => format!(" {u}"),
+                        };
+                        c.err(
+                            &v.span(),
+                            format!("{what} must be at most {}{unit} ({why}), got {got}", show_number(max)),
+                        );
+                        None
+                    });
+                match x {
+                    Some(x) => *out = x,
+                    None => ok = false,
                 }
-            };
+            }
+        };
         set(
             self,
             &r.body_radius,
@@ -963,7 +1169,7 @@ impl<'a> Checker<'a> {
             self,
             &r.command_period,
             "command_period",
-            Dim::Plain("s"),
+            Dim::Time,
             Rule::Positive,
             &mut p.command_period_s,
         );
@@ -988,7 +1194,7 @@ impl<'a> Checker<'a> {
             &r.encoder_noise,
             "encoder_noise",
             Dim::Plain(""),
-            Rule::NonNegative,
+            Rule::Fraction,
             &mut p.encoder_noise,
         );
         set(
@@ -1003,7 +1209,7 @@ impl<'a> Checker<'a> {
             self,
             &r.bump_ignore,
             "bump_ignore",
-            Dim::Plain("s"),
+            Dim::Time,
             Rule::NonNegative,
             &mut p.bump_ignore_s,
         );
@@ -1013,7 +1219,7 @@ impl<'a> Checker<'a> {
                 self,
                 &rr.delay,
                 "radio.delay",
-                Dim::Plain("s"),
+                Dim::Time,
                 Rule::NonNegative,
                 &mut p.radio.delay_s,
             );
@@ -1021,7 +1227,7 @@ impl<'a> Checker<'a> {
                 self,
                 &rr.jitter,
                 "radio.jitter",
-                Dim::Plain("s"),
+                Dim::Time,
                 Rule::NonNegative,
                 &mut p.radio.jitter_s,
             );
@@ -1045,6 +1251,7 @@ impl<'a> Checker<'a> {
         kind: RobotKind,
         field: &Field,
         timing: &Timing,
+        physics_hz: Option<f64>,
     ) -> Option<CameraParams> {
         let Some(raw) = raw else {
             return Some(match kind {
@@ -1086,7 +1293,7 @@ impl<'a> Checker<'a> {
             self,
             &r.pixel_noise_px,
             "pixel_noise_px",
-            Dim::Plain("px"),
+            Dim::Px,
             Rule::NonNegative,
             &mut c.pixel_noise_px,
         );
@@ -1102,7 +1309,7 @@ impl<'a> Checker<'a> {
             self,
             &r.frame_rate_hz,
             "frame_rate_hz",
-            Dim::Plain("Hz"),
+            Dim::Hz,
             Rule::Positive,
             &mut c.frame_rate_hz,
         );
@@ -1110,7 +1317,7 @@ impl<'a> Checker<'a> {
             self,
             &r.latency,
             "latency",
-            Dim::Plain("s"),
+            Dim::Time,
             Rule::NonNegative,
             &mut c.latency_s,
         );
@@ -1118,7 +1325,7 @@ impl<'a> Checker<'a> {
             self,
             &r.exposure,
             "exposure",
-            Dim::Plain("s"),
+            Dim::Time,
             Rule::NonNegative,
             &mut c.exposure_s,
         );
@@ -1134,7 +1341,7 @@ impl<'a> Checker<'a> {
             self,
             &r.blur_limit_px,
             "blur_limit_px",
-            Dim::Plain("px"),
+            Dim::Px,
             Rule::Positive,
             &mut c.blur_limit_px,
         );
@@ -1177,12 +1384,12 @@ impl<'a> Checker<'a> {
             let (fx, fy) = match f.get_ref() {
                 Focal::Both(x) => {
                     let s = S::new(f.span(), *x);
-                    let v = self.num(&s, "camera.focal_px", Dim::Plain("px"), Rule::Positive);
+                    let v = self.num(&s, "camera.focal_px", Dim::Px, Rule::Positive);
                     (v, v)
                 }
                 Focal::Each(x, y) => (
-                    self.num(x, "camera.focal_px fx", Dim::Plain("px"), Rule::Positive),
-                    self.num(y, "camera.focal_px fy", Dim::Plain("px"), Rule::Positive),
+                    self.num(x, "camera.focal_px fx", Dim::Px, Rule::Positive),
+                    self.num(y, "camera.focal_px fy", Dim::Px, Rule::Positive),
                 ),
             };
             match (fx, fy) {
@@ -1197,13 +1404,13 @@ impl<'a> Checker<'a> {
             let cx = self.num(
                 &p.get_ref().0,
                 "camera.principal_px cx",
-                Dim::Plain("px"),
+                Dim::Px,
                 Rule::Finite,
             );
             let cy = self.num(
                 &p.get_ref().1,
                 "camera.principal_px cy",
-                Dim::Plain("px"),
+                Dim::Px,
                 Rule::Finite,
             );
             match (cx, cy) {
@@ -1244,12 +1451,24 @@ impl<'a> Checker<'a> {
                 let v: Vec<Option<f64>> = ks
                     .iter()
                     .map(|k| {
-                        self.num(
+                        let x = self.num(
                             k,
                             "camera.distortion coefficient",
                             Dim::Plain(""),
                             Rule::Finite,
-                        )
+                        )?;
+                        if x.abs() > MAX_DISTORTION {
+                            self.err(
+                                &k.span(),
+                                format!(
+                                    "camera.distortion coefficient must be between -{0} and {0} (a real lens's are well under 1), got {1}",
+                                    show_number(MAX_DISTORTION),
+                                    self.got(&k.span(), "")
+                                ),
+                            );
+                            return None;
+                        }
+                        Some(x)
                     })
                     .collect();
                 if let [Some(k1), Some(k2), Some(p1), Some(p2), Some(k3)] = v[..] {
@@ -1264,7 +1483,7 @@ impl<'a> Checker<'a> {
                 let x = me.num(
                     v,
                     &format!("camera.tilt_deg {what}"),
-                    Dim::Plain("deg"),
+                    Dim::Deg,
                     Rule::Finite,
                 )?;
                 if x.abs() >= 45.0 {
@@ -1286,13 +1505,13 @@ impl<'a> Checker<'a> {
                 let t0 = self.num(
                     &iv.get_ref().0,
                     "camera.lights_off start",
-                    Dim::Plain("s"),
+                    Dim::Time,
                     Rule::NonNegative,
                 );
                 let t1 = self.num(
                     &iv.get_ref().1,
                     "camera.lights_off end",
-                    Dim::Plain("s"),
+                    Dim::Time,
                     Rule::NonNegative,
                 );
                 match (t0, t1) {
@@ -1303,6 +1522,19 @@ impl<'a> Checker<'a> {
                     }
                     _ => ok = false,
                 }
+            }
+        }
+        if let (Some(v), Some(hz)) = (&r.frame_rate_hz, physics_hz) {
+            if c.frame_rate_hz > hz {
+                self.err(
+                    &v.span(),
+                    format!(
+                        "camera.frame_rate_hz must be at most time.physics_hz ({} Hz): a frame period shorter than a physics step sees nothing new, got {}",
+                        show_number(hz),
+                        self.got(&v.span(), "Hz")
+                    ),
+                );
+                ok = false;
             }
         }
         if !ok {
@@ -1641,12 +1873,7 @@ impl<'a> Checker<'a> {
         };
         let heading = match &r.heading_deg {
             Some(h) => self
-                .num(
-                    h,
-                    &format!("{ctx}heading_deg"),
-                    Dim::Plain("deg"),
-                    Rule::Finite,
-                )
+                .num(h, &format!("{ctx}heading_deg"), Dim::Deg, Rule::Finite)
                 .map(f64::to_radians),
             None => Some(0.0),
         };
@@ -1688,6 +1915,14 @@ impl<'a> Checker<'a> {
             id_span: r.id.as_ref()?.span(),
             start_span: r.start.as_ref()?.span(),
             offset_span: r.offset.as_ref().map(|o| o.span()),
+            encoder_spans: r
+                .model
+                .as_ref()
+                .map_or_else(EncoderSpans::default, |m| EncoderSpans::of(m.get_ref())),
+            command_period: r
+                .model
+                .as_ref()
+                .and_then(|m| m.get_ref().command_period.clone()),
             policy: policy.0,
             policy_ok: policy.1,
         })
@@ -1714,12 +1949,7 @@ impl<'a> Checker<'a> {
                 let b = self.num(b, &format!("{ctx}semi-axis b"), Dim::Length, Rule::Positive);
                 let o = match orientation_deg {
                     Some(o) => self
-                        .num(
-                            o,
-                            &format!("{ctx}orientation_deg"),
-                            Dim::Plain("deg"),
-                            Rule::Finite,
-                        )
+                        .num(o, &format!("{ctx}orientation_deg"), Dim::Deg, Rule::Finite)
                         .map(f64::to_radians),
                     None => Some(0.0),
                 };
@@ -1793,6 +2023,51 @@ impl<'a> Checker<'a> {
             if hi.x < f.min.x || lo.x > f.max.x || hi.y < f.min.y || lo.y > f.max.y {
                 self.warn(&r.start_span, format!("robot {}: its region lies entirely outside the field, where the robot cannot go", r.spec.id));
             }
+        }
+    }
+
+    /// Each Create's wheels turn fewer encoder counts in a control period than the 16-bit
+    /// odometry can unwrap. Reported once where the cause is written: the robot's own
+    /// model, else `[robot_model]`, else the control period.
+    fn encoders_fit(
+        &mut self,
+        robots: &[Robot],
+        t: &Timing,
+        team: &EncoderSpans,
+        period_span: Option<Span>,
+    ) {
+        let mut said: Vec<Span> = Vec::new();
+        for r in robots {
+            let p = &r.spec.params;
+            if p.kind != RobotKind::Create {
+                continue;
+            }
+            let counts_per_m = p.counts_per_rev / (std::f64::consts::PI * p.wheel_diameter_m);
+            let counts = counts_per_m * p.max_wheel_speed_m_s * t.control_period_s;
+            if counts.is_nan() || counts <= MAX_COUNTS_PER_PERIOD {
+                continue;
+            }
+            let (span, ctx) = match (r.encoder_spans.first(), team.first(), period_span.clone()) {
+                (Some(s), _, _) => (s, format!("robot {}: ", r.spec.id)),
+                (None, Some(s), _) | (None, None, Some(s)) => (s, String::new()),
+                (None, None, None) => (r.id_span.clone(), format!("robot {}: ", r.spec.id)),
+            };
+            if said.contains(&span) {
+                continue;
+            }
+            said.push(span.clone());
+            let speed = p.max_wheel_speed_m_s / self.unit.metres();
+            self.err(
+                &span,
+                format!(
+                    "{ctx}the wheel encoders would wrap: at max_wheel_speed {} {} a wheel turns {} counts in a control period ({} s), more than the {} that the 16-bit odometry can unwrap; lower max_wheel_speed, counts_per_rev or the control period, or widen the wheel",
+                    show(speed),
+                    self.unit_name(Dim::Speed),
+                    show_number(counts.round()),
+                    show(t.control_period_s),
+                    MAX_COUNTS_PER_PERIOD
+                ),
+            );
         }
     }
 
@@ -1927,12 +2202,12 @@ impl<'a> Checker<'a> {
         let mut read = |me: &mut Self, v: &Option<S<f64>>, key: &str, out: &mut Key<f64>| {
             let Some(v) = v else { return };
             let key_path = format!("{path}.{key}");
-            let rule = if key == "factor" {
-                Rule::Finite
+            let (dim, rule) = if key == "factor" {
+                (Dim::Plain(""), Rule::Finite)
             } else {
-                Rule::NonNegative
+                (Dim::Time, Rule::NonNegative)
             };
-            let x = me.num(v, &format!("{ctx}{key_path}"), Dim::Plain("s"), rule);
+            let x = me.num(v, &format!("{ctx}{key_path}"), dim, rule);
             *out = Some(match x {
                 Some(x) if key == "factor" && x < 1.0 => {
                     me.err(
@@ -1976,12 +2251,7 @@ impl<'a> Checker<'a> {
         }
         if let Some(w) = &i.within {
             let key_path = format!("{path}.within");
-            let x = self.num(
-                w,
-                &format!("{ctx}{key_path}"),
-                Dim::Plain("s"),
-                Rule::Positive,
-            );
+            let x = self.num(w, &format!("{ctx}{key_path}"), Dim::Time, Rule::Positive);
             p.within = Some(x.map(|x| at(x, w, &key_path)));
         }
         !is_bad(&p.restarts) && !is_bad(&p.within)
@@ -2602,6 +2872,24 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+/// A message on one line: the text it quotes from the file (a multi-line string, a key
+/// with an escaped newline) may hold line breaks and other control characters, which
+/// are shown escaped (`\n`), as a headline is one line.
+fn one_line(message: String) -> String {
+    if !message.chars().any(char::is_control) {
+        return message;
+    }
+    let mut out = String::with_capacity(message.len() + 8);
+    for c in message.chars() {
+        if c.is_control() && c != '\t' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// A number for messages: up to 6 decimals, trailing zeros dropped.

@@ -35,11 +35,12 @@
 //!
 //! [time]                      # required
 //! mode = "lockstep"           # required: "lockstep" | "realtime"
-//! duration = 60               # required: simulated seconds, > 0
-//! rate = 1.0                  # realtime only: simulated seconds per wall second (default 1)
-//! control_period = 0.015      # default: the robot model's command_period (ideal: 0.01 s)
-//! physics_hz = 1000           # default 1000; at least 500
-//! lockstep_timeout = 2.0      # default 2 s
+//! duration = 60               # required: simulated seconds, at least one control period, at most 1e9
+//! rate = 1.0                  # realtime only: simulated seconds per wall second (default 1), 0.001 to 1000
+//! control_period = 0.015      # default: the robot model's command_period (ideal: 0.01 s);
+//!                             # at least one physics step, at most 10 s
+//! physics_hz = 1000           # default 1000; 500 to 1e6
+//! lockstep_timeout = 2.0      # default 2 s; 0.001 to 3600
 //! neighbour_poses = "same-step"  # lockstep: the law at step k reads the neighbours' poses
 //!                             # of step k ("same-step": default for ideal robots) or of
 //!                             # step k-1 ("previous-step": default for Creates, whose
@@ -107,6 +108,16 @@
 //! measure = true              # record each received message's latency in-band (default true)
 //! ```
 //!
+//! Every number has a range (the constants of `limits`, re-exported here, say why):
+//! lengths and coordinates up to [`MAX_LENGTH_M`] (1000 km) either way, and lengths
+//! that are not 0 at least [`MIN_LENGTH_M`] (a micrometre); speeds up to
+//! [`MAX_SPEED_M_S`], accelerations up to [`MAX_ACCEL_M_S2`]; times up to
+//! [`MAX_DURATION_S`]; rates in hertz up to [`MAX_PHYSICS_HZ`]; pixels up to
+//! [`MAX_PIXELS`]; angles one turn either way. Command periods and frame periods are at
+//! least one physics step, and a Create's wheels turn fewer than
+//! [`MAX_COUNTS_PER_PERIOD`] encoder counts in a control period. [`check_timing`] is the
+//! rule of `[time]`, which the supervisor's command-line overrides obey too.
+//!
 //! Chains and rings take the robots in increasing order of id; a directed chain's robot
 //! hears the one before it, a directed star's robots hear the centre. A disk graph
 //! links robots whose start positions are at most `radius` apart, once, at the start.
@@ -137,15 +148,17 @@ mod error;
 pub mod graph;
 #[cfg(test)]
 mod ipc_tests;
+mod limits;
 mod model;
 mod raw;
 
-pub use check::{MAX_DIAGNOSTICS, MAX_ROBOTS, MAX_ROBOT_ID, MAX_SPIN_BUDGET_S, MIN_PHYSICS_HZ};
+pub use check::{MAX_DIAGNOSTICS, MAX_ROBOTS, MAX_ROBOT_ID, MAX_SPIN_BUDGET_S};
 pub use defaults::{
     default_supervision, field_centre, CAMERA_MARGIN, DEFAULT_POLICY, DEFAULT_WORLD_POLICY,
     IDEAL_CONTROL_PERIOD_S,
 };
 pub use error::{Diagnostic, TopologyError};
+pub use limits::*;
 pub use model::*;
 
 use std::path::Path;
