@@ -232,12 +232,14 @@ fn load(file: &Path) -> Result<Topology> {
     Ok(topo)
 }
 
+/// The whole report on stdout, in order: the result line, then each warning on a line
+/// of its own.
 fn check(file: &Path) -> Result<ExitCode> {
-    let topo = load(file)?;
+    let topo = swarm::topology::load(file).map_err(|e| anyhow!("{e}"))?;
     let opt = summary::optimum(&topo);
     let mode = mode_name(topo.timing.mode);
-    println!(
-        "{}: {} robots, {mode}, {} s, optimum at ({:.4}, {:.4}) m",
+    let mut report = format!(
+        "{}: {} robots, {mode}, {} s, optimum at ({:.4}, {:.4}) m\n",
         topo.name,
         topo.robots.len(),
         topo.timing.duration_s,
@@ -245,11 +247,20 @@ fn check(file: &Path) -> Result<ExitCode> {
         opt.y
     );
     if let Some(w) = summary::weighted_optimum(&topo) {
-        println!(
-            "  the graph is unbalanced: weighted optimum at ({:.4}, {:.4}) m",
+        report.push_str(&format!(
+            "  the graph is unbalanced: weighted optimum at ({:.4}, {:.4}) m\n",
             w.x, w.y
-        );
+        ));
     }
+    for w in &topo.warnings {
+        report.push_str(w.trim_end());
+        report.push('\n');
+    }
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(report.as_bytes())
+        .and_then(|()| out.flush())
+        .context("writing the report")?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -327,11 +338,10 @@ fn run(
 ) -> Result<ExitCode> {
     let mut topo = load(file)?;
     overrides.apply(&mut topo);
-    if !(topo.timing.duration_s > 0.0 && topo.timing.duration_s.is_finite()) {
-        bail!("duration must be positive, got {}", topo.timing.duration_s);
-    }
-    if !(topo.timing.rate > 0.0 && topo.timing.rate.is_finite()) {
-        bail!("rate must be positive, got {}", topo.timing.rate);
+    let problems = swarm::topology::check_timing(&topo.timing);
+    if !problems.is_empty() {
+        let each: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+        bail!("with the command line's overrides, {}", each.join("; "));
     }
     let bins = bin_dir(&PROCESSES)?;
     let wall_start = Instant::now();

@@ -94,3 +94,74 @@ fn logs_of_a_finished_run_are_read_without_its_supervisor() {
     assert!(stderr.contains("logs of this run: agent-1"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn check_prints_its_whole_report_on_stdout_in_order() {
+    // The ellipses' graph is unbalanced by design: a result line, the weighted optimum
+    // and one warning.
+    let out = supervisor(&["check", "topologies/thesis-ellipses.toml"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        "",
+        "nothing on stderr"
+    );
+    assert!(stdout.ends_with('\n'), "{stdout:?}");
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 3, "{stdout}");
+    assert!(
+        lines[0].starts_with("thesis-ellipses: 4 robots"),
+        "{stdout}"
+    );
+    assert!(lines[1].contains("weighted optimum"), "{stdout}");
+    assert!(
+        lines[2].starts_with("topologies/thesis-ellipses.toml:")
+            && lines[2].contains(": warning: the graph is directed and unbalanced"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn overrides_obey_the_limits_of_the_file() {
+    let file = "topologies/thesis-avoidance.toml";
+    for (flags, says) in [
+        (
+            &["--duration", "1e308"][..],
+            "time.duration must be at most 1e9 s",
+        ),
+        (
+            &["--duration", "nan"],
+            "time.duration must be a finite number",
+        ),
+        (
+            &["--duration", "0"],
+            "time.duration must be positive, got 0 s",
+        ),
+        (
+            &["--duration", "0.001"],
+            "time.duration must be at least one control period (0.015 s)",
+        ),
+        (&["--rate", "0"], "time.rate must be at least 0.001, got 0"),
+        (
+            &["--rate", "1e9", "--mode", "realtime"],
+            "time.rate must be at most 1000",
+        ),
+        (&["--rate", "inf"], "time.rate must be a finite number"),
+    ] {
+        let mut args = vec!["run", file, "--quiet"];
+        args.extend_from_slice(flags);
+        let out = supervisor(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {stderr}");
+        assert!(
+            stderr.contains("with the command line's overrides") && stderr.contains(says),
+            "{flags:?}: {stderr}"
+        );
+        // Refused before anything is built or started.
+        assert!(
+            !stderr.contains("building") && !stderr.contains("started"),
+            "{stderr}"
+        );
+    }
+}
