@@ -815,6 +815,46 @@ fn encoders_must_not_wrap_within_a_control_period() {
     ));
 }
 
+/// Found by the fuzzer: 5e-324 mm is positive as written and 0 in metres; the wheel
+/// base then divided by zero in every turn.
+#[test]
+fn a_positive_length_that_underflows_to_zero_in_metres_is_refused() {
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\nwheel_base = 5e-324",
+        ),
+        "5e-324",
+        &["robot_model.wheel_base must be at least 0.001 mm (a micrometre), got 5e-324 mm"],
+    );
+    only(
+        &with("radius = 300", "radius = 5e-324"),
+        "5e-324",
+        &["robot 1: radius must be at least 0.001 mm"],
+    );
+}
+
+/// Found by the fuzzer: 5e-324 in/s^2 is 0 m/s^2, which the world reads as no
+/// acceleration limit at all, the opposite of what was written.
+#[test]
+fn a_positive_acceleration_that_underflows_to_no_limit_is_refused() {
+    let text = with("units = \"mm\"", "units = \"in\"");
+    only(
+        &with_in(
+            &text,
+            "kind = \"create\"",
+            "kind = \"create\"\nmax_wheel_accel = 5e-324",
+        ),
+        "5e-324",
+        &["robot_model.max_wheel_accel must be at least 3.937008e-5 in/s^2 (a micrometre a second squared), got 5e-324 in/s^2"],
+    );
+    only(
+        &with_in(&text, "alpha = 20", "alpha = 1e-320"),
+        "1e-320",
+        &["algorithm.alpha must be at least 3.937008e-5 in/s (a micrometre a second)"],
+    );
+}
+
 #[test]
 fn every_bound_is_itself_accepted() {
     // A 1000 km field in metres, a 1 um region, the longest run and the fastest

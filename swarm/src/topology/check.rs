@@ -102,9 +102,9 @@ enum Dim {
     /// In the file's unit: at most `MAX_LENGTH_M`, and if not 0, at least `MIN_LENGTH_M`
     /// (unless a coordinate, which may be anything in range).
     Length,
-    /// At most `MAX_SPEED_M_S`.
+    /// At most `MAX_SPEED_M_S`, at least `MIN_LENGTH_M` per second.
     Speed,
-    /// At most `MAX_ACCEL_M_S2`.
+    /// At most `MAX_ACCEL_M_S2`, at least `MIN_LENGTH_M` per second squared.
     Accel,
     /// Seconds: at most `MAX_DURATION_S`.
     Time,
@@ -145,6 +145,11 @@ impl Dim {
     fn min(self) -> Option<(f64, &'static str)> {
         match self {
             Dim::Length => Some((MIN_LENGTH_M, "a micrometre")),
+            // As lengths: a micrometre a second (squared). Also what keeps a tiny value
+            // in mm or inches from being 0 in metres, which the world reads as no wheel
+            // speed, or no acceleration limit at all.
+            Dim::Speed => Some((MIN_LENGTH_M, "a micrometre a second")),
+            Dim::Accel => Some((MIN_LENGTH_M, "a micrometre a second squared")),
             Dim::Hz => Some((1.0 / MAX_DURATION_S, "a period of at most 1e9 s")),
             _ => None,
         }
@@ -428,7 +433,7 @@ impl<'a> Checker<'a> {
                 Rule::Fraction if !(0.0..=1.0).contains(&x) => {
                     Some("must be between 0 and 1".to_string())
                 }
-                _ => self.out_of_range(x * self.scale(dim), dim, rule),
+                _ => self.out_of_range(x, dim, rule),
             }
         };
         match problem {
@@ -441,9 +446,12 @@ impl<'a> Checker<'a> {
         }
     }
 
-    /// What is wrong with `si`, a finite value that obeys `rule`, for its dimension's
-    /// range (`limits`), in words: the bound is shown in the file's unit.
-    fn out_of_range(&self, si: f64, dim: Dim, rule: Rule) -> Option<String> {
+    /// What is wrong with `x`, a finite value as written that obeys `rule`, for its
+    /// dimension's range (`limits`, in SI), in words: the bound is shown in the file's
+    /// unit. The range is checked in SI, where a value that is not 0 as written may
+    /// have underflowed to 0 (5e-324 mm is 0 m).
+    fn out_of_range(&self, x: f64, dim: Dim, rule: Rule) -> Option<String> {
+        let si = x * self.scale(dim);
         let unit = self.unit_name(dim);
         let in_file = |x: f64| {
             let shown = show_number(x / self.scale(dim));
@@ -464,7 +472,7 @@ impl<'a> Checker<'a> {
         }
         if let Some((min, what)) = dim.min() {
             let magnitude = rule != Rule::Finite; // a coordinate may be near 0
-            if magnitude && si != 0.0 && si.abs() < min {
+            if magnitude && x != 0.0 && si.abs() < min {
                 let zero = if rule == Rule::Positive { "" } else { "0 or " };
                 return Some(format!("must be {zero}at least {} ({what})", in_file(min)));
             }

@@ -302,14 +302,19 @@ fn with_unit(unit: &str) -> String {
 }
 
 /// A number for messages: plain with up to 6 decimals (trailing zeros dropped) from 1e-3
-/// to 1e6, else in exponent form (`1e9`, `2.5e-7`), never 300 digits long.
+/// to 1e6, else in exponent form with up to 7 significant digits (`1e9`, `2.5e-7`),
+/// never 300 digits long.
 pub(crate) fn show_number(x: f64) -> String {
     if !x.is_finite() {
         return format!("{x}");
     }
     let a = x.abs();
     if a != 0.0 && !(1e-3..1e6).contains(&a) {
-        return format!("{x:e}");
+        // Seven significant digits, trailing zeros dropped: 1e9, 3.937008e-5.
+        let e = format!("{x:.6e}");
+        let (mantissa, exponent) = e.split_once('e').unwrap_or((&e, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        return format!("{mantissa}e{exponent}");
     }
     let s = format!("{x:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -347,6 +352,8 @@ mod tests {
         assert_eq!(show_number(1000.0), "1000");
         assert_eq!(show_number(999999.5), "999999.5");
         assert_eq!(show_number(1e6), "1e6");
+        assert_eq!(show_number(1e-6 / 0.0254), "3.937008e-5");
+        assert_eq!(show_number(-2.5e-7), "-2.5e-7");
         assert_eq!(show_number(f64::NAN), "NaN");
         assert_eq!(show_number(f64::NEG_INFINITY), "-inf");
     }
