@@ -855,6 +855,41 @@ fn a_positive_acceleration_that_underflows_to_no_limit_is_refused() {
     );
 }
 
+/// Found by the fuzzer: a principal point a hair from the image's edge made the
+/// camera's default height (the one that sees the whole field) infinite.
+#[test]
+fn a_default_camera_height_out_of_range_is_refused() {
+    let text = with_camera("resolution = [2, 31]\nprincipal_px = [4e-301, 6]");
+    only(
+        &text,
+        "[4e-301, 6]",
+        &[
+            "camera: the default height, which sees the whole field, would be 7.777778e306 mm, more than the 1e9 mm a length may be",
+            "give camera.height",
+            "move principal_px away from the image's edge",
+        ],
+    );
+    // A camera given its height, or one that is off, need not see all of the field.
+    ok(&with_camera(
+        "resolution = [2, 31]\nprincipal_px = [4e-301, 6]\nheight = 3000",
+    ));
+    ok(&with_camera(
+        "resolution = [2, 31]\nprincipal_px = [4e-301, 6]\nenabled = false",
+    ));
+    // The largest field is too big for the default lens: said at the field.
+    let text = with("units = \"mm\"", "units = \"m\"");
+    let text = with_in(
+        &text,
+        "size = [4000, 3000]",
+        "min = [-1e6, 0]\nmax = [1e6, 3000]",
+    );
+    only(
+        &text,
+        "[field]",
+        &["camera: the default height, which sees the whole field, would be 1944444.444444 m, more than the 1000000 m"],
+    );
+}
+
 #[test]
 fn every_bound_is_itself_accepted() {
     // A 1000 km field in metres, a 1 um region, the longest run and the fastest
@@ -873,7 +908,8 @@ fn every_bound_is_itself_accepted() {
         .replace("start = [500, 500]", "start = [-5, -5]")
         .replace("start = [1000, 500]", "start = [-4, -5]")
         .replace("start = [1500, 500]", "start = [-3, -5]")
-        .replace("start = [2000, 500]", "start = [-2, -5]");
+        .replace("start = [2000, 500]", "start = [-2, -5]")
+        .replace("[algorithm]", "[camera]\nheight = 1e6\n\n[algorithm]");
     let t = ok(&text);
     assert_eq!(t.timing.duration_s, MAX_DURATION_S);
     assert_eq!(t.field.min.x, -MAX_LENGTH_M);

@@ -32,8 +32,8 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use swarm::geometry::{team_optimum, Region};
 use swarm::topology::{
-    check_timing, load, parse, RobotKind, Topology, TopologyError, MAX_COUNTS_PER_PERIOD,
-    MAX_DIAGNOSTICS, MAX_LENGTH_M, MAX_ROBOTS, MAX_ROBOT_ID,
+    check_timing, load, parse, RobotKind, Topology, TopologyError, MAX_ACCEL_M_S2,
+    MAX_COUNTS_PER_PERIOD, MAX_DIAGNOSTICS, MAX_LENGTH_M, MAX_ROBOTS, MAX_ROBOT_ID, MAX_SPEED_M_S,
 };
 use toml::{Table, Value};
 
@@ -1649,6 +1649,28 @@ fn sane(t: &Topology, file: &str) -> Result<(), String> {
                 return fail(format!("robot {}: {counts} encoder counts a period", r.id));
             }
         }
+        let (lo, hi) = r.region.bounding_box();
+        let lengths = [
+            r.start.x,
+            r.start.y,
+            r.offset.x,
+            r.offset.y,
+            lo.x,
+            lo.y,
+            hi.x,
+            hi.y,
+            p.body_radius_m,
+            p.wheel_base_m,
+            p.wheel_diameter_m,
+        ];
+        if lengths.iter().any(|x| x.abs() > 2.0 * MAX_LENGTH_M) {
+            return fail(format!("robot {}: a length out of range: {r:?}", r.id));
+        }
+        if p.kind == RobotKind::Create
+            && !(p.max_wheel_speed_m_s <= MAX_SPEED_M_S && p.max_wheel_accel_m_s2 <= MAX_ACCEL_M_S2)
+        {
+            return fail(format!("robot {}: wheel limits out of range: {p:?}", r.id));
+        }
         if let Err(e) = r.region.validate() {
             return fail(format!(
                 "robot {}: the geometry refuses its region: {e}",
@@ -1686,6 +1708,9 @@ fn sane(t: &Topology, file: &str) -> Result<(), String> {
     .iter()
     .all(|&x| finite(x))
         && c.height_m > 0.0
+        && c.height_m <= MAX_LENGTH_M
+        && c.position.x.abs() <= MAX_LENGTH_M
+        && c.position.y.abs() <= MAX_LENGTH_M
         && c.frame_rate_hz > 0.0
         && c.frame_rate_hz <= t.timing.physics_hz * (1.0 + 1e-12)
         && c.width_px > 0
@@ -1706,7 +1731,10 @@ fn sane(t: &Topology, file: &str) -> Result<(), String> {
         && a.lookahead_m > 0.0
         && finite(a.vision_radius_m)
         && finite(a.safe_distance_m)
-        && a.boundary_layer_m.is_none_or(|b| finite(b) && b > 0.0))
+        && a.boundary_layer_m.is_none_or(|b| finite(b) && b > 0.0)
+        && a.alpha_m_s <= MAX_SPEED_M_S
+        && a.lookahead_m <= MAX_LENGTH_M
+        && a.vision_radius_m <= MAX_LENGTH_M)
     {
         return fail(format!("algorithm {a:?}"));
     }

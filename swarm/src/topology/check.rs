@@ -713,6 +713,7 @@ impl<'a> Checker<'a> {
                 field.as_ref().unwrap_or(&stand_in_field),
                 timing.as_ref().unwrap_or(&stand_in_timing),
                 timing.as_ref().map(|t| t.physics_hz),
+                field.as_ref().and(s.field.as_ref()).map(|f| f.span()),
             )
         });
 
@@ -1253,7 +1254,55 @@ impl<'a> Checker<'a> {
 
     // ---------- [camera] ----------
 
+    /// The camera, with its default height in range. `field_span` is the `[field]` table,
+    /// when `field` is the file's (not a stand-in).
     fn camera(
+        &mut self,
+        raw: Option<&S<RawCamera>>,
+        kind: RobotKind,
+        field: &Field,
+        timing: &Timing,
+        physics_hz: Option<f64>,
+        field_span: Option<Span>,
+    ) -> Option<CameraParams> {
+        let mut c = self.camera_params(raw, kind, field, timing, physics_hz)?;
+        let written = raw.is_some_and(|r| r.get_ref().height.is_some());
+        let h = c.height_m;
+        if written || (h.is_finite() && h <= MAX_LENGTH_M) {
+            return Some(c);
+        }
+        if !c.enabled {
+            // A disabled camera images nothing: its height only has to be a number.
+            c.height_m = MAX_LENGTH_M;
+            return Some(c);
+        }
+        // The height that sees the whole field is out of range: a principal point at the
+        // image's very edge, or a field too big for the lens.
+        let r = raw.map(|r| r.get_ref());
+        let principal = r.and_then(|r| r.principal_px.as_ref()).map(|p| p.span());
+        let span = principal
+            .clone()
+            .or_else(|| r.and_then(|r| r.focal_px.as_ref()).map(|f| f.span()))
+            .or_else(|| r.and_then(|r| r.resolution.as_ref()).map(|f| f.span()))
+            .or_else(|| raw.map(|r| r.span()))
+            .or(field_span)?;
+        let hint = if principal.is_some() {
+            ", or move principal_px away from the image's edge"
+        } else {
+            ""
+        };
+        self.err(
+            &span,
+            format!(
+                "camera: the default height, which sees the whole field, would be {}, more than the {} a length may be; give camera.height (a lower camera sees part of the field){hint}",
+                self.show_len(h),
+                self.show_len(MAX_LENGTH_M)
+            ),
+        );
+        None
+    }
+
+    fn camera_params(
         &mut self,
         raw: Option<&S<RawCamera>>,
         kind: RobotKind,
@@ -2900,8 +2949,12 @@ fn one_line(message: String) -> String {
     out
 }
 
-/// A number for messages: up to 6 decimals, trailing zeros dropped.
+/// A number for messages: up to 6 decimals, trailing zeros dropped; in exponent form
+/// if that would hide it or take more than ten digits.
 fn show(x: f64) -> String {
+    if !x.is_finite() || x.abs() >= 1e9 || (x != 0.0 && x.abs() < 1e-6) {
+        return show_number(x);
+    }
     let s = format!("{x:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {
