@@ -890,6 +890,104 @@ fn a_default_camera_height_out_of_range_is_refused() {
     );
 }
 
+/// Found by the fuzzer: toml hands a date-time to serde as a table with a private key,
+/// which the message named: "time: unknown field `$__toml_private_datetime`".
+#[test]
+fn a_date_time_where_a_table_is_expected_is_named_a_date_time() {
+    let text = with("[time]\n", "time = 1979-05-27T07:32:00Z\n[clock]\n");
+    let e = bad(&text);
+    expect(
+        &e,
+        pos(&text, "1979"),
+        &["time must be a table, got a date-time"],
+    );
+    assert!(!e.to_string().contains("$__"), "{e}");
+    only(
+        &with(
+            "{ circle = { center = [3000, 2500], radius = 300 } }",
+            "{ box = 1979-05-27 }",
+        ),
+        "1979",
+        &["robot 1: region.box must be a table, got a date-time"],
+    );
+}
+
+/// Found by the fuzzer: serde calls a table (and a date-time) a "map": "got map".
+#[test]
+fn a_table_or_a_date_time_where_a_value_is_expected_is_named_so() {
+    only(
+        &with("beta = 0.1", "beta = 1979-05-27T07:32:00Z"),
+        "1979",
+        &["algorithm.beta must be a number, got a date-time"],
+    );
+    only(
+        &with("beta = 0.1", "beta = { a = 1 }"),
+        "{ a",
+        &["algorithm.beta must be a number, got a table"],
+    );
+    only(
+        &with("start = [500, 500]", "start = [500, { x = 1 }]"),
+        "{ x",
+        &["robot 1: start[1] must be a number, got a table"],
+    );
+}
+
+/// Found by the fuzzer: a table made by a dotted key or a header was named by the
+/// table above it ("algorithm must be a number" for `alpha.x = 20`).
+#[test]
+fn a_table_made_by_a_dotted_key_is_named_by_its_whole_path() {
+    only(
+        &with("alpha = 20", "alpha.x = 20"),
+        "alpha.x",
+        &["algorithm.alpha must be a number, got a table"],
+    );
+    let text = with(
+        "beta = 0.1\n",
+        "beta = 0.1\n\n[algorithm.lookahead.box]\nmax = 1\n",
+    );
+    only(
+        &text,
+        "lookahead.box",
+        &["algorithm.lookahead must be a number, got a table"],
+    );
+}
+
+/// Found by the fuzzer: a literal beyond f64 (1e309) gave toml's own words,
+/// "floating-point number overflowed".
+#[test]
+fn a_number_beyond_the_largest_float_is_refused_as_not_finite() {
+    only(
+        &with("alpha = 20", "alpha = 1e309"),
+        "1e309",
+        &["algorithm.alpha must be a finite number, got 1e309, beyond the largest a float holds"],
+    );
+}
+
+/// Found by the fuzzer: toml's lexer takes `0x` as an integer, and its number parser
+/// then says "integer number overflowed".
+#[test]
+fn a_hex_prefix_without_digits_is_refused_in_words() {
+    only(
+        &with("start = [500, 500]", "start = [0x, 500]"),
+        "0x",
+        &["robot 1: start[0] must be a number, got 0x, which is no 64-bit integer"],
+    );
+}
+
+/// Found by the fuzzer: an integer beyond 64 bits gave serde's words, "invalid value:
+/// integer `9223372036854775808`, expected i64".
+#[test]
+fn an_integer_beyond_64_bits_is_refused_in_words() {
+    only(
+        &with("id = 1\n", "id = 9223372036854775808\n"),
+        "9223372036854775808",
+        &[
+            "id must be an integer of 64 bits at most",
+            "got 9223372036854775808",
+        ],
+    );
+}
+
 #[test]
 fn every_bound_is_itself_accepted() {
     // A 1000 km field in metres, a 1 um region, the longest run and the fastest

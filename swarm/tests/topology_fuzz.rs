@@ -1562,6 +1562,26 @@ fn positions(e: &TopologyError, text: &str, file: &str) -> Result<(), String> {
         if d.message.is_empty() || d.message.contains(['\n', '\r']) {
             return Err(format!("message: not one line: {}", show()));
         }
+        // serde's and toml's own words for what the file calls tables, numbers and
+        // date-times, and their private names.
+        for internal in [
+            "$__",
+            "got map",
+            "a map",
+            "f64",
+            "i64",
+            "u32",
+            "u64",
+            "struct ",
+            "enum ",
+            "variant",
+            "overflowed",
+            "sequence",
+        ] {
+            if d.message.contains(internal) && !d.message.starts_with("TOML syntax") {
+                return Err(format!("message: says {internal:?}: {}", show()));
+            }
+        }
         if d.message.contains("internal error") {
             return Err(format!("message: the checker's safety net: {}", show()));
         }
@@ -1885,6 +1905,7 @@ fn the_topology_loader_survives_fuzzing() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(DEFAULT_SEED);
+    let show = std::env::var("SWARM_FUZZ_SHOW").ok();
     let scenarios = scenario_files();
     let rng = Rng::new(seed);
     let mut tally = Tally::default();
@@ -1930,7 +1951,19 @@ fn the_topology_loader_survives_fuzzing() {
                     f.2 += 1;
                 }
                 for m in &v.messages {
-                    *tally.messages.entry(message_kind(m)).or_default() += 1;
+                    let k = message_kind(m);
+                    // SWARM_FUZZ_SHOW=TEXT: the first input of each kind of message that
+                    // holds TEXT, to see what makes it.
+                    if let Some(want) = &show {
+                        if m.contains(want.as_str()) && !tally.messages.contains_key(&k) {
+                            println!(
+                                "--- input {} gives: {m}\n{}\n---",
+                                tally.tried,
+                                String::from_utf8_lossy(&case.bytes)
+                            );
+                        }
+                    }
+                    *tally.messages.entry(k).or_default() += 1;
                 }
             }
             Err(f) => {
@@ -1962,7 +1995,13 @@ fn the_topology_loader_survives_fuzzing() {
             "  {} kinds of error message; the most frequent:",
             kinds.len()
         );
-        for (k, n) in kinds.iter().take(25) {
+        // SWARM_FUZZ_VERBOSE=1: every kind, to see what the fuzzer reaches.
+        let shown = if std::env::var_os("SWARM_FUZZ_VERBOSE").is_some() {
+            kinds.len()
+        } else {
+            25
+        };
+        for (k, n) in kinds.iter().take(shown) {
             println!("    {n:>8}  {k}");
         }
     };

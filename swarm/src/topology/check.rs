@@ -123,7 +123,7 @@ impl Dim {
             Dim::Plain(_) => None,
             Dim::Length => Some((
                 MAX_LENGTH_M,
-                "1000 km: the world's f64 metres resolve a nanometre up to there",
+                "1000 km: the world's double-precision metres resolve a nanometre up to there",
             )),
             Dim::Speed => Some((
                 MAX_SPEED_M_S,
@@ -132,7 +132,7 @@ impl Dim {
             Dim::Accel => Some((MAX_ACCEL_M_S2, "about a thousand g")),
             Dim::Time => Some((
                 MAX_DURATION_S,
-                "about 31.7 years: simulated time counts u64 nanoseconds",
+                "about 31.7 years: simulated time counts whole nanoseconds in 64 bits",
             )),
             Dim::Hz => Some((MAX_PHYSICS_HZ, "a period of a microsecond")),
             Dim::Px => Some((MAX_PIXELS, "a hundred times the largest image")),
@@ -522,11 +522,17 @@ impl<'a> Checker<'a> {
             Ok(x) => Some(x),
             Err(e) => {
                 let span = e.span().unwrap_or_else(|| tree.span());
-                let (path, is_key) = find_path(tree, &span).unwrap_or_default();
-                let mut path = path;
-                let key = if is_key { path.pop() } else { None };
-                let path = join_path(prefix, &path);
-                let message = humanise(e.message(), &path, key.as_deref());
+                let (path, is_key, found) = match find_path(tree, &span) {
+                    Some((path, is_key, v)) => (path, is_key, Some(kind_of(v))),
+                    None => (Vec::new(), false, None),
+                };
+                // A key names the value under it (a table made by a dotted key or a
+                // header, say), and for an unknown key, the table it is in.
+                let key = if is_key { path.last().cloned() } else { None };
+                let table = join_path(prefix, &path[..path.len() - usize::from(is_key)]);
+                let what = join_path(prefix, &path);
+                let written = self.src.slice(&span).trim();
+                let message = humanise(e.message(), &table, &what, key.as_deref(), found, written);
                 self.err(&span, format!("{ctx}{message}"));
                 None
             }
@@ -2747,21 +2753,29 @@ fn robot_ctx(item: &Tree<'_>, index: usize) -> String {
 }
 
 /// The path of keys (and `[i]` indices) from `tree` to the value or key spanning `span`,
-/// and whether it is a key.
-fn find_path(tree: &Tree<'_>, span: &Span) -> Option<(Vec<String>, bool)> {
-    fn walk(v: &Tree<'_>, span: &Span, path: &mut Vec<String>) -> Option<bool> {
+/// whether it is a key, and the value there (a key's value, for a key). The path of
+/// `tree` itself is empty.
+fn find_path<'t, 'i>(
+    tree: &'t Tree<'i>,
+    span: &Span,
+) -> Option<(Vec<String>, bool, &'t DeValue<'i>)> {
+    fn walk<'t, 'i>(
+        v: &'t Tree<'i>,
+        span: &Span,
+        path: &mut Vec<String>,
+    ) -> Option<(bool, &'t DeValue<'i>)> {
         match v.get_ref() {
             DeValue::Table(t) => {
                 for (k, val) in t.iter() {
                     path.push(k.get_ref().to_string());
                     if k.span() == *span {
-                        return Some(true);
+                        return Some((true, val.get_ref()));
                     }
                     if val.span() == *span {
-                        return Some(false);
+                        return Some((false, val.get_ref()));
                     }
-                    if let Some(is_key) = walk(val, span, path) {
-                        return Some(is_key);
+                    if let Some(found) = walk(val, span, path) {
+                        return Some(found);
                     }
                     path.pop();
                 }
@@ -2770,10 +2784,10 @@ fn find_path(tree: &Tree<'_>, span: &Span) -> Option<(Vec<String>, bool)> {
                 for (i, val) in a.iter().enumerate() {
                     path.push(format!("[{i}]"));
                     if val.span() == *span {
-                        return Some(false);
+                        return Some((false, val.get_ref()));
                     }
-                    if let Some(is_key) = walk(val, span, path) {
-                        return Some(is_key);
+                    if let Some(found) = walk(val, span, path) {
+                        return Some(found);
                     }
                     path.pop();
                 }
@@ -2782,8 +2796,24 @@ fn find_path(tree: &Tree<'_>, span: &Span) -> Option<(Vec<String>, bool)> {
         }
         None
     }
+    if tree.span() == *span {
+        return Some((Vec::new(), false, tree.get_ref()));
+    }
     let mut path = Vec::new();
-    walk(tree, span, &mut path).map(|k| (path, k))
+    walk(tree, span, &mut path).map(|(k, v)| (path, k, v))
+}
+
+/// What a value is, in the file's words: "a table", "a date-time".
+fn kind_of(v: &DeValue<'_>) -> &'static str {
+    match v {
+        DeValue::String(_) => "a string",
+        DeValue::Integer(_) => "an integer",
+        DeValue::Float(_) => "a number",
+        DeValue::Boolean(_) => "a boolean",
+        DeValue::Datetime(_) => "a date-time",
+        DeValue::Array(_) => "an array",
+        DeValue::Table(_) => "a table",
+    }
 }
 
 fn join_path(prefix: &str, path: &[String]) -> String {
@@ -2813,11 +2843,22 @@ fn unknown_key_message(key: &str, place: &str, expected: &[&str]) -> String {
 }
 
 /// serde's and toml's complaints, in the file's words.
-fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
-    let place = if path.is_empty() {
+///
+/// `table` is the path of the table holding `key` (when the complaint is about a key),
+/// `path` the path of the value complained about, `found` what that value is, `written`
+/// its text in the file.
+fn humanise(
+    m: &str,
+    table: &str,
+    path: &str,
+    key: Option<&str>,
+    found: Option<&'static str>,
+    written: &str,
+) -> String {
+    let place = if table.is_empty() {
         "this table".to_string()
     } else {
-        format!("[{path}]")
+        format!("[{table}]")
     };
     if let Some(key) = key {
         if m.starts_with("unknown field") {
@@ -2839,7 +2880,25 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
     };
     if let Some(field) = m.strip_prefix("missing field `") {
         let field = field.trim_end_matches('`');
+        let place = if path.is_empty() {
+            "this table".to_string()
+        } else {
+            format!("[{path}]")
+        };
         return format!("{place}: missing key `{field}`");
+    }
+    // toml hands a date-time to serde as a table with one private key.
+    if m.contains("$__toml_private_datetime") {
+        return format!("{what} must be a table, got a date-time");
+    }
+    // Literals that toml's lexer takes and its number parser does not.
+    if m.contains("floating-point number overflowed") {
+        return format!(
+            "{what} must be a finite number, got {written}, beyond the largest a float holds (about 1.8e308)"
+        );
+    }
+    if m.contains("integer number overflowed") {
+        return format!("{what} must be a number, got {written}, which is no 64-bit integer");
     }
     let one_shape = || {
         format!(
@@ -2851,6 +2910,24 @@ fn humanise(m: &str, path: &str, key: Option<&str>) -> String {
             // A region written as a bare word (`region = "circle"`) reads as an enum variant.
             if got.contains("variant") {
                 return one_shape();
+            }
+            // serde's words for tables (and date-times) and arrays.
+            let got = match got {
+                "map" => found.unwrap_or("a table"),
+                "sequence" => "an array",
+                other => other,
+            };
+            return format!("{what} must be {}, got {got}", expected_words(exp));
+        }
+    }
+    if let Some(rest) = m.strip_prefix("invalid value: ") {
+        if let Some((got, exp)) = rest.rsplit_once(", expected ") {
+            // An integer beyond 64 bits, where an integer is expected.
+            if exp == "i64" && got.starts_with("integer") {
+                let n = backticked(got).first().copied().unwrap_or(got);
+                return format!(
+                    "{what} must be an integer of 64 bits at most (-9223372036854775808 to 9223372036854775807), got {n}"
+                );
             }
             return format!("{what} must be {}, got {got}", expected_words(exp));
         }

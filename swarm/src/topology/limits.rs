@@ -214,7 +214,7 @@ pub fn check_timing(t: &Timing) -> Vec<TimingProblem> {
         duration,
         MAX_DURATION_S,
         "s",
-        "(about 31.7 years: simulated time counts u64 nanoseconds, 584 years at most, with room for sums)",
+        "(about 31.7 years: simulated time counts whole nanoseconds in 64 bits, 584 years at most, with room for sums)",
     );
     if duration_rule.is_none() && period_ok && duration < period {
         duration_rule = Some(format!(
@@ -408,7 +408,7 @@ mod tests {
         let p = check_timing(&t);
         assert_eq!(
             p[0].to_string(),
-            "time.duration must be at most 1e9 s (about 31.7 years: simulated time counts u64 nanoseconds, 584 years at most, with room for sums), got 1e308 s"
+            "time.duration must be at most 1e9 s (about 31.7 years: simulated time counts whole nanoseconds in 64 bits, 584 years at most, with room for sums), got 1e308 s"
         );
         assert_eq!(p[1].to_string(), "time.rate must be at least 0.001, got 0");
     }
