@@ -988,6 +988,29 @@ fn an_integer_beyond_64_bits_is_refused_in_words() {
     );
 }
 
+/// A message quotes the file: a multi-line string, or a key with an escaped line break,
+/// must not break the one-line headline.
+#[test]
+fn a_message_quoting_a_line_break_stays_on_one_line() {
+    let text = with("name = \"base\"", "name = \"\"\"a\nb\"\"\"");
+    let e = bad(&text);
+    let d = e.first().unwrap();
+    assert!(
+        d.message.starts_with("name must be 1 to 100 letters"),
+        "{e}"
+    );
+    assert!(
+        !d.message.contains('\n') && d.message.contains("a\\nb"),
+        "{e}"
+    );
+    let text = with("seed = 3", "seed = 3\n\"se\\ned\" = 4");
+    let e = bad(&text);
+    let d = e.first().unwrap();
+    assert!(d.message.contains("unknown key `se\\ned`"), "{e}");
+    let text = with("units = \"mm\"", "units = \"m\\nm\"");
+    only(&text, "\"m\\nm\"", &["unknown unit \"m\\nm\""]);
+}
+
 #[test]
 fn every_bound_is_itself_accepted() {
     // A 1000 km field in metres, a 1 um region, the longest run and the fastest

@@ -1045,7 +1045,11 @@ fn mutate_tree(rng: &Rng, t: &mut Table) {
                 _ => None,
             };
             let value = any_value(rng, 1);
-            let new_key = rng.pick(KEYS).to_string();
+            let new_key = if rng.chance(0.1) {
+                rng.pick(KEYWORDS).to_string() // "", "a\nb", "\0", ...
+            } else {
+                rng.pick(KEYS).to_string()
+            };
             match target {
                 Some(p) => {
                     let k = match p.keys().next() {
@@ -1488,6 +1492,16 @@ fn examine(bytes: &[u8], must_load: bool) -> Result<Verdict, String> {
         }
     };
     let result = result.map_err(|_| format!("panic: the loader panicked: {}", panic_text()))?;
+    // The same text gives the same answer (checked now and then: it costs a second load).
+    if bytes.len().is_multiple_of(16) {
+        if let Ok(text) = std::str::from_utf8(bytes) {
+            let again = catch_unwind(AssertUnwindSafe(|| parse(text, FILE)))
+                .map_err(|_| format!("panic: the loader panicked: {}", panic_text()))?;
+            if again != result {
+                return Err("determinism: two loads of one text differ".into());
+            }
+        }
+    }
     let toml = std::str::from_utf8(bytes).is_ok() && text.parse::<Table>().is_ok();
     match result {
         Ok(t) => {
@@ -1801,10 +1815,23 @@ fn sane(t: &Topology, file: &str) -> Result<(), String> {
             return fail(format!("warning {w:?}"));
         }
     }
+    // What `supervisor check` computes: the team optimum, and the weighted one of an
+    // unbalanced graph.
     let regions: Vec<Region> = t.robots.iter().map(|r| r.region.clone()).collect();
     let o = team_optimum(&regions, None);
     if !(finite(o.x) && finite(o.y)) {
         return fail(format!("the team optimum {o:?}"));
+    }
+    if ids.len() <= 256 && !t.graph.unbalanced(&ids).is_empty() {
+        if let Some(w) = t.graph.consensus_weights(&ids) {
+            if !w.iter().all(|x| finite(*x) && *x >= -1e-9) {
+                return fail(format!("consensus weights {w:?}"));
+            }
+            let o = team_optimum(&regions, Some(&w));
+            if !(finite(o.x) && finite(o.y)) {
+                return fail(format!("the weighted team optimum {o:?}"));
+            }
+        }
     }
     Ok(())
 }
