@@ -1011,6 +1011,36 @@ fn a_message_quoting_a_line_break_stays_on_one_line() {
     only(&text, "\"m\\nm\"", &["unknown unit \"m\\nm\""]);
 }
 
+/// Found by the fuzzer: a focal length of 5e-324 px put the camera's default height at
+/// 0 m, on the floor.
+#[test]
+fn a_focal_length_under_a_pixel_is_refused() {
+    only(
+        &with_camera("focal_px = 5e-324"),
+        "5e-324",
+        &["camera.focal_px must be at least 1 px", "got 5e-324 px"],
+    );
+    only(
+        &with_camera("focal_px = [1400, 0.5]"),
+        "0.5",
+        &["camera.focal_px fy must be at least 1 px"],
+    );
+    // A wide lens over a field of a micrometre would see it from below a micrometre.
+    let text = with("units = \"mm\"", "units = \"m\"");
+    let text = with_in(&text, "size = [4000, 3000]", "size = [1e-6, 1e-6]");
+    let text = with_in(
+        &text,
+        "[algorithm]",
+        "[camera]\nfocal_px = 1\n\n[algorithm]",
+    );
+    let e = bad(&text);
+    expect(
+        &e,
+        pos(&text, "focal_px = @1"),
+        &["camera: the default height, which sees the whole field, would be 9.259259e-10 m, less than the 0.000001 m a length must be"],
+    );
+}
+
 #[test]
 fn every_bound_is_itself_accepted() {
     // A 1000 km field in metres, a 1 um region, the longest run and the fastest

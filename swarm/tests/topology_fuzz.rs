@@ -1592,7 +1592,10 @@ fn positions(e: &TopologyError, text: &str, file: &str) -> Result<(), String> {
             "overflowed",
             "sequence",
         ] {
-            if d.message.contains(internal) && !d.message.starts_with("TOML syntax") {
+            if d.message.contains(internal)
+                && !d.message.starts_with("TOML syntax")
+                && !text.contains(internal)
+            {
                 return Err(format!("message: says {internal:?}: {}", show()));
             }
         }
@@ -1741,8 +1744,10 @@ fn sane(t: &Topology, file: &str) -> Result<(), String> {
     ]
     .iter()
     .all(|&x| finite(x))
-        && c.height_m > 0.0
+        && c.height_m >= swarm::topology::MIN_LENGTH_M
         && c.height_m <= MAX_LENGTH_M
+        && c.fx_px >= 1.0
+        && c.fy_px >= 1.0
         && c.position.x.abs() <= MAX_LENGTH_M
         && c.position.y.abs() <= MAX_LENGTH_M
         && c.frame_rate_hz > 0.0

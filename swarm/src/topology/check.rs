@@ -1274,7 +1274,7 @@ impl<'a> Checker<'a> {
         let mut c = self.camera_params(raw, kind, field, timing, physics_hz)?;
         let written = raw.is_some_and(|r| r.get_ref().height.is_some());
         let h = c.height_m;
-        if written || (h.is_finite() && h <= MAX_LENGTH_M) {
+        if written || (h.is_finite() && (MIN_LENGTH_M..=MAX_LENGTH_M).contains(&h)) {
             return Some(c);
         }
         if !c.enabled {
@@ -1297,12 +1297,22 @@ impl<'a> Checker<'a> {
         } else {
             ""
         };
+        let bound = if h < MIN_LENGTH_M {
+            format!(
+                "less than the {} a length must be",
+                self.show_len(MIN_LENGTH_M)
+            )
+        } else {
+            format!(
+                "more than the {} a length may be",
+                self.show_len(MAX_LENGTH_M)
+            )
+        };
         self.err(
             &span,
             format!(
-                "camera: the default height, which sees the whole field, would be {}, more than the {} a length may be; give camera.height (a lower camera sees part of the field){hint}",
-                self.show_len(h),
-                self.show_len(MAX_LENGTH_M)
+                "camera: the default height, which sees the whole field, would be {}, {bound}; give camera.height (a lower camera sees part of the field){hint}",
+                self.show_len(h)
             ),
         );
         None
@@ -1453,6 +1463,31 @@ impl<'a> Checker<'a> {
                 Focal::Each(x, y) => (
                     self.num(x, "camera.focal_px fx", Dim::Px, Rule::Positive),
                     self.num(y, "camera.focal_px fy", Dim::Px, Rule::Positive),
+                ),
+            };
+            // At least a pixel: a pinhole with a shorter focal length sees nearly 180
+            // degrees even through a one-pixel image.
+            let at_least_a_pixel = |me: &mut Self, f: Option<f64>, v: &S<f64>, what: &str| {
+                let f = f?;
+                if f >= 1.0 {
+                    return Some(f);
+                }
+                let got = me.got(&v.span(), "px");
+                me.err(
+                    &v.span(),
+                    format!("{what} must be at least 1 px (a shorter focal length sees nearly 180 degrees), got {got}"),
+                );
+                None
+            };
+            let (fx, fy) = match f.get_ref() {
+                Focal::Both(x) => {
+                    let s = S::new(f.span(), *x);
+                    let v = at_least_a_pixel(self, fx, &s, "camera.focal_px");
+                    (v, v)
+                }
+                Focal::Each(x, y) => (
+                    at_least_a_pixel(self, fx, x, "camera.focal_px fx"),
+                    at_least_a_pixel(self, fy, y, "camera.focal_px fy"),
                 ),
             };
             match (fx, fy) {
