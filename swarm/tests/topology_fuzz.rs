@@ -623,6 +623,78 @@ const KEYS: &[&str] = &[
     "measure",
 ];
 
+const MODEL_KEYS: &[&str] = &[
+    "kind",
+    "body_radius",
+    "wheel_base",
+    "max_wheel_speed",
+    "max_wheel_accel",
+    "command_period",
+    "counts_per_rev",
+    "wheel_diameter",
+    "encoder_noise",
+    "wheel_slip",
+    "bump_ignore",
+];
+
+/// The tables of the format, by path, and their keys.
+const TABLE_KEYS: &[(&str, &[&str])] = &[
+    (
+        "time",
+        &[
+            "duration",
+            "rate",
+            "control_period",
+            "physics_hz",
+            "lockstep_timeout",
+        ],
+    ),
+    ("field", &["size", "min", "max"]),
+    ("robot_model", MODEL_KEYS),
+    ("robot_model.radio", &["delay", "jitter", "loss"]),
+    (
+        "camera",
+        &[
+            "height",
+            "position",
+            "resolution",
+            "focal_px",
+            "principal_px",
+            "distortion",
+            "tilt_deg",
+            "pixel_noise_px",
+            "marker_size",
+            "frame_rate_hz",
+            "latency",
+            "exposure",
+            "dropout_base",
+            "blur_limit_px",
+            "lights_off",
+        ],
+    ),
+    (
+        "algorithm",
+        &[
+            "alpha",
+            "beta",
+            "lookahead",
+            "vision_radius",
+            "safe_distance",
+            "boundary_layer",
+        ],
+    ),
+    ("graph", &["radius", "center", "directed"]),
+    ("ipc", &["spin_budget_us"]),
+    (
+        "supervision.backoff",
+        &["first", "next", "factor", "max", "reset_after"],
+    ),
+    ("supervision.intensity", &["restarts", "within"]),
+    ("supervision.world", &["restart", "on_give_up"]),
+    ("robot", &["id", "heading_deg", "start", "offset"]),
+    ("robot.model", MODEL_KEYS),
+];
+
 /// The bounds the checker enforces, in metres and in the other units, to land on and
 /// just beside.
 fn limit_values() -> Vec<f64> {
@@ -986,7 +1058,7 @@ fn mutate_tree(rng: &Rng, t: &mut Table) {
         return;
     }
     let path = all[rng.below(all.len())].clone();
-    match rng.below(16) {
+    match rng.below(19) {
         // Remove a key (or an array element).
         0 | 1 => {
             if let Some((p, k)) = parent_table(t, &path) {
@@ -1176,6 +1248,51 @@ fn mutate_tree(rng: &Rng, t: &mut Table) {
                     if let Value::Table(r) = &mut robots[i] {
                         r.insert("region".into(), region);
                     }
+                }
+            }
+        }
+        // A key the table knows, with an extreme value: the checks of each key's range
+        // and of how keys go together (encoders, periods, the camera's height).
+        15..=17 => {
+            let (table_path, keys) = *rng.pick(TABLE_KEYS);
+            let value = if rng.chance(0.7) {
+                Value::Float(extreme_float(rng))
+            } else {
+                any_value(rng, 1)
+            };
+            let key = rng.pick(keys).to_string();
+            let robots = match t.get_mut("robot") {
+                Some(Value::Array(a)) if !a.is_empty() => Some(a),
+                _ => None,
+            };
+            match (table_path, robots) {
+                ("robot", Some(a)) | ("robot.model", Some(a)) => {
+                    let i = rng.below(a.len());
+                    if let Value::Table(r) = &mut a[i] {
+                        let target = if table_path == "robot" {
+                            r
+                        } else {
+                            match r
+                                .entry("model")
+                                .or_insert_with(|| Value::Table(Table::new()))
+                            {
+                                Value::Table(m) => m,
+                                _ => return,
+                            }
+                        };
+                        target.insert(key, value);
+                    }
+                }
+                ("robot", None) | ("robot.model", None) => {}
+                (name, _) => {
+                    let mut at: &mut Table = t;
+                    for part in name.split('.') {
+                        at = match at.entry(part).or_insert_with(|| Value::Table(Table::new())) {
+                            Value::Table(next) => next,
+                            _ => return,
+                        };
+                    }
+                    at.insert(key, value);
                 }
             }
         }
@@ -1542,6 +1659,13 @@ fn examine(bytes: &[u8], must_load: bool) -> Result<Verdict, String> {
 fn positions(e: &TopologyError, text: &str, file: &str) -> Result<(), String> {
     if e.diagnostics.is_empty() {
         return Err("position: an error without a diagnostic".into());
+    }
+    if e.suppressed > 0 && e.diagnostics.len() < MAX_DIAGNOSTICS {
+        return Err(format!(
+            "position: {} problems left out beside only {} kept",
+            e.suppressed,
+            e.diagnostics.len()
+        ));
     }
     if e.diagnostics.len() > MAX_DIAGNOSTICS {
         return Err(format!(
@@ -1910,19 +2034,45 @@ struct Tally {
     messages: BTreeMap<String, u64>,
 }
 
-/// A message's kind: its words up to the first number, quote or colon, at most six.
+/// A message's kind: its first ten words, with numbers as `N`, quoted and bracketed text
+/// as `...` and the robot it is about left out.
 fn message_kind(m: &str) -> String {
-    let m = m
-        .strip_prefix("robot ")
-        .map_or(m, |r| r.split_once(": ").map_or(m, |(_, rest)| rest));
-    let m = m
-        .strip_prefix("[[robot]] #")
-        .map_or(m, |r| r.split_once(": ").map_or(m, |(_, rest)| rest));
-    m.split(|c: char| c.is_ascii_digit() || c == '"' || c == '`' || c == ',' || c == '(')
-        .next()
-        .unwrap_or("")
-        .split_whitespace()
-        .take(6)
+    let mut out = String::new();
+    let mut chars = m.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '0'..='9' => {
+                while chars
+                    .peek()
+                    .is_some_and(|c| c.is_ascii_digit() || *c == '.' || *c == 'e')
+                {
+                    chars.next();
+                }
+                out.push('N');
+            }
+            '"' | '`' | '[' | '{' => {
+                let close = match c {
+                    '[' => ']',
+                    '{' => '}',
+                    q => q,
+                };
+                for d in chars.by_ref() {
+                    if d == close {
+                        break;
+                    }
+                }
+                out.push_str("...");
+            }
+            c => out.push(c),
+        }
+    }
+    let out = out
+        .strip_prefix("robot N: ")
+        .or_else(|| out.strip_prefix("...robot... #N: "))
+        .unwrap_or(&out)
+        .to_string();
+    out.split_whitespace()
+        .take(10)
         .collect::<Vec<_>>()
         .join(" ")
 }
