@@ -50,7 +50,9 @@ pub struct Overrides {
 }
 
 impl Overrides {
-    /// Applies the overrides to a loaded topology.
+    /// Applies the overrides to a loaded topology. The timing they make is not checked
+    /// here: the caller checks it with [`crate::topology::check_timing`], the rule the
+    /// file's `[time]` obeys.
     pub fn apply(&self, topo: &mut crate::topology::Topology) {
         use crate::topology::Mode;
         if let Some(d) = self.duration_s {
