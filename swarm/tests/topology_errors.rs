@@ -7,6 +7,7 @@ use proptest::prelude::*;
 use swarm::geometry::Region;
 use swarm::topology::{
     load, parse, CameraParams, Law, Mode, RobotKind, RobotParams, Topology, TopologyError, Unit,
+    MAX_DURATION_S, MAX_LENGTH_M,
 };
 
 /// A complete, valid file in millimetres that the bad files below are made from.
@@ -532,6 +533,538 @@ fn physics_rate_and_duration_limits() {
         "-5",
         &["time.duration must be positive"],
     );
+}
+
+// ---------------------------------------------------------------- ranges
+
+/// `GOOD` with `[camera]` holding `keys`.
+fn with_camera(keys: &str) -> String {
+    with("[algorithm]", &format!("[camera]\n{keys}\n\n[algorithm]"))
+}
+
+#[test]
+fn an_absurd_field_size_is_refused_with_both_sides() {
+    // The issue's example: robots that never move and an error of 0.0000 m.
+    let text = with("size = [4000, 3000]", "size = [1e308, 1e308]");
+    let e = bad(&text);
+    assert_eq!(e.diagnostics.len(), 2, "{e}");
+    expect(
+        &e,
+        pos(&text, "1e308"),
+        &[
+            "field width must be at most 1e9 mm (1000 km",
+            "got 1e308 mm",
+        ],
+    );
+    expect(
+        &e,
+        pos(&text, "1e308]"),
+        &["field height must be at most 1e9 mm"],
+    );
+    // Metres: the bound is shown in the file's unit.
+    let text = with("units = \"mm\"", "units = \"m\"");
+    let text = with_in(&text, "size = [4000, 3000]", "size = [2e6, 3000]");
+    let e = bad(&text);
+    expect(
+        &e,
+        pos(&text, "2e6"),
+        &["field width must be at most 1e6 m"],
+    );
+}
+
+#[test]
+fn absurd_times_are_refused() {
+    only(
+        &with("duration = 60", "duration = 1e308"),
+        "1e308",
+        &[
+            "time.duration must be at most 1e9 s (about 31.7 years",
+            "got 1e308 s",
+        ],
+    );
+    only(
+        &with("duration = 60", "duration = 0.001"),
+        "0.001",
+        &["time.duration must be at least one control period (0.015 s)"],
+    );
+    only(
+        &with("physics_hz = 1000", "physics_hz = 1e7"),
+        "1e7",
+        &["time.physics_hz must be at most 1e6", "got 1e7 Hz"],
+    );
+    only(
+        &with("duration = 60", "duration = 60\ncontrol_period = 11"),
+        "11",
+        &["time.control_period must be at most 10 s", "got 11 s"],
+    );
+    only(
+        &with("duration = 60", "duration = 60\nlockstep_timeout = 1e300"),
+        "1e300",
+        &[
+            "time.lockstep_timeout must be at most 3600 s",
+            "got 1e300 s",
+        ],
+    );
+    only(
+        &with("duration = 60", "duration = 60\nlockstep_timeout = 0.0001"),
+        "0.0001",
+        &["time.lockstep_timeout must be at least 0.001 s"],
+    );
+    let text = with("mode = \"lockstep\"", "mode = \"realtime\"\nrate = 1e-9");
+    only(
+        &text,
+        "1e-9",
+        &["time.rate must be at least 0.001, got 1e-9"],
+    );
+    let text = with("mode = \"lockstep\"", "mode = \"realtime\"\nrate = 5000");
+    only(&text, "5000", &["time.rate must be at most 1000"]);
+    // The other times of the file: delays, latencies, lights, restarts.
+    only(
+        &with_camera("lights_off = [[0, 1e300]]"),
+        "1e300",
+        &["camera.lights_off end must be at most 1e9 s"],
+    );
+    only(
+        &with_camera("latency = 1e10"),
+        "1e10",
+        &["camera.latency must be at most 1e9 s"],
+    );
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\nradio = { delay = 1e12 }",
+        ),
+        "1e12",
+        &["robot_model.radio.delay must be at most 1e9 s"],
+    );
+    let text = format!("{GOOD}\n[supervision]\nbackoff = {{ max = 1e300 }}\n");
+    only(
+        &text,
+        "1e300",
+        &["supervision.backoff.max must be at most 1e9 s"],
+    );
+    let text = format!("{GOOD}\n[supervision]\nintensity = {{ within = 1e300 }}\n");
+    only(
+        &text,
+        "1e300",
+        &["supervision.intensity.within must be at most 1e9 s"],
+    );
+}
+
+#[test]
+fn a_derived_control_period_is_checked_where_it_is_written() {
+    // No control_period in [time]: the model's command period is the control period.
+    let text = with(
+        "kind = \"create\"",
+        "kind = \"create\"\ncommand_period = 0.0001",
+    );
+    only(
+        &text,
+        "0.0001",
+        &[
+            "time.control_period (by default the robot model's command_period) must not be shorter than one physics step (1/1000 s)",
+            "got 0.0001 s",
+        ],
+    );
+    // With a control period of its own, the command period is checked on its own.
+    let text = with_in(
+        &text,
+        "duration = 60",
+        "duration = 60\ncontrol_period = 0.015",
+    );
+    only(
+        &text,
+        "0.0001",
+        &["robot_model.command_period must not be shorter than one physics step (1/1000 s)"],
+    );
+    let text = with("id = 2\n", "id = 2\nmodel = { command_period = 0.0002 }\n");
+    only(
+        &text,
+        "0.0002",
+        &["robot 2: model.command_period must not be shorter than one physics step"],
+    );
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\ncommand_period = 60",
+        ),
+        "command_period = @60",
+        &["robot_model.command_period must be at most 10 s"],
+    );
+}
+
+#[test]
+fn lengths_have_a_floor_and_coordinates_a_range() {
+    only(
+        &with("radius = 300", "radius = 1e-300"),
+        "1e-300",
+        &["robot 1: radius must be at least 0.001 mm (a micrometre), got 1e-300 mm"],
+    );
+    only(
+        &with("start = [500, 500]", "start = [-1e10, 500]"),
+        "-1e10",
+        &["robot 1: start x must be at least -1e9 mm"],
+    );
+    // A body radius may be 0, but not nearly 0.
+    only(
+        &with("kind = \"create\"", "kind = \"create\"\nbody_radius = 1e-9"),
+        "1e-9",
+        &["robot_model.body_radius must be 0 or at least 0.001 mm"],
+    );
+    // A coordinate near 0 is fine.
+    ok(&with("center = [3000, 2500]", "center = [3000, 1e-300]"));
+    only(
+        &with("shape = \"chain\"", "shape = \"disk\"\nradius = 1e20"),
+        "1e20",
+        &["graph.radius must be at most 1e9 mm"],
+    );
+}
+
+#[test]
+fn speeds_angles_and_pixels_have_ranges() {
+    only(
+        &with("alpha = 20", "alpha = 1e6"),
+        "1e6",
+        &[
+            "algorithm.alpha must be at most 100000 mm/s (360 km/h",
+            "got 1e6 mm/s",
+        ],
+    );
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\nmax_wheel_accel = 1e12",
+        ),
+        "1e12",
+        &["robot_model.max_wheel_accel must be at most 1e7 mm/s^2 (about a thousand g)"],
+    );
+    only(
+        &with("heading_deg = 90", "heading_deg = 1e300"),
+        "1e300",
+        &["robot 1: heading_deg must be at most 360 deg (one turn)"],
+    );
+    only(
+        &with("orientation_deg = 30", "orientation_deg = -720"),
+        "-720",
+        &["robot 2: orientation_deg must be at least -360 deg"],
+    );
+    only(
+        &with_camera("pixel_noise_px = 1e9"),
+        "1e9",
+        &["camera.pixel_noise_px must be at most 1e7 px"],
+    );
+    only(
+        &with_camera("focal_px = [1400, 1e300]"),
+        "1e300",
+        &["camera.focal_px fy must be at most 1e7 px"],
+    );
+    only(
+        &with_camera("distortion = [0.1, 1e5, 0, 0, 0]"),
+        "1e5",
+        &["camera.distortion coefficient must be between -100 and 100"],
+    );
+    only(
+        &with_camera("frame_rate_hz = 5000"),
+        "5000",
+        &["camera.frame_rate_hz must be at most time.physics_hz (1000 Hz)"],
+    );
+}
+
+#[test]
+fn encoders_must_not_wrap_within_a_control_period() {
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\ncounts_per_rev = 1e7",
+        ),
+        "1e7",
+        &["robot_model.counts_per_rev must be at most 1e6"],
+    );
+    only(
+        &with("kind = \"create\"", "kind = \"create\"\nencoder_noise = 2"),
+        "encoder_noise = @2",
+        &["robot_model.encoder_noise must be between 0 and 1"],
+    );
+    // 1e6 counts a revolution of a 72 mm wheel at 500 mm/s: 33 157 counts in 15 ms.
+    let text = with(
+        "kind = \"create\"",
+        "kind = \"create\"\ncounts_per_rev = 1e6",
+    );
+    only(
+        &text,
+        "1e6",
+        &[
+            "the wheel encoders would wrap",
+            "33157 counts in a control period (0.015 s)",
+        ],
+    );
+    // One robot's own faster wheels: said at that robot, once.
+    let text = with(
+        "id = 3\n",
+        "id = 3\nmodel = { max_wheel_speed = 50000, counts_per_rev = 20000 }\n",
+    );
+    only(
+        &text,
+        "max_wheel_speed = @50000",
+        &["robot 3: the wheel encoders would wrap"],
+    );
+    // Ideal robots have no encoders to wrap.
+    ok(&with(
+        "kind = \"create\"",
+        "kind = \"ideal\"\ncounts_per_rev = 1e6",
+    ));
+}
+
+/// Found by the fuzzer: 5e-324 mm is positive as written and 0 in metres; the wheel
+/// base then divided by zero in every turn.
+#[test]
+fn a_positive_length_that_underflows_to_zero_in_metres_is_refused() {
+    only(
+        &with(
+            "kind = \"create\"",
+            "kind = \"create\"\nwheel_base = 5e-324",
+        ),
+        "5e-324",
+        &["robot_model.wheel_base must be at least 0.001 mm (a micrometre), got 5e-324 mm"],
+    );
+    only(
+        &with("radius = 300", "radius = 5e-324"),
+        "5e-324",
+        &["robot 1: radius must be at least 0.001 mm"],
+    );
+}
+
+/// Found by the fuzzer: 5e-324 in/s^2 is 0 m/s^2, which the world reads as no
+/// acceleration limit at all, the opposite of what was written.
+#[test]
+fn a_positive_acceleration_that_underflows_to_no_limit_is_refused() {
+    let text = with("units = \"mm\"", "units = \"in\"");
+    only(
+        &with_in(
+            &text,
+            "kind = \"create\"",
+            "kind = \"create\"\nmax_wheel_accel = 5e-324",
+        ),
+        "5e-324",
+        &["robot_model.max_wheel_accel must be at least 3.937008e-5 in/s^2 (a micrometre a second squared), got 5e-324 in/s^2"],
+    );
+    only(
+        &with_in(&text, "alpha = 20", "alpha = 1e-320"),
+        "1e-320",
+        &["algorithm.alpha must be at least 3.937008e-5 in/s (a micrometre a second)"],
+    );
+}
+
+/// Found by the fuzzer: a principal point a hair from the image's edge made the
+/// camera's default height (the one that sees the whole field) infinite.
+#[test]
+fn a_default_camera_height_out_of_range_is_refused() {
+    let text = with_camera("resolution = [2, 31]\nprincipal_px = [4e-301, 6]");
+    only(
+        &text,
+        "[4e-301, 6]",
+        &[
+            "camera: the default height, which sees the whole field, would be 7.777778e306 mm, more than the 1e9 mm a length may be",
+            "give camera.height",
+            "move principal_px away from the image's edge",
+        ],
+    );
+    // A camera given its height, or one that is off, need not see all of the field.
+    ok(&with_camera(
+        "resolution = [2, 31]\nprincipal_px = [4e-301, 6]\nheight = 3000",
+    ));
+    ok(&with_camera(
+        "resolution = [2, 31]\nprincipal_px = [4e-301, 6]\nenabled = false",
+    ));
+    // The largest field is too big for the default lens: said at the field.
+    let text = with("units = \"mm\"", "units = \"m\"");
+    let text = with_in(
+        &text,
+        "size = [4000, 3000]",
+        "min = [-1e6, 0]\nmax = [1e6, 3000]",
+    );
+    only(
+        &text,
+        "[field]",
+        &["camera: the default height, which sees the whole field, would be 1944444.444444 m, more than the 1000000 m"],
+    );
+}
+
+/// Found by the fuzzer: toml hands a date-time to serde as a table with a private key,
+/// which the message named: "time: unknown field `$__toml_private_datetime`".
+#[test]
+fn a_date_time_where_a_table_is_expected_is_named_a_date_time() {
+    let text = with("[time]\n", "time = 1979-05-27T07:32:00Z\n[clock]\n");
+    let e = bad(&text);
+    expect(
+        &e,
+        pos(&text, "1979"),
+        &["time must be a table, got a date-time"],
+    );
+    assert!(!e.to_string().contains("$__"), "{e}");
+    only(
+        &with(
+            "{ circle = { center = [3000, 2500], radius = 300 } }",
+            "{ box = 1979-05-27 }",
+        ),
+        "1979",
+        &["robot 1: region.box must be a table, got a date-time"],
+    );
+}
+
+/// Found by the fuzzer: serde calls a table (and a date-time) a "map": "got map".
+#[test]
+fn a_table_or_a_date_time_where_a_value_is_expected_is_named_so() {
+    only(
+        &with("beta = 0.1", "beta = 1979-05-27T07:32:00Z"),
+        "1979",
+        &["algorithm.beta must be a number, got a date-time"],
+    );
+    only(
+        &with("beta = 0.1", "beta = { a = 1 }"),
+        "{ a",
+        &["algorithm.beta must be a number, got a table"],
+    );
+    only(
+        &with("start = [500, 500]", "start = [500, { x = 1 }]"),
+        "{ x",
+        &["robot 1: start[1] must be a number, got a table"],
+    );
+}
+
+/// Found by the fuzzer: a table made by a dotted key or a header was named by the
+/// table above it ("algorithm must be a number" for `alpha.x = 20`).
+#[test]
+fn a_table_made_by_a_dotted_key_is_named_by_its_whole_path() {
+    only(
+        &with("alpha = 20", "alpha.x = 20"),
+        "alpha.x",
+        &["algorithm.alpha must be a number, got a table"],
+    );
+    let text = with(
+        "beta = 0.1\n",
+        "beta = 0.1\n\n[algorithm.lookahead.box]\nmax = 1\n",
+    );
+    only(
+        &text,
+        "lookahead.box",
+        &["algorithm.lookahead must be a number, got a table"],
+    );
+}
+
+/// Found by the fuzzer: a literal beyond f64 (1e309) gave toml's own words,
+/// "floating-point number overflowed".
+#[test]
+fn a_number_beyond_the_largest_float_is_refused_as_not_finite() {
+    only(
+        &with("alpha = 20", "alpha = 1e309"),
+        "1e309",
+        &["algorithm.alpha must be a finite number, got 1e309, beyond the largest a float holds"],
+    );
+}
+
+/// Found by the fuzzer: toml's lexer takes `0x` as an integer, and its number parser
+/// then says "integer number overflowed".
+#[test]
+fn a_hex_prefix_without_digits_is_refused_in_words() {
+    only(
+        &with("start = [500, 500]", "start = [0x, 500]"),
+        "0x",
+        &["robot 1: start[0] must be a number, got 0x, which is no 64-bit integer"],
+    );
+}
+
+/// Found by the fuzzer: an integer beyond 64 bits gave serde's words, "invalid value:
+/// integer `9223372036854775808`, expected i64".
+#[test]
+fn an_integer_beyond_64_bits_is_refused_in_words() {
+    only(
+        &with("id = 1\n", "id = 9223372036854775808\n"),
+        "9223372036854775808",
+        &[
+            "id must be an integer of 64 bits at most",
+            "got 9223372036854775808",
+        ],
+    );
+}
+
+/// A message quotes the file: a multi-line string, or a key with an escaped line break,
+/// must not break the one-line headline.
+#[test]
+fn a_message_quoting_a_line_break_stays_on_one_line() {
+    let text = with("name = \"base\"", "name = \"\"\"a\nb\"\"\"");
+    let e = bad(&text);
+    let d = e.first().unwrap();
+    assert!(
+        d.message.starts_with("name must be 1 to 100 letters"),
+        "{e}"
+    );
+    assert!(
+        !d.message.contains('\n') && d.message.contains("a\\nb"),
+        "{e}"
+    );
+    let text = with("seed = 3", "seed = 3\n\"se\\ned\" = 4");
+    let e = bad(&text);
+    let d = e.first().unwrap();
+    assert!(d.message.contains("unknown key `se\\ned`"), "{e}");
+    let text = with("units = \"mm\"", "units = \"m\\nm\"");
+    only(&text, "\"m\\nm\"", &["unknown unit \"m\\nm\""]);
+}
+
+/// Found by the fuzzer: a focal length of 5e-324 px put the camera's default height at
+/// 0 m, on the floor.
+#[test]
+fn a_focal_length_under_a_pixel_is_refused() {
+    only(
+        &with_camera("focal_px = 5e-324"),
+        "5e-324",
+        &["camera.focal_px must be at least 1 px", "got 5e-324 px"],
+    );
+    only(
+        &with_camera("focal_px = [1400, 0.5]"),
+        "0.5",
+        &["camera.focal_px fy must be at least 1 px"],
+    );
+    // A wide lens over a field of a micrometre would see it from below a micrometre.
+    let text = with("units = \"mm\"", "units = \"m\"");
+    let text = with_in(&text, "size = [4000, 3000]", "size = [1e-6, 1e-6]");
+    let text = with_in(
+        &text,
+        "[algorithm]",
+        "[camera]\nfocal_px = 1\n\n[algorithm]",
+    );
+    let e = bad(&text);
+    expect(
+        &e,
+        pos(&text, "focal_px = @1"),
+        &["camera: the default height, which sees the whole field, would be 9.259259e-10 m, less than the 0.000001 m a length must be"],
+    );
+}
+
+#[test]
+fn every_bound_is_itself_accepted() {
+    // A 1000 km field in metres, a 1 um region, the longest run and the fastest
+    // physics with the shortest period, a full turn, the fastest wheels.
+    let text = GOOD
+        .replace("units = \"mm\"", "units = \"m\"")
+        .replace(
+            "size = [4000, 3000]",
+            "min = [-1e6, -1e6]\nsize = [1e6, 1e6]",
+        )
+        .replace("duration = 60", "duration = 1e9\ncontrol_period = 1e-6")
+        .replace("physics_hz = 1000", "physics_hz = 1e6")
+        .replace("alpha = 20", "alpha = 100")
+        .replace("heading_deg = 90", "heading_deg = -360")
+        .replace("radius = 300", "radius = 1e-6")
+        .replace("start = [500, 500]", "start = [-5, -5]")
+        .replace("start = [1000, 500]", "start = [-4, -5]")
+        .replace("start = [1500, 500]", "start = [-3, -5]")
+        .replace("start = [2000, 500]", "start = [-2, -5]")
+        .replace("[algorithm]", "[camera]\nheight = 1e6\n\n[algorithm]");
+    let t = ok(&text);
+    assert_eq!(t.timing.duration_s, MAX_DURATION_S);
+    assert_eq!(t.field.min.x, -MAX_LENGTH_M);
+    assert_eq!(t.field.max.x, 0.0);
 }
 
 #[test]
