@@ -48,6 +48,23 @@ fn creates_with_avoidance_never_touch_and_meet_near_the_optimum() {
     assert_eq!(s["missed_commands"], 0, "{s:#}");
 }
 
+#[test]
+fn the_load_case_crossings_never_touch() {
+    // README, "When law 3.2 keeps robots apart": load-32's eight crossings of four
+    // meet the law's conditions (its earlier layout, 32 converging on the middle,
+    // did not: 211 contacts in 30 s). 60 s: every cell's robots have met and stopped.
+    let done = run_patient(
+        "load-32-apart",
+        "load-32.toml",
+        &["--mode", "lockstep", "--duration", "60"],
+        LIMIT,
+    );
+    let s = done.assert_ended(0, &[]);
+    assert_eq!(s["contacts"], 0, "{s:#}");
+    assert!(f(&s, "min_separation_m") > 0.34, "{s:#}");
+    assert_eq!(s["missed_commands"], 0, "{s:#}");
+}
+
 /// Everything but the wall clock must repeat to the last bit.
 fn without_wall_clock(mut s: serde_json::Value) -> serde_json::Value {
     s.as_object_mut().expect("an object").remove("wall_time_s");
