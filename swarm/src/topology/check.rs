@@ -3067,13 +3067,7 @@ fn show(x: f64) -> String {
     if !x.is_finite() || x.abs() >= 1e9 || (x != 0.0 && x.abs() < 1e-6) {
         return show_number(x);
     }
-    let s = format!("{x:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.into()
-    }
+    plain_number(x)
 }
 
 fn show3(x: f64) -> String {

@@ -316,6 +316,11 @@ pub(crate) fn show_number(x: f64) -> String {
         let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
         return format!("{mantissa}e{exponent}");
     }
+    plain_number(x)
+}
+
+/// `x` with up to 6 decimals, trailing zeros dropped (`0.015`, `20`, never `-0`).
+pub(crate) fn plain_number(x: f64) -> String {
     let s = format!("{x:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {
