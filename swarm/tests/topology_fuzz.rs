@@ -523,8 +523,9 @@ const KEYWORDS: &[&str] = &[
     "x",
 ];
 
-/// Every key of the format, to put where it does not belong.
-const KEYS: &[&str] = &[
+/// Keys of the format that [`TABLE_KEYS`] does not list as a table's own: the top
+/// level, regions, graph, supervision and ipc.
+const OTHER_KEYS: &[&str] = &[
     "name",
     "seed",
     "units",
@@ -538,90 +539,48 @@ const KEYS: &[&str] = &[
     "supervision",
     "ipc",
     "mode",
-    "duration",
-    "rate",
-    "control_period",
-    "physics_hz",
-    "lockstep_timeout",
     "neighbour_poses",
-    "size",
-    "min",
-    "max",
-    "kind",
-    "body_radius",
-    "wheel_base",
-    "max_wheel_speed",
-    "max_wheel_accel",
-    "command_period",
-    "counts_per_rev",
-    "wheel_diameter",
-    "encoder_noise",
-    "wheel_slip",
-    "bump_ignore",
     "radio",
-    "delay",
-    "jitter",
-    "loss",
     "enabled",
     "perfect",
-    "height",
-    "position",
-    "resolution",
-    "focal_px",
-    "principal_px",
-    "distortion",
-    "tilt_deg",
-    "pixel_noise_px",
-    "marker_size",
-    "frame_rate_hz",
-    "latency",
-    "exposure",
-    "dropout_base",
-    "blur_limit_px",
-    "lights_off",
     "law",
-    "alpha",
-    "beta",
-    "lookahead",
-    "vision_radius",
-    "safe_distance",
-    "boundary_layer",
     "zone_offset",
-    "id",
-    "start",
-    "heading_deg",
     "region",
-    "offset",
     "model",
     "circle",
     "ellipse",
     "box",
     "polygon",
-    "center",
-    "radius",
     "a",
     "b",
     "orientation_deg",
     "vertices",
     "shape",
-    "directed",
     "edges",
-    "restart",
     "backoff",
-    "first",
-    "next",
-    "factor",
-    "reset_after",
     "intensity",
-    "restarts",
-    "within",
-    "on_give_up",
     "world",
     "agents",
     "wake",
-    "spin_budget_us",
     "measure",
 ];
+
+/// Every key of the format, to put where it does not belong: [`OTHER_KEYS`] and every
+/// table's own, once each.
+fn keys() -> &'static [&'static str] {
+    static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| {
+        let mut all: Vec<&'static str> = OTHER_KEYS.to_vec();
+        for (_, keys) in TABLE_KEYS {
+            for k in keys.iter() {
+                if !all.contains(k) {
+                    all.push(k);
+                }
+            }
+        }
+        all
+    })
+}
 
 const MODEL_KEYS: &[&str] = &[
     "kind",
@@ -924,7 +883,7 @@ fn any_value(rng: &Rng, depth: usize) -> Value {
             let n = rng.below(3);
             Value::Table(
                 (0..n)
-                    .map(|_| (rng.pick(KEYS).to_string(), any_value(rng, depth + 1)))
+                    .map(|_| (rng.pick(keys()).to_string(), any_value(rng, depth + 1)))
                     .collect(),
             )
         }
@@ -1054,7 +1013,7 @@ fn many_robots(n: usize, step: f64) -> Value {
 fn mutate_tree(rng: &Rng, t: &mut Table) {
     let all = paths(t);
     if all.is_empty() {
-        t.insert(rng.pick(KEYS).to_string(), any_value(rng, 0));
+        t.insert(rng.pick(keys()).to_string(), any_value(rng, 0));
         return;
     }
     let path = all[rng.below(all.len())].clone();
@@ -1120,7 +1079,7 @@ fn mutate_tree(rng: &Rng, t: &mut Table) {
             let new_key = if rng.chance(0.1) {
                 rng.pick(KEYWORDS).to_string() // "", "a\nb", "\0", ...
             } else {
-                rng.pick(KEYS).to_string()
+                rng.pick(keys()).to_string()
             };
             match target {
                 Some(p) => {
@@ -1408,7 +1367,7 @@ fn mutate_lines(rng: &Rng, text: &str) -> String {
         _ => {
             let line = format!(
                 "{} = {}",
-                rng.pick(KEYS),
+                rng.pick(keys()),
                 if rng.chance(0.5) {
                     rng.pick(LITERALS).to_string()
                 } else {
