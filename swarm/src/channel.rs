@@ -22,7 +22,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// A message of a fixed-size channel (or the user header of a slice channel).
@@ -529,10 +529,10 @@ fn attach<'w, 'a>(
 
 /// Whether SIGTERM or SIGINT came to this process.
 ///
-/// iceoryx2 keeps the last signal in one flag that whoever reads it first clears (a
-/// WaitSet on entry, a node's wait); every reader here goes through this function,
-/// which remembers it for the process, so that no loop misses a termination that
-/// another one read.
+/// The process's own flag, set by the handler of [`handle_termination_signals`]; and
+/// iceoryx2's, for a process without it. iceoryx2 keeps the last signal in one flag
+/// that whoever reads it first clears (a WaitSet on entry, a node's wait): every
+/// reader here goes through this function, which remembers it for the process.
 pub fn termination_requested() -> bool {
     if TERMINATION.load(Ordering::Relaxed) {
         return true;
@@ -544,14 +544,41 @@ pub fn termination_requested() -> bool {
     false
 }
 
-/// Installs the handler of SIGTERM and SIGINT (iceoryx2's, which sets the flag that
-/// [`termination_requested`] reads) and lets both signals in. Every process calls it
-/// first thing in `main`, before any thread starts: the supervisor starts its
-/// children with both blocked, so that a stop asked while one starts waits, pending,
-/// until here, and the process then leaves as asked instead of dying of the signal.
-/// A process started by hand has them unblocked already; it only gains the handler.
+/// Installs the handler of SIGTERM and SIGINT and lets both signals in. Every
+/// process calls it first thing in `main`, before any thread starts: the supervisor
+/// starts its children with both blocked, so that a stop asked while one starts
+/// waits, pending, until here, and the process then leaves as asked instead of dying
+/// of the signal. A process started by hand has them unblocked already; it only
+/// gains the handler.
+///
+/// The handler sets this process's own flag, then calls iceoryx2's (so that its
+/// WaitSets still see the request). iceoryx2's flag alone loses a termination: it
+/// holds the *last* signal caught, and the supervisor follows its SIGTERM with a
+/// SIGCONT (so that a paused process can leave), which iceoryx2 catches too and which
+/// overwrites it; creating shared memory also clears it.
 pub fn handle_termination_signals() {
+    // iceoryx2 installs its handlers the first time it is asked; ours goes over them.
     let _ = termination_requested();
+    for (signal, previous) in [
+        (libc::SIGTERM, &PREVIOUS_SIGTERM),
+        (libc::SIGINT, &PREVIOUS_SIGINT),
+    ] {
+        // SAFETY: sigaction with a zeroed, then filled, action; the handler only
+        // stores to atomics and calls iceoryx2's handler, both async-signal-safe.
+        unsafe {
+            let mut old: libc::sigaction = std::mem::zeroed();
+            libc::sigaction(signal, std::ptr::null(), &mut old);
+            if old.sa_flags & libc::SA_SIGINFO == 0
+                && old.sa_sigaction != on_termination as *const () as libc::sighandler_t
+            {
+                previous.store(old.sa_sigaction, Ordering::Relaxed);
+            }
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = on_termination as *const () as libc::sighandler_t;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(signal, &action, std::ptr::null_mut());
+        }
+    }
     // SAFETY: sigset manipulation on a local set; pthread_sigmask on this thread.
     unsafe {
         let mut set: libc::sigset_t = std::mem::zeroed();
@@ -562,8 +589,28 @@ pub fn handle_termination_signals() {
     }
 }
 
-/// SIGTERM or SIGINT seen by some reader of iceoryx2's flag (see
-/// [`termination_requested`]).
+/// The handlers that were there before [`on_termination`] (iceoryx2's), called after
+/// it; 0 (SIG_DFL) or 1 (SIG_IGN): none.
+static PREVIOUS_SIGTERM: AtomicUsize = AtomicUsize::new(libc::SIG_DFL);
+static PREVIOUS_SIGINT: AtomicUsize = AtomicUsize::new(libc::SIG_DFL);
+
+extern "C" fn on_termination(signal: libc::c_int) {
+    mark_termination();
+    let previous = if signal == libc::SIGTERM {
+        &PREVIOUS_SIGTERM
+    } else {
+        &PREVIOUS_SIGINT
+    };
+    let handler = previous.load(Ordering::Relaxed);
+    if handler != libc::SIG_DFL && handler != libc::SIG_IGN {
+        // SAFETY: a plain (not SA_SIGINFO) handler that sigaction returned.
+        let handler: extern "C" fn(libc::c_int) = unsafe { std::mem::transmute(handler) };
+        handler(signal);
+    }
+}
+
+/// SIGTERM or SIGINT came: set by [`on_termination`], or by a reader of iceoryx2's
+/// flag (see [`termination_requested`]).
 static TERMINATION: AtomicBool = AtomicBool::new(false);
 
 fn mark_termination() {

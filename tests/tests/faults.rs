@@ -11,9 +11,9 @@
 //! where it took twenty before.
 
 use e2e::{
-    assert_nothing_left, bin_dir, is_back, kill, number as f, patient_topology, pid_of, proc_state,
-    roots_naming, row, run_dir, shm_files, shut_down, start_file, status, wait_running,
-    wait_status, wait_until, workspace, Finished, Supervisor,
+    assert_nothing_left, bin_dir, ctl, is_back, kill, number as f, patient_topology, pid_of,
+    proc_state, roots_naming, row, run_dir, shm_files, shut_down, start_file, status, wait_running,
+    wait_status, wait_steady, wait_until, workspace, Finished, Supervisor,
 };
 use serde_json::Value;
 use std::io::Write;
@@ -141,6 +141,47 @@ fn stopping_and_continuing_any_process_in_realtime_keeps_the_run_and_its_figures
         world.contains("behind the wall clock"),
         "the world's pauses are in its log:\n{world}"
     );
+}
+
+/// Stops `pid` and waits until the kernel has it stopped.
+fn stop(pid: u64) {
+    kill(pid, libc::SIGSTOP);
+    wait_until(BACK, "the process stopped", || {
+        proc_state(pid as u32) == Some('T')
+    });
+}
+
+#[test]
+fn a_process_paused_when_asked_to_leave_still_leaves_cleanly() {
+    // The supervisor follows its SIGTERM with a SIGCONT, so that a paused process can
+    // leave; and the SIGCONT does not erase the request (see swarm's
+    // `termination_signals` test for the order in which a running one catches them).
+    let dir = run_dir("pause-then-leave");
+    let file = workspace().join("topologies/thesis-circles.toml");
+    let sup = start_file(&dir, &file, &["--duration", "3600"]);
+    wait_running(&sup);
+    wait_steady(&dir);
+    // `stop` of one paused agent: it leaves, and cleanly.
+    let agent = pid_of(&status(&dir), "agent-2");
+    stop(agent);
+    let out = ctl(&dir, &["stop", "agent-2"]);
+    assert!(out.status.success(), "{out:?}");
+    let s = wait_status(&dir, BACK, "agent-2 stopped", |s| {
+        row(s, "agent-2")["state"] == "stopped"
+    });
+    assert_eq!(row(&s, "agent-2")["last_exit"], "exited 0", "{s:#}");
+    // The end of the run with the world, the camera and an agent paused: each leaves
+    // within the grace, with its report, not killed after it.
+    for name in ["world", "camera", "agent-1"] {
+        stop(pid_of(&s, name));
+    }
+    let out = ctl(&dir, &["shutdown"]);
+    assert!(out.status.success(), "{out:?}");
+    let done = sup.wait(LIMIT);
+    assert_nothing_left(&dir);
+    let summary = done.assert_ended(0, &[]);
+    assert!(dir.join("world.json").is_file(), "{summary:#}");
+    assert!(dir.join("camera.json").is_file(), "{summary:#}");
 }
 
 #[test]
