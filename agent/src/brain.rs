@@ -262,3 +262,49 @@ impl Brain {
         cmd
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drive::lookahead_point;
+
+    /// The law sees the robot's centre (where the camera's marker is), not the point
+    /// `L` ahead that the unicycle conversion moves exactly. The thesis feeds (2.1)
+    /// "the position vector of a robot", and its regions and its criterion (the
+    /// distance to the team optimum) are about where the robots are: fed the
+    /// look-ahead point, the law would bring that point to the optimum and leave each
+    /// robot up to `L` from it, in a direction set by its last heading. The centre
+    /// follows the command only through the conversion's forward part (`v`), and
+    /// turns to it: it settles on the optimum, the point `L` ahead of it wherever the
+    /// robot last faced.
+    #[test]
+    fn the_law_sees_the_robots_centre_not_its_look_ahead_point() {
+        let text = include_str!("../../topologies/thesis-circles.toml");
+        let topo = swarm::topology::parse(text, "thesis-circles.toml").expect("a topology");
+        let me = topo.robots[0].clone();
+        let l = topo.algorithm.lookahead_m;
+        assert!(l > 0.1, "a look-ahead that tells the points apart: {l}");
+        let mut brain = Brain::new(&topo, &me);
+        // Outside its region, facing +y, across the direction to the region: the
+        // two points have different projections, so different commands.
+        let centre = me.region.centroid() + Vector2::new(1.0, 0.3);
+        let heading = std::f64::consts::FRAC_PI_2;
+        let fix = Detection {
+            id: me.id,
+            confidence: 1.0,
+            x_m: centre.x,
+            y_m: centre.y,
+            heading_rad: heading,
+        };
+        brain.on_frame(0.0, 1, &[fix]);
+        let pose = brain.pose().expect("localised by the first fix");
+        assert!((pose.translation.vector - centre.coords).norm() < 1e-12);
+        // No neighbour heard yet: only the pull towards the region, beta (P(x) - x).
+        let u = brain.law(u64::MAX).expect("a command");
+        let beta = topo.algorithm.beta_per_s;
+        let at = |x: Point2<f64>| (me.region.project(&x) - x) * beta;
+        let ahead = lookahead_point(&pose, l);
+        assert!((u - at(centre)).norm() < 1e-12, "{u} vs {}", at(centre));
+        assert!((u - at(ahead)).norm() > 1e-3, "the points must differ here");
+    }
+}

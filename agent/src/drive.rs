@@ -11,9 +11,12 @@
 //! omega = (-u_x sin theta + u_y cos theta) / L
 //! ```
 //!
-//! So the conversion is exact for the look-ahead point
-//! ([`lookahead_point`]): that is the position to feed the law for the robot
-//! to behave as the single integrator the theory assumes.
+//! So the conversion is exact for the look-ahead point ([`lookahead_point`]).
+//! The agent still feeds the law the robot's centre, as the thesis does: the
+//! regions and the distance to the optimum are about where the robot is, and fed
+//! the point ahead, the law would bring that point, not the robot, to the optimum.
+//! The centre moves with the forward part `v` of the command and turns towards it;
+//! it settles where the law wants it, with the point `L` ahead wherever it faced.
 //!
 //! [`wheel_speeds`] then splits `(v, omega)` between the wheels and saturates
 //! them without changing the turn.

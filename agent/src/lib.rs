@@ -13,8 +13,13 @@
 //!    robot's region and the run's [`swarm::topology::Algorithm`], and gives
 //!    the single-integrator command `u` (m/s).
 //! 3. [`drive`]: [`drive::unicycle`] turns `u` into forward speed and turn
-//!    rate for the look-ahead point, [`drive::wheel_speeds`] into saturated
-//!    wheel speeds for the Create. An ideal robot takes `u` itself.
+//!    rate (the thesis' conversion, with look-ahead `L`), [`drive::wheel_speeds`]
+//!    into saturated wheel speeds for the Create. An ideal robot takes `u` itself.
+//!
+//! The law is fed the robot's centre, as the thesis does ("the position vector of
+//! a robot"; the camera's marker sits there), not the point `L` ahead that the
+//! conversion moves exactly: the regions and the criterion are about where the
+//! robots are (see `brain`'s test `the_law_sees_the_robots_centre_not_its_look_ahead_point`).
 //!
 //! ```
 //! use agent::{drive, laws};
@@ -38,7 +43,7 @@
 //! let neighbours = [laws::Peer { id: 2, position: Point2::new(1.0, 1.0), offset: Vector2::zeros() }];
 //! let u = laws::control(&laws::LawInputs {
 //!     id: 1,
-//!     position: drive::lookahead_point(&pose, algorithm.lookahead_m),
+//!     position: Point2::from(pose.translation.vector),
 //!     offset: Vector2::zeros(),
 //!     region: &region,
 //!     neighbours: &neighbours,
