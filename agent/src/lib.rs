@@ -65,5 +65,6 @@
 pub mod brain;
 pub mod drive;
 pub mod estimate;
+pub mod frames;
 pub mod laws;
 pub use brain::Brain;

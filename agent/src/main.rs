@@ -5,37 +5,27 @@
 //! the poses of its in-neighbours in the graph, the driver's goal and (lockstep) the
 //! clock. Publishes its pose estimate and its wheel commands.
 
+use agent::frames::FrameQueue;
 use agent::Brain;
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use std::cell::RefCell;
-use std::collections::VecDeque;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
+use swarm::channels;
 use swarm::latency::{Kind, Probe};
-use swarm::msg::{self, names, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
+use swarm::msg::{self, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
+use swarm::process::{AgentArgs, Process, Role};
 use swarm::run::RunSpec;
 use swarm::time::{ns_to_s, Pacer};
 use swarm::topology::{Mode, Topology};
 use swarm::wake::{WaitSet, Waker};
 
-#[derive(Parser)]
-#[command(about = "One robot's agent process in a swarm run")]
-struct Args {
-    /// The run directory.
-    #[arg(long)]
-    run: PathBuf,
-    /// The robot this agent drives, as in the topology file.
-    #[arg(long)]
-    id: u32,
-}
-
 fn main() -> ExitCode {
     swarm::channel::handle_termination_signals();
-    let args = Args::parse();
-    swarm::run::exit_code(&format!("agent-{}", args.id), run(&args))
+    let args = AgentArgs::parse();
+    swarm::run::exit_code(&Process::Agent(args.id).to_string(), run(&args))
 }
 
 struct Ports {
@@ -51,12 +41,7 @@ struct Ports {
     exposure_to_command: Probe,
 }
 
-/// Frames held until the agent's clock reaches their delivery time.
-struct FrameQueue {
-    queue: VecDeque<(u64, u64, u64, Vec<Detection>)>,
-}
-
-fn run(args: &Args) -> Result<()> {
+fn run(args: &AgentArgs) -> Result<()> {
     let spec = RunSpec::load(&args.run)?;
     let topo = spec.topology()?;
     let me = topo
@@ -73,27 +58,31 @@ fn run(args: &Args) -> Result<()> {
     let id = me.id;
     // One agent per robot, whoever starts it: a second one (typed by hand while the
     // supervisor's runs, say) leaves at once.
-    let _lock = swarm::run::lock_or_exit(&spec.run_dir, &format!("agent-{id}"))?;
+    let process = Process::Agent(id);
+    let _lock = swarm::run::lock_or_exit(&spec.run_dir, &process.to_string())?;
     swarm::latency::set_enabled(topo.ipc.measure);
     let bus = Bus::open(
         &spec,
-        &format!("agent-{id}"),
+        &process.to_string(),
         Capacity::for_robots(topo.robots.len()),
     )?;
     let ports = Ports {
-        odometry: bus.polled_subscriber(&names::odometry(id))?,
-        frames: bus.polled_slice_subscriber(names::CAMERA_FRAME)?,
+        odometry: bus.subscribe(&channels::ODOMETRY.of(id), Role::Agent)?,
+        frames: bus.subscribe_slice(&channels::CAMERA_FRAME, Role::Agent)?,
         neighbours: topo
             .graph
             .in_neighbours(id)
             .into_iter()
-            .map(|j| bus.subscriber(&names::pose(j)).map(|s| (j, s)))
+            .map(|j| {
+                bus.subscribe(&channels::POSE.of(j), Role::Agent)
+                    .map(|s| (j, s))
+            })
             .collect::<Result<_, _>>()?,
-        tick: bus.subscriber(names::CLOCK_TICK)?,
-        goal: bus.polled_subscriber(names::DRIVER_GOAL)?,
-        pose: bus.publisher(&names::pose(id))?,
-        cmd: bus.publisher(&names::cmd(id))?,
-        status: RefCell::new(Heartbeat::new(&bus, &names::status(id), id)?),
+        tick: bus.subscribe(&channels::CLOCK_TICK, Role::Agent)?,
+        goal: bus.subscribe(&channels::DRIVER_GOAL, Role::Agent)?,
+        pose: bus.publish(&channels::POSE.of(id))?,
+        cmd: bus.publish(&channels::CMD.of(id))?,
+        status: RefCell::new(Heartbeat::new(&bus, process)?),
         exposure_to_command: Probe::new(swarm::latency::E2E_EXPOSURE_TO_COMMAND, Kind::EndToEnd),
     };
     let mut brain = Brain::new(&topo, &me);
@@ -106,35 +95,6 @@ fn run(args: &Args) -> Result<()> {
     result
 }
 
-impl FrameQueue {
-    fn new() -> Self {
-        FrameQueue {
-            queue: VecDeque::new(),
-        }
-    }
-
-    /// Takes every frame that arrived on the channel.
-    fn collect(&mut self, frames: &SliceSub<Detection, FrameHeader>) -> Result<()> {
-        frames.for_each(|h, d| {
-            self.queue.push_back((
-                h.header.sim_time_ns,
-                h.exposure_sim_ns,
-                h.exposure_mono_ns,
-                d.to_vec(),
-            ));
-        })?;
-        Ok(())
-    }
-
-    /// Hands every frame delivered by `now_ns` to the brain, oldest first.
-    fn release(&mut self, now_ns: u64, brain: &mut Brain) {
-        while self.queue.front().is_some_and(|(at, ..)| *at <= now_ns) {
-            let (_, exposure_ns, mono, detections) = self.queue.pop_front().expect("front exists");
-            brain.on_frame(ns_to_s(exposure_ns), mono, &detections);
-        }
-    }
-}
-
 /// Reads the sensors of one cycle, publishes the pose estimate (if any).
 fn sense(
     ports: &Ports,
@@ -144,8 +104,10 @@ fn sense(
     now_ns: u64,
 ) -> Result<()> {
     ports.odometry.for_each(|o| brain.on_odometry(&o))?;
-    frames.collect(&ports.frames)?;
-    frames.release(now_ns, brain);
+    ports.frames.for_each(|h, d| frames.push(h, d))?;
+    while let Some(f) = frames.pop_due(now_ns) {
+        brain.on_frame(ns_to_s(f.exposure_ns), f.exposure_mono_ns, &f.detections);
+    }
     ports.pose.send(brain.pose_msg(seq, now_ns))?;
     ports.status.borrow_mut().published()?;
     Ok(())
@@ -226,8 +188,8 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
                 && t.header.publish_mono_ns != done.header.publish_mono_ns
             {
                 eprintln!(
-                    "agent-{}: step {} announced again (the world restarted): same answer",
-                    brain.id(),
+                    "{}: step {} announced again (the world restarted): same answer",
+                    Process::Agent(brain.id()),
                     t.header.seq
                 );
                 ports.cmd.send(cmd)?;
@@ -279,8 +241,8 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
                 for j in missing {
                     if absent.insert(j) {
                         eprintln!(
-                            "agent-{}: neighbour {j} silent at step {limit} for {timeout:?}: going on without it",
-                            brain.id()
+                            "{}: neighbour {j} silent at step {limit} for {timeout:?}: going on without it",
+                            Process::Agent(brain.id())
                         );
                     }
                 }

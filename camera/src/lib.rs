@@ -68,6 +68,7 @@
 pub mod lens;
 pub mod model;
 pub mod rig;
+pub mod shutter;
 
 pub use model::{CameraModel, Detection, Frame, TrueRobot};
 pub use rig::{floor_footprint, height_to_fit, MARKER_PLANE_HEIGHT_M};

@@ -139,7 +139,7 @@ pub struct Spawned {
 
 /// Starts `program args...` as the process `name`; its stdout and stderr share one
 /// non-blocking pipe whose read end is returned.
-pub fn spawn(name: &str, program: &Path, args: &[String]) -> std::io::Result<Spawned> {
+pub fn spawn(name: &str, program: &Path, args: &[std::ffi::OsString]) -> std::io::Result<Spawned> {
     let (read, write) = pipe()?;
     let write_err = write.try_clone()?;
     let parent = std::process::id() as libc::pid_t;

@@ -26,9 +26,11 @@ use std::process::Child;
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime};
 use swarm::channel::{Bus, Pub, SliceSub, Sub};
+use swarm::channels;
 use swarm::msg::{
-    self, names, Detection, FrameHeader, Goal, Header, RobotTruth, Status, WorldStateHeader,
+    self, Detection, FrameHeader, Goal, Header, RobotTruth, Status, WorldStateHeader,
 };
+use swarm::process::{Process, Role};
 use swarm::resume::{CameraResume, WorldResume};
 use swarm::run::{ProcessLock, RunSpec, EXIT_ALREADY_RUNNING};
 use swarm::time::monotonic_ns;
@@ -108,9 +110,9 @@ struct Exit {
 
 /// One process of the run, through all its lives.
 struct Proc {
+    process: Process,
     name: String,
     program: PathBuf,
-    args: Vec<String>,
     policy: Policy,
     log: Log,
     state: State,
@@ -187,20 +189,18 @@ impl<'a> Supervisor<'a> {
         bar: ProgressBar,
         run_start: Instant,
     ) -> Result<Supervisor<'a>> {
-        let run_arg = spec.run_dir.to_string_lossy().into_owned();
         let mut procs = Vec::new();
-        let mut add = |name: String, bin: &str, extra: Vec<String>, status: &str| -> Result<()> {
-            let mut args = vec!["--run".to_string(), run_arg.clone()];
-            args.extend(extra);
+        let mut add = |process: Process| -> Result<()> {
+            let name = process.to_string();
             let policy = *topo
                 .supervision
-                .policy(&name)
+                .policy(process)
                 .expect("every process of the topology has a policy");
             procs.push(Proc {
                 log: Log::open(&spec.run_dir, &name)?,
+                process,
                 name,
-                program: bins.join(bin),
-                args,
+                program: bins.join(process.program()),
                 policy,
                 state: State::Exited,
                 life: None,
@@ -209,7 +209,7 @@ impl<'a> Supervisor<'a> {
                 history: Restarts::default(),
                 exit: None,
                 recovering: None,
-                status_sub: bus.polled_subscriber(status)?,
+                status_sub: bus.subscribe(&channels::status(process), Role::Supervisor)?,
                 status: None,
                 dead_pids: HashSet::new(),
                 rate_mark: None,
@@ -218,19 +218,14 @@ impl<'a> Supervisor<'a> {
             });
             Ok(())
         };
-        add("world".into(), "world", vec![], names::WORLD_STATUS)?;
+        add(Process::World)?;
         if topo.camera.enabled {
-            add("camera".into(), "camera", vec![], names::CAMERA_STATUS)?;
+            add(Process::Camera)?;
         }
         for r in &topo.robots {
-            add(
-                format!("agent-{}", r.id),
-                "agent",
-                vec!["--id".into(), r.id.to_string()],
-                &names::status(r.id),
-            )?;
+            add(Process::Agent(r.id))?;
         }
-        let goal = bus.publisher(names::DRIVER_GOAL)?;
+        let goal = bus.publish(&channels::DRIVER_GOAL)?;
         goal.send(Goal {
             header: Header::new(0, 0, msg::SENDER_SUPERVISOR),
             kind: msg::goal_kind::HOLD,
@@ -241,8 +236,8 @@ impl<'a> Supervisor<'a> {
             bus,
             procs,
             server: Server::bind(&spec.run_dir)?,
-            state_sub: bus.polled_slice_subscriber(names::WORLD_STATE)?.sampled(),
-            frame_sub: bus.polled_slice_subscriber(names::CAMERA_FRAME)?.sampled(),
+            state_sub: bus.subscribe_slice(&channels::WORLD_STATE, Role::Supervisor)?,
+            frame_sub: bus.subscribe_slice(&channels::CAMERA_FRAME, Role::Supervisor)?,
             goal,
             last_state: None,
             last_frame: None,
@@ -595,11 +590,10 @@ impl<'a> Supervisor<'a> {
                 return self.adopt(i, pid);
             }
         }
-        let mut args = self.procs[i].args.clone();
-        if let Some(resume) = self.resume_file(&name)? {
-            args.push("--resume".into());
-            args.push(resume.to_string_lossy().into_owned());
-        }
+        let resume = self.resume_file(&name)?;
+        let args = self.procs[i]
+            .process
+            .args(&self.spec.run_dir, resume.as_deref());
         let p = &mut self.procs[i];
         let s = spawn(&name, &p.program, &args)?;
         let pid = s.child.id();

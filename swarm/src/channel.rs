@@ -11,8 +11,10 @@
 //! Sending is "write sample, send, notify"; receiving is "drain the listener, then
 //! take samples", in that order, so that no wake-up is lost.
 
+use crate::channels::{Channel, Reading, Slice};
 use crate::latency::{Kind, Probe, SendCounter};
 use crate::msg::Stamped;
+use crate::process::{Process, Role};
 use crate::run::RunSpec;
 use core::fmt::Debug;
 use iceoryx2::port::listener::Listener;
@@ -340,6 +342,59 @@ impl Bus {
             .map_err(|e| err(channel, e))
     }
 
+    /// A publisher on the declared channel `c`: it notifies when some reader of `c`
+    /// is woken.
+    pub fn publish<T: Message>(&self, c: &Channel<T>) -> Result<Pub<T>, ChannelError> {
+        self.publisher_with(c.name(), c.wakes())
+    }
+
+    /// `role`'s subscriber of the declared channel `c`, read as `c` says.
+    pub fn subscribe<T: Message>(
+        &self,
+        c: &Channel<T>,
+        role: Role,
+    ) -> Result<Sub<T>, ChannelError> {
+        let reading = reading(c, role)?;
+        let sub = self.subscriber_with(c.name(), reading.woken())?;
+        Ok(if reading.sampled() {
+            sub.sampled()
+        } else {
+            sub
+        })
+    }
+
+    /// A publisher of up to `max_len` records on the declared channel `c`.
+    pub fn publish_slice<T, H>(
+        &self,
+        c: &Channel<Slice<T, H>>,
+        max_len: usize,
+    ) -> Result<SlicePub<T, H>, ChannelError>
+    where
+        T: Record,
+        H: Message + Default,
+    {
+        self.slice_publisher_with(c.name(), max_len, c.wakes())
+    }
+
+    /// `role`'s subscriber of the declared channel `c`, read as `c` says.
+    pub fn subscribe_slice<T, H>(
+        &self,
+        c: &Channel<Slice<T, H>>,
+        role: Role,
+    ) -> Result<SliceSub<T, H>, ChannelError>
+    where
+        T: Record,
+        H: Message + Default,
+    {
+        let reading = reading(c, role)?;
+        let sub = self.slice_subscriber_with(c.name(), reading.woken())?;
+        Ok(if reading.sampled() {
+            sub.sampled()
+        } else {
+            sub
+        })
+    }
+
     /// A publisher of fixed-size messages `T` on `channel`.
     pub fn publisher<T: Message>(&self, channel: &str) -> Result<Pub<T>, ChannelError> {
         self.publisher_with(channel, true)
@@ -499,6 +554,17 @@ impl Bus {
             channel: channel.to_string(),
         })
     }
+}
+
+/// How `role` reads `c`: an error when it is not one of its readers (a process
+/// opening a channel its declaration does not give it).
+fn reading<M: ?Sized>(c: &Channel<M>, role: Role) -> Result<Reading, ChannelError> {
+    c.reading(role).ok_or_else(|| {
+        err(
+            c.name(),
+            format_args!("{role} is not a reader of this channel"),
+        )
+    })
 }
 
 /// What a subscriber's delays mean: a woken one measures the hop, a polled one the
@@ -946,8 +1012,8 @@ pub struct Heartbeat {
 }
 
 impl Heartbeat {
-    /// The heartbeat of `bus`'s process on `channel`, as `sender`; sends nothing yet.
-    pub fn new(bus: &Bus, channel: &str, sender: u32) -> Result<Heartbeat, ChannelError> {
+    /// The heartbeat of `bus`'s process `of` on its status channel; sends nothing yet.
+    pub fn new(bus: &Bus, of: Process) -> Result<Heartbeat, ChannelError> {
         let stats = if crate::latency::enabled() {
             crate::latency::start();
             Some(bus.stats_publisher()?)
@@ -955,10 +1021,9 @@ impl Heartbeat {
             None
         };
         Ok(Heartbeat {
-            // The supervisor polls every status: nobody sleeps on one.
-            status: bus.polled_publisher(channel)?,
+            status: bus.publish(&crate::channels::status(of))?,
             stats,
-            sender,
+            sender: of.sender(),
             started_mono_ns: bus.started_mono_ns(),
             first_publish_mono_ns: 0,
             phase: 0,

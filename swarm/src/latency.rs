@@ -279,15 +279,7 @@ pub fn sent_total() -> u64 {
         .sum()
 }
 
-/// The name a sender id stands for: `agent-3`, `world`, `camera`, `supervisor`.
-pub fn sender_name(sender: u32) -> String {
-    match sender {
-        crate::msg::SENDER_WORLD => "world".into(),
-        crate::msg::SENDER_CAMERA => "camera".into(),
-        crate::msg::SENDER_SUPERVISOR => "supervisor".into(),
-        id => format!("agent-{id}"),
-    }
-}
+pub use crate::process::sender_name;
 
 /// One pair's figures in a [`Snapshot`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

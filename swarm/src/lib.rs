@@ -4,7 +4,10 @@
 //!
 //! - [`topology`]: the topology file, loaded into an SI [`topology::Topology`].
 //! - [`geometry`]: convex regions, projections, the team optimum.
-//! - [`msg`]: the payload of every channel; [`channel`]: typed iceoryx2 ports.
+//! - [`msg`]: the payload of every channel; [`channels`]: every channel, declared
+//!   once (name, payload, how each process reads it); [`channel`]: typed iceoryx2
+//!   ports.
+//! - [`process`]: the processes of a run: names, programs, arguments, senders.
 //! - [`run`]: per-run isolation (iceoryx2 prefix and root) and cleanup; [`resume`]:
 //!   what a restarted world or camera takes up; [`report`]: the processes' final
 //!   reports, and how every file of a run is written (atomically, errors naming it).
@@ -12,9 +15,11 @@
 //! - [`wake`]: how a receiver waits for messages (`[ipc] wake` of the topology).
 
 pub mod channel;
+pub mod channels;
 pub mod geometry;
 pub mod latency;
 pub mod msg;
+pub mod process;
 pub mod report;
 pub mod resume;
 pub mod rng;

@@ -289,45 +289,6 @@ pub struct Ack {
     pub next_step: u64,
 }
 
-/// Channel names, in one place.
-pub mod names {
-    /// `world/state`
-    pub const WORLD_STATE: &str = "world/state";
-    /// `camera/frame`
-    pub const CAMERA_FRAME: &str = "camera/frame";
-    /// `driver/goal`
-    pub const DRIVER_GOAL: &str = "driver/goal";
-    /// `clock/tick`
-    pub const CLOCK_TICK: &str = "clock/tick";
-    /// `clock/ack`
-    pub const CLOCK_ACK: &str = "clock/ack";
-    /// `world/status`
-    pub const WORLD_STATUS: &str = "world/status";
-    /// `camera/status`
-    pub const CAMERA_STATUS: &str = "camera/status";
-
-    /// `robot/{id}/odometry`
-    pub fn odometry(id: u32) -> String {
-        format!("robot/{id}/odometry")
-    }
-    /// `robot/{id}/range`
-    pub fn range(id: u32) -> String {
-        format!("robot/{id}/range")
-    }
-    /// `robot/{id}/cmd`
-    pub fn cmd(id: u32) -> String {
-        format!("robot/{id}/cmd")
-    }
-    /// `robot/{id}/pose`
-    pub fn pose(id: u32) -> String {
-        format!("robot/{id}/pose")
-    }
-    /// `robot/{id}/status`
-    pub fn status(id: u32) -> String {
-        format!("robot/{id}/status")
-    }
-}
-
 /// A message that starts with a [`Header`]: the channel layer stamps it at send and
 /// measures it at receive.
 pub trait Stamped {

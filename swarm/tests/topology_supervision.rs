@@ -129,7 +129,12 @@ fn no_section_gives_exactly_the_built_in_policies() {
     // The built-in world ends the run when given up; the others do not.
     assert_eq!(t.supervision.world.on_give_up, GiveUp::EndRun);
     assert_eq!(t.supervision.camera.on_give_up, GiveUp::Continue);
-    assert_eq!(t.supervision.policy("agent-7"), Some(&DEFAULT_POLICY));
+    let agent = swarm::process::Process::Agent(7);
+    assert_eq!(t.supervision.policy(agent), Some(&DEFAULT_POLICY));
+    assert_eq!(
+        t.supervision.policy(swarm::process::Process::Agent(8)),
+        None
+    );
 }
 
 #[test]

@@ -94,6 +94,7 @@ pub mod drive;
 pub mod encoder;
 pub mod events;
 pub mod narrow_phase;
+pub mod outcome;
 pub mod radio;
 pub mod resume;
 pub mod solver;
@@ -107,8 +108,9 @@ use narrow_phase::{Contacts, Walls, SKIN_M};
 use radio::Radio;
 use solver::{Bodies, Constraints, Solver};
 
-/// The lowest physics rate the world runs at.
-pub const MIN_PHYSICS_HZ: f64 = 500.0;
+/// The lowest physics rate the world runs at: the topology's lower limit, which the
+/// checker enforces (a world built by hand is raised to it).
+pub use swarm::topology::MIN_PHYSICS_HZ;
 /// Slack for comparing times built from whole substeps.
 const TIME_EPS_S: f64 = 1e-9;
 

@@ -17,33 +17,24 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
 use std::cell::RefCell;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, Sub, Wake};
+use swarm::channels;
 use swarm::latency::{self, Kind, Probe};
-use swarm::msg::{self, names, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
+use swarm::msg::{self, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
+use swarm::process::{Process, Role, WorldArgs};
 use swarm::resume::WorldResume;
 use swarm::run::RunSpec;
 use swarm::time::{ns_to_s, s_to_ns, Pacer};
 use swarm::topology::{Mode, Topology};
 use swarm::wake::Waker;
+use world::outcome::{Outcome, Start};
 use world::{Command, World};
-
-#[derive(Parser)]
-#[command(about = "The world process of a swarm run (started by the supervisor)")]
-struct Args {
-    /// The run directory.
-    #[arg(long)]
-    run: PathBuf,
-    /// Take up from this state (a dead world's last, as JSON) instead of the start.
-    #[arg(long, value_name = "FILE")]
-    resume: Option<PathBuf>,
-}
 
 fn main() -> ExitCode {
     swarm::channel::handle_termination_signals();
-    swarm::run::exit_code("world", run(&Args::parse()))
+    swarm::run::exit_code(&Process::World.to_string(), run(&WorldArgs::parse()))
 }
 
 struct Ports {
@@ -59,16 +50,7 @@ struct Ports {
     control_loop: Probe,
 }
 
-/// Where the loop starts: step 0, or the step of a resumed state and the run's
-/// totals so far.
-#[derive(Debug, Clone, Copy, Default)]
-struct Start {
-    step: u64,
-    missed_commands: u64,
-    bad_commands: u64,
-}
-
-fn run(args: &Args) -> Result<()> {
+fn run(args: &WorldArgs) -> Result<()> {
     let resume: Option<(&std::path::Path, WorldResume)> = match &args.resume {
         Some(path) => Some((
             path,
@@ -89,31 +71,30 @@ fn run(args: &Args) -> Result<()> {
         }
     };
     // One world per run, whoever starts it.
-    let _lock = swarm::run::lock_or_exit(&spec.run_dir, "world")?;
+    let _lock = swarm::run::lock_or_exit(&spec.run_dir, &Process::World.to_string())?;
     swarm::latency::set_enabled(topo.ipc.measure);
-    let bus = Bus::open(&spec, "world", Capacity::for_robots(topo.robots.len()))?;
+    let bus = Bus::open(
+        &spec,
+        &Process::World.to_string(),
+        Capacity::for_robots(topo.robots.len()),
+    )?;
     let n = topo.robots.len();
     let ports = Ports {
-        state: bus.slice_publisher(names::WORLD_STATE, n)?,
+        state: bus.publish_slice(&channels::WORLD_STATE, n)?,
         odometry: topo
             .robots
             .iter()
-            // Agents poll their odometry on each tick: nobody sleeps on it.
-            .map(|r| bus.polled_publisher(&names::odometry(r.id)))
+            .map(|r| bus.publish(&channels::ODOMETRY.of(r.id)))
             .collect::<Result<_, _>>()?,
         cmds: topo
             .robots
             .iter()
-            .map(|r| bus.subscriber(&names::cmd(r.id)))
+            .map(|r| bus.subscribe(&channels::CMD.of(r.id), Role::World))
             .collect::<Result<_, _>>()?,
-        tick: bus.publisher(names::CLOCK_TICK)?,
-        ack: bus.subscriber(names::CLOCK_ACK)?,
-        status: RefCell::new(Heartbeat::new(
-            &bus,
-            names::WORLD_STATUS,
-            msg::SENDER_WORLD,
-        )?),
-        goal: bus.subscriber(names::DRIVER_GOAL)?,
+        tick: bus.publish(&channels::CLOCK_TICK)?,
+        ack: bus.subscribe(&channels::CLOCK_ACK, Role::World)?,
+        status: RefCell::new(Heartbeat::new(&bus, Process::World)?),
+        goal: bus.subscribe(&channels::DRIVER_GOAL, Role::World)?,
         actuation: Probe::new(latency::E2E_COMMAND_TO_ACTUATION, Kind::EndToEnd),
         control_loop: Probe::new(latency::E2E_EXPOSURE_TO_ACTUATION, Kind::EndToEnd),
     };
@@ -182,14 +163,7 @@ fn resumed(topo: &Topology, from: &WorldResume) -> Result<(World, Start)> {
         world.restarts(),
         ns_to_s(t_ns)
     );
-    Ok((
-        world,
-        Start {
-            step: k,
-            missed_commands: from.header.missed_commands,
-            bad_commands: from.header.bad_commands,
-        },
-    ))
+    Ok((world, Start::resuming(from)))
 }
 
 /// Waits for the supervisor's `driver/goal` RUN; false on a termination signal.
@@ -208,28 +182,6 @@ fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
     }
 }
 
-/// The run's totals (over every restart of the world).
-#[derive(Default)]
-struct Outcome {
-    steps: u64,
-    /// Lockstep: commands that did not come within the bounded wait.
-    missed_commands: u64,
-    /// Commands rejected as malformed (NaN, unknown kind).
-    bad_commands: u64,
-    terminated_early: bool,
-}
-
-impl Outcome {
-    fn from(start: Start) -> Outcome {
-        Outcome {
-            steps: start.step,
-            missed_commands: start.missed_commands,
-            bad_commands: start.bad_commands,
-            terminated_early: false,
-        }
-    }
-}
-
 fn publish(
     ports: &Ports,
     world: &World,
@@ -238,17 +190,8 @@ fn publish(
     wake_camera: bool,
     outcome: &Outcome,
 ) -> Result<()> {
-    let t_ns = s_to_ns(world.time_s());
-    let header = msg::WorldStateHeader {
-        header: Header::new(step, t_ns, msg::SENDER_WORLD),
-        contacts: world.contacts(),
-        min_separation_m: world.min_separation_m(),
-        max_overlap_m: world.max_overlap_m(),
-        missed_commands: outcome.missed_commands,
-        bad_commands: outcome.bad_commands,
-        last: u32::from(last),
-        restarts: world.restarts(),
-    };
+    let header = outcome.state_header(world, step, last);
+    let t_ns = header.header.sim_time_ns;
     let truth: Vec<RobotTruth> = (0..world.len()).filter_map(|i| world.truth(i)).collect();
     ports
         .state
@@ -314,8 +257,7 @@ fn apply(
     match to_command(c) {
         Some(cmd) => world.command(i, cmd),
         None => {
-            outcome.bad_commands += 1;
-            if outcome.bad_commands <= 10 {
+            if outcome.bad_command() {
                 eprintln!(
                     "world: robot {}: malformed command (kind {}, values {:?}): robot stopped",
                     topo.robots[i].id,
@@ -592,21 +534,7 @@ const REALTIME_SILENCE_STEPS: u64 = 10;
 /// `world.json` in the run directory ([`swarm::report::WorldReport`]): the final
 /// truth, for the supervisor's summary.
 fn write_final(spec: &RunSpec, world: &World, outcome: &Outcome) -> Result<()> {
-    let report = swarm::report::WorldReport {
-        sim_time_s: ns_to_s(s_to_ns(world.time_s())),
-        steps: outcome.steps,
-        contacts: world.contacts(),
-        min_separation_m: swarm::report::separation(world.min_separation_m()),
-        max_overlap_m: world.max_overlap_m(),
-        missed_commands: outcome.missed_commands,
-        bad_commands: outcome.bad_commands,
-        terminated_early: outcome.terminated_early,
-        restarts: world.restarts(),
-        robots: (0..world.len())
-            .filter_map(|i| world.truth(i))
-            .map(|r| swarm::report::FinalPose::of(&r))
-            .collect(),
-    };
+    let report = outcome.report(world);
     swarm::report::write_json(&spec.run_dir.join(swarm::report::WORLD_FILE), &report)?;
     Ok(())
 }

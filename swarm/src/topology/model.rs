@@ -332,15 +332,13 @@ pub struct Supervision {
 }
 
 impl Supervision {
-    /// The policy of the process named `world`, `camera` or `agent-<id>`.
-    pub fn policy(&self, process: &str) -> Option<&Policy> {
+    /// The policy of `process`; `None` for an agent of a robot not in the topology.
+    pub fn policy(&self, process: crate::process::Process) -> Option<&Policy> {
+        use crate::process::Process;
         match process {
-            "world" => Some(&self.world),
-            "camera" => Some(&self.camera),
-            _ => process
-                .strip_prefix("agent-")
-                .and_then(|id| id.parse::<u32>().ok())
-                .and_then(|id| self.agents.get(&id)),
+            Process::World => Some(&self.world),
+            Process::Camera => Some(&self.camera),
+            Process::Agent(id) => self.agents.get(&id),
         }
     }
 }
