@@ -1,0 +1,467 @@
+//! `[[robot]]`: each robot, its region, its start in the field, and the checks between
+//! robots (ids used twice, bodies overlapping).
+
+use super::robot_model::EncoderSpans;
+use super::supervision::Patch;
+use super::units::{show, Dim, Rule};
+use super::{Checker, Span, Tree};
+use crate::geometry::Region;
+use crate::topology::model::*;
+use crate::topology::raw::*;
+use nalgebra::{Point2, Vector2};
+use serde::Deserialize;
+use toml::de::{DeValue, ValueDeserializer};
+
+/// At most this many robots: each is an operating-system process of its own.
+pub const MAX_ROBOTS: usize = 1024;
+
+/// Robot ids name their fiducial markers, which carry 16-bit numbers.
+pub const MAX_ROBOT_ID: i64 = u16::MAX as i64;
+
+/// A robot as read, before the checks that involve other robots.
+pub(super) struct Robot {
+    pub(super) spec: RobotSpec,
+    pub(super) id_span: Span,
+    pub(super) start_span: Span,
+    pub(super) offset_span: Option<Span>,
+    /// Where the robot's own `model` sets what the encoders' range depends on.
+    pub(super) encoder_spans: EncoderSpans,
+    /// The robot's own `model.command_period`, if written.
+    pub(super) command_period: Option<S<f64>>,
+    /// The robot's own `supervision` keys, and whether they were all good.
+    pub(super) policy: Patch,
+    pub(super) policy_ok: bool,
+}
+
+impl Checker<'_> {
+    pub(super) fn robots(
+        &mut self,
+        t: Option<&Tree<'_>>,
+        base: Option<&RobotParams>,
+    ) -> Option<Vec<Robot>> {
+        let Some(t) = t else {
+            self.err(&(0..0), "no robots: add a [[robot]] table for each robot");
+            return None;
+        };
+        let items = match t.get_ref() {
+            DeValue::Array(a) => a,
+            DeValue::Table(_) => {
+                self.err(&t.span(), "`robot` must be an array of tables: write [[robot]] (double brackets) before each robot");
+                return None;
+            }
+            other => {
+                self.err(
+                    &t.span(),
+                    format!(
+                        "`robot` must be an array of tables ([[robot]]), got {}",
+                        other.type_str()
+                    ),
+                );
+                return None;
+            }
+        };
+        if items.is_empty() {
+            self.err(&t.span(), "no robots: the robot list is empty");
+            return None;
+        }
+        if items.len() > MAX_ROBOTS {
+            self.err(
+                &items[MAX_ROBOTS].span(),
+                format!("too many robots: at most {MAX_ROBOTS}, as each is its own process"),
+            );
+            return None;
+        }
+        let mut out = Vec::new();
+        let mut ok = base.is_some();
+        for (i, item) in items.iter().enumerate() {
+            let ctx = robot_ctx(item, i);
+            let raw: Option<S<RawRobot>> = self.de(item, &ctx, "");
+            // Read from the tree, so that its problems are reported even when the rest
+            // of the robot cannot be read.
+            let policy = match item.get_ref() {
+                DeValue::Table(t) => match t.get("supervision") {
+                    Some(v) => {
+                        let (p, ok, _) = self.policy_table(v, &ctx, "supervision", &[]);
+                        (p, ok)
+                    }
+                    None => (Patch::default(), true),
+                },
+                _ => (Patch::default(), true),
+            };
+            match (raw, base) {
+                (Some(raw), Some(base)) => match self.robot(&raw, &ctx, base, policy) {
+                    Some(r) => out.push(r),
+                    None => ok = false,
+                },
+                (Some(raw), None) => {
+                    // Still check what can be checked without the model.
+                    let _ = self.robot(&raw, &ctx, &RobotParams::ideal(1.0), policy);
+                }
+                _ => ok = false,
+            }
+        }
+        // Duplicates, among those read.
+        for (j, b) in out.iter().enumerate() {
+            if let Some(a) = out[..j].iter().find(|a| a.spec.id == b.spec.id) {
+                let (line, _) = self.src.position(a.id_span.start);
+                self.err(
+                    &b.id_span,
+                    format!(
+                        "robot id {} is used twice (first on line {line})",
+                        b.spec.id
+                    ),
+                );
+                ok = false;
+            }
+        }
+        if !ok {
+            return None;
+        }
+        // Bodies overlapping at the start.
+        let mut overlap = false;
+        for (j, b) in out.iter().enumerate() {
+            for a in &out[..j] {
+                let d = (a.spec.start - b.spec.start).norm();
+                let need = a.spec.params.body_radius_m + b.spec.params.body_radius_m;
+                if d < need {
+                    self.err(
+                        &b.start_span,
+                        format!(
+                            "robot {}: starts overlapping robot {} (centres {} apart, bodies need {})",
+                            b.spec.id,
+                            a.spec.id,
+                            self.show_len(d),
+                            self.show_len(need)
+                        ),
+                    );
+                    overlap = true;
+                }
+            }
+        }
+        (!overlap).then_some(out)
+    }
+
+    pub(super) fn robot(
+        &mut self,
+        raw: &S<RawRobot>,
+        ctx: &str,
+        base: &RobotParams,
+        policy: (Patch, bool),
+    ) -> Option<Robot> {
+        let r = raw.get_ref();
+        let id = match &r.id {
+            Some(v) => {
+                let id = *v.get_ref();
+                if (0..=MAX_ROBOT_ID).contains(&id) {
+                    Some(id as u32)
+                } else {
+                    self.err(&v.span(), format!("{ctx}id must be 0 to {MAX_ROBOT_ID} (it names the robot's marker), got {id}"));
+                    None
+                }
+            }
+            None => {
+                self.err(&raw.span(), format!("{ctx}missing `id`"));
+                None
+            }
+        };
+        let start = match &r.start {
+            Some(p) => self.point(p, &format!("{ctx}start")),
+            None => {
+                self.err(&raw.span(), format!("{ctx}missing `start = [x, y]`"));
+                None
+            }
+        };
+        let heading = match &r.heading_deg {
+            Some(h) => self
+                .num(h, &format!("{ctx}heading_deg"), Dim::Deg, Rule::Finite)
+                .map(f64::to_radians),
+            None => Some(0.0),
+        };
+        let region = match &r.region {
+            Some(g) => self.region(g, ctx),
+            None => {
+                self.err(&raw.span(), format!("{ctx}missing `region`, like region = {{ circle = {{ center = [x, y], radius = r }} }}"));
+                None
+            }
+        };
+        let offset = match &r.offset {
+            Some(p) => self.point(p, &format!("{ctx}offset")).map(|p| p.coords),
+            None => Some(Vector2::zeros()),
+        };
+        let mut params = base.clone();
+        let params_ok = match &r.model {
+            Some(m) => {
+                if let Some(k) = &m.get_ref().kind {
+                    self.err(&k.span(), format!("{ctx}model.kind cannot be set per robot: the kind is the team's, in [robot_model]"));
+                    false
+                } else {
+                    self.overrides(&mut params, m.get_ref(), "model.", ctx)
+                }
+            }
+            None => true,
+        };
+        if !params_ok {
+            return None;
+        }
+        Some(Robot {
+            spec: RobotSpec {
+                id: id?,
+                start: start?,
+                start_heading_rad: heading?,
+                region: region?,
+                offset: offset?,
+                params,
+            },
+            id_span: r.id.as_ref()?.span(),
+            start_span: r.start.as_ref()?.span(),
+            offset_span: r.offset.as_ref().map(|o| o.span()),
+            encoder_spans: r
+                .model
+                .as_ref()
+                .map_or_else(EncoderSpans::default, |m| EncoderSpans::of(m.get_ref())),
+            command_period: r
+                .model
+                .as_ref()
+                .and_then(|m| m.get_ref().command_period.clone()),
+            policy: policy.0,
+            policy_ok: policy.1,
+        })
+    }
+
+    fn region(&mut self, g: &S<RawRegion>, ctx: &str) -> Option<Region> {
+        match g.get_ref() {
+            RawRegion::Circle { center, radius } => {
+                let c = self.point(center, &format!("{ctx}circle center"));
+                let r = self.num(radius, &format!("{ctx}radius"), Dim::Length, Rule::Positive);
+                Some(Region::Circle {
+                    center: c?,
+                    radius: r?,
+                })
+            }
+            RawRegion::Ellipse {
+                center,
+                a,
+                b,
+                orientation_deg,
+            } => {
+                let c = self.point(center, &format!("{ctx}ellipse center"));
+                let a = self.num(a, &format!("{ctx}semi-axis a"), Dim::Length, Rule::Positive);
+                let b = self.num(b, &format!("{ctx}semi-axis b"), Dim::Length, Rule::Positive);
+                let o = match orientation_deg {
+                    Some(o) => self
+                        .num(o, &format!("{ctx}orientation_deg"), Dim::Deg, Rule::Finite)
+                        .map(f64::to_radians),
+                    None => Some(0.0),
+                };
+                Some(Region::Ellipse {
+                    center: c?,
+                    a: a?,
+                    b: b?,
+                    orientation_rad: o?,
+                })
+            }
+            RawRegion::Box { min, max } => {
+                let lo = self.point(min, &format!("{ctx}box min"))?;
+                let hi = self.point(max, &format!("{ctx}box max"))?;
+                if !(hi.x > lo.x && hi.y > lo.y) {
+                    self.err(
+                        &max.span(),
+                        format!("{ctx}box max must be greater than min in both x and y"),
+                    );
+                    return None;
+                }
+                Some(Region::Box { min: lo, max: hi })
+            }
+            RawRegion::Polygon { vertices } => {
+                let mut vs = Vec::new();
+                for (i, v) in vertices.get_ref().iter().enumerate() {
+                    vs.push(self.point(v, &format!("{ctx}polygon vertex {}", i + 1)));
+                }
+                let vs: Vec<Point2<f64>> = vs.into_iter().collect::<Option<_>>()?;
+                if let Some(problem) = polygon_problem(&vs) {
+                    self.err(&vertices.span(), format!("{ctx}{problem}"));
+                    return None;
+                }
+                Some(Region::Polygon { vertices: vs })
+            }
+        }
+    }
+
+    /// Starts inside the field (the whole body), and regions that touch it.
+    pub(super) fn robots_in_field(&mut self, robots: &[Robot], f: &Field) {
+        for r in robots {
+            let p = r.spec.start;
+            let rad = r.spec.params.body_radius_m;
+            let inside = p.x - rad >= f.min.x
+                && p.x + rad <= f.max.x
+                && p.y - rad >= f.min.y
+                && p.y + rad <= f.max.y;
+            if !inside {
+                let s = 1.0 / self.unit.metres();
+                let body = if rad > 0.0 {
+                    format!(" with its body (radius {})", self.show_len(rad))
+                } else {
+                    String::new()
+                };
+                self.err(
+                    &r.start_span,
+                    format!(
+                        "robot {}: start [{}, {}] {} is not inside the field{body}: [{}, {}] x [{}, {}] {}",
+                        r.spec.id,
+                        show(p.x * s),
+                        show(p.y * s),
+                        self.unit_name(Dim::Length),
+                        show(f.min.x * s),
+                        show(f.max.x * s),
+                        show(f.min.y * s),
+                        show(f.max.y * s),
+                        self.unit_name(Dim::Length)
+                    ),
+                );
+            }
+            let (lo, hi) = bounding_box(&r.spec.region);
+            if hi.x < f.min.x || lo.x > f.max.x || hi.y < f.min.y || lo.y > f.max.y {
+                self.warn(&r.start_span, format!("robot {}: its region lies entirely outside the field, where the robot cannot go", r.spec.id));
+            }
+        }
+    }
+}
+
+/// "robot 3: " when the table's id can be read, else "[[robot]] #2: ".
+fn robot_ctx(item: &Tree<'_>, index: usize) -> String {
+    let id = match item.get_ref() {
+        DeValue::Table(t) => t
+            .get("id")
+            .and_then(|v| i64::deserialize(ValueDeserializer::from(v.clone())).ok()),
+        _ => None,
+    };
+    match id {
+        Some(id) => format!("robot {id}: "),
+        None => format!("[[robot]] #{}: ", index + 1),
+    }
+}
+
+/// What is wrong with a polygon region, if anything: it must have three or more distinct
+/// vertices, enclose an area, be convex and go counter-clockwise (as `Region` requires).
+fn polygon_problem(v: &[Point2<f64>]) -> Option<String> {
+    let n = v.len();
+    if n < 3 {
+        return Some(format!("a polygon needs at least 3 vertices, got {n}"));
+    }
+    for i in 0..n {
+        if v[i] == v[(i + 1) % n] {
+            return Some(format!(
+                "polygon vertices {} and {} are the same point",
+                i + 1,
+                (i + 1) % n + 1
+            ));
+        }
+    }
+    let area2: f64 = (0..n)
+        .map(|i| v[i].coords.perp(&v[(i + 1) % n].coords))
+        .sum();
+    let scale: f64 = v
+        .iter()
+        .map(|p| p.coords.norm_squared())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    if area2.abs() <= 1e-12 * scale {
+        return Some("the polygon encloses no area (its vertices are on one line)".into());
+    }
+    // Each vertex's turn; a convex polygon turns one way only, once around in total.
+    let turns: Vec<f64> = (0..n)
+        .map(|i| {
+            let e1 = v[i] - v[(i + n - 1) % n];
+            let e2 = v[(i + 1) % n] - v[i];
+            e1.perp(&e2).atan2(e1.dot(&e2))
+        })
+        .collect();
+    let total: f64 = turns.iter().sum();
+    let tau = std::f64::consts::TAU;
+    let eps = 1e-9;
+    if turns.iter().all(|&t| t >= -eps) && (total - tau).abs() < 1e-6 {
+        return None;
+    }
+    if turns.iter().all(|&t| t <= eps) && (total + tau).abs() < 1e-6 {
+        return Some("the polygon's vertices go clockwise: list them counter-clockwise (reverse their order)".into());
+    }
+    let ccw = area2 > 0.0;
+    match turns
+        .iter()
+        .position(|&t| if ccw { t < -eps } else { t > eps })
+    {
+        Some(i) => Some(format!("the polygon is not convex (at vertex {})", i + 1)),
+        None => Some("the polygon is not convex (it winds around more than once)".into()),
+    }
+}
+
+/// The axis-aligned box around a region.
+fn bounding_box(r: &Region) -> (Point2<f64>, Point2<f64>) {
+    match r {
+        Region::Circle { center, radius } => {
+            let d = Vector2::new(*radius, *radius);
+            (center - d, center + d)
+        }
+        Region::Ellipse {
+            center,
+            a,
+            b,
+            orientation_rad,
+        } => {
+            let (s, c) = orientation_rad.sin_cos();
+            let d = Vector2::new((a * c).hypot(b * s), (a * s).hypot(b * c));
+            (center - d, center + d)
+        }
+        Region::Box { min, max } => (*min, *max),
+        Region::Polygon { vertices } => {
+            let mut lo = vertices.first().copied().unwrap_or_else(Point2::origin);
+            let mut hi = lo;
+            for p in vertices {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+            (lo, hi)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn polygons() {
+        let p = |v: &[(f64, f64)]| {
+            polygon_problem(
+                &v.iter()
+                    .map(|&(x, y)| Point2::new(x, y))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        assert_eq!(p(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]), None);
+        // A collinear extra vertex is still convex.
+        assert_eq!(
+            p(&[(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]),
+            None
+        );
+        assert!(p(&[(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0)])
+            .unwrap()
+            .contains("clockwise"));
+        assert!(
+            p(&[(0.0, 0.0), (2.0, 0.0), (1.0, 0.5), (2.0, 2.0), (0.0, 2.0)])
+                .unwrap()
+                .contains("not convex (at vertex 3)")
+        );
+        assert!(p(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)])
+            .unwrap()
+            .contains("no area"));
+        // A pentagram turns left at every vertex but winds twice.
+        let star: Vec<(f64, f64)> = (0..5)
+            .map(|k| {
+                let a = (k as f64) * 4.0 * std::f64::consts::PI / 5.0;
+                (a.cos(), a.sin())
+            })
+            .collect();
+        assert!(p(&star).unwrap().contains("more than once"));
+    }
+}
