@@ -61,7 +61,8 @@ pub enum Region {
     },
 }
 
-/// What is wrong with a [`Region`], from [`Region::validate`].
+/// What is wrong with a [`Region`], from [`Region::validate`]. The messages are the
+/// topology checker's: vertices are counted from 1 there, as a file's reader counts.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GeometryError {
     /// A coordinate, length or angle is NaN or infinite.
@@ -78,8 +79,8 @@ pub enum GeometryError {
         /// The offending value.
         value: f64,
     },
-    /// A box whose `min` exceeds its `max` on some axis.
-    #[error("box min exceeds max on the {axis} axis")]
+    /// A box whose `max` is not above its `min` on some axis (no area, or inside out).
+    #[error("box max must be greater than min in both x and y")]
     InvertedBox {
         /// `'x'` or `'y'`.
         axis: char,
@@ -90,28 +91,31 @@ pub enum GeometryError {
         /// How many it has.
         count: usize,
     },
-    /// Two vertices coincide (up to 1e-12 of the polygon's size).
-    #[error("polygon vertices {first} and {second} coincide")]
+    /// Two consecutive vertices are the same point (a repeat elsewhere leaves no area
+    /// or is not convex).
+    #[error("polygon vertices {} and {} are the same point", .first + 1, .second + 1)]
     RepeatedVertex {
-        /// Index of the first of the pair.
+        /// Index (from 0) of the first of the pair.
         first: usize,
-        /// Index of the second of the pair.
+        /// Index of the next vertex, the same point (0 after the last).
         second: usize,
     },
     /// All vertices lie on one line (up to rounding).
-    #[error("polygon has zero area")]
+    #[error("the polygon encloses no area (its vertices are on one line)")]
     ZeroArea,
     /// The vertices are clockwise (the polygon would be convex reversed).
-    #[error("polygon vertices are clockwise; list them counter-clockwise")]
+    #[error(
+        "the polygon's vertices go clockwise: list them counter-clockwise (reverse their order)"
+    )]
     Clockwise,
     /// The polygon turns the wrong way at a vertex.
-    #[error("polygon is not convex at vertex {index}")]
+    #[error("the polygon is not convex (at vertex {})", .index + 1)]
     NotConvex {
-        /// The reflex vertex.
+        /// Index (from 0) of the first vertex turning against the others.
         index: usize,
     },
-    /// The boundary winds round more than once (a star).
-    #[error("polygon boundary crosses itself")]
+    /// Every turn goes one way, but the boundary winds round more than once (a star).
+    #[error("the polygon is not convex (it winds around more than once)")]
     SelfIntersecting,
 }
 
@@ -133,8 +137,15 @@ impl Projection {
     }
 }
 
-/// Relative tolerance of the polygon checks of `validate`.
+/// Relative tolerance of a polygon's area: for `validate`, twice the area must exceed
+/// this times the squared distance of the furthest vertex from the origin (the area is
+/// summed about the origin, and rounds in proportion); for the centroid to be the area
+/// centroid, this times the squared size.
 const POLYGON_REL_TOL: f64 = 1e-12;
+
+/// A polygon's turn the wrong way at a vertex up to this is taken for rounding (a
+/// collinear vertex), not a reflex corner.
+const TURN_TOL_RAD: f64 = 1e-9;
 
 impl Region {
     /// The point of the region closest to `p` (`p` itself, bit for bit, when inside).
@@ -208,9 +219,11 @@ impl Region {
     }
 
     /// Checks that the region is what its variant promises: finite numbers,
-    /// positive radius and semi-axes, `min <= max` for a box, and for a polygon at
-    /// least three distinct vertices, non-zero area, counter-clockwise, convex
-    /// (collinear vertices are allowed) and winding once.
+    /// positive radius and semi-axes, `min < max` for a box, and for a polygon at
+    /// least three vertices, no two consecutive ones the same, non-zero area,
+    /// counter-clockwise, convex (collinear vertices are allowed; a turn the wrong way
+    /// by up to a nanoradian is taken for rounding) and winding once. This is the
+    /// topology checker's rule: what it accepts, the geometry accepts.
     pub fn validate(&self) -> Result<(), GeometryError> {
         let finite_point = |p: &Point2<f64>, what: &str| {
             if p.iter().all(|c| c.is_finite()) {
@@ -253,9 +266,9 @@ impl Region {
             Region::Box { min, max } => {
                 finite_point(min, "min")?;
                 finite_point(max, "max")?;
-                if min.x > max.x {
+                if min.x >= max.x {
                     Err(GeometryError::InvertedBox { axis: 'x' })
-                } else if min.y > max.y {
+                } else if min.y >= max.y {
                     Err(GeometryError::InvertedBox { axis: 'y' })
                 } else {
                     Ok(())
@@ -422,50 +435,59 @@ fn project_polygon(vertices: &[Point2<f64>], p: &Point2<f64>) -> Projection {
     }
 }
 
-fn validate_polygon(vertices: &[Point2<f64>]) -> Result<(), GeometryError> {
-    let n = vertices.len();
+fn validate_polygon(v: &[Point2<f64>]) -> Result<(), GeometryError> {
+    let n = v.len();
     if n < 3 {
         return Err(GeometryError::TooFewVertices { count: n });
     }
-    let (lo, hi) = Region::Polygon {
-        vertices: vertices.to_vec(),
-    }
-    .bounding_box();
-    let size = (hi - lo).norm();
     for i in 0..n {
-        for j in i + 1..n {
-            if (vertices[i] - vertices[j]).norm() <= POLYGON_REL_TOL * size {
-                return Err(GeometryError::RepeatedVertex {
-                    first: i,
-                    second: j,
-                });
-            }
+        if v[i] == v[(i + 1) % n] {
+            return Err(GeometryError::RepeatedVertex {
+                first: i,
+                second: (i + 1) % n,
+            });
         }
     }
-    let area2 = twice_signed_area(vertices);
-    if area2.abs() <= POLYGON_REL_TOL * size * size {
+    let area2: f64 = (0..n)
+        .map(|i| v[i].coords.perp(&v[(i + 1) % n].coords))
+        .sum();
+    let scale: f64 = v
+        .iter()
+        .map(|p| p.coords.norm_squared())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    if area2.abs() <= POLYGON_REL_TOL * scale {
         return Err(GeometryError::ZeroArea);
     }
-    let orientation = area2.signum();
-    let mut winding = 0.0;
-    for i in 0..n {
-        let prev = vertices[(i + n - 1) % n];
-        let next = vertices[(i + 1) % n];
-        let (u, v) = (vertices[i] - prev, next - vertices[i]);
-        let c = cross(&u, &v);
-        if orientation * c < -POLYGON_REL_TOL * u.norm() * v.norm() {
-            return Err(GeometryError::NotConvex { index: i });
-        }
-        winding += c.atan2(u.dot(&v));
+    // Each vertex's turn; a convex polygon turns one way only, once around in total
+    // (the turns of a closed polygon add up to whole turns, up to rounding).
+    let turns: Vec<f64> = (0..n)
+        .map(|i| {
+            let e1 = v[i] - v[(i + n - 1) % n];
+            let e2 = v[(i + 1) % n] - v[i];
+            e1.perp(&e2).atan2(e1.dot(&e2))
+        })
+        .collect();
+    let total: f64 = turns.iter().sum();
+    let tau = std::f64::consts::TAU;
+    let once = |sense: f64| (total - sense * tau).abs() < 1e-6;
+    if turns.iter().all(|&t| t >= -TURN_TOL_RAD) && once(1.0) {
+        return Ok(());
     }
-    // Every turn has the same sense; a simple polygon then turns exactly once.
-    if (winding.abs() - std::f64::consts::TAU).abs() > 1e-6 {
-        return Err(GeometryError::SelfIntersecting);
-    }
-    if orientation < 0.0 {
+    if turns.iter().all(|&t| t <= TURN_TOL_RAD) && once(-1.0) {
         return Err(GeometryError::Clockwise);
     }
-    Ok(())
+    let ccw = area2 > 0.0;
+    match turns.iter().position(|&t| {
+        if ccw {
+            t < -TURN_TOL_RAD
+        } else {
+            t > TURN_TOL_RAD
+        }
+    }) {
+        Some(index) => Err(GeometryError::NotConvex { index }),
+        None => Err(GeometryError::SelfIntersecting),
+    }
 }
 
 fn project_ellipse(
@@ -1147,16 +1169,18 @@ mod tests {
         let poly = |v: &[(f64, f64)]| Region::Polygon {
             vertices: v.iter().map(|&(x, y)| pt(x, y)).collect(),
         };
-        let ok: [Region; 5] = [
+        let ok: [Region; 6] = [
             circle(0.0, 0.0, 1.0),
             ellipse(0.0, 0.0, 1.0, 2.0, 7.0),
             Region::Box {
                 min: pt(0.0, 0.0),
-                max: pt(0.0, 1.0),
+                max: pt(1e-9, 1.0),
             },
             poly(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]),
             // A collinear vertex is still a convex polygon.
             poly(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (0.0, 1.0)]),
+            // So is one a tenth of a nanometre off the line (a turn of -4e-10 rad).
+            poly(&[(0.0, 0.0), (0.5, 1e-10), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]),
         ];
         for r in &ok {
             assert_eq!(r.validate(), Ok(()), "{r:?}");
@@ -1196,6 +1220,14 @@ mod tests {
                 E::InvertedBox { axis: 'y' },
             ),
             (
+                // A box of no area is refused too.
+                Region::Box {
+                    min: pt(0.0, 0.0),
+                    max: pt(0.0, 1.0),
+                },
+                E::InvertedBox { axis: 'x' },
+            ),
+            (
                 poly(&[(0.0, 0.0), (1.0, 0.0)]),
                 E::TooFewVertices { count: 2 },
             ),
@@ -1206,11 +1238,23 @@ mod tests {
                 },
             ),
             (
-                poly(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 0.0)]),
+                poly(&[(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (0.0, 1.0)]),
                 E::RepeatedVertex {
                     first: 1,
-                    second: 3,
+                    second: 2,
                 },
+            ),
+            (
+                poly(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, 0.0)]),
+                E::RepeatedVertex {
+                    first: 3,
+                    second: 0,
+                },
+            ),
+            // A vertex repeated further on leaves no area, or is not convex.
+            (
+                poly(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 0.0)]),
+                E::ZeroArea,
             ),
             (poly(&[(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)]), E::ZeroArea),
             (poly(&[(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)]), E::Clockwise),
@@ -1233,6 +1277,31 @@ mod tests {
         ];
         for (r, e) in cases {
             assert_eq!(r.validate(), Err(e), "{r:?}");
+        }
+    }
+
+    /// The topology checker shows these as they are, vertices counted from 1.
+    #[test]
+    fn validate_speaks_as_the_topology_checker() {
+        let words = [
+            (
+                GeometryError::RepeatedVertex {
+                    first: 3,
+                    second: 0,
+                },
+                "polygon vertices 4 and 1 are the same point",
+            ),
+            (
+                GeometryError::NotConvex { index: 2 },
+                "the polygon is not convex (at vertex 3)",
+            ),
+            (
+                GeometryError::InvertedBox { axis: 'y' },
+                "box max must be greater than min in both x and y",
+            ),
+        ];
+        for (e, text) in words {
+            assert_eq!(e.to_string(), text);
         }
     }
 

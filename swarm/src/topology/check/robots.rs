@@ -228,15 +228,18 @@ impl Checker<'_> {
         })
     }
 
+    /// The region, its numbers checked here and its shape by `Region::validate` (a box's
+    /// problem is shown at its `max`, a polygon's at its vertices).
     fn region(&mut self, g: &S<RawRegion>, ctx: &str) -> Option<Region> {
-        match g.get_ref() {
+        let (region, span) = match g.get_ref() {
             RawRegion::Circle { center, radius } => {
                 let c = self.point(center, &format!("{ctx}circle center"));
                 let r = self.num(radius, &format!("{ctx}radius"), Dim::Length, Rule::Positive);
-                Some(Region::Circle {
+                let circle = Region::Circle {
                     center: c?,
                     radius: r?,
-                })
+                };
+                (circle, g.span())
             }
             RawRegion::Ellipse {
                 center,
@@ -253,24 +256,18 @@ impl Checker<'_> {
                         .map(f64::to_radians),
                     None => Some(0.0),
                 };
-                Some(Region::Ellipse {
+                let ellipse = Region::Ellipse {
                     center: c?,
                     a: a?,
                     b: b?,
                     orientation_rad: o?,
-                })
+                };
+                (ellipse, g.span())
             }
             RawRegion::Box { min, max } => {
                 let lo = self.point(min, &format!("{ctx}box min"))?;
                 let hi = self.point(max, &format!("{ctx}box max"))?;
-                if !(hi.x > lo.x && hi.y > lo.y) {
-                    self.err(
-                        &max.span(),
-                        format!("{ctx}box max must be greater than min in both x and y"),
-                    );
-                    return None;
-                }
-                Some(Region::Box { min: lo, max: hi })
+                (Region::Box { min: lo, max: hi }, max.span())
             }
             RawRegion::Polygon { vertices } => {
                 let mut vs = Vec::new();
@@ -278,13 +275,14 @@ impl Checker<'_> {
                     vs.push(self.point(v, &format!("{ctx}polygon vertex {}", i + 1)));
                 }
                 let vs: Vec<Point2<f64>> = vs.into_iter().collect::<Option<_>>()?;
-                if let Some(problem) = polygon_problem(&vs) {
-                    self.err(&vertices.span(), format!("{ctx}{problem}"));
-                    return None;
-                }
-                Some(Region::Polygon { vertices: vs })
+                (Region::Polygon { vertices: vs }, vertices.span())
             }
+        };
+        if let Err(problem) = region.validate() {
+            self.err(&span, format!("{ctx}{problem}"));
+            return None;
         }
+        Some(region)
     }
 
     /// Starts inside the field (the whole body), and regions that touch it.
@@ -319,7 +317,7 @@ impl Checker<'_> {
                     ),
                 );
             }
-            let (lo, hi) = bounding_box(&r.spec.region);
+            let (lo, hi) = r.spec.region.bounding_box();
             if hi.x < f.min.x || lo.x > f.max.x || hi.y < f.min.y || lo.y > f.max.y {
                 self.warn(&r.start_span, format!("robot {}: its region lies entirely outside the field, where the robot cannot go", r.spec.id));
             }
@@ -338,130 +336,5 @@ fn robot_ctx(item: &Tree<'_>, index: usize) -> String {
     match id {
         Some(id) => format!("robot {id}: "),
         None => format!("[[robot]] #{}: ", index + 1),
-    }
-}
-
-/// What is wrong with a polygon region, if anything: it must have three or more distinct
-/// vertices, enclose an area, be convex and go counter-clockwise (as `Region` requires).
-fn polygon_problem(v: &[Point2<f64>]) -> Option<String> {
-    let n = v.len();
-    if n < 3 {
-        return Some(format!("a polygon needs at least 3 vertices, got {n}"));
-    }
-    for i in 0..n {
-        if v[i] == v[(i + 1) % n] {
-            return Some(format!(
-                "polygon vertices {} and {} are the same point",
-                i + 1,
-                (i + 1) % n + 1
-            ));
-        }
-    }
-    let area2: f64 = (0..n)
-        .map(|i| v[i].coords.perp(&v[(i + 1) % n].coords))
-        .sum();
-    let scale: f64 = v
-        .iter()
-        .map(|p| p.coords.norm_squared())
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
-    if area2.abs() <= 1e-12 * scale {
-        return Some("the polygon encloses no area (its vertices are on one line)".into());
-    }
-    // Each vertex's turn; a convex polygon turns one way only, once around in total.
-    let turns: Vec<f64> = (0..n)
-        .map(|i| {
-            let e1 = v[i] - v[(i + n - 1) % n];
-            let e2 = v[(i + 1) % n] - v[i];
-            e1.perp(&e2).atan2(e1.dot(&e2))
-        })
-        .collect();
-    let total: f64 = turns.iter().sum();
-    let tau = std::f64::consts::TAU;
-    let eps = 1e-9;
-    if turns.iter().all(|&t| t >= -eps) && (total - tau).abs() < 1e-6 {
-        return None;
-    }
-    if turns.iter().all(|&t| t <= eps) && (total + tau).abs() < 1e-6 {
-        return Some("the polygon's vertices go clockwise: list them counter-clockwise (reverse their order)".into());
-    }
-    let ccw = area2 > 0.0;
-    match turns
-        .iter()
-        .position(|&t| if ccw { t < -eps } else { t > eps })
-    {
-        Some(i) => Some(format!("the polygon is not convex (at vertex {})", i + 1)),
-        None => Some("the polygon is not convex (it winds around more than once)".into()),
-    }
-}
-
-/// The axis-aligned box around a region.
-fn bounding_box(r: &Region) -> (Point2<f64>, Point2<f64>) {
-    match r {
-        Region::Circle { center, radius } => {
-            let d = Vector2::new(*radius, *radius);
-            (center - d, center + d)
-        }
-        Region::Ellipse {
-            center,
-            a,
-            b,
-            orientation_rad,
-        } => {
-            let (s, c) = orientation_rad.sin_cos();
-            let d = Vector2::new((a * c).hypot(b * s), (a * s).hypot(b * c));
-            (center - d, center + d)
-        }
-        Region::Box { min, max } => (*min, *max),
-        Region::Polygon { vertices } => {
-            let mut lo = vertices.first().copied().unwrap_or_else(Point2::origin);
-            let mut hi = lo;
-            for p in vertices {
-                lo = lo.inf(p);
-                hi = hi.sup(p);
-            }
-            (lo, hi)
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn polygons() {
-        let p = |v: &[(f64, f64)]| {
-            polygon_problem(
-                &v.iter()
-                    .map(|&(x, y)| Point2::new(x, y))
-                    .collect::<Vec<_>>(),
-            )
-        };
-        assert_eq!(p(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]), None);
-        // A collinear extra vertex is still convex.
-        assert_eq!(
-            p(&[(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]),
-            None
-        );
-        assert!(p(&[(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0)])
-            .unwrap()
-            .contains("clockwise"));
-        assert!(
-            p(&[(0.0, 0.0), (2.0, 0.0), (1.0, 0.5), (2.0, 2.0), (0.0, 2.0)])
-                .unwrap()
-                .contains("not convex (at vertex 3)")
-        );
-        assert!(p(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)])
-            .unwrap()
-            .contains("no area"));
-        // A pentagram turns left at every vertex but winds twice.
-        let star: Vec<(f64, f64)> = (0..5)
-            .map(|k| {
-                let a = (k as f64) * 4.0 * std::f64::consts::PI / 5.0;
-                (a.cos(), a.sin())
-            })
-            .collect();
-        assert!(p(&star).unwrap().contains("more than once"));
     }
 }
