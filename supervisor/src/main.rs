@@ -20,7 +20,7 @@ use summary::{CameraReport, WorldReport};
 use supervise::{Ended, Supervisor};
 use swarm::channel::{Bus, Capacity};
 use swarm::run::{Overrides, ProcessLock, RunSpec};
-use swarm::topology::{Mode, Topology};
+use swarm::topology::Topology;
 
 #[derive(Parser)]
 #[command(
@@ -238,7 +238,7 @@ fn load(file: &Path) -> Result<Topology> {
 fn check(file: &Path) -> Result<ExitCode> {
     let topo = swarm::topology::load(file).map_err(|e| anyhow!("{e}"))?;
     let opt = summary::optimum(&topo);
-    let mode = mode_name(topo.timing.mode);
+    let mode = topo.timing.mode.name();
     let mut report = format!(
         "{}: {}, {mode}, {} s, optimum at ({:.4}, {:.4}) m\n",
         topo.name,
@@ -422,7 +422,7 @@ fn supervise(
         sup.len(),
         topo.name,
         robots_text(topo.robots.len()),
-        mode_name(topo.timing.mode),
+        topo.timing.mode.name(),
         spec.run_dir.display()
     );
     let result = match sup.start() {
@@ -780,15 +780,8 @@ fn robots_text(n: usize) -> String {
     }
 }
 
-fn mode_name(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Lockstep => "lockstep",
-        Mode::Realtime => "realtime",
-    }
-}
-
 fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
-    let mode = mode_name(s.mode);
+    let mode = s.mode.name();
     println!(
         "{}: {}, {mode}, {:.2} s simulated in {:.2} s wall ({:.1}x real time)",
         s.name,

@@ -32,7 +32,7 @@ use swarm::msg::{
 use swarm::resume::{CameraResume, WorldResume};
 use swarm::run::{ProcessLock, RunSpec, EXIT_ALREADY_RUNNING};
 use swarm::time::monotonic_ns;
-use swarm::topology::{Policy, Restart, Topology};
+use swarm::topology::{Policy, Topology};
 
 /// How long a process asked to stop has before SIGKILL.
 pub const GRACE: Duration = Duration::from_secs(2);
@@ -801,7 +801,7 @@ impl<'a> Supervisor<'a> {
                 p.state = State::Exited;
                 self.say(format!(
                     "{name} (pid {pid}) {reason} after {upt:.1} s; stays down (restart = {})",
-                    restart_name(policy.restart)
+                    policy.restart.name()
                 ));
                 if ends_run {
                     self.end = Some(Ended::GaveUp(name));
@@ -1145,14 +1145,6 @@ impl Drop for Supervisor<'_> {
                 }
             }
         }
-    }
-}
-
-fn restart_name(r: Restart) -> &'static str {
-    match r {
-        Restart::Always => "always",
-        Restart::OnFailure => "on-failure",
-        Restart::Never => "never",
     }
 }
 

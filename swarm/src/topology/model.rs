@@ -3,11 +3,44 @@
 
 use crate::geometry::Region;
 use nalgebra::{Point2, Vector2};
-use serde::Serialize;
+use serde::{Serialize, Serializer};
+use std::fmt;
+
+/// Gives an enum of plain variants its names in the topology file, written once:
+/// `NAMES` (in the order messages list them), `name` and `Display`, and serde's names
+/// (as a unit variant), so that the loader, its messages, the supervisor's output and
+/// every JSON file spell a value alike.
+macro_rules! names {
+    ($ty:ident { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl $ty {
+            /// Every value with its name in the topology file, in the order messages
+            /// list them.
+            pub const NAMES: &'static [(&'static str, $ty)] = &[$(($name, $ty::$variant)),+];
+
+            /// The value's name in the topology file.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),+
+                }
+            }
+        }
+
+        impl fmt::Display for $ty {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl Serialize for $ty {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_unit_variant(stringify!($ty), *self as u32, self.name())
+            }
+        }
+    };
+}
 
 /// How simulated time advances.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
     /// The world integrates on the wall clock times `rate`; agents run on their own timers.
     Realtime,
@@ -15,9 +48,13 @@ pub enum Mode {
     Lockstep,
 }
 
+names!(Mode {
+    Lockstep => "lockstep",
+    Realtime => "realtime",
+});
+
 /// The unit lengths are typed in, in the file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Unit {
     /// metres
     M,
@@ -26,6 +63,12 @@ pub enum Unit {
     /// inches
     In,
 }
+
+names!(Unit {
+    M => "m",
+    Mm => "mm",
+    In => "in",
+});
 
 impl Unit {
     /// Metres per one of this unit.
@@ -39,14 +82,18 @@ impl Unit {
 }
 
 /// Which physical model the world gives a robot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RobotKind {
     /// A point that moves exactly as commanded (x' = u): no limits, no body, no collisions.
     Ideal,
     /// An iRobot Create: differential drive, a round body, limited wheels, encoders.
     Create,
 }
+
+names!(RobotKind {
+    Create => "create",
+    Ideal => "ideal",
+});
 
 /// The Bluetooth command link between the lab computer and a robot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -130,8 +177,7 @@ pub struct CameraParams {
 }
 
 /// The control laws of the rendezvous thesis.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Law {
     /// (2.1) `u = alpha sum sgn(x_j - x_i) + (P(x_i) - x_i)`
     Principal,
@@ -142,6 +188,13 @@ pub enum Law {
     /// (3.2) `u = -alpha sgn(sum dV_ij/dx_i) + beta (P(x_i) - x_i)`
     Avoidance,
 }
+
+names!(Law {
+    Principal => "principal",
+    Scaled => "scaled",
+    ZoneOffset => "zone-offset",
+    Avoidance => "avoidance",
+});
 
 /// The algorithm every agent runs, and its parameters.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -164,8 +217,7 @@ pub struct Algorithm {
 }
 
 /// How law (3.1) reads the neighbour's position.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ZoneOffset {
     /// `sgn(x_j - (x_i + h_i))`, exactly as eq. (3.1) prints it.
     #[default]
@@ -174,6 +226,11 @@ pub enum ZoneOffset {
     /// the optimum; the robots hold the formation `-h_i` around it.
     OffsetPoints,
 }
+
+names!(ZoneOffset {
+    AsPrinted => "as-printed",
+    OffsetPoints => "offset-points",
+});
 
 /// One robot of the run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -261,8 +318,7 @@ pub struct Topology {
 }
 
 /// When the supervisor restarts a process that ended by itself.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Restart {
     /// Whatever the exit (but never once the run is ending).
     Always,
@@ -271,6 +327,12 @@ pub enum Restart {
     /// Never by itself; a restart asked by hand still is.
     Never,
 }
+
+names!(Restart {
+    Always => "always",
+    OnFailure => "on-failure",
+    Never => "never",
+});
 
 /// Delays before consecutive restarts of one process: `first` for the first one
 /// after a stable period, `next` for the second, then `next * factor^(n-2)`, at
@@ -303,14 +365,18 @@ pub struct Intensity {
 }
 
 /// What a given-up process does to the run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GiveUp {
     /// The run goes on without it.
     Continue,
     /// The run ends (as a failure).
     EndRun,
 }
+
+names!(GiveUp {
+    Continue => "continue",
+    EndRun => "end-run",
+});
 
 /// One process's restart policy.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -346,8 +412,7 @@ impl Supervision {
 }
 
 /// How a receiver waits for messages (`[ipc] wake`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WakeStrategy {
     /// Sleep in an iceoryx2 WaitSet until a publisher's notification: no CPU while
     /// waiting, a wake-up (a few microseconds, a context switch) per message.
@@ -360,6 +425,56 @@ pub enum WakeStrategy {
         /// How long to poll before sleeping, 0 < budget <= 1 s.
         budget_s: f64,
     },
+}
+
+/// A [`WakeStrategy`] without its budget: what `[ipc] wake` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WakeKind {
+    /// [`WakeStrategy::Waitset`].
+    Waitset,
+    /// [`WakeStrategy::Spin`].
+    Spin,
+    /// [`WakeStrategy::SpinThenWait`].
+    SpinThenWait,
+}
+
+names!(WakeKind {
+    Waitset => "waitset",
+    Spin => "spin",
+    SpinThenWait => "spin-then-wait",
+});
+
+impl WakeStrategy {
+    /// The strategy without its budget.
+    pub fn kind(self) -> WakeKind {
+        match self {
+            WakeStrategy::Waitset => WakeKind::Waitset,
+            WakeStrategy::Spin => WakeKind::Spin,
+            WakeStrategy::SpinThenWait { .. } => WakeKind::SpinThenWait,
+        }
+    }
+
+    /// The strategy's name in the topology file.
+    pub fn name(self) -> &'static str {
+        self.kind().name()
+    }
+}
+
+impl Serialize for WakeStrategy {
+    /// As serde's derive would, kebab-case, with the names of [`WakeKind`].
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStructVariant;
+        let kind = self.kind();
+        match *self {
+            WakeStrategy::SpinThenWait { budget_s } => {
+                let mut v =
+                    s.serialize_struct_variant("WakeStrategy", kind as u32, kind.name(), 1)?;
+                v.serialize_field("budget_s", &budget_s)?;
+                v.end()
+            }
+            _ => s.serialize_unit_variant("WakeStrategy", kind as u32, kind.name()),
+        }
+    }
 }
 
 /// The default spin budget of `spin-then-wait`: 50 us.
@@ -388,5 +503,33 @@ impl Topology {
     /// The robot with this id.
     pub fn robot(&self, id: u32) -> Option<&RobotSpec> {
         self.robots.iter().find(|r| r.id == id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn json<T: Serialize>(v: T) -> String {
+        serde_json::to_string(&v).unwrap()
+    }
+
+    /// JSON files (`summary.json`, the control socket's answers) spell values as the
+    /// topology file does.
+    #[test]
+    fn serde_spells_values_by_their_names() {
+        assert_eq!(json(Mode::Lockstep), r#""lockstep""#);
+        assert_eq!(json(Unit::Mm), r#""mm""#);
+        assert_eq!(json(RobotKind::Create), r#""create""#);
+        assert_eq!(json(Law::ZoneOffset), r#""zone-offset""#);
+        assert_eq!(json(ZoneOffset::OffsetPoints), r#""offset-points""#);
+        assert_eq!(json(Restart::OnFailure), r#""on-failure""#);
+        assert_eq!(json(GiveUp::EndRun), r#""end-run""#);
+        assert_eq!(json(WakeStrategy::Spin), r#""spin""#);
+        assert_eq!(
+            json(WakeStrategy::SpinThenWait { budget_s: 0.5 }),
+            r#"{"spin-then-wait":{"budget_s":0.5}}"#
+        );
+        assert_eq!(Law::ZoneOffset.to_string(), "zone-offset");
     }
 }

@@ -1,5 +1,6 @@
 //! `[algorithm]`: the law and its parameters, and what the chosen law does not use.
 
+use super::messages::{names, or_list};
 use super::robots::Robot;
 use super::units::{Dim, Rule};
 use super::Checker;
@@ -15,18 +16,10 @@ impl Checker<'_> {
     ) -> Option<Algorithm> {
         let r = a.get_ref();
         let law = match &r.law {
-            Some(l) => self.keyword(
-                l,
-                "law",
-                &[
-                    ("principal", Law::Principal),
-                    ("scaled", Law::Scaled),
-                    ("zone-offset", Law::ZoneOffset),
-                    ("avoidance", Law::Avoidance),
-                ],
-            ),
+            Some(l) => self.keyword(l, "law", Law::NAMES),
             None => {
-                self.err(&a.span(), "algorithm: missing `law` (\"principal\", \"scaled\", \"zone-offset\" or \"avoidance\")");
+                let choices = or_list(&names(Law::NAMES), "\"");
+                self.err(&a.span(), format!("algorithm: missing `law` ({choices})"));
                 None
             }
         };
@@ -65,14 +58,7 @@ impl Checker<'_> {
             Rule::Positive,
         );
         let zone_offset = match &r.zone_offset {
-            Some(z) => self.keyword(
-                z,
-                "zone offset reading",
-                &[
-                    ("as-printed", ZoneOffset::AsPrinted),
-                    ("offset-points", ZoneOffset::OffsetPoints),
-                ],
-            ),
+            Some(z) => self.keyword(z, "zone offset reading", ZoneOffset::NAMES),
             None => Some(ZoneOffset::AsPrinted),
         };
         let law = law?;
@@ -81,7 +67,7 @@ impl Checker<'_> {
                 &z.span(),
                 format!(
                     "algorithm.zone_offset is used only by the zone-offset law, not the {} law",
-                    law_name(law)
+                    law.name()
                 ),
             );
         }
@@ -102,7 +88,7 @@ impl Checker<'_> {
                 }
             }
             (_, None) => {
-                self.err(&a.span(), format!("algorithm: missing `beta`, the weight of the projection term (1/s), 0 < beta <= 1, required by the {} law", law_name(law)));
+                self.err(&a.span(), format!("algorithm: missing `beta`, the weight of the projection term (1/s), 0 < beta <= 1, required by the {} law", law.name()));
                 None
             }
             (_, Some(b)) => {
@@ -145,7 +131,7 @@ impl Checker<'_> {
                         &v.span(),
                         format!(
                             "algorithm.{key} is used only by the avoidance law, not the {} law",
-                            law_name(law)
+                            law.name()
                         ),
                     );
                 }
@@ -196,20 +182,11 @@ impl Checker<'_> {
                         format!(
                             "robot {}: offset is used only by the zone-offset law, not the {} law",
                             r.spec.id,
-                            law_name(a.law)
+                            a.law.name()
                         ),
                     );
                 }
             }
         }
-    }
-}
-
-fn law_name(law: Law) -> &'static str {
-    match law {
-        Law::Principal => "principal",
-        Law::Scaled => "scaled",
-        Law::ZoneOffset => "zone-offset",
-        Law::Avoidance => "avoidance",
     }
 }

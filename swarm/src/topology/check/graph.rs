@@ -12,6 +12,25 @@ use crate::topology::raw::*;
 /// (an SVD of the n x n Laplacian).
 const MAX_ROBOTS_FOR_WEIGHTS: usize = 256;
 
+/// A shape as `graph.shape` names it, before its parameters are read.
+#[derive(Clone, Copy, PartialEq)]
+enum Named {
+    Chain,
+    Ring,
+    Star,
+    Complete,
+    Disk,
+}
+
+/// The names of `graph.shape`.
+const SHAPES: &[(&str, Named)] = &[
+    ("chain", Named::Chain),
+    ("ring", Named::Ring),
+    ("star", Named::Star),
+    ("complete", Named::Complete),
+    ("disk", Named::Disk),
+];
+
 impl Checker<'_> {
     pub(super) fn graph(&mut self, g: &S<RawGraph>, robots: Option<&[Robot]>) -> Option<Graph> {
         let r = g.get_ref();
@@ -28,7 +47,14 @@ impl Checker<'_> {
                 return None;
             }
             (None, None) => {
-                self.err(&g.span(), "graph: missing `shape` (\"chain\", \"ring\", \"star\", \"complete\", \"disk\") or `edges = [[from, to], ...]`");
+                let shapes: Vec<String> = SHAPES.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                self.err(
+                    &g.span(),
+                    format!(
+                        "graph: missing `shape` ({}) or `edges = [[from, to], ...]`",
+                        shapes.join(", ")
+                    ),
+                );
                 return None;
             }
             (None, Some(e)) => {
@@ -92,30 +118,21 @@ impl Checker<'_> {
                 Graph { edges }
             }
             (Some(shape), None) => {
-                let kind = self.keyword(
-                    shape,
-                    "graph shape",
-                    &[
-                        ("chain", 0),
-                        ("ring", 1),
-                        ("star", 2),
-                        ("complete", 3),
-                        ("disk", 4),
-                    ],
-                )?;
-                if kind != 2 {
+                let kind = self.keyword(shape, "graph shape", SHAPES)?;
+                if kind != Named::Star {
                     if let Some(c) = &r.center {
                         self.err(&c.span(), "graph.center applies only to shape = \"star\"");
                         return None;
                     }
                 }
-                if kind != 4 {
+                if kind != Named::Disk {
                     if let Some(c) = &r.radius {
                         self.err(&c.span(), "graph.radius applies only to shape = \"disk\"");
                         return None;
                     }
                 }
-                if kind >= 3 && directed == Some(true) {
+                let undirected = matches!(kind, Named::Complete | Named::Disk);
+                if undirected && directed == Some(true) {
                     let span = r.directed.as_ref().map_or(g.span(), |d| d.span());
                     self.err(
                         &span,
@@ -127,9 +144,9 @@ impl Checker<'_> {
                     return None;
                 }
                 let shape = match kind {
-                    0 => Shape::Chain,
-                    1 => Shape::Ring,
-                    2 => {
+                    Named::Chain => Shape::Chain,
+                    Named::Ring => Shape::Ring,
+                    Named::Star => {
                         let Some(c) = &r.center else {
                             self.err(&g.span(), "graph: a star needs `center = <robot id>`");
                             return None;
@@ -146,8 +163,8 @@ impl Checker<'_> {
                         };
                         Shape::Star { center }
                     }
-                    3 => Shape::Complete,
-                    _ => {
+                    Named::Complete => Shape::Complete,
+                    Named::Disk => {
                         let Some(rad) = &r.radius else {
                             self.err(
                                 &g.span(),

@@ -8,28 +8,12 @@ use crate::topology::raw::*;
 /// The longest spin budget of `spin-then-wait`: a longer one is a `spin`.
 pub const MAX_SPIN_BUDGET_S: f64 = 1.0;
 
-/// `[ipc] wake` as written, before its budget is attached.
-#[derive(Clone, Copy, PartialEq)]
-enum WakeKind {
-    Waitset,
-    Spin,
-    SpinThenWait,
-}
-
 impl Checker<'_> {
     pub(super) fn ipc(&mut self, t: &S<RawIpc>) -> Option<Ipc> {
         let r = t.get_ref();
         let kind = match &r.wake {
             None => Some(WakeKind::Waitset),
-            Some(w) => self.keyword(
-                w,
-                "wake strategy",
-                &[
-                    ("waitset", WakeKind::Waitset),
-                    ("spin", WakeKind::Spin),
-                    ("spin-then-wait", WakeKind::SpinThenWait),
-                ],
-            ),
+            Some(w) => self.keyword(w, "wake strategy", WakeKind::NAMES),
         };
         let measure = r.measure.as_ref().is_none_or(|m| *m.get_ref());
         let wake = match (kind?, &r.spin_budget_us) {
@@ -55,13 +39,17 @@ impl Checker<'_> {
             (kind, Some(b)) => {
                 // Said once: whatever the budget's value, it has no strategy to go with.
                 let what = if kind == WakeKind::Spin {
-                    "wake = \"spin\" polls until a message comes"
+                    "polls until a message comes"
                 } else {
-                    "wake = \"waitset\" (the default) never spins"
+                    "(the default) never spins"
                 };
                 self.err(
                     &b.span(),
-                    format!("ipc.spin_budget_us applies only to wake = \"spin-then-wait\"; {what}"),
+                    format!(
+                        "ipc.spin_budget_us applies only to wake = \"{}\"; wake = \"{}\" {what}",
+                        WakeKind::SpinThenWait.name(),
+                        kind.name()
+                    ),
                 );
                 return None;
             }

@@ -229,6 +229,21 @@ fn expected_words(exp: &str) -> String {
     }
 }
 
+/// The names of a keyword table (`Law::NAMES`), in its order.
+pub(super) fn names<T>(table: &[(&'static str, T)]) -> Vec<&'static str> {
+    table.iter().map(|(n, _)| *n).collect()
+}
+
+/// Each choice of a keyword written out: "`mode = \"lockstep\"` or `mode = \"realtime\"`".
+pub(super) fn settings<T>(key: &str, table: &[(&str, T)]) -> String {
+    let written: Vec<String> = table
+        .iter()
+        .map(|(n, _)| format!("{key} = \"{n}\""))
+        .collect();
+    let words: Vec<&str> = written.iter().map(String::as_str).collect();
+    or_list(&words, "`")
+}
+
 /// "`a`, `b` or `c`"
 pub(super) fn or_list(words: &[&str], quote: &str) -> String {
     let q: Vec<String> = words.iter().map(|w| format!("{quote}{w}{quote}")).collect();

@@ -33,7 +33,8 @@ use super::error::{Diagnostic, SourceMap, TopologyError};
 use super::model::*;
 use super::raw::*;
 use messages::{
-    find_path, humanise, join_path, kind_of, one_line, or_list, suggest, unknown_key_message,
+    find_path, humanise, join_path, kind_of, one_line, or_list, settings, suggest,
+    unknown_key_message,
 };
 use nalgebra::Point2;
 use robot_model::EncoderSpans;
@@ -255,12 +256,16 @@ impl<'a> Checker<'a> {
             None => Some(0),
             Some(t) => self.seed(t),
         };
-        let units = self
-            .require(
-                &s.units,
-                "`units = \"m\"` (or \"mm\", \"in\"): the unit of every length in the file",
-            )
-            .and_then(|t| self.units(t));
+        let others: Vec<String> = Unit::NAMES[1..]
+            .iter()
+            .map(|(n, _)| format!("\"{n}\""))
+            .collect();
+        let what = format!(
+            "`units = \"{}\"` (or {}): the unit of every length in the file",
+            Unit::NAMES[0].0,
+            others.join(", ")
+        );
+        let units = self.require(&s.units, &what).and_then(|t| self.units(t));
         if let Some(u) = units {
             self.unit = u;
         }
@@ -279,7 +284,10 @@ impl<'a> Checker<'a> {
         let model: Option<S<RawModel>> = self
             .require(
                 &s.robot_model,
-                "[robot_model] table: `kind = \"create\"` or `kind = \"ideal\"`",
+                &format!(
+                    "[robot_model] table: {}",
+                    settings("kind", RobotKind::NAMES)
+                ),
             )
             .and_then(|t| self.de(t, "", "robot_model"));
         let kind = model.as_ref().and_then(|m| self.kind(m));
@@ -467,10 +475,6 @@ impl<'a> Checker<'a> {
 
     fn units(&mut self, t: &Tree<'_>) -> Option<Unit> {
         let v: S<String> = self.de(t, "", "units")?;
-        self.keyword(
-            &v,
-            "unit",
-            &[("m", Unit::M), ("mm", Unit::Mm), ("in", Unit::In)],
-        )
+        self.keyword(&v, "unit", Unit::NAMES)
     }
 }

@@ -1,6 +1,7 @@
 //! `[robot_model]` and each robot's `model`: the kind, the overrides of its defaults,
 //! and whether the wheel encoders fit a control period.
 
+use super::messages::settings;
 use super::robots::Robot;
 use super::units::{show, Dim, Rule};
 use super::{Checker, Span};
@@ -38,16 +39,10 @@ impl EncoderSpans {
 impl Checker<'_> {
     pub(super) fn kind(&mut self, m: &S<RawModel>) -> Option<RobotKind> {
         match &m.get_ref().kind {
-            Some(k) => self.keyword(
-                k,
-                "robot kind",
-                &[("create", RobotKind::Create), ("ideal", RobotKind::Ideal)],
-            ),
+            Some(k) => self.keyword(k, "robot kind", RobotKind::NAMES),
             None => {
-                self.err(
-                    &m.span(),
-                    "robot_model: missing `kind = \"create\"` or `kind = \"ideal\"`",
-                );
+                let choices = settings("kind", RobotKind::NAMES);
+                self.err(&m.span(), format!("robot_model: missing {choices}"));
                 None
             }
         }

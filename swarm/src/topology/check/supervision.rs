@@ -185,7 +185,7 @@ impl Checker<'_> {
                 "restart" => {
                     let word = self.de::<String>(v, ctx, &key_path);
                     p.restart = Some(word.and_then(|w| {
-                        let r = self.keyword(&w, "restart policy", RESTARTS)?;
+                        let r = self.keyword(&w, "restart policy", Restart::NAMES)?;
                         Some(at(r, &w, &key_path))
                     }));
                     ok &= good(&p.restart).is_some();
@@ -193,7 +193,7 @@ impl Checker<'_> {
                 "on_give_up" => {
                     let word = self.de::<String>(v, ctx, &key_path);
                     p.on_give_up = Some(word.and_then(|w| {
-                        let g = self.keyword(&w, "give-up action", GIVE_UPS)?;
+                        let g = self.keyword(&w, "give-up action", GiveUp::NAMES)?;
                         Some(at(g, &w, &key_path))
                     }));
                     ok &= good(&p.on_give_up).is_some();
@@ -379,8 +379,11 @@ impl Checker<'_> {
                     format!("{p} = \"{value}\"")
                 })
             };
-            let restart = said(good(&world.restart).map(|a| &a.path), "never");
-            let give_up = said(good(&world.on_give_up).map(|a| &a.path), "continue");
+            let restart = said(good(&world.restart).map(|a| &a.path), Restart::Never.name());
+            let give_up = said(
+                good(&world.on_give_up).map(|a| &a.path),
+                GiveUp::Continue.name(),
+            );
             let span = good(&world.on_give_up)
                 .map(|a| a.span.clone())
                 .or(good(&world.restart).map(|a| a.span.clone()))
@@ -388,7 +391,8 @@ impl Checker<'_> {
             self.err(
                 &span,
                 format!(
-                    "the run cannot continue without its world: the world has {restart} and {give_up}; give it on_give_up = \"end-run\" in [supervision.world]"
+                    "the run cannot continue without its world: the world has {restart} and {give_up}; give it on_give_up = \"{}\" in [supervision.world]",
+                    GiveUp::EndRun.name()
                 ),
             );
             ok = false;
@@ -415,14 +419,6 @@ impl Checker<'_> {
         Some(out)
     }
 }
-
-const RESTARTS: &[(&str, Restart)] = &[
-    ("always", Restart::Always),
-    ("on-failure", Restart::OnFailure),
-    ("never", Restart::Never),
-];
-
-const GIVE_UPS: &[(&str, GiveUp)] = &[("continue", GiveUp::Continue), ("end-run", GiveUp::EndRun)];
 
 /// The keys of a restart policy, in `[supervision]`, its tables and a robot's `supervision`.
 const POLICY_KEYS: &[&str] = &["restart", "backoff", "intensity", "on_give_up"];

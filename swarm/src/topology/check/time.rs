@@ -1,11 +1,15 @@
 //! `[time]`: the mode, the neighbours' poses, and the numbers through `check_timing`.
 
+use super::messages::settings;
 use super::units::show;
 use super::{Checker, Span};
 use crate::topology::defaults::IDEAL_CONTROL_PERIOD_S;
 use crate::topology::limits::*;
 use crate::topology::model::*;
 use crate::topology::raw::*;
+
+/// `neighbour_poses`: how many steps old the neighbours' poses are (`Timing::neighbour_lag_steps`).
+const NEIGHBOUR_POSES: &[(&str, u64)] = &[("same-step", 0), ("previous-step", 1)];
 
 impl Checker<'_> {
     pub(super) fn timing(
@@ -16,16 +20,10 @@ impl Checker<'_> {
     ) -> Option<Timing> {
         let r = t.get_ref();
         let mode = match &r.mode {
-            Some(m) => self.keyword(
-                m,
-                "time mode",
-                &[("lockstep", Mode::Lockstep), ("realtime", Mode::Realtime)],
-            ),
+            Some(m) => self.keyword(m, "time mode", Mode::NAMES),
             None => {
-                self.err(
-                    &t.span(),
-                    "time: missing `mode = \"lockstep\"` or `mode = \"realtime\"`",
-                );
+                let choices = settings("mode", Mode::NAMES);
+                self.err(&t.span(), format!("time: missing {choices}"));
                 None
             }
         };
@@ -36,11 +34,7 @@ impl Checker<'_> {
             );
         }
         let neighbour_lag = match &r.neighbour_poses {
-            Some(v) => self.keyword(
-                v,
-                "neighbour pose timing",
-                &[("same-step", 0u64), ("previous-step", 1u64)],
-            ),
+            Some(v) => self.keyword(v, "neighbour pose timing", NEIGHBOUR_POSES),
             None => Some(default_lag),
         };
         // The numbers go through `check_timing` as written, the rule the supervisor's
