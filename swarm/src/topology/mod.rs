@@ -17,9 +17,11 @@
 //! warnings in [`Topology::warnings`], each `file:line:col: warning: ...`.
 //!
 //! How the pieces fit: `raw` is serde's view of the file (every value with its byte
-//! span), `check` turns it into the model of `model` and reports what is wrong, `graph`
-//! makes and analyses neighbour graphs, `defaults` holds the robot, camera and restart
-//! defaults with their sources, and `error` turns byte spans into lines and columns.
+//! span), `check` turns it into the model of `model` and reports what is wrong (a file
+//! per table of the format, one for numbers and one for the words of messages),
+//! `graph` makes and analyses neighbour graphs, `defaults` holds the robot, camera and
+//! restart defaults with their sources, and `error` turns byte spans into lines and
+//! columns.
 //!
 //! # The format
 //!
