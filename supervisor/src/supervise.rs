@@ -11,8 +11,9 @@
 //! back-off. A process whose name is held by another live process (an agent typed
 //! in a terminal) is adopted, not started twice: its pidfd is watched like a child's.
 
-use crate::children::{describe, is_paused, signal_group, signal_name, spawn, PidFd};
-use crate::control::{Request, Response, Row, Server};
+use crate::children::{describe, is_paused, signal_group, spawn, PidFd};
+use crate::control::verbs::{self, Supervised};
+use crate::control::{Row, Server};
 use crate::logs::{clock_stamp, Log};
 use crate::policy::{self, Asked, Death, Decision, Restarts, RunPhase};
 use crate::profile::{Book, Report};
@@ -23,7 +24,6 @@ use std::collections::HashSet;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Child;
-use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime};
 use swarm::channel::{Bus, Pub, SliceSub, Sub};
 use swarm::msg::{
@@ -471,25 +471,7 @@ impl<'a> Supervisor<'a> {
         if fds[..control_fds].iter().any(|f| f.revents != 0) {
             self.server.flush();
             let requests = self.server.poll();
-            // Clients that asked the same question at once share one answer (a burst
-            // of `latency --pairs` costs one report, not one each).
-            let mut asked: Vec<(Request, Arc<[u8]>)> = Vec::new();
-            let mut answers = Vec::with_capacity(requests.len());
-            for (c, r) in requests {
-                let text = match r {
-                    Ok(r) if r.is_query() => match asked.iter().find(|(q, _)| *q == r) {
-                        Some((_, text)) => text.clone(),
-                        None => {
-                            let text = Server::encode(&self.handle(r.clone()));
-                            asked.push((r, text.clone()));
-                            text
-                        }
-                    },
-                    Ok(r) => Server::encode(&self.handle(r)),
-                    Err(e) => Server::encode(&Response::refuse(e)),
-                };
-                answers.push((c, text));
-            }
+            let answers = verbs::answer_all(self, requests);
             self.server.answer(answers);
         }
         self.look()?;
@@ -878,15 +860,13 @@ impl<'a> Supervisor<'a> {
         pid: u32,
         delay: f64,
     ) {
+        let sim_time_s = self.sim_time_s();
         let p = &mut self.procs[i];
         p.restarts += 1;
         self.records.push(RestartRecord {
             process: p.name.clone(),
             died_at_s: self.run_start.elapsed().as_secs_f64(),
-            sim_time_s: self
-                .last_state
-                .as_ref()
-                .map_or(0.0, |s| s.header.header.sim_time_s()),
+            sim_time_s,
             reason: reason.to_string(),
             by: by.to_string(),
             old_pid: pid,
@@ -896,164 +876,6 @@ impl<'a> Supervisor<'a> {
             died_mono_ns,
         });
         p.recovering = Some(self.records.len() - 1);
-    }
-
-    fn find(&self, name: &str) -> Result<usize, Response> {
-        self.procs
-            .iter()
-            .position(|p| p.name == name)
-            .ok_or_else(|| {
-                let names: Vec<&str> = self.procs.iter().map(|p| p.name.as_str()).collect();
-                Response::refuse(format!(
-                    "no process {name:?} in this run (processes: {})",
-                    names.join(", ")
-                ))
-            })
-    }
-
-    /// Asks the live process `i` to stop: SIGTERM now, SIGKILL after the grace.
-    fn terminate(&mut self, i: usize) {
-        if let Some(l) = &mut self.procs[i].life {
-            l.ask_to_leave();
-        }
-    }
-
-    /// One control request.
-    fn handle(&mut self, r: Request) -> Response {
-        match r {
-            Request::Status => self.status(),
-            Request::Latency { pairs, recent } => match self.latency_report(recent) {
-                Ok(report) => {
-                    let mut r = Response::done("");
-                    r.run_dir = self.spec.run_dir.clone();
-                    r.sim_time_s = self.sim_time_s();
-                    r.latency = Some(Box::new(if pairs {
-                        report
-                    } else {
-                        report.without_pairs()
-                    }));
-                    r
-                }
-                Err(e) => Response::refuse(format!("reading the statistics: {e:#}")),
-            },
-            Request::Shutdown => {
-                self.end = Some(Ended::Shutdown);
-                self.say("shutdown asked over the control socket".into());
-                Response::done("shutting the swarm down")
-            }
-            Request::Kill { name, signal } => match self.find(&name) {
-                Err(e) => e,
-                Ok(i) => match &self.procs[i].life {
-                    None => Response::refuse(format!("{name} is not running")),
-                    Some(l) => match l.pidfd.signal(signal) {
-                        Ok(()) => Response::done(format!(
-                            "sent {} to {name} (pid {})",
-                            signal_name(signal),
-                            l.pid
-                        )),
-                        Err(e) => Response::refuse(format!("signalling {name}: {e}")),
-                    },
-                },
-            },
-            Request::Restart { name } => match self.find(&name) {
-                Err(e) => e,
-                Ok(i) => {
-                    if self.ending {
-                        return Response::refuse("the run is ending");
-                    }
-                    let p = &mut self.procs[i];
-                    // A restart by hand is never refused: it clears the limits too.
-                    p.history.clear();
-                    if p.life.is_some() {
-                        p.asked = Asked::Restart;
-                        self.terminate(i);
-                        Response::done(format!("restarting {name}"))
-                    } else {
-                        match self.launch(i, Origin::Hand) {
-                            Ok(()) => Response::done(format!("started {name}")),
-                            Err(e) => Response::refuse(format!("starting {name}: {e:#}")),
-                        }
-                    }
-                }
-            },
-            Request::Stop { name } => match self.find(&name) {
-                Err(e) => e,
-                Ok(i) => {
-                    let p = &mut self.procs[i];
-                    if p.life.is_some() {
-                        p.asked = Asked::Stop;
-                        self.terminate(i);
-                        Response::done(format!("stopping {name}"))
-                    } else {
-                        let was = state_name(p);
-                        p.state = State::Stopped;
-                        Response::done(format!("{name} was {was}; it stays down"))
-                    }
-                }
-            },
-            Request::Start { name } => match self.find(&name) {
-                Err(e) => e,
-                Ok(i) => {
-                    if self.ending {
-                        return Response::refuse("the run is ending");
-                    }
-                    if let Some(l) = &self.procs[i].life {
-                        return Response::refuse(format!(
-                            "{name} is already running (pid {})",
-                            l.pid
-                        ));
-                    }
-                    self.procs[i].history.clear();
-                    match self.launch(i, Origin::Hand) {
-                        Ok(()) => Response::done(format!("started {name}")),
-                        Err(e) => Response::refuse(format!("starting {name}: {e:#}")),
-                    }
-                }
-            },
-        }
-    }
-
-    /// The newest simulated time the world published.
-    fn sim_time_s(&self) -> f64 {
-        self.last_state
-            .as_ref()
-            .map_or(0.0, |s| s.header.header.sim_time_s())
-    }
-
-    fn status(&self) -> Response {
-        let now = Instant::now();
-        let mut r = Response::done("");
-        r.run_dir = self.spec.run_dir.clone();
-        r.sim_time_s = self.sim_time_s();
-        r.processes = self
-            .procs
-            .iter()
-            .map(|p| {
-                let (state, silent_s) = shown_state(p, now);
-                Row {
-                    name: p.name.clone(),
-                    pid: p.life.as_ref().map(|l| l.pid),
-                    state,
-                    silent_s,
-                    started_by: p.life.as_ref().map(|l| match l.origin {
-                        Origin::Hand => "hand".to_string(),
-                        Origin::Supervisor => "supervisor".to_string(),
-                    }),
-                    uptime_s: p.life.as_ref().map(|l| (now - l.started).as_secs_f64()),
-                    restarts: p.restarts,
-                    last_exit: p.exit.as_ref().map(|e| e.reason.clone()),
-                    last_exit_ago_s: p.exit.as_ref().map(|e| (now - e.at).as_secs_f64()),
-                    last_exit_log: p.exit.as_ref().map(|e| e.log.clone()).unwrap_or_default(),
-                    // A rate last measured before a silence is not the rate now.
-                    msgs_per_s: p.msgs_per_s.filter(|_| silent_s.is_none()),
-                    first_publish_mono_ns: p
-                        .status
-                        .map(|s| s.first_publish_mono_ns)
-                        .filter(|t| *t != 0),
-                }
-            })
-            .collect();
-        r
     }
 
     /// Ends the run: SIGTERM to every live process (a child's whole group), a grace
@@ -1131,6 +953,102 @@ impl<'a> Supervisor<'a> {
                 })
             })
             .collect()
+    }
+}
+
+/// The control verbs act through this (`control::verbs`).
+impl Supervised for Supervisor<'_> {
+    fn names(&self) -> Vec<&str> {
+        self.procs.iter().map(|p| p.name.as_str()).collect()
+    }
+
+    fn live_pid(&self, i: usize) -> Option<u32> {
+        self.procs[i].life.as_ref().map(|l| l.pid)
+    }
+
+    fn signal(&self, i: usize, signal: i32) -> std::io::Result<()> {
+        match &self.procs[i].life {
+            Some(l) => l.pidfd.signal(signal),
+            None => Err(std::io::Error::from_raw_os_error(libc::ESRCH)),
+        }
+    }
+
+    fn ending(&self) -> bool {
+        self.ending
+    }
+
+    fn clear_limits(&mut self, i: usize) {
+        self.procs[i].history.clear();
+    }
+
+    fn ask_to_leave(&mut self, i: usize, asked: Asked) {
+        let p = &mut self.procs[i];
+        if let Some(l) = &mut p.life {
+            p.asked = asked;
+            l.ask_to_leave();
+        }
+    }
+
+    fn start_by_hand(&mut self, i: usize) -> Result<()> {
+        self.launch(i, Origin::Hand)
+    }
+
+    fn keep_down(&mut self, i: usize) -> String {
+        let p = &mut self.procs[i];
+        let was = state_name(p);
+        p.state = State::Stopped;
+        was
+    }
+
+    fn shut_down(&mut self) {
+        self.end = Some(Ended::Shutdown);
+        self.say("shutdown asked over the control socket".into());
+    }
+
+    fn run_dir(&self) -> PathBuf {
+        self.spec.run_dir.clone()
+    }
+
+    /// The newest simulated time the world published.
+    fn sim_time_s(&self) -> f64 {
+        self.last_state
+            .as_ref()
+            .map_or(0.0, |s| s.header.header.sim_time_s())
+    }
+
+    fn rows(&self) -> Vec<Row> {
+        let now = Instant::now();
+        self.procs
+            .iter()
+            .map(|p| {
+                let (state, silent_s) = shown_state(p, now);
+                Row {
+                    name: p.name.clone(),
+                    pid: p.life.as_ref().map(|l| l.pid),
+                    state,
+                    silent_s,
+                    started_by: p.life.as_ref().map(|l| match l.origin {
+                        Origin::Hand => "hand".to_string(),
+                        Origin::Supervisor => "supervisor".to_string(),
+                    }),
+                    uptime_s: p.life.as_ref().map(|l| (now - l.started).as_secs_f64()),
+                    restarts: p.restarts,
+                    last_exit: p.exit.as_ref().map(|e| e.reason.clone()),
+                    last_exit_ago_s: p.exit.as_ref().map(|e| (now - e.at).as_secs_f64()),
+                    last_exit_log: p.exit.as_ref().map(|e| e.log.clone()).unwrap_or_default(),
+                    // A rate last measured before a silence is not the rate now.
+                    msgs_per_s: p.msgs_per_s.filter(|_| silent_s.is_none()),
+                    first_publish_mono_ns: p
+                        .status
+                        .map(|s| s.first_publish_mono_ns)
+                        .filter(|t| *t != 0),
+                }
+            })
+            .collect()
+    }
+
+    fn latency(&mut self, recent: bool) -> Result<Report> {
+        self.latency_report(recent)
     }
 }
 
