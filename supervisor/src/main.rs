@@ -8,6 +8,7 @@ mod policy;
 mod profile;
 mod summary;
 mod supervise;
+mod watch;
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};

@@ -7,10 +7,14 @@
 //! a run that is ending restarts nothing; a stop asked by hand keeps the process
 //! down; a restart asked by hand is always honoured; then the policy: the kind of
 //! restart, the intensity window (too many restarts within it: given up), and the
-//! back-off (reset after a stable life).
+//! back-off (reset after a stable life). Around it, the smaller decisions of a
+//! death: where the run is ([`RunPhase::of`]), how a process the supervisor did not
+//! start ended ([`adopted_exit`]), whether a child gave way to a holder of its name
+//! ([`gave_way`]), and what a replacement takes up ([`resume`]).
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
+use swarm::run::EXIT_ALREADY_RUNNING;
 use swarm::topology::{GiveUp, Policy, Restart};
 
 /// What `supervisor restart` or `stop` asked of the live process.
@@ -33,6 +37,66 @@ pub enum RunPhase {
     LastState,
     /// The run is being ended (shutdown, a signal, a process given up).
     Ending,
+}
+
+impl RunPhase {
+    /// `started`: the swarm was started; `end_asked`: shutdown, a signal or a give-up
+    /// that ends the run; `last_state`: the world published the run's last state.
+    /// Not started wins over the rest: a death then ends the start, whatever else.
+    pub fn of(started: bool, end_asked: bool, last_state: bool) -> RunPhase {
+        if !started {
+            RunPhase::Starting
+        } else if end_asked {
+            RunPhase::Ending
+        } else if last_state {
+            RunPhase::LastState
+        } else {
+            RunPhase::Running
+        }
+    }
+}
+
+/// How a process the supervisor did not start ended, as far as it can tell: its
+/// exit status went to its own parent. `killed`: it had to be SIGKILLed after the
+/// `grace`; `left_when_asked`: it was asked to leave (a verb, or the run ending).
+/// Returns the reason logged and whether it counts as a success.
+pub fn adopted_exit(killed: bool, left_when_asked: bool, grace: Duration) -> (String, bool) {
+    if killed {
+        let reason = format!(
+            "killed by SIGKILL after the grace of {:.0} s (started by hand)",
+            grace.as_secs_f64()
+        );
+        return (reason, false);
+    }
+    let reason = "ended (started by hand: its exit status went to its own parent)";
+    (reason.to_string(), left_when_asked)
+}
+
+/// A child the supervisor started (`our_child`) that exited with `code`
+/// [`EXIT_ALREADY_RUNNING`] found its name held by a process started by hand: the
+/// holder is adopted in its place, and the policy is not asked.
+pub fn gave_way(code: Option<i32>, our_child: bool) -> bool {
+    our_child && code == Some(i32::from(EXIT_ALREADY_RUNNING))
+}
+
+/// What a process takes up when it starts (`--resume FILE`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Resume {
+    /// The last world state the supervisor read.
+    World,
+    /// The camera's totals from its newest frame.
+    Camera,
+}
+
+/// Whether process `name` resumes: a world that died before takes up the newest
+/// state (`have_state`); a camera takes up its totals whenever a frame was seen
+/// (`have_frame`); agents start from nothing and localise.
+pub fn resume(name: &str, died_before: bool, have_state: bool, have_frame: bool) -> Option<Resume> {
+    match name {
+        "world" if died_before && have_state => Some(Resume::World),
+        "camera" if have_frame => Some(Resume::Camera),
+        _ => None,
+    }
 }
 
 /// How a life ended.
@@ -141,6 +205,8 @@ pub fn decide(policy: &Policy, restarts: &mut Restarts, death: &Death, now: Inst
     }
 }
 
+/// One test per case of `ARCHITECTURE.md`'s "a death is handled" and the README's
+/// supervision section.
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,6 +233,19 @@ mod tests {
         }
     }
 
+    /// A policy whose every restart is used up within its window.
+    fn used_up(r: &mut Restarts, now: Instant) -> Policy {
+        let p = Policy {
+            intensity: Intensity {
+                max_restarts: 2,
+                window_s: 60.0,
+            },
+            ..policy(Restart::Always)
+        };
+        r.recent.extend([now, now]);
+        p
+    }
+
     fn delay_s(d: Decision) -> f64 {
         match d {
             Decision::Restart { delay } => delay.as_secs_f64(),
@@ -174,19 +253,52 @@ mod tests {
         }
     }
 
+    const ENDS: Decision = Decision::Ends {
+        completes_run: false,
+    };
+
     #[test]
-    fn a_run_that_is_ending_restarts_nothing_and_the_world_leaving_last_completes_it() {
+    fn the_run_phase_puts_a_start_first_then_an_end_asked_then_the_last_state() {
+        assert_eq!(RunPhase::of(false, true, true), RunPhase::Starting);
+        assert_eq!(RunPhase::of(true, true, true), RunPhase::Ending);
+        assert_eq!(RunPhase::of(true, false, true), RunPhase::LastState);
+        assert_eq!(RunPhase::of(true, false, false), RunPhase::Running);
+    }
+
+    #[test]
+    fn a_death_before_the_swarm_started_ends_the_start() {
+        let mut r = Restarts::default();
+        let d = Death {
+            run: RunPhase::Starting,
+            ..killed()
+        };
+        let p = policy(Restart::Always);
+        assert_eq!(decide(&p, &mut r, &d, Instant::now()), ENDS);
+        assert_eq!(r, Restarts::default(), "nothing counted");
+    }
+
+    #[test]
+    fn a_death_during_shutdown_restarts_nothing_not_even_a_restart_asked() {
+        let mut r = Restarts::default();
+        let p = policy(Restart::Always);
+        for asked in [Asked::Nothing, Asked::Restart, Asked::Stop] {
+            for world in [false, true] {
+                let d = Death {
+                    run: RunPhase::Ending,
+                    asked,
+                    world,
+                    ..killed()
+                };
+                assert_eq!(decide(&p, &mut r, &d, Instant::now()), ENDS);
+            }
+        }
+        assert_eq!(r, Restarts::default(), "nothing counted");
+    }
+
+    #[test]
+    fn after_the_last_state_nothing_restarts_and_the_world_leaving_completes_the_run() {
         let mut r = Restarts::default();
         let now = Instant::now();
-        for run in [RunPhase::Starting, RunPhase::Ending] {
-            let d = Death { run, ..killed() };
-            assert_eq!(
-                decide(&DEFAULT_POLICY, &mut r, &d, now),
-                Decision::Ends {
-                    completes_run: false
-                }
-            );
-        }
         let agent = Death {
             run: RunPhase::LastState,
             ..killed()
@@ -196,12 +308,7 @@ mod tests {
             ..agent
         };
         let p = policy(Restart::Always);
-        assert_eq!(
-            decide(&p, &mut r, &agent, now),
-            Decision::Ends {
-                completes_run: false
-            }
-        );
+        assert_eq!(decide(&p, &mut r, &agent, now), ENDS);
         assert_eq!(
             decide(&p, &mut r, &world, now),
             Decision::Ends {
@@ -212,67 +319,118 @@ mod tests {
     }
 
     #[test]
-    fn what_was_asked_by_hand_wins_over_the_policy_and_its_limits() {
-        let now = Instant::now();
-        let never = Policy {
-            restart: Restart::Never,
-            intensity: Intensity {
-                max_restarts: 0,
-                window_s: 60.0,
-            },
-            ..DEFAULT_POLICY
-        };
+    fn a_stop_by_hand_keeps_it_down_whatever_its_policy() {
         let mut r = Restarts::default();
         let stop = Death {
             asked: Asked::Stop,
             ..killed()
         };
-        assert_eq!(decide(&never, &mut r, &stop, now), Decision::Stopped);
+        for kind in [Restart::Always, Restart::OnFailure, Restart::Never] {
+            let got = decide(&policy(kind), &mut r, &stop, Instant::now());
+            assert_eq!(got, Decision::Stopped, "{kind:?}");
+        }
+        assert_eq!(r, Restarts::default(), "a stop is not counted");
+    }
+
+    #[test]
+    fn a_restart_by_hand_is_honoured_past_the_limits_and_not_counted() {
+        let now = Instant::now();
+        let mut r = Restarts::default();
+        let full = used_up(&mut r, now);
+        let before = r.clone();
         let restart = Death {
             asked: Asked::Restart,
             ..killed()
         };
-        assert_eq!(
-            decide(&never, &mut r, &restart, now),
-            Decision::RestartAsked
-        );
-        assert_eq!(r, Restarts::default(), "a restart by hand is not counted");
+        for p in [full, policy(Restart::Never)] {
+            assert_eq!(decide(&p, &mut r, &restart, now), Decision::RestartAsked);
+        }
+        assert_eq!(r, before, "a restart by hand is not counted");
     }
 
     #[test]
-    fn the_kind_of_restart_decides_which_exits_come_back() {
-        let now = Instant::now();
+    fn a_restart_by_hand_clears_the_count() {
         let mut r = Restarts::default();
-        let clean = death(true, 1.0);
-        let failed = death(false, 1.0);
-        let cases = [
-            (Restart::Always, clean, true),
-            (Restart::Always, failed, true),
-            (Restart::OnFailure, clean, false),
-            (Restart::OnFailure, failed, true),
-            (Restart::Never, clean, false),
-            (Restart::Never, failed, false),
-        ];
-        for (kind, d, back) in cases {
-            let got = decide(&policy(kind), &mut r, &d, now);
-            assert_eq!(
-                matches!(got, Decision::Restart { .. }),
-                back,
-                "{kind:?} {d:?}: {got:?}"
-            );
-            if !back {
-                assert_eq!(got, Decision::StaysDown { ends_run: false });
-            }
+        let t0 = Instant::now();
+        for _ in 0..3 {
+            decide(&DEFAULT_POLICY, &mut r, &killed(), t0);
         }
-        // A world that stays down ends the run, whatever its give-up setting.
+        r.clear();
+        assert_eq!(r, Restarts::default());
+        assert_eq!(delay_s(decide(&DEFAULT_POLICY, &mut r, &killed(), t0)), 0.0);
+    }
+
+    #[test]
+    fn restart_always_brings_a_clean_exit_back_too() {
+        let mut r = Restarts::default();
+        let p = policy(Restart::Always);
+        for d in [death(true, 1.0), death(false, 1.0)] {
+            let got = decide(&p, &mut r, &d, Instant::now());
+            assert!(matches!(got, Decision::Restart { .. }), "{d:?}: {got:?}");
+        }
+        assert_eq!(r.recent.len(), 2, "both counted");
+    }
+
+    #[test]
+    fn restart_on_failure_brings_back_a_failure_and_leaves_a_clean_exit_down() {
+        let mut r = Restarts::default();
+        let p = policy(Restart::OnFailure);
+        let now = Instant::now();
+        assert_eq!(
+            decide(&p, &mut r, &death(true, 1.0), now),
+            Decision::StaysDown { ends_run: false }
+        );
+        assert_eq!(r, Restarts::default(), "a clean exit is not counted");
+        assert!(matches!(
+            decide(&p, &mut r, &death(false, 1.0), now),
+            Decision::Restart { .. }
+        ));
+    }
+
+    #[test]
+    fn restart_never_leaves_every_exit_down() {
+        let mut r = Restarts::default();
+        let p = policy(Restart::Never);
+        for d in [death(true, 1.0), death(false, 1.0)] {
+            assert_eq!(
+                decide(&p, &mut r, &d, Instant::now()),
+                Decision::StaysDown { ends_run: false },
+                "{d:?}"
+            );
+        }
+        assert_eq!(r, Restarts::default());
+    }
+
+    #[test]
+    fn a_world_that_stays_down_ends_the_run_whatever_its_give_up_setting() {
+        let mut r = Restarts::default();
         let world = Death {
             world: true,
-            ..clean
+            ..death(true, 1.0)
         };
+        for on_give_up in [GiveUp::Continue, GiveUp::EndRun] {
+            let p = Policy {
+                on_give_up,
+                ..DEFAULT_WORLD_POLICY
+            };
+            assert_eq!(
+                decide(&p, &mut r, &world, Instant::now()),
+                Decision::StaysDown { ends_run: true }
+            );
+        }
+    }
+
+    #[test]
+    fn the_first_restart_is_at_once_and_counted() {
+        let mut r = Restarts::default();
+        let now = Instant::now();
         assert_eq!(
-            decide(&DEFAULT_WORLD_POLICY, &mut r, &world, now),
-            Decision::StaysDown { ends_run: true }
+            decide(&DEFAULT_POLICY, &mut r, &killed(), now),
+            Decision::Restart {
+                delay: Duration::ZERO
+            }
         );
+        assert_eq!((r.consecutive, r.recent.len()), (1, 1));
     }
 
     #[test]
@@ -363,7 +521,7 @@ mod tests {
     }
 
     #[test]
-    fn no_restart_allowed_gives_up_the_first_death_and_the_run_goes_on() {
+    fn a_process_given_up_under_continue_leaves_the_run_going() {
         let p = Policy {
             intensity: Intensity {
                 max_restarts: 0,
@@ -382,13 +540,75 @@ mod tests {
     }
 
     #[test]
-    fn a_restart_by_hand_clears_the_count() {
+    fn a_world_given_up_ends_the_run_by_default() {
+        let now = Instant::now();
         let mut r = Restarts::default();
-        let t0 = Instant::now();
-        for _ in 0..3 {
-            decide(&DEFAULT_POLICY, &mut r, &killed(), t0);
-        }
-        r.clear();
-        assert_eq!(delay_s(decide(&DEFAULT_POLICY, &mut r, &killed(), t0)), 0.0);
+        r.recent.extend(std::iter::repeat_n(
+            now,
+            DEFAULT_WORLD_POLICY.intensity.max_restarts as usize,
+        ));
+        let world = Death {
+            world: true,
+            ..killed()
+        };
+        assert_eq!(
+            decide(&DEFAULT_WORLD_POLICY, &mut r, &world, now),
+            Decision::GivenUp {
+                restarts: 10,
+                ends_run: true
+            }
+        );
+    }
+
+    #[test]
+    fn an_adopted_process_that_left_when_asked_ended_well_and_one_that_ended_unasked_failed() {
+        let grace = Duration::from_secs(2);
+        let (reason, success) = adopted_exit(false, true, grace);
+        assert_eq!(
+            reason,
+            "ended (started by hand: its exit status went to its own parent)"
+        );
+        assert!(success);
+        // Unasked, its end is a failure: an on-failure policy brings it back.
+        let (_, success) = adopted_exit(false, false, grace);
+        assert!(!success);
+        let d = death(success, 1.0);
+        let got = decide(
+            &DEFAULT_POLICY,
+            &mut Restarts::default(),
+            &d,
+            Instant::now(),
+        );
+        assert!(matches!(got, Decision::Restart { .. }), "{got:?}");
+    }
+
+    #[test]
+    fn an_adopted_process_killed_after_the_grace_failed_even_when_asked() {
+        assert_eq!(
+            adopted_exit(true, true, Duration::from_secs(2)),
+            (
+                "killed by SIGKILL after the grace of 2 s (started by hand)".to_string(),
+                false
+            )
+        );
+    }
+
+    #[test]
+    fn a_child_that_found_its_name_held_gives_way_to_the_holder() {
+        let held = Some(i32::from(EXIT_ALREADY_RUNNING));
+        assert!(gave_way(held, true));
+        assert!(!gave_way(held, false), "an adopted process has no status");
+        assert!(!gave_way(Some(1), true));
+        assert!(!gave_way(None, true));
+    }
+
+    #[test]
+    fn a_world_that_died_resumes_its_last_state_and_a_camera_its_totals() {
+        assert_eq!(resume("world", true, true, true), Some(Resume::World));
+        assert_eq!(resume("world", false, true, true), None, "a first start");
+        assert_eq!(resume("world", true, false, true), None, "no state read");
+        assert_eq!(resume("camera", false, false, true), Some(Resume::Camera));
+        assert_eq!(resume("camera", true, true, false), None);
+        assert_eq!(resume("agent-1", true, true, true), None);
     }
 }

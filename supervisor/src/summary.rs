@@ -20,6 +20,32 @@ pub struct ExitStatus {
     pub state: String,
 }
 
+impl ExitStatus {
+    /// How `process` ended the run: its last exit (reason, success), or still alive
+    /// (`live`: one started by hand, which the supervisor does not kill), or never
+    /// started. Only a process that ended well is a success.
+    pub fn of(
+        process: &str,
+        live: bool,
+        last_exit: Option<(&str, bool)>,
+        restarts: u32,
+        state: String,
+    ) -> ExitStatus {
+        let (status, success) = match (live, last_exit) {
+            (true, _) => ("still running (started by hand)".to_string(), false),
+            (false, Some((reason, success))) => (reason.to_string(), success),
+            (false, None) => ("never started".to_string(), false),
+        };
+        ExitStatus {
+            process: process.to_string(),
+            status,
+            success,
+            restarts,
+            state,
+        }
+    }
+}
+
 /// One death that was followed by a restart.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RestartRecord {
@@ -159,6 +185,23 @@ pub fn build(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_process_ends_the_run_with_its_last_exit_and_one_left_alive_or_never_started_failed() {
+        let of = |live, exit| ExitStatus::of("agent-1", live, exit, 2, "exited".into());
+        let e = of(false, Some(("exited 0", true)));
+        assert_eq!(
+            (e.status.as_str(), e.success, e.restarts),
+            ("exited 0", true, 2)
+        );
+        let e = of(true, Some(("exited 0", true)));
+        assert_eq!(
+            (e.status.as_str(), e.success),
+            ("still running (started by hand)", false)
+        );
+        let e = of(false, None);
+        assert_eq!((e.status.as_str(), e.success), ("never started", false));
+    }
 
     fn pose(id: u32, x: f64, y: f64) -> FinalPose {
         FinalPose {

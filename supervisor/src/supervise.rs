@@ -15,9 +15,10 @@ use crate::children::{describe, is_paused, signal_group, spawn, PidFd};
 use crate::control::verbs::{self, Supervised};
 use crate::control::{Row, Server};
 use crate::logs::{clock_stamp, Log};
-use crate::policy::{self, Asked, Death, Decision, Restarts, RunPhase};
+use crate::policy::{self, Asked, Death, Decision, Restarts, Resume, RunPhase};
 use crate::profile::{Book, Report};
 use crate::summary::{ExitStatus, FinalPose, RestartRecord};
+use crate::watch::{self, Heard, Stall, STALL};
 use anyhow::{bail, Result};
 use indicatif::ProgressBar;
 use std::collections::HashSet;
@@ -30,7 +31,7 @@ use swarm::msg::{
     self, names, Detection, FrameHeader, Goal, Header, RobotTruth, Status, WorldStateHeader,
 };
 use swarm::resume::{CameraResume, WorldResume};
-use swarm::run::{ProcessLock, RunSpec, EXIT_ALREADY_RUNNING};
+use swarm::run::{ProcessLock, RunSpec};
 use swarm::time::monotonic_ns;
 use swarm::topology::{Policy, Restart, Topology};
 
@@ -38,8 +39,6 @@ use swarm::topology::{Policy, Restart, Topology};
 pub const GRACE: Duration = Duration::from_secs(2);
 /// Longest sleep between looks at the channels.
 const TICK: Duration = Duration::from_millis(10);
-/// Simulated time standing still this long, with the world up, is a stuck swarm.
-const STALL: Duration = Duration::from_secs(60);
 
 /// Where a process is in its life.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -361,40 +360,33 @@ impl<'a> Supervisor<'a> {
 
     /// Follows the run to its end; `progress` is called with each new world state.
     pub fn follow(&mut self, mut progress: impl FnMut(f64, &[FinalPose])) -> Result<Ended> {
-        let mut last_sim = u64::MAX;
-        let mut last_move = Instant::now();
+        let mut stall = Stall::new(Instant::now());
         loop {
             self.step(TICK)?;
             if let Some(end) = self.end.take() {
                 return Ok(end);
             }
+            let now = Instant::now();
             // Poses are copied out only when simulated time moved.
-            let now_sim = self
+            let sim_ns = self
                 .last_state
                 .as_ref()
                 .map(|s| s.header.header.sim_time_ns);
-            if let Some(ns) = now_sim.filter(|ns| *ns != last_sim) {
-                last_sim = ns;
-                last_move = Instant::now();
+            if stall.sim_time(sim_ns, now) {
                 if let Some((t, poses)) = self.final_poses() {
                     progress(t, &poses);
                 }
             }
-            let world_up = self.procs[0].life.is_some();
-            if !world_up || self.procs.iter().any(|p| p.state != State::Running) {
-                last_move = Instant::now();
-            }
-            if last_move.elapsed() > STALL {
-                // A paused process (a debugger, Ctrl-Z) holds the swarm up on purpose.
-                let paused = self
-                    .procs
+            let all_running = self.procs[0].life.is_some()
+                && self.procs.iter().all(|p| p.state == State::Running);
+            let paused = || {
+                self.procs
                     .iter()
                     .filter_map(|p| p.life.as_ref())
-                    .any(|l| is_paused(l.pid));
-                if !paused {
-                    bail!("simulated time has not moved for {STALL:?}: the swarm is stuck");
-                }
-                last_move = Instant::now();
+                    .any(|l| is_paused(l.pid))
+            };
+            if stall.stuck(all_running, now, paused) {
+                bail!("simulated time has not moved for {STALL:?}: the swarm is stuck");
             }
         }
     }
@@ -524,15 +516,15 @@ impl<'a> Supervisor<'a> {
                 }
             })?;
             let Some(s) = heard else { continue };
-            let live_pid = p.life.as_ref().map(|l| l.pid);
-            if live_pid == Some(s.pid) {
-                self.heard(i, s, now);
-            } else if live_pid.is_none() && s.phase != msg::phase::STOPPING {
-                // Someone started it by hand while it was down.
-                if PidFd::open(s.pid).is_ok_and(|fd| !fd.ended()) {
-                    self.adopt(i, s.pid)?;
-                    self.heard(i, s, now);
+            match watch::heartbeat(p.life.as_ref().map(|l| l.pid), s.pid, s.phase) {
+                Heard::Ours => self.heard(i, s, now),
+                Heard::Stranger => {
+                    if PidFd::open(s.pid).is_ok_and(|fd| !fd.ended()) {
+                        self.adopt(i, s.pid)?;
+                        self.heard(i, s, now);
+                    }
                 }
+                Heard::Nobody => {}
             }
         }
         Ok(())
@@ -578,7 +570,7 @@ impl<'a> Supervisor<'a> {
             }
         }
         let mut args = self.procs[i].args.clone();
-        if let Some(resume) = self.resume_file(&name)? {
+        if let Some(resume) = self.resume_file(i)? {
             args.push("--resume".into());
             args.push(resume.to_string_lossy().into_owned());
         }
@@ -619,36 +611,35 @@ impl<'a> Supervisor<'a> {
     }
 
     /// A replacement world or camera takes up where the dead one was.
-    fn resume_file(&mut self, name: &str) -> Result<Option<PathBuf>> {
+    fn resume_file(&mut self, i: usize) -> Result<Option<PathBuf>> {
+        let p = &self.procs[i];
+        let resume = policy::resume(
+            &p.name,
+            p.exit.is_some(),
+            self.last_state.is_some(),
+            self.last_frame.is_some(),
+        );
         let dir = self.spec.run_dir.join("resume");
-        match name {
-            "world" if self.procs[0].exit.is_some() => {
-                let Some(state) = &self.last_state else {
-                    return Ok(None);
-                };
-                std::fs::create_dir_all(&dir)?;
+        let path = match resume {
+            None => return Ok(None),
+            Some(Resume::World) => {
                 let path = dir.join("world.json");
-                swarm::resume::write(&path, state)?;
-                Ok(Some(path))
-            }
-            "camera" => {
-                let Some(header) = self.last_frame else {
-                    return Ok(None);
-                };
-                self.camera_restarts += 1;
+                let state = self.last_state.as_ref().expect("resume asked for it");
                 std::fs::create_dir_all(&dir)?;
-                let path = dir.join("camera.json");
-                swarm::resume::write(
-                    &path,
-                    &CameraResume {
-                        header,
-                        restarts: self.camera_restarts,
-                    },
-                )?;
-                Ok(Some(path))
+                swarm::resume::write(&path, state)?;
+                path
             }
-            _ => Ok(None),
-        }
+            Some(Resume::Camera) => {
+                let header = self.last_frame.expect("resume asked for it");
+                self.camera_restarts += 1;
+                let path = dir.join("camera.json");
+                std::fs::create_dir_all(&dir)?;
+                let restarts = self.camera_restarts;
+                swarm::resume::write(&path, &CameraResume { header, restarts })?;
+                path
+            }
+        };
+        Ok(Some(path))
     }
 
     /// Watches a live process that someone else started.
@@ -695,21 +686,11 @@ impl<'a> Supervisor<'a> {
                 Ok(status) => (describe(&status), status.success(), status.code()),
                 Err(e) => (format!("could not be reaped: {e}"), false, None),
             },
-            // Not our child: its status went to its own parent. Asked to stop, it did,
-            // unless it had to be killed.
-            None if life.killed => (
-                format!(
-                    "killed by SIGKILL after the grace of {:.0} s (started by hand)",
-                    GRACE.as_secs_f64()
-                ),
-                false,
-                None,
-            ),
-            None => (
-                "ended (started by hand: its exit status went to its own parent)".to_string(),
-                self.ending || self.procs[i].asked != Asked::Nothing,
-                None,
-            ),
+            None => {
+                let asked = self.ending || self.procs[i].asked != Asked::Nothing;
+                let (reason, success) = policy::adopted_exit(life.killed, asked, GRACE);
+                (reason, success, None)
+            }
         };
         let p = &mut self.procs[i];
         if let Some(out) = &mut life.output {
@@ -733,27 +714,18 @@ impl<'a> Supervisor<'a> {
         self.bus.cleanup_dead_nodes();
 
         let p = &mut self.procs[i];
-        if code == Some(i32::from(EXIT_ALREADY_RUNNING)) && life.origin == Origin::Supervisor {
+        if policy::gave_way(code, life.origin == Origin::Supervisor) {
             if let Some(pid) = ProcessLock::holder(&self.spec.run_dir, &name) {
                 return self.adopt(i, pid);
             }
         }
         let asked = std::mem::replace(&mut p.asked, Asked::Nothing);
-        let run = if !self.started {
-            RunPhase::Starting
-        } else if self.end.is_some() {
-            RunPhase::Ending
-        } else if self.ending {
-            RunPhase::LastState
-        } else {
-            RunPhase::Running
-        };
         let death = Death {
             success,
             uptime: up,
             asked,
             world: name == "world",
-            run,
+            run: RunPhase::of(self.started, self.end.is_some(), self.ending),
         };
         let policy = p.policy;
         let now = Instant::now();
@@ -913,18 +885,13 @@ impl<'a> Supervisor<'a> {
                 .procs
                 .iter()
                 .map(|p| {
-                    let (status, success) = match (&p.life, &p.exit) {
-                        (Some(_), _) => ("still running (started by hand)".to_string(), false),
-                        (None, Some(e)) => (e.reason.clone(), e.success),
-                        (None, None) => ("never started".to_string(), false),
-                    };
-                    ExitStatus {
-                        process: p.name.clone(),
-                        status,
-                        success,
-                        restarts: p.restarts,
-                        state: state_name(p),
-                    }
+                    ExitStatus::of(
+                        &p.name,
+                        p.life.is_some(),
+                        p.exit.as_ref().map(|e| (e.reason.as_str(), e.success)),
+                        p.restarts,
+                        state_name(p),
+                    )
                 })
                 .collect(),
             restarts: std::mem::take(&mut self.records),
@@ -1074,25 +1041,17 @@ fn restart_name(r: Restart) -> &'static str {
     }
 }
 
-/// A running process not heard from this long is shown `silent`: each beats every
-/// 250 ms, and at least every second while it waits on a stalled swarm.
-const SILENT: Duration = Duration::from_secs(2);
-
-/// The state `status` shows, and how long a live process has been silent if it is
-/// paused or silent: `paused` when the kernel has it stopped (SIGSTOP, Ctrl-Z, a
-/// debugger), `silent` when it runs but has not beaten for [`SILENT`].
+/// The state `status` shows, and how long a live process has been quiet if it is
+/// shown `paused` or `silent` (`watch::quiet`).
 fn shown_state(p: &Proc, now: Instant) -> (String, Option<f64>) {
     let Some(l) = &p.life else {
         return (state_name(p), None);
     };
     let quiet = now.duration_since(p.heard_at.unwrap_or(l.started));
-    if is_paused(l.pid) {
-        return ("paused".into(), Some(quiet.as_secs_f64()));
+    match watch::quiet(is_paused(l.pid), p.state == State::Running, quiet) {
+        Some(shown) => (shown.into(), Some(quiet.as_secs_f64())),
+        None => (state_name(p), None),
     }
-    if p.state == State::Running && quiet >= SILENT {
-        return ("silent".into(), Some(quiet.as_secs_f64()));
-    }
-    (state_name(p), None)
 }
 
 fn state_name(p: &Proc) -> String {
