@@ -10,15 +10,27 @@
 //! asked by hand always wins), and the replacement starts at once or after its
 //! back-off. A process whose name is held by another live process (an agent typed
 //! in a terminal) is adopted, not started twice: its pidfd is watched like a child's.
+//!
+//! How it fits together: this file holds the loop (`start`, `follow`, `step`) and
+//! carries out the decision on a death (`died`); the decisions themselves are pure,
+//! in `policy` (a death) and `watch` (heartbeats, silences, a stuck swarm).
+//! `lives` starts and adopts processes, `channels` reads what they publish, `end`
+//! ends the run and hands over what the summary needs, and `control` is the
+//! supervisor's side of the control verbs (`control::verbs`).
 
-use crate::children::{describe, is_paused, signal_group, spawn, PidFd};
+mod channels;
+mod control;
+mod end;
+mod lives;
+
+use crate::children::{describe, is_paused, signal_group, PidFd};
 use crate::control::verbs::{self, Supervised};
-use crate::control::{Row, Server};
+use crate::control::Server;
 use crate::logs::{clock_stamp, Log};
-use crate::policy::{self, Asked, Death, Decision, Restarts, Resume, RunPhase};
-use crate::profile::{Book, Report};
+use crate::policy::{self, Asked, Death, Decision, Restarts, RunPhase};
+use crate::profile::Book;
 use crate::summary::{ExitStatus, FinalPose, RestartRecord};
-use crate::watch::{self, Heard, Stall, STALL};
+use crate::watch::{self, Stall, STALL};
 use anyhow::{bail, Result};
 use indicatif::ProgressBar;
 use std::collections::HashSet;
@@ -30,7 +42,7 @@ use swarm::channel::{Bus, Pub, SliceSub, Sub};
 use swarm::msg::{
     self, names, Detection, FrameHeader, Goal, Header, RobotTruth, Status, WorldStateHeader,
 };
-use swarm::resume::{CameraResume, WorldResume};
+use swarm::resume::WorldResume;
 use swarm::run::{ProcessLock, RunSpec};
 use swarm::time::monotonic_ns;
 use swarm::topology::{Policy, Restart, Topology};
@@ -258,52 +270,9 @@ impl<'a> Supervisor<'a> {
         })
     }
 
-    /// Takes the latency snapshots that came, and every period one of its own (so
-    /// that its pairs have a last period too).
-    fn read_stats(&mut self) -> Result<()> {
-        let book = &mut self.book;
-        self.stats_sub
-            .for_each(|_, bytes| book.add_encoded(bytes))?;
-        if self.own_stats_at.elapsed() >= swarm::latency::STATS_PERIOD {
-            self.own_stats_at = Instant::now();
-            self.book.add(swarm::latency::snapshot());
-        }
-        Ok(())
-    }
-
-    /// The run's latency profile so far (after `stop_all`: the whole run's, every
-    /// process's last word included).
-    pub fn latency_report(&mut self, recent: bool) -> Result<Report> {
-        self.read_stats()?;
-        Ok(self.book.report(swarm::latency::snapshot(), recent))
-    }
-
     /// The number of processes.
     pub fn len(&self) -> usize {
         self.procs.len()
-    }
-
-    /// The newest world state read: what the summary falls back on when the world
-    /// could not write its own report (it was given up, say).
-    pub fn last_world_state(&self) -> Option<&WorldResume> {
-        self.last_state.as_ref()
-    }
-
-    /// The camera's totals as its newest frame said them: what the summary falls back
-    /// on when the camera could not write its own report.
-    pub fn last_camera_report(&self) -> Option<crate::summary::CameraReport> {
-        self.last_frame
-            .as_ref()
-            .map(crate::summary::CameraReport::from_frame)
-    }
-
-    /// The newest world state read, as poses.
-    pub fn final_poses(&self) -> Option<(f64, Vec<FinalPose>)> {
-        let s = self.last_state.as_ref()?;
-        Some((
-            s.header.header.sim_time_s(),
-            s.robots.iter().map(FinalPose::of).collect(),
-        ))
     }
 
     fn say(&self, text: String) {
@@ -488,193 +457,6 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    fn drain_output(&mut self, i: usize) {
-        let p = &mut self.procs[i];
-        if let Some(l) = &mut p.life {
-            if let Some(out) = &mut l.output {
-                if p.log.drain(l.pid, out) {
-                    l.output = None;
-                }
-            }
-        }
-    }
-
-    /// The channels: the newest world state and camera frame (kept for a
-    /// replacement), each process's status (who is alive, how busy, when a
-    /// replacement first spoke); the goal handed to processes that joined.
-    fn look(&mut self) -> Result<()> {
-        self.look_at_outputs()?;
-        self.read_stats()?;
-        self.goal.update_connections()?;
-        let now = Instant::now();
-        for i in 0..self.procs.len() {
-            let mut heard = None;
-            let p = &mut self.procs[i];
-            p.status_sub.for_each(|s| {
-                if !p.dead_pids.contains(&s.pid) {
-                    heard = Some(s);
-                }
-            })?;
-            let Some(s) = heard else { continue };
-            match watch::heartbeat(p.life.as_ref().map(|l| l.pid), s.pid, s.phase) {
-                Heard::Ours => self.heard(i, s, now),
-                Heard::Stranger => {
-                    if PidFd::open(s.pid).is_ok_and(|fd| !fd.ended()) {
-                        self.adopt(i, s.pid)?;
-                        self.heard(i, s, now);
-                    }
-                }
-                Heard::Nobody => {}
-            }
-        }
-        Ok(())
-    }
-
-    fn heard(&mut self, i: usize, s: Status, now: Instant) {
-        let p = &mut self.procs[i];
-        if p.state == State::Starting {
-            p.state = State::Running;
-        }
-        p.heard_at = Some(now);
-        match p.rate_mark {
-            Some((t, n)) if now.duration_since(t) >= Duration::from_secs(1) => {
-                p.msgs_per_s = Some(s.sent.saturating_sub(n) as f64 / (now - t).as_secs_f64());
-                p.rate_mark = Some((now, s.sent));
-            }
-            None => p.rate_mark = Some((now, s.sent)),
-            _ => {}
-        }
-        p.status = Some(s);
-        if s.first_publish_mono_ns != 0 {
-            if let Some(r) = p.recovering.take() {
-                let rec = &mut self.records[r];
-                rec.death_to_first_message_s =
-                    Some(s.first_publish_mono_ns.saturating_sub(rec.died_mono_ns) as f64 * 1e-9);
-                let text = format!(
-                    "{} (pid {}) is back: first message {:.1} ms after the death",
-                    rec.process,
-                    s.pid,
-                    rec.death_to_first_message_s.unwrap_or(0.0) * 1e3
-                );
-                self.say(text);
-            }
-        }
-    }
-
-    /// Starts process `i` (or adopts the live process that already holds its name).
-    fn launch(&mut self, i: usize, origin: Origin) -> Result<()> {
-        let name = self.procs[i].name.clone();
-        if let Some(pid) = ProcessLock::holder(&self.spec.run_dir, &name) {
-            if pid != 0 && PidFd::open(pid).is_ok_and(|fd| !fd.ended()) {
-                return self.adopt(i, pid);
-            }
-        }
-        let mut args = self.procs[i].args.clone();
-        if let Some(resume) = self.resume_file(i)? {
-            args.push("--resume".into());
-            args.push(resume.to_string_lossy().into_owned());
-        }
-        let p = &mut self.procs[i];
-        let s = spawn(&name, &p.program, &args)?;
-        let pid = s.child.id();
-        let again = p.exit.is_some();
-        p.log.event(&format!(
-            "{} pid {pid}{}",
-            if again { "restarted as" } else { "started as" },
-            match origin {
-                Origin::Hand => " (asked by hand)",
-                Origin::Supervisor => "",
-            }
-        ));
-        p.life = Some(Life {
-            pid,
-            child: Some(s.child),
-            pidfd: s.pidfd,
-            output: Some(s.output),
-            started: Instant::now(),
-            origin: Origin::Supervisor,
-            kill_at: None,
-            killed: false,
-        });
-        p.state = State::Starting;
-        p.status = None;
-        p.rate_mark = None;
-        p.msgs_per_s = None;
-        p.heard_at = None;
-        if let Some(r) = p.recovering {
-            self.records[r].new_pid = Some(pid);
-        }
-        if again {
-            self.say(format!("{name} restarted: pid {pid}"));
-        }
-        Ok(())
-    }
-
-    /// A replacement world or camera takes up where the dead one was.
-    fn resume_file(&mut self, i: usize) -> Result<Option<PathBuf>> {
-        let p = &self.procs[i];
-        let resume = policy::resume(
-            &p.name,
-            p.exit.is_some(),
-            self.last_state.is_some(),
-            self.last_frame.is_some(),
-        );
-        let dir = self.spec.run_dir.join("resume");
-        let path = match resume {
-            None => return Ok(None),
-            Some(Resume::World) => {
-                let path = dir.join("world.json");
-                let state = self.last_state.as_ref().expect("resume asked for it");
-                std::fs::create_dir_all(&dir)?;
-                swarm::resume::write(&path, state)?;
-                path
-            }
-            Some(Resume::Camera) => {
-                let header = self.last_frame.expect("resume asked for it");
-                self.camera_restarts += 1;
-                let path = dir.join("camera.json");
-                std::fs::create_dir_all(&dir)?;
-                let restarts = self.camera_restarts;
-                swarm::resume::write(&path, &CameraResume { header, restarts })?;
-                path
-            }
-        };
-        Ok(Some(path))
-    }
-
-    /// Watches a live process that someone else started.
-    fn adopt(&mut self, i: usize, pid: u32) -> Result<()> {
-        let pidfd = PidFd::open(pid)?;
-        let p = &mut self.procs[i];
-        p.log.event(&format!(
-            "pid {pid} joined: started outside the supervisor (its output stays in its own terminal)"
-        ));
-        p.life = Some(Life {
-            pid,
-            child: None,
-            pidfd,
-            output: None,
-            started: Instant::now(),
-            origin: Origin::Hand,
-            kill_at: None,
-            killed: false,
-        });
-        p.state = State::Starting;
-        p.status = None;
-        p.rate_mark = None;
-        p.msgs_per_s = None;
-        p.heard_at = None;
-        if let Some(r) = p.recovering {
-            self.records[r].new_pid = Some(pid);
-            self.records[r].by = "hand".into();
-        }
-        let name = p.name.clone();
-        self.say(format!(
-            "{name}: pid {pid}, started by hand, joined the run; not starting another"
-        ));
-        Ok(())
-    }
-
     /// Process `i` ended: reap, log, keep what a replacement needs, clean, decide.
     fn died(&mut self, i: usize) -> Result<()> {
         let died_mono_ns = monotonic_ns();
@@ -801,28 +583,6 @@ impl<'a> Supervisor<'a> {
         }
     }
 
-    fn look_at_outputs(&mut self) -> Result<()> {
-        let mut newest = None;
-        self.state_sub.for_each(|h, robots| {
-            newest = Some(WorldResume {
-                header: *h,
-                robots: robots.to_vec(),
-            });
-        })?;
-        if let Some(s) = newest {
-            if s.header.last != 0 {
-                self.ending = true;
-            }
-            self.last_state = Some(s);
-        }
-        let mut frame = None;
-        self.frame_sub.for_each(|h, _| frame = Some(*h))?;
-        if frame.is_some() {
-            self.last_frame = frame;
-        }
-        Ok(())
-    }
-
     fn record(
         &mut self,
         i: usize,
@@ -848,188 +608,6 @@ impl<'a> Supervisor<'a> {
             died_mono_ns,
         });
         p.recovering = Some(self.records.len() - 1);
-    }
-
-    /// Ends the run: SIGTERM to every live process (a child's whole group), a grace
-    /// period while their output is still logged, SIGKILL to what is left, every
-    /// child reaped. Returns how each process ended.
-    pub fn stop_all(&mut self) -> Result<Outcome> {
-        self.ending = true;
-        for p in &mut self.procs {
-            if let Some(l) = &mut p.life {
-                l.ask_to_leave();
-            }
-        }
-        let deadline = Instant::now() + GRACE + Duration::from_secs(1);
-        while self.procs.iter().any(|p| p.life.is_some()) && Instant::now() < deadline {
-            self.step(TICK)?;
-        }
-        for p in &mut self.procs {
-            if let Some(l) = &mut p.life {
-                if l.child.is_some() {
-                    signal_group(l.pid, libc::SIGKILL);
-                }
-            }
-        }
-        for i in 0..self.procs.len() {
-            if self.procs[i]
-                .life
-                .as_ref()
-                .is_some_and(|l| l.child.is_some())
-            {
-                self.died(i)?;
-            }
-        }
-        Ok(Outcome {
-            exits: self
-                .procs
-                .iter()
-                .map(|p| {
-                    ExitStatus::of(
-                        &p.name,
-                        p.life.is_some(),
-                        p.exit.as_ref().map(|e| (e.reason.as_str(), e.success)),
-                        p.restarts,
-                        state_name(p),
-                    )
-                })
-                .collect(),
-            restarts: std::mem::take(&mut self.records),
-            given_up: self
-                .procs
-                .iter()
-                .filter(|p| p.state == State::GivenUp)
-                .map(|p| p.name.clone())
-                .collect(),
-        })
-    }
-
-    /// The log tail of every process whose last life failed, for the console.
-    pub fn failure_tails(&self) -> Vec<(String, String, Vec<String>, PathBuf)> {
-        self.procs
-            .iter()
-            .filter_map(|p| {
-                let e = p.exit.as_ref()?;
-                (!e.success && !e.log.is_empty()).then(|| {
-                    (
-                        p.name.clone(),
-                        e.reason.clone(),
-                        e.log.clone(),
-                        p.log.path().to_path_buf(),
-                    )
-                })
-            })
-            .collect()
-    }
-}
-
-/// The control verbs act through this (`control::verbs`).
-impl Supervised for Supervisor<'_> {
-    fn names(&self) -> Vec<&str> {
-        self.procs.iter().map(|p| p.name.as_str()).collect()
-    }
-
-    fn live_pid(&self, i: usize) -> Option<u32> {
-        self.procs[i].life.as_ref().map(|l| l.pid)
-    }
-
-    fn signal(&self, i: usize, signal: i32) -> std::io::Result<()> {
-        match &self.procs[i].life {
-            Some(l) => l.pidfd.signal(signal),
-            None => Err(std::io::Error::from_raw_os_error(libc::ESRCH)),
-        }
-    }
-
-    fn ending(&self) -> bool {
-        self.ending
-    }
-
-    fn clear_limits(&mut self, i: usize) {
-        self.procs[i].history.clear();
-    }
-
-    fn ask_to_leave(&mut self, i: usize, asked: Asked) {
-        let p = &mut self.procs[i];
-        if let Some(l) = &mut p.life {
-            p.asked = asked;
-            l.ask_to_leave();
-        }
-    }
-
-    fn start_by_hand(&mut self, i: usize) -> Result<()> {
-        self.launch(i, Origin::Hand)
-    }
-
-    fn keep_down(&mut self, i: usize) -> String {
-        let p = &mut self.procs[i];
-        let was = state_name(p);
-        p.state = State::Stopped;
-        was
-    }
-
-    fn shut_down(&mut self) {
-        self.end = Some(Ended::Shutdown);
-        self.say("shutdown asked over the control socket".into());
-    }
-
-    fn run_dir(&self) -> PathBuf {
-        self.spec.run_dir.clone()
-    }
-
-    /// The newest simulated time the world published.
-    fn sim_time_s(&self) -> f64 {
-        self.last_state
-            .as_ref()
-            .map_or(0.0, |s| s.header.header.sim_time_s())
-    }
-
-    fn rows(&self) -> Vec<Row> {
-        let now = Instant::now();
-        self.procs
-            .iter()
-            .map(|p| {
-                let (state, silent_s) = shown_state(p, now);
-                Row {
-                    name: p.name.clone(),
-                    pid: p.life.as_ref().map(|l| l.pid),
-                    state,
-                    silent_s,
-                    started_by: p.life.as_ref().map(|l| match l.origin {
-                        Origin::Hand => "hand".to_string(),
-                        Origin::Supervisor => "supervisor".to_string(),
-                    }),
-                    uptime_s: p.life.as_ref().map(|l| (now - l.started).as_secs_f64()),
-                    restarts: p.restarts,
-                    last_exit: p.exit.as_ref().map(|e| e.reason.clone()),
-                    last_exit_ago_s: p.exit.as_ref().map(|e| (now - e.at).as_secs_f64()),
-                    last_exit_log: p.exit.as_ref().map(|e| e.log.clone()).unwrap_or_default(),
-                    // A rate last measured before a silence is not the rate now.
-                    msgs_per_s: p.msgs_per_s.filter(|_| silent_s.is_none()),
-                    first_publish_mono_ns: p
-                        .status
-                        .map(|s| s.first_publish_mono_ns)
-                        .filter(|t| *t != 0),
-                }
-            })
-            .collect()
-    }
-
-    fn latency(&mut self, recent: bool) -> Result<Report> {
-        self.latency_report(recent)
-    }
-}
-
-impl Drop for Supervisor<'_> {
-    /// A supervisor that fails (or panics) leaves no process behind.
-    fn drop(&mut self) {
-        for p in &mut self.procs {
-            if let Some(l) = &mut p.life {
-                if let Some(c) = &mut l.child {
-                    signal_group(l.pid, libc::SIGKILL);
-                    let _ = c.wait();
-                }
-            }
-        }
     }
 }
 

@@ -1,0 +1,127 @@
+//! A process's lives begin here: started as a child (with what a replacement takes
+//! up), or adopted when a live process already holds its name.
+
+use super::{Life, Origin, State, Supervisor};
+use crate::children::{spawn, PidFd};
+use crate::policy::{self, Resume};
+use anyhow::Result;
+use std::path::PathBuf;
+use std::time::Instant;
+use swarm::resume::CameraResume;
+use swarm::run::ProcessLock;
+
+impl Supervisor<'_> {
+    /// Starts process `i` (or adopts the live process that already holds its name).
+    pub(super) fn launch(&mut self, i: usize, origin: Origin) -> Result<()> {
+        let name = self.procs[i].name.clone();
+        if let Some(pid) = ProcessLock::holder(&self.spec.run_dir, &name) {
+            if pid != 0 && PidFd::open(pid).is_ok_and(|fd| !fd.ended()) {
+                return self.adopt(i, pid);
+            }
+        }
+        let mut args = self.procs[i].args.clone();
+        if let Some(resume) = self.resume_file(i)? {
+            args.push("--resume".into());
+            args.push(resume.to_string_lossy().into_owned());
+        }
+        let p = &mut self.procs[i];
+        let s = spawn(&name, &p.program, &args)?;
+        let pid = s.child.id();
+        let again = p.exit.is_some();
+        p.log.event(&format!(
+            "{} pid {pid}{}",
+            if again { "restarted as" } else { "started as" },
+            match origin {
+                Origin::Hand => " (asked by hand)",
+                Origin::Supervisor => "",
+            }
+        ));
+        p.life = Some(Life {
+            pid,
+            child: Some(s.child),
+            pidfd: s.pidfd,
+            output: Some(s.output),
+            started: Instant::now(),
+            origin: Origin::Supervisor,
+            kill_at: None,
+            killed: false,
+        });
+        p.state = State::Starting;
+        p.status = None;
+        p.rate_mark = None;
+        p.msgs_per_s = None;
+        p.heard_at = None;
+        if let Some(r) = p.recovering {
+            self.records[r].new_pid = Some(pid);
+        }
+        if again {
+            self.say(format!("{name} restarted: pid {pid}"));
+        }
+        Ok(())
+    }
+
+    /// A replacement world or camera takes up where the dead one was.
+    pub(super) fn resume_file(&mut self, i: usize) -> Result<Option<PathBuf>> {
+        let p = &self.procs[i];
+        let resume = policy::resume(
+            &p.name,
+            p.exit.is_some(),
+            self.last_state.is_some(),
+            self.last_frame.is_some(),
+        );
+        let dir = self.spec.run_dir.join("resume");
+        let path = match resume {
+            None => return Ok(None),
+            Some(Resume::World) => {
+                let path = dir.join("world.json");
+                let state = self.last_state.as_ref().expect("resume asked for it");
+                std::fs::create_dir_all(&dir)?;
+                swarm::resume::write(&path, state)?;
+                path
+            }
+            Some(Resume::Camera) => {
+                let header = self.last_frame.expect("resume asked for it");
+                self.camera_restarts += 1;
+                let path = dir.join("camera.json");
+                std::fs::create_dir_all(&dir)?;
+                let restarts = self.camera_restarts;
+                swarm::resume::write(&path, &CameraResume { header, restarts })?;
+                path
+            }
+        };
+        Ok(Some(path))
+    }
+
+    /// Watches a live process that someone else started.
+    pub(super) fn adopt(&mut self, i: usize, pid: u32) -> Result<()> {
+        let pidfd = PidFd::open(pid)?;
+        let p = &mut self.procs[i];
+        p.log.event(&format!(
+            "pid {pid} joined: started outside the supervisor (its output stays in its own terminal)"
+        ));
+        p.life = Some(Life {
+            pid,
+            child: None,
+            pidfd,
+            output: None,
+            started: Instant::now(),
+            origin: Origin::Hand,
+            kill_at: None,
+            killed: false,
+        });
+        p.state = State::Starting;
+        p.status = None;
+        p.rate_mark = None;
+        p.msgs_per_s = None;
+        p.heard_at = None;
+        if let Some(r) = p.recovering {
+            self.records[r].new_pid = Some(pid);
+            self.records[r].by = "hand".into();
+        }
+        let name = p.name.clone();
+        self.say(format!(
+            "{name}: pid {pid}, started by hand, joined the run; not starting another"
+        ));
+        Ok(())
+    }
+}
