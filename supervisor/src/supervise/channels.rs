@@ -66,7 +66,7 @@ impl Supervisor<'_> {
         Ok(())
     }
 
-    pub(super) fn heard(&mut self, i: usize, s: Status, now: Instant) {
+    fn heard(&mut self, i: usize, s: Status, now: Instant) {
         let p = &mut self.procs[i];
         if p.state == State::Starting {
             p.state = State::Running;

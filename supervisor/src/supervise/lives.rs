@@ -1,7 +1,7 @@
 //! A process's lives begin here: started as a child (with what a replacement takes
 //! up), or adopted when a live process already holds its name.
 
-use super::{Life, Origin, State, Supervisor};
+use super::{Life, Origin, Proc, State, Supervisor};
 use crate::children::{spawn, PidFd};
 use crate::policy::{self, Resume};
 use anyhow::Result;
@@ -36,7 +36,7 @@ impl Supervisor<'_> {
                 Origin::Supervisor => "",
             }
         ));
-        p.life = Some(Life {
+        p.begin(Life {
             pid,
             child: Some(s.child),
             pidfd: s.pidfd,
@@ -46,11 +46,6 @@ impl Supervisor<'_> {
             kill_at: None,
             killed: false,
         });
-        p.state = State::Starting;
-        p.status = None;
-        p.rate_mark = None;
-        p.msgs_per_s = None;
-        p.heard_at = None;
         if let Some(r) = p.recovering {
             self.records[r].new_pid = Some(pid);
         }
@@ -61,7 +56,7 @@ impl Supervisor<'_> {
     }
 
     /// A replacement world or camera takes up where the dead one was.
-    pub(super) fn resume_file(&mut self, i: usize) -> Result<Option<PathBuf>> {
+    fn resume_file(&mut self, i: usize) -> Result<Option<PathBuf>> {
         let p = &self.procs[i];
         let resume = policy::resume(
             &p.name,
@@ -99,7 +94,7 @@ impl Supervisor<'_> {
         p.log.event(&format!(
             "pid {pid} joined: started outside the supervisor (its output stays in its own terminal)"
         ));
-        p.life = Some(Life {
+        p.begin(Life {
             pid,
             child: None,
             pidfd,
@@ -109,11 +104,6 @@ impl Supervisor<'_> {
             kill_at: None,
             killed: false,
         });
-        p.state = State::Starting;
-        p.status = None;
-        p.rate_mark = None;
-        p.msgs_per_s = None;
-        p.heard_at = None;
         if let Some(r) = p.recovering {
             self.records[r].new_pid = Some(pid);
             self.records[r].by = "hand".into();
@@ -123,5 +113,17 @@ impl Supervisor<'_> {
             "{name}: pid {pid}, started by hand, joined the run; not starting another"
         ));
         Ok(())
+    }
+}
+
+impl Proc {
+    /// A new life: nothing heard from it yet.
+    fn begin(&mut self, life: Life) {
+        self.life = Some(life);
+        self.state = State::Starting;
+        self.status = None;
+        self.rate_mark = None;
+        self.msgs_per_s = None;
+        self.heard_at = None;
     }
 }
