@@ -1,7 +1,7 @@
 //! What each control verb does and answers. The verbs act on the supervisor
 //! through [`Supervised`], a handful of operations on its processes by index, so
 //! that their rules (what is refused, and with which words) are tested here against
-//! a fake, without processes; `supervise.rs` implements it on the real thing.
+//! a fake, without processes; `supervise/control.rs` implements it on the real thing.
 
 use super::protocol::{Request, Response, Row};
 use super::socket::Server;
