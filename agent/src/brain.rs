@@ -8,7 +8,7 @@ use crate::laws::{control, LawInputs, Peer, ZoneOffsetReading};
 use nalgebra::{Isometry2, Point2, Vector2};
 use std::collections::{BTreeMap, VecDeque};
 use swarm::geometry::Region;
-use swarm::msg::{cmd_kind, Detection, Header, Odometry, PoseMsg, WheelCmd};
+use swarm::msg::{CmdKind, Detection, Header, Odometry, PoseMsg, WheelCmd};
 use swarm::time::ns_to_s;
 use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology, ZoneOffset};
 
@@ -230,10 +230,8 @@ impl Brain {
     /// or before: stop while not `running` or not localised.
     pub fn command(&self, seq: u64, limit: u64, now_ns: u64, running: bool) -> WheelCmd {
         let mut cmd = WheelCmd {
-            header: Header::new(seq, now_ns, self.id),
-            kind: cmd_kind::STOP,
             exposure_mono_ns: self.exposure_mono_ns,
-            ..Default::default()
+            ..WheelCmd::new(Header::new(seq, now_ns, self.id), CmdKind::Stop)
         };
         let (Some(u), Some(pose), true) = (self.law(limit), self.estimator.pose(), running) else {
             return cmd;
@@ -243,7 +241,7 @@ impl Brain {
         }
         match self.params.kind {
             RobotKind::Ideal => {
-                cmd.kind = cmd_kind::VELOCITY;
+                cmd.set_kind(CmdKind::Velocity);
                 cmd.vx_m_s = u.x;
                 cmd.vy_m_s = u.y;
             }
@@ -254,7 +252,7 @@ impl Brain {
                     self.params.wheel_base_m,
                     self.params.max_wheel_speed_m_s,
                 );
-                cmd.kind = cmd_kind::WHEELS;
+                cmd.set_kind(CmdKind::Wheels);
                 cmd.left_m_s = w.left_m_s;
                 cmd.right_m_s = w.right_m_s;
             }

@@ -97,12 +97,12 @@ fn run(args: &Args) -> Result<()> {
         exposure_to_command: Probe::new(swarm::latency::E2E_EXPOSURE_TO_COMMAND, Kind::EndToEnd),
     };
     let mut brain = Brain::new(&topo, &me);
-    ports.status.borrow_mut().phase(msg::phase::READY)?;
+    ports.status.borrow_mut().phase(msg::Phase::Ready)?;
     let result = match topo.timing.mode {
         Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut brain),
         Mode::Realtime => realtime(&bus, &ports, &topo, &mut brain),
     };
-    let _ = ports.status.borrow_mut().phase(msg::phase::STOPPING);
+    let _ = ports.status.borrow_mut().phase(msg::Phase::Stopping);
     result
 }
 
@@ -186,12 +186,12 @@ fn idle(ports: &Ports) -> Result<()> {
 /// The phase the supervisor sees: localising until the first pose fix, then running.
 fn phase(ports: &Ports, brain: &Brain, running: bool) -> Result<()> {
     let want = match (running, brain.pose().is_some()) {
-        (false, _) => msg::phase::READY,
-        (true, false) => msg::phase::LOCALISING,
-        (true, true) => msg::phase::RUNNING,
+        (false, _) => msg::Phase::Ready,
+        (true, false) => msg::Phase::Localising,
+        (true, true) => msg::Phase::Running,
     };
     let mut status = ports.status.borrow_mut();
-    if status.current() != want {
+    if status.current() != Some(want) {
         status.phase(want)?;
     }
     Ok(())
@@ -295,7 +295,7 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             }
         }
         if let Some(g) = ports.goal.latest()? {
-            running = g.kind == msg::goal_kind::RUN;
+            running = g.kind() == Ok(msg::GoalKind::Run);
         }
         answered = Some((t, act(ports, brain, k, limit, now_ns, running)?));
         next_step = Some(k + 1);
@@ -325,7 +325,7 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             s.for_each(|p| brain.on_neighbour(*j, &p))?;
         }
         if let Some(g) = ports.goal.latest()? {
-            running = g.kind == msg::goal_kind::RUN;
+            running = g.kind() == Ok(msg::GoalKind::Run);
         }
         act(ports, brain, cycle, u64::MAX, now_ns, running)?;
         phase(ports, brain, running)?;

@@ -89,7 +89,7 @@ fn run(args: &Args) -> Result<()> {
         );
     }
 
-    status.phase(msg::phase::READY)?;
+    status.phase(msg::Phase::Ready)?;
 
     let ws = bus.waitset()?;
     let _g = state.attach(&ws)?;

@@ -233,7 +233,7 @@ impl<'a> Supervisor<'a> {
         let goal = bus.publisher(names::DRIVER_GOAL)?;
         goal.send(Goal {
             header: Header::new(0, 0, msg::SENDER_SUPERVISOR),
-            kind: msg::goal_kind::HOLD,
+            kind: msg::GoalKind::Hold.into(),
             reserved: 0,
         })?;
         Ok(Supervisor {
@@ -334,8 +334,9 @@ impl<'a> Supervisor<'a> {
                 return Ok(false);
             }
             let ready = |p: &Proc| {
-                p.status
-                    .is_some_and(|s| s.phase == msg::phase::READY || s.phase == msg::phase::RUNNING)
+                p.status.is_some_and(|s| {
+                    matches!(s.phase(), Ok(msg::Phase::Ready | msg::Phase::Running))
+                })
             };
             if self.procs.iter().all(ready) {
                 break;
@@ -353,7 +354,7 @@ impl<'a> Supervisor<'a> {
         self.started = true;
         self.goal.send(Goal {
             header: Header::new(1, 0, msg::SENDER_SUPERVISOR),
-            kind: msg::goal_kind::RUN,
+            kind: msg::GoalKind::Run.into(),
             reserved: 0,
         })?;
         Ok(true)
@@ -545,7 +546,7 @@ impl<'a> Supervisor<'a> {
             let live_pid = p.life.as_ref().map(|l| l.pid);
             if live_pid == Some(s.pid) {
                 self.heard(i, s, now);
-            } else if live_pid.is_none() && s.phase != msg::phase::STOPPING {
+            } else if live_pid.is_none() && s.phase() != Ok(msg::Phase::Stopping) {
                 // Someone started it by hand while it was down.
                 if PidFd::open(s.pid).is_ok_and(|fd| !fd.ended()) {
                     self.adopt(i, s.pid)?;
@@ -1180,9 +1181,9 @@ fn shown_state(p: &Proc, now: Instant) -> (String, Option<f64>) {
 fn state_name(p: &Proc) -> String {
     match p.state {
         State::Starting => "starting",
-        State::Running => match p.status.map(|s| s.phase) {
-            Some(msg::phase::LOCALISING) => "localising",
-            Some(msg::phase::STOPPING) => "stopping",
+        State::Running => match p.status.map(|s| s.phase()) {
+            Some(Ok(msg::Phase::Localising)) => "localising",
+            Some(Ok(msg::Phase::Stopping)) => "stopping",
             _ => "running",
         },
         State::Backoff { .. } => "backoff",

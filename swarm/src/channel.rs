@@ -940,7 +940,8 @@ pub struct Heartbeat {
     sender: u32,
     started_mono_ns: u64,
     first_publish_mono_ns: u64,
-    phase: u32,
+    /// `None` until the first phase is announced (0 on the wire).
+    phase: Option<crate::msg::Phase>,
     seq: u64,
     next: Instant,
 }
@@ -961,20 +962,20 @@ impl Heartbeat {
             sender,
             started_mono_ns: bus.started_mono_ns(),
             first_publish_mono_ns: 0,
-            phase: 0,
+            phase: None,
             seq: 0,
             next: Instant::now(),
         })
     }
 
     /// The phase last announced.
-    pub fn current(&self) -> u32 {
+    pub fn current(&self) -> Option<crate::msg::Phase> {
         self.phase
     }
 
     /// Announces `phase` now.
-    pub fn phase(&mut self, phase: u32) -> Result<(), ChannelError> {
-        self.phase = phase;
+    pub fn phase(&mut self, phase: crate::msg::Phase) -> Result<(), ChannelError> {
+        self.phase = Some(phase);
         self.send()
     }
 
@@ -1013,7 +1014,7 @@ impl Heartbeat {
         self.next = Instant::now() + HEARTBEAT;
         self.status.send(crate::msg::Status {
             header: crate::msg::Header::new(self.seq, 0, self.sender),
-            phase: self.phase,
+            phase: self.phase.map_or(0, u32::from),
             pid: std::process::id(),
             started_mono_ns: self.started_mono_ns,
             first_publish_mono_ns: self.first_publish_mono_ns,

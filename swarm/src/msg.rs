@@ -9,6 +9,49 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
+/// A kind carried on the wire as a `u32`. The message keeps the `u32`: a publisher
+/// may write any value into shared memory, and an enum holding an undefined one is
+/// undefined behaviour. Readers convert with `TryFrom<u32>`, which hands an unknown
+/// value back as the error.
+macro_rules! wire_enum {
+    (
+        $(#[$meta:meta])*
+        pub enum $name:ident {
+            $($(#[$vmeta:meta])* $variant:ident = $value:literal,)*
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        #[repr(u32)]
+        pub enum $name {
+            $($(#[$vmeta])* $variant = $value,)*
+        }
+
+        impl $name {
+            /// Every kind, in the order of their wire values.
+            pub const ALL: &[$name] = &[$($name::$variant),*];
+        }
+
+        impl TryFrom<u32> for $name {
+            /// The unknown wire value.
+            type Error = u32;
+
+            fn try_from(wire: u32) -> Result<Self, u32> {
+                match wire {
+                    $($value => Ok($name::$variant),)*
+                    unknown => Err(unknown),
+                }
+            }
+        }
+
+        impl From<$name> for u32 {
+            fn from(kind: $name) -> u32 {
+                kind as u32
+            }
+        }
+    };
+}
+
 /// The common header of every message.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarm::Header/1")]
@@ -124,14 +167,16 @@ pub struct Range {
     pub ranges_m: [f32; RANGE_BEAMS],
 }
 
-/// What a wheel command asks for.
-pub mod cmd_kind {
-    /// Stop both wheels.
-    pub const STOP: u32 = 0;
-    /// Drive the wheels at `left_m_s`, `right_m_s`.
-    pub const WHEELS: u32 = 1;
-    /// Ideal robots: move with velocity (`vx_m_s`, `vy_m_s`).
-    pub const VELOCITY: u32 = 2;
+wire_enum! {
+    /// What a wheel command asks for ([`WheelCmd::kind`]).
+    pub enum CmdKind {
+        /// Stop both wheels.
+        Stop = 0,
+        /// Drive the wheels at `left_m_s`, `right_m_s`.
+        Wheels = 1,
+        /// Ideal robots: move with velocity (`vx_m_s`, `vy_m_s`).
+        Velocity = 2,
+    }
 }
 
 /// `robot/{id}/cmd`: the agent's command for its robot.
@@ -141,7 +186,7 @@ pub mod cmd_kind {
 pub struct WheelCmd {
     /// `header.seq` is the step this command answers (lockstep).
     pub header: Header,
-    /// One of [`cmd_kind`].
+    /// A [`CmdKind`] on the wire; read it with [`WheelCmd::kind`].
     pub kind: u32,
     pub reserved: u32,
     pub left_m_s: f64,
@@ -150,6 +195,27 @@ pub struct WheelCmd {
     pub vy_m_s: f64,
     /// Monotonic time the camera exposure behind this command was taken (0: none yet).
     pub exposure_mono_ns: u64,
+}
+
+impl WheelCmd {
+    /// A command of `kind`, every value zero.
+    pub fn new(header: Header, kind: CmdKind) -> Self {
+        WheelCmd {
+            header,
+            kind: kind.into(),
+            ..Default::default()
+        }
+    }
+
+    /// What the command asks for, or the unknown value its publisher wrote.
+    pub fn kind(&self) -> Result<CmdKind, u32> {
+        CmdKind::try_from(self.kind)
+    }
+
+    /// Sets what the command asks for.
+    pub fn set_kind(&mut self, kind: CmdKind) {
+        self.kind = kind.into();
+    }
 }
 
 /// `camera/frame` fixed part (user header); detections follow as `[Detection]`.
@@ -209,16 +275,19 @@ pub struct PoseMsg {
     pub reserved: u32,
 }
 
-/// Phases an agent reports on `robot/{id}/status`.
-pub mod phase {
-    /// Ports created, waiting for the start.
-    pub const READY: u32 = 1;
-    /// Waiting for a first pose fix.
-    pub const LOCALISING: u32 = 2;
-    /// Running its control law.
-    pub const RUNNING: u32 = 3;
-    /// Leaving.
-    pub const STOPPING: u32 = 4;
+wire_enum! {
+    /// Phases a process reports on its status channel ([`Status::phase`]). 0 on the
+    /// wire is none yet (a heartbeat sent before the first phase).
+    pub enum Phase {
+        /// Ports created, waiting for the start.
+        Ready = 1,
+        /// Waiting for a first pose fix.
+        Localising = 2,
+        /// Running its control law.
+        Running = 3,
+        /// Leaving.
+        Stopping = 4,
+    }
 }
 
 /// `robot/{id}/status`, `world/status`, `camera/status`: phase and heartbeat.
@@ -232,7 +301,7 @@ pub mod phase {
 #[repr(C)]
 pub struct Status {
     pub header: Header,
-    /// One of [`phase`].
+    /// A [`Phase`] on the wire; read it with [`Status::phase`].
     pub phase: u32,
     /// The process id, so that the supervisor knows who answered.
     pub pid: u32,
@@ -245,12 +314,21 @@ pub struct Status {
     pub sent: u64,
 }
 
-/// What `driver/goal` asks.
-pub mod goal_kind {
-    /// Hold still.
-    pub const HOLD: u32 = 0;
-    /// Run the algorithm.
-    pub const RUN: u32 = 1;
+impl Status {
+    /// The phase announced, or the value its publisher wrote if it is none.
+    pub fn phase(&self) -> Result<Phase, u32> {
+        Phase::try_from(self.phase)
+    }
+}
+
+wire_enum! {
+    /// What `driver/goal` asks ([`Goal::kind`]).
+    pub enum GoalKind {
+        /// Hold still.
+        Hold = 0,
+        /// Run the algorithm.
+        Run = 1,
+    }
 }
 
 /// `driver/goal`: what the swarm is to do now.
@@ -259,9 +337,25 @@ pub mod goal_kind {
 #[repr(C)]
 pub struct Goal {
     pub header: Header,
-    /// One of [`goal_kind`].
+    /// A [`GoalKind`] on the wire; read it with [`Goal::kind`].
     pub kind: u32,
     pub reserved: u32,
+}
+
+impl Goal {
+    /// A goal of `kind`.
+    pub fn new(header: Header, kind: GoalKind) -> Self {
+        Goal {
+            header,
+            kind: kind.into(),
+            reserved: 0,
+        }
+    }
+
+    /// What the swarm is asked, or the unknown value its publisher wrote.
+    pub fn kind(&self) -> Result<GoalKind, u32> {
+        GoalKind::try_from(self.kind)
+    }
 }
 
 /// `clock/tick`: the step to compute (lockstep only).
@@ -371,3 +465,69 @@ stamped!(
     Tick,
     Ack
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every kind goes to its wire value and back; every other value comes back as
+    /// the error. `ALL` is checked against the written values, so that a variant
+    /// left out of it (or a value changed) fails here.
+    fn round_trips<T>(all: &[T], wire: &[u32])
+    where
+        T: Copy + PartialEq + std::fmt::Debug + TryFrom<u32, Error = u32>,
+        u32: From<T>,
+    {
+        let values: Vec<u32> = all.iter().map(|&k| u32::from(k)).collect();
+        assert_eq!(values, wire, "the wire values changed");
+        for &k in all {
+            assert_eq!(T::try_from(u32::from(k)), Ok(k));
+        }
+        for unknown in (0..=16).chain([u32::MAX - 1, u32::MAX]) {
+            if !wire.contains(&unknown) {
+                assert_eq!(T::try_from(unknown), Err(unknown));
+            }
+        }
+    }
+
+    #[test]
+    fn command_kinds_round_trip_and_unknown_ones_are_errors() {
+        round_trips(CmdKind::ALL, &[0, 1, 2]);
+    }
+
+    #[test]
+    fn goal_kinds_round_trip_and_unknown_ones_are_errors() {
+        round_trips(GoalKind::ALL, &[0, 1]);
+    }
+
+    #[test]
+    fn phases_round_trip_and_unknown_ones_are_errors() {
+        round_trips(Phase::ALL, &[1, 2, 3, 4]);
+        // A heartbeat before the first phase carries 0.
+        assert_eq!(Phase::try_from(0), Err(0));
+    }
+
+    #[test]
+    fn accessors_read_the_wire_value() {
+        let h = Header::new(3, 0, 1);
+        let mut cmd = WheelCmd::new(h, CmdKind::Wheels);
+        assert_eq!((cmd.kind, cmd.kind()), (1, Ok(CmdKind::Wheels)));
+        cmd.set_kind(CmdKind::Velocity);
+        assert_eq!(cmd.kind(), Ok(CmdKind::Velocity));
+        cmd.kind = 7;
+        assert_eq!(cmd.kind(), Err(7));
+        // The default command is a stop, as the zeroed message always was.
+        assert_eq!(WheelCmd::default().kind(), Ok(CmdKind::Stop));
+
+        let goal = Goal::new(h, GoalKind::Run);
+        assert_eq!((goal.kind, goal.kind()), (1, Ok(GoalKind::Run)));
+        assert_eq!(Goal { kind: 9, ..goal }.kind(), Err(9));
+
+        let status = Status {
+            phase: Phase::Localising.into(),
+            ..Default::default()
+        };
+        assert_eq!(status.phase(), Ok(Phase::Localising));
+        assert_eq!(Status::default().phase(), Err(0));
+    }
+}

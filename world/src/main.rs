@@ -117,13 +117,13 @@ fn run(args: &Args) -> Result<()> {
         actuation: Probe::new(latency::E2E_COMMAND_TO_ACTUATION, Kind::EndToEnd),
         control_loop: Probe::new(latency::E2E_EXPOSURE_TO_ACTUATION, Kind::EndToEnd),
     };
-    ports.status.borrow_mut().phase(msg::phase::READY)?;
+    ports.status.borrow_mut().phase(msg::Phase::Ready)?;
     // A resumed world was started long ago: the goal it would wait for was sent
     // to the dead one.
     if resume.is_none() && !wait_for_start(&bus, &ports)? {
         return Ok(());
     }
-    ports.status.borrow_mut().phase(msg::phase::RUNNING)?;
+    ports.status.borrow_mut().phase(msg::Phase::Running)?;
     let outcome = match topo.timing.mode {
         Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut world, start)?,
         Mode::Realtime => realtime(&bus, &ports, &topo, &mut world, start)?,
@@ -198,7 +198,7 @@ fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
     let _g = ports.goal.attach(&ws)?;
     loop {
         if let Some(g) = ports.goal.latest()? {
-            if g.kind == msg::goal_kind::RUN {
+            if g.kind() == Ok(msg::GoalKind::Run) {
                 return Ok(true);
             }
         }
@@ -279,16 +279,16 @@ fn to_command(c: &WheelCmd) -> Option<Command> {
     if !finite {
         return None;
     }
-    match c.kind {
-        msg::cmd_kind::STOP => Some(Command::Stop),
-        msg::cmd_kind::WHEELS => Some(Command::Wheels {
+    match c.kind() {
+        Ok(msg::CmdKind::Stop) => Some(Command::Stop),
+        Ok(msg::CmdKind::Wheels) => Some(Command::Wheels {
             left_m_s: c.left_m_s,
             right_m_s: c.right_m_s,
         }),
-        msg::cmd_kind::VELOCITY => Some(Command::Velocity {
+        Ok(msg::CmdKind::Velocity) => Some(Command::Velocity {
             v: nalgebra::Vector2::new(c.vx_m_s, c.vy_m_s),
         }),
-        _ => None,
+        Err(_unknown) => None,
     }
 }
 
@@ -609,4 +609,43 @@ fn write_final(spec: &RunSpec, world: &World, outcome: &Outcome) -> Result<()> {
     };
     swarm::report::write_json(&spec.run_dir.join(swarm::report::WORLD_FILE), &report)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `apply` counts every command `to_command` refuses in `bad_commands` and
+    /// stops the robot: an unknown kind is one, as a NaN speed is.
+    #[test]
+    fn a_command_of_unknown_kind_is_malformed() {
+        let wheels = WheelCmd {
+            left_m_s: 0.1,
+            right_m_s: 0.2,
+            ..WheelCmd::new(Header::default(), msg::CmdKind::Wheels)
+        };
+        assert_eq!(
+            to_command(&wheels),
+            Some(Command::Wheels {
+                left_m_s: 0.1,
+                right_m_s: 0.2
+            })
+        );
+        assert_eq!(
+            to_command(&WheelCmd::new(Header::default(), msg::CmdKind::Stop)),
+            Some(Command::Stop)
+        );
+        for kind in [3, 7, u32::MAX] {
+            assert_eq!(
+                to_command(&WheelCmd { kind, ..wheels }),
+                None,
+                "kind {kind}"
+            );
+        }
+        let nan = WheelCmd {
+            left_m_s: f64::NAN,
+            ..wheels
+        };
+        assert_eq!(to_command(&nan), None);
+    }
 }
