@@ -96,7 +96,7 @@ impl Brain {
         self.clock_ns = self.clock_ns.max(o.header.sim_time_ns);
         let exact = (self.params.kind == RobotKind::Ideal)
             .then(|| Isometry2::new(Vector2::new(o.odom_x_m, o.odom_y_m), o.odom_heading_rad));
-        let reading = estimate::Odometry {
+        let reading = estimate::OdometryReading {
             t_s: o.header.sim_time_s(),
             left_counts: o.left_counts,
             right_counts: o.right_counts,
@@ -113,12 +113,12 @@ impl Brain {
         for d in detections {
             let pose = Isometry2::new(Vector2::new(d.x_m, d.y_m), d.heading_rad);
             if d.id == self.id {
-                let fix = estimate::Detection {
+                let fix = estimate::Fix {
                     exposure_s,
                     pose,
                     confidence: f64::from(d.confidence),
                 };
-                match self.estimator.detection(&fix) {
+                match self.estimator.fix(&fix) {
                     Ok(_) => {
                         self.last_fix_s = Some(exposure_s);
                         self.exposure_mono_ns = exposure_mono_ns;

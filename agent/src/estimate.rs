@@ -1,5 +1,5 @@
 //! The robot's own pose estimate (the robot's "Server"): odometry fused with
-//! late camera detections.
+//! late camera fixes.
 //!
 //! Two frames are kept apart. The *odometry frame* is where dead reckoning
 //! lives: the pose `O(t)` integrated from encoder counts (or, for ideal
@@ -8,9 +8,10 @@
 //! estimator holds one correction `C` (camera from odometry), so that the
 //! estimate is `C * O(t)`.
 //!
-//! The camera's detections arrive late: a frame exposed at `t_e` is delivered
+//! The camera's fixes (each a [`Fix`]: the marker's pose in a frame and the
+//! frame's exposure time) arrive late: a frame exposed at `t_e` is delivered
 //! about 0.1 s after. The estimator keeps a short history of `(t, O(t))`, so a
-//! detection is fused against the estimate *at `t_e`*, `C * O(t_e)`; the new
+//! fix is fused against the estimate *at `t_e`*, `C * O(t_e)`; the new
 //! correction `C' = F * O(t_e)^-1` (with `F` the fused pose) then carries the
 //! odometry motion since `t_e`, `O(t_e)^-1 * O(t_now)`, on top of `F`. That
 //! is exactly replaying the odometry since the exposure, so latency costs no
@@ -19,8 +20,8 @@
 //! Fusion is a scalar Kalman-like blend, one gain for position and one for
 //! heading: each has a standard deviation that grows while odometry runs alone
 //! (in proportion to the distance the wheels roll, plus a little per second)
-//! and shrinks at each fusion; a detection's own deviation is the camera's
-//! nominal one divided by its confidence. The first detection replaces the
+//! and shrinks at each fusion; a fix's own deviation is the camera's
+//! nominal one divided by its confidence. The first fix replaces the
 //! estimate (and any prior) outright: the camera frame is the one the
 //! neighbours share. Headings are blended on the circle.
 //!
@@ -31,17 +32,17 @@ use nalgebra::{Isometry2, UnitComplex, Vector2};
 use std::collections::VecDeque;
 use swarm::topology::RobotParams;
 
-/// How far back (s) odometry is kept for late detections; many times the
+/// How far back (s) odometry is kept for late fixes; many times the
 /// camera's latency.
 pub const HISTORY_S: f64 = 2.0;
 
 /// At most this many odometry samples are kept, whatever their rate.
 pub const HISTORY_MAX_SAMPLES: usize = 8192;
 
-/// Nominal standard deviation of a detection's position at confidence 1 (m).
+/// Nominal standard deviation of a fix's position at confidence 1 (m).
 pub const CAMERA_POSITION_STD_M: f64 = 0.005;
 
-/// Nominal standard deviation of a detection's heading at confidence 1 (rad).
+/// Nominal standard deviation of a fix's heading at confidence 1 (rad).
 pub const CAMERA_HEADING_STD_RAD: f64 = 0.02;
 
 /// Standard deviation of a prior pose (position m; heading, in rad, is ten times it).
@@ -64,7 +65,7 @@ pub const BUMP_DRIFT_FACTOR: f64 = 5.0;
 
 /// One odometry reading of the robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Odometry {
+pub struct OdometryReading {
     /// Simulated time of the reading (s).
     pub t_s: f64,
     /// Left wheel encoder, counting up forward, wrapping at 16 bits.
@@ -78,9 +79,9 @@ pub struct Odometry {
     pub exact_pose: Option<Isometry2<f64>>,
 }
 
-/// One camera detection of this robot's marker.
+/// One camera fix of this robot's marker: where a frame saw it, and when.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Detection {
+pub struct Fix {
     /// Simulated time the frame was exposed (s); earlier than its delivery.
     pub exposure_s: f64,
     /// The detected pose on the floor.
@@ -89,23 +90,23 @@ pub struct Detection {
     pub confidence: f64,
 }
 
-/// What a detection did to the estimate.
+/// What a fix did to the estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Fusion {
-    /// The first detection: the estimate is now the detection.
+    /// The first fix: the estimate is now the fix.
     Replaced,
     /// Blended in with these gains (0: ignored, 1: replaced).
     Blended {
-        /// Weight of the detection's position.
+        /// Weight of the fix's position.
         position_gain: f64,
-        /// Weight of the detection's heading.
+        /// Weight of the fix's heading.
         heading_gain: f64,
     },
 }
 
-/// Why a detection was not used.
+/// Why a fix was not used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DetectionError {
+pub enum FixError {
     /// A NaN or infinite time or pose.
     NotFinite,
     /// Confidence zero, negative or NaN.
@@ -113,7 +114,7 @@ pub enum DetectionError {
     /// Exposed before the oldest odometry kept; with an estimate already
     /// running, a pose that old would only pull it back.
     OlderThanHistory,
-    /// Exposed before the last detection fused.
+    /// Exposed before the last fix fused.
     OutOfOrder,
 }
 
@@ -152,7 +153,7 @@ struct Sample {
 /// The deviation of the last fusion (or the prior) and the drift counter then.
 #[derive(Debug, Clone, Copy)]
 struct Anchor {
-    /// Exposure time of the detection; `None` for a prior.
+    /// Exposure time of the fix; `None` for a prior.
     exposure_s: Option<f64>,
     std: Uncertainty,
     drift: Drift,
@@ -166,9 +167,9 @@ struct Previous {
     exact: Option<Isometry2<f64>>,
 }
 
-/// The pose estimator of one robot. Feed it every [`Odometry`] reading with
-/// [`Estimator::odometry`] and every [`Detection`] of its marker with
-/// [`Estimator::detection`]; read [`Estimator::pose`].
+/// The pose estimator of one robot. Feed it every [`OdometryReading`] with
+/// [`Estimator::odometry`] and every [`Fix`] of its marker with [`Estimator::fix`];
+/// read [`Estimator::pose`].
 #[derive(Debug, Clone)]
 pub struct Estimator {
     /// `None` when the counts cannot be turned into distance.
@@ -179,7 +180,7 @@ pub struct Estimator {
     odom: Isometry2<f64>,
     drift: Drift,
     history: VecDeque<Sample>,
-    /// Camera frame from odometry frame; `None` until a prior or a detection.
+    /// Camera frame from odometry frame; `None` until a prior or a fix.
     correction: Option<Isometry2<f64>>,
     anchor: Option<Anchor>,
     bumper: bool,
@@ -194,7 +195,7 @@ pub fn count_delta(previous: u16, now: u16) -> i16 {
 impl Estimator {
     /// An estimator for a robot with these parameters, starting from `prior`
     /// (the topology's start pose, say) or from nothing: then [`Self::pose`] is
-    /// `None` until the first detection.
+    /// `None` until the first fix.
     ///
     /// If `counts_per_rev` or `wheel_diameter_m` is not positive and finite the
     /// counts are ignored (only exact odometer poses move the estimate); a
@@ -262,7 +263,7 @@ impl Estimator {
 
     /// Dead reckoning: move the estimate by the wheels' travel since the
     /// previous reading (the first reading only sets the baseline).
-    pub fn odometry(&mut self, reading: &Odometry) -> Result<(), OdometryError> {
+    pub fn odometry(&mut self, reading: &OdometryReading) -> Result<(), OdometryError> {
         if !reading.t_s.is_finite() || reading.exact_pose.is_some_and(|p| !finite_pose(&p)) {
             return Err(OdometryError::NotFinite);
         }
@@ -291,28 +292,28 @@ impl Estimator {
         Ok(())
     }
 
-    /// Fuse a (late) detection of this robot's marker; see the module doc.
+    /// Fuse a (late) camera fix of this robot's marker; see the module doc.
     ///
-    /// A detection exposed after the latest odometry reading is taken as
-    /// exposed at it. The first detection ever may be older than the history
+    /// A fix exposed after the latest odometry reading is taken as
+    /// exposed at it. The first fix ever may be older than the history
     /// (the agent started late): it is then taken as exposed at the oldest
     /// reading kept, losing only the motion in between.
-    pub fn detection(&mut self, detection: &Detection) -> Result<Fusion, DetectionError> {
-        if !(detection.exposure_s.is_finite() && finite_pose(&detection.pose)) {
-            return Err(DetectionError::NotFinite);
+    pub fn fix(&mut self, fix: &Fix) -> Result<Fusion, FixError> {
+        if !(fix.exposure_s.is_finite() && finite_pose(&fix.pose)) {
+            return Err(FixError::NotFinite);
         }
-        if detection.confidence.is_nan() || detection.confidence <= 0.0 {
-            return Err(DetectionError::NoConfidence);
+        if fix.confidence.is_nan() || fix.confidence <= 0.0 {
+            return Err(FixError::NoConfidence);
         }
-        let confidence = detection.confidence.min(1.0);
+        let confidence = fix.confidence.min(1.0);
         let last_fused = self.anchor.and_then(|a| a.exposure_s);
-        if last_fused.is_some_and(|t| detection.exposure_s < t) {
-            return Err(DetectionError::OutOfOrder);
+        if last_fused.is_some_and(|t| fix.exposure_s < t) {
+            return Err(FixError::OutOfOrder);
         }
-        let then = match self.odometry_at(detection.exposure_s) {
+        let then = match self.odometry_at(fix.exposure_s) {
             Some(s) => s,
             None if last_fused.is_none() => self.history[0],
-            None => return Err(DetectionError::OlderThanHistory),
+            None => return Err(FixError::OlderThanHistory),
         };
         let camera = Uncertainty {
             position_m: CAMERA_POSITION_STD_M / confidence,
@@ -330,8 +331,8 @@ impl Estimator {
                 let kp = gain(std_then.position_m, camera.position_m);
                 let kh = gain(std_then.heading_rad, camera.heading_rad);
                 let p = predicted.translation.vector;
-                let position = p + kp * (detection.pose.translation.vector - p);
-                let turn = (predicted.rotation.inverse() * detection.pose.rotation).angle();
+                let position = p + kp * (fix.pose.translation.vector - p);
+                let turn = (predicted.rotation.inverse() * fix.pose.rotation).angle();
                 let heading = predicted.rotation * UnitComplex::new(kh * turn);
                 let fused = Isometry2::from_parts(position.into(), heading);
                 let std = Uncertainty {
@@ -344,18 +345,18 @@ impl Estimator {
                 };
                 (fused, std, outcome)
             }
-            _ => (detection.pose, camera, Fusion::Replaced),
+            _ => (fix.pose, camera, Fusion::Replaced),
         };
         self.correction = Some(fused * then.odom.inverse());
         self.anchor = Some(Anchor {
-            exposure_s: Some(detection.exposure_s),
+            exposure_s: Some(fix.exposure_s),
             std,
             drift: then.drift,
         });
         Ok(outcome)
     }
 
-    fn record(&mut self, reading: &Odometry) {
+    fn record(&mut self, reading: &OdometryReading) {
         self.previous = Some(Previous {
             t_s: reading.t_s,
             left: reading.left_counts,
@@ -380,7 +381,11 @@ impl Estimator {
 
     /// The body-frame motion from the wheel counts, and how far the wheels
     /// rolled and turned the robot (for the drift).
-    fn wheel_step(&self, previous: &Previous, reading: &Odometry) -> (Isometry2<f64>, f64, f64) {
+    fn wheel_step(
+        &self,
+        previous: &Previous,
+        reading: &OdometryReading,
+    ) -> (Isometry2<f64>, f64, f64) {
         let Some(per_count) = self.metres_per_count else {
             return (Isometry2::identity(), 0.0, 0.0);
         };

@@ -6,7 +6,7 @@
 //! A control step goes through three modules in turn:
 //!
 //! 1. [`estimate`]: an [`estimate::Estimator`] takes every odometry reading
-//!    and every (late) camera detection of the robot's marker and answers the
+//!    and every (late) camera fix of the robot's marker and answers the
 //!    robot's pose; this is what the agent publishes to its out-neighbours.
 //! 2. [`laws`]: [`laws::control`] takes that position, the in-neighbours'
 //!    published positions (and, for the avoidance law, the other robots'), the

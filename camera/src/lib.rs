@@ -18,7 +18,7 @@
 //! [`CameraParams`](swarm::topology::CameraParams) and the run's seed. The camera
 //! process asks it when the next frame is due ([`CameraModel::next_exposure_s`]), hands
 //! it the world's ground truth as [`TrueRobot`]s at that time, and publishes the
-//! resulting [`Frame`] of [`Detection`]s at its `deliver_at_s`. Nothing here does I/O,
+//! resulting [`Frame`] of [`Sighting`]s at its `deliver_at_s`. Nothing here does I/O,
 //! keeps a clock or panics on bad input; all randomness comes from
 //! [`swarm::rng::Stream`], so the same seed gives the same frames.
 //!
@@ -69,5 +69,5 @@ pub mod lens;
 pub mod model;
 pub mod rig;
 
-pub use model::{CameraModel, Detection, Frame, TrueRobot};
+pub use model::{CameraModel, Frame, Sighting, TrueRobot};
 pub use rig::{floor_footprint, height_to_fit, MARKER_PLANE_HEIGHT_M};

@@ -62,9 +62,10 @@ pub struct TrueRobot {
     pub omega_rad_s: f64,
 }
 
-/// One marker the detector found.
+/// One marker the detector found: the camera's own record, before it is written out
+/// as a [`swarm::msg::Detection`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Detection {
+pub struct Sighting {
     /// The marker's (robot's) id.
     pub id: u32,
     /// The detector's estimate of the robot's pose on the floor plane (metres; heading in
@@ -84,7 +85,7 @@ pub struct Frame {
     /// Exposure duration used for blur.
     pub exposure_s: f64,
     /// Markers found, in the order of the robots given.
-    pub detections: Vec<Detection>,
+    pub detections: Vec<Sighting>,
     /// Markers in view but missed (blur, base dropout rate, lights off).
     pub dropouts: u32,
     /// Markers not fully in the image.
@@ -335,7 +336,7 @@ impl CameraModel {
             }
             // 5. Detection; 6. confidence.
             match detect(&rig, &model, &corners) {
-                Some(pose) => frame.detections.push(Detection {
+                Some(pose) => frame.detections.push(Sighting {
                     id: robot.id,
                     pose,
                     confidence: self.confidence(blur, &ideal),

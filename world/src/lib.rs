@@ -153,9 +153,10 @@ impl Command {
     }
 }
 
-/// What a robot's own sensors report.
+/// What a robot's own sensors report (the process sends it out as
+/// [`swarm::msg::Odometry`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Odometry {
+pub struct SensorReading {
     /// Left encoder, a wrapping 16-bit counter like the Create's.
     pub left_counts: u16,
     /// Right encoder.
@@ -564,11 +565,11 @@ impl World {
     }
 
     /// What robot `index`'s own sensors report, or `None` past the end.
-    pub fn odometry(&self, index: usize) -> Option<Odometry> {
+    pub fn odometry(&self, index: usize) -> Option<SensorReading> {
         if index >= self.len() {
             return None;
         }
-        Some(Odometry {
+        Some(SensorReading {
             left_counts: encoder::reading(self.counts_l[index]),
             right_counts: encoder::reading(self.counts_r[index]),
             bumper: self.bumper[index],

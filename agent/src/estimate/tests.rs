@@ -27,8 +27,8 @@ fn per_count() -> f64 {
     PI * 0.072 / 508.8
 }
 
-fn counts(t: f64, left: u16, right: u16) -> Odometry {
-    Odometry {
+fn counts(t: f64, left: u16, right: u16) -> OdometryReading {
+    OdometryReading {
         t_s: t,
         left_counts: left,
         right_counts: right,
@@ -37,15 +37,15 @@ fn counts(t: f64, left: u16, right: u16) -> Odometry {
     }
 }
 
-fn exact(t: f64, pose: Isometry2<f64>) -> Odometry {
-    Odometry {
+fn exact(t: f64, pose: Isometry2<f64>) -> OdometryReading {
+    OdometryReading {
         exact_pose: Some(pose),
         ..counts(t, 0, 0)
     }
 }
 
-fn seen(t: f64, pose: Isometry2<f64>) -> Detection {
-    Detection {
+fn seen(t: f64, pose: Isometry2<f64>) -> Fix {
+    Fix {
         exposure_s: t,
         pose,
         confidence: 1.0,
@@ -139,7 +139,7 @@ fn truth(t: f64) -> Isometry2<f64> {
     pose(0.5, -0.2, 1.0) * pose(radius * turn.sin(), radius * (1.0 - turn.cos()), turn)
 }
 #[test]
-fn late_detection_replaces_a_wrong_prior_and_replays_since_exposure() {
+fn late_fix_replaces_a_wrong_prior_and_replays_since_exposure() {
     // The exact odometer lives in its own frame.
     let odometer_frame = pose(-3.0, 7.0, 2.0);
     let wrong = pose(1.5, 1.0, -0.5);
@@ -152,7 +152,7 @@ fn late_detection_replaces_a_wrong_prior_and_replays_since_exposure() {
     let now = t(66);
     assert!(error(&e.pose().unwrap(), &truth(now)) > 0.5);
     // Exposed at step 60 (0.09 s ago), delivered now; the camera is perfect.
-    let fusion = e.detection(&seen(t(60), truth(t(60)))).unwrap();
+    let fusion = e.fix(&seen(t(60), truth(t(60)))).unwrap();
     assert_eq!(fusion, Fusion::Replaced);
     assert!(error(&e.pose().unwrap(), &truth(now)) < 1e-9);
     // And further odometry keeps it exact.
@@ -174,18 +174,18 @@ fn exposure_between_readings_is_interpolated() {
     }
     assert_eq!(e.pose(), None);
     let t_e = 0.5 - 0.1 - 0.004; // between two readings
-    e.detection(&seen(t_e, line(t_e))).unwrap();
+    e.fix(&seen(t_e, line(t_e))).unwrap();
     assert!(error(&e.pose().unwrap(), &line(0.6)) < 1e-12);
 }
 
 #[test]
-fn perfect_detections_keep_a_perfect_estimate() {
+fn perfect_fixes_keep_a_perfect_estimate() {
     let mut e = Estimator::new(&create(), None);
     let t = |k: u32| f64::from(k) * 0.01;
     for k in 0..=300 {
         e.odometry(&exact(t(k), truth(t(k)))).unwrap();
         if k >= 10 && k % 3 == 0 {
-            e.detection(&seen(t(k - 10), truth(t(k - 10)))).unwrap();
+            e.fix(&seen(t(k - 10), truth(t(k - 10)))).unwrap();
         }
     }
     assert!(error(&e.pose().unwrap(), &truth(t(300))) < 1e-9);
@@ -206,10 +206,10 @@ fn straight(t: f64) -> Isometry2<f64> {
 }
 
 #[test]
-fn late_detection_corrects_a_drifted_estimate() {
+fn late_fix_corrects_a_drifted_estimate() {
     let mut e = Estimator::new(&create(), None);
     drive_straight(&mut e, 0, 10, 1.05);
-    assert_eq!(e.detection(&seen(0.0, straight(0.0))), Ok(Fusion::Replaced));
+    assert_eq!(e.fix(&seen(0.0, straight(0.0))), Ok(Fusion::Replaced));
     // Three seconds out of view: 5% too far.
     drive_straight(&mut e, 11, 207, 1.05);
     let now = 207.0 * 0.015;
@@ -224,7 +224,7 @@ fn late_detection_corrects_a_drifted_estimate() {
     let before = e.uncertainty().unwrap();
     let Ok(Fusion::Blended {
         position_gain: k, ..
-    }) = e.detection(&seen(t_e, straight(t_e)))
+    }) = e.fix(&seen(t_e, straight(t_e)))
     else {
         panic!("not blended");
     };
@@ -242,10 +242,10 @@ fn gain_grows_with_time_alone_and_with_confidence() {
     let gain_after = |steps: u32, confidence: f64| {
         let mut e = Estimator::new(&create(), None);
         drive_straight(&mut e, 0, 1, 1.0);
-        e.detection(&seen(0.0, straight(0.0))).unwrap();
+        e.fix(&seen(0.0, straight(0.0))).unwrap();
         drive_straight(&mut e, 2, steps, 1.0);
         let t_e = f64::from(steps) * 0.015;
-        match e.detection(&Detection {
+        match e.fix(&Fix {
             confidence,
             ..seen(t_e, straight(t_e))
         }) {
@@ -269,14 +269,14 @@ fn heading_is_blended_on_the_circle() {
     let mut e = Estimator::new(&create(), None);
     e.odometry(&exact(0.0, Isometry2::identity())).unwrap();
     let a = 179f64.to_radians();
-    e.detection(&seen(0.0, pose(0.0, 0.0, a))).unwrap();
+    e.fix(&seen(0.0, pose(0.0, 0.0, a))).unwrap();
     for k in 1..=100 {
         e.odometry(&exact(f64::from(k) * 0.015, Isometry2::identity()))
             .unwrap();
     }
     let Ok(Fusion::Blended {
         heading_gain: k, ..
-    }) = e.detection(&seen(1.0, pose(0.0, 0.0, -a)))
+    }) = e.fix(&seen(1.0, pose(0.0, 0.0, -a)))
     else {
         panic!("not blended");
     };
@@ -291,7 +291,7 @@ fn out_of_view_it_coasts_on_odometry() {
     let mut e = Estimator::new(&create(), None);
     let t = |k: u32| f64::from(k) * 0.015;
     e.odometry(&exact(0.0, truth(0.0))).unwrap();
-    e.detection(&seen(0.0, truth(0.0))).unwrap();
+    e.fix(&seen(0.0, truth(0.0))).unwrap();
     let mut last = e.uncertainty().unwrap();
     for k in 1..=400 {
         e.odometry(&exact(t(k), truth(t(k)))).unwrap();
@@ -304,68 +304,65 @@ fn out_of_view_it_coasts_on_odometry() {
 }
 
 #[test]
-fn without_prior_or_detection_there_is_no_pose() {
+fn without_prior_or_fix_there_is_no_pose() {
     let mut e = Estimator::new(&create(), None);
     assert_eq!(e.pose(), None);
     assert_eq!(e.uncertainty(), None);
     drive_straight(&mut e, 0, 50, 1.0);
     assert_eq!(e.pose(), None);
-    // The motion before the first detection is not lost either: the detection
+    // The motion before the first fix is not lost either: the fix
     // at 0 is replayed to now.
-    e.detection(&seen(0.0, straight(0.0))).unwrap();
+    e.fix(&seen(0.0, straight(0.0))).unwrap();
     let x = e.pose().unwrap().translation.x;
     assert!((x - straight(50.0 * 0.015).translation.x).abs() < per_count());
 }
 
 #[test]
-fn a_detection_older_than_the_history() {
+fn a_fix_older_than_the_history() {
     let mut e = Estimator::new(&create(), None);
     // 3 s of odometry: the history reaches back HISTORY_S.
     drive_straight(&mut e, 0, 200, 1.0);
-    // The first detection ever is too old: used at the oldest reading kept.
+    // The first fix ever is too old: used at the oldest reading kept.
     let oldest = e.history[0].t_s;
     assert!(oldest > 0.5 && oldest <= 3.0 - HISTORY_S);
-    assert_eq!(e.detection(&seen(0.1, straight(0.1))), Ok(Fusion::Replaced));
+    assert_eq!(e.fix(&seen(0.1, straight(0.1))), Ok(Fusion::Replaced));
     let shortfall = straight(oldest).translation.x - straight(0.1).translation.x;
     let x = e.pose().unwrap().translation.x;
     assert!((x - (straight(3.0).translation.x - shortfall)).abs() < per_count());
     // With an estimate running, a stale one is refused and changes nothing.
-    e.detection(&seen(2.9, straight(2.9))).unwrap();
+    e.fix(&seen(2.9, straight(2.9))).unwrap();
     drive_straight(&mut e, 201, 400, 1.0);
     let before = e.pose();
     assert_eq!(
-        e.detection(&seen(3.0, pose(9.0, 9.0, 1.0))),
-        Err(DetectionError::OlderThanHistory)
+        e.fix(&seen(3.0, pose(9.0, 9.0, 1.0))),
+        Err(FixError::OlderThanHistory)
     );
     assert_eq!(e.pose(), before);
 }
 
 #[test]
-fn bad_detections_are_refused() {
+fn bad_fixes_are_refused() {
     let mut e = Estimator::new(&create(), None);
     drive_straight(&mut e, 0, 100, 1.0);
     let d = seen(1.0, straight(1.0));
-    let nan = Detection {
+    let nan = Fix {
         pose: pose(f64::NAN, 0.0, 0.0),
         ..d
     };
-    assert_eq!(e.detection(&nan), Err(DetectionError::NotFinite));
-    let late = Detection {
+    assert_eq!(e.fix(&nan), Err(FixError::NotFinite));
+    let late = Fix {
         exposure_s: f64::INFINITY,
         ..d
     };
-    assert_eq!(e.detection(&late), Err(DetectionError::NotFinite));
+    assert_eq!(e.fix(&late), Err(FixError::NotFinite));
     for c in [0.0, -1.0, f64::NAN] {
-        let unsure = Detection { confidence: c, ..d };
-        assert_eq!(e.detection(&unsure), Err(DetectionError::NoConfidence));
+        let unsure = Fix { confidence: c, ..d };
+        assert_eq!(e.fix(&unsure), Err(FixError::NoConfidence));
     }
     assert_eq!(e.pose(), None);
-    e.detection(&d).unwrap();
+    e.fix(&d).unwrap();
     let before = e.pose();
-    assert_eq!(
-        e.detection(&seen(0.9, straight(0.9))),
-        Err(DetectionError::OutOfOrder)
-    );
+    assert_eq!(e.fix(&seen(0.9, straight(0.9))), Err(FixError::OutOfOrder));
     assert_eq!(e.pose(), before);
 }
 
@@ -394,7 +391,7 @@ fn bumper_makes_the_drift_grow_faster() {
     let run = |bumper: bool| {
         let mut e = Estimator::new(&create(), Some(Isometry2::identity()));
         for k in 0..=100u16 {
-            e.odometry(&Odometry {
+            e.odometry(&OdometryReading {
                 bumper,
                 ..counts(f64::from(k) * 0.015, 10 * k, 10 * k)
             })

@@ -66,7 +66,7 @@ fn calibrated_distortion_alone_returns_the_truth() {
 }
 
 /// The frame of a noiseless camera with one robot, or its single detection.
-fn detect_one(params: &CameraParams, r: TrueRobot) -> Detection {
+fn detect_one(params: &CameraParams, r: TrueRobot) -> Sighting {
     let frame = CameraModel::new(params, 1).capture(0.0, &[r]);
     assert_eq!(frame.detections.len(), 1, "{frame:?}");
     frame.detections[0]
