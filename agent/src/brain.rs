@@ -4,13 +4,13 @@
 
 use crate::drive::{unicycle, wheel_speeds};
 use crate::estimate::{self, Estimator};
-use crate::laws::{control, LawInputs, Peer, ZoneOffsetReading};
+use crate::laws::{control, LawInputs, Peer};
 use nalgebra::{Isometry2, Point2, Vector2};
 use std::collections::{BTreeMap, VecDeque};
 use swarm::geometry::Region;
 use swarm::msg::{CmdKind, Detection, Header, Odometry, PoseMsg, WheelCmd};
 use swarm::time::ns_to_s;
-use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology, ZoneOffset};
+use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology};
 
 /// What a neighbour published lately: its newest step, and its last few valid
 /// positions by step (lockstep may ask for the one of an earlier step).
@@ -218,10 +218,6 @@ impl Brain {
             neighbours: &neighbours,
             others: &others,
             algorithm: &self.algorithm,
-            zone_offset: match self.algorithm.zone_offset {
-                ZoneOffset::AsPrinted => ZoneOffsetReading::AsPrinted,
-                ZoneOffset::OffsetPoints => ZoneOffsetReading::OffsetPoints,
-            },
         };
         Some(control(&inputs))
     }

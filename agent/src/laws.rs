@@ -16,7 +16,7 @@
 
 use nalgebra::{Point2, Vector2};
 use swarm::geometry::Region;
-use swarm::topology::{Algorithm, Law};
+use swarm::topology::{Algorithm, Law, ZoneOffset};
 
 /// Another robot as this robot's law sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,30 +25,8 @@ pub struct Peer {
     pub id: u32,
     /// The peer's position (its own published estimate).
     pub position: Point2<f64>,
-    /// The peer's zone offset `h_j`; read only by [`ZoneOffsetReading::OffsetPoints`].
+    /// The peer's zone offset `h_j`; read only by [`ZoneOffset::OffsetPoints`].
     pub offset: Vector2<f64>,
-}
-
-/// How law (3.1) reads the neighbour's position.
-///
-/// Eq. (3.1) prints `sgn(x_j - (x_i + h_i))`: the robot's offset point is drawn
-/// to its neighbours' *raw* positions. For two robots with `h_1 != -h_2` the
-/// signum terms then never balance, and over an undirected graph they no longer
-/// cancel in the team sum, so the team mean is not driven to the optimum.
-/// Replacing `x_j` by `x_j + h_j` makes the offset points `z_i = x_i + h_i` run
-/// exactly law (2.11): they meet at the optimum and the robots hold the
-/// formation `-h_i` around it (centred on it when the offsets sum to zero,
-/// which is what the thesis says the method achieves).
-///
-/// The default is the formula as printed, because the project reproduces the
-/// thesis; `OffsetPoints` is the self-consistent alternative.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum ZoneOffsetReading {
-    /// `sgn(x_j - (x_i + h_i))`, exactly as eq. (3.1) prints it.
-    #[default]
-    AsPrinted,
-    /// `sgn((x_j + h_j) - (x_i + h_i))`: both ends are offset points.
-    OffsetPoints,
 }
 
 /// Everything a law reads.
@@ -71,8 +49,6 @@ pub struct LawInputs<'a> {
     pub others: &'a [Peer],
     /// The run's algorithm and its parameters.
     pub algorithm: &'a Algorithm,
-    /// Which reading of eq. (3.1) to use.
-    pub zone_offset: ZoneOffsetReading,
 }
 
 /// The command of the law `inputs.algorithm.law`.
@@ -89,7 +65,7 @@ pub fn control(inputs: &LawInputs<'_>) -> Vector2<f64> {
 ///
 /// `beta_per_s` is ignored: this law's projection weight is 1.
 pub fn principal(inputs: &LawInputs<'_>) -> Vector2<f64> {
-    consensus(inputs, Vector2::zeros(), 1.0, ZoneOffsetReading::AsPrinted)
+    consensus(inputs, Vector2::zeros(), 1.0, ZoneOffset::AsPrinted)
 }
 
 /// (2.11) `u = alpha sum_j sgn(x_j - x_i) + beta (P(x_i) - x_i)`.
@@ -98,28 +74,41 @@ pub fn scaled(inputs: &LawInputs<'_>) -> Vector2<f64> {
         inputs,
         Vector2::zeros(),
         inputs.algorithm.beta_per_s,
-        ZoneOffsetReading::AsPrinted,
+        ZoneOffset::AsPrinted,
     )
 }
 
-/// (3.1) law (2.11) with every `x_i` replaced by `x_i + h_i`; see
-/// [`ZoneOffsetReading`] for how the neighbours' positions are read.
+/// (3.1) law (2.11) with every `x_i` replaced by `x_i + h_i`, the neighbours'
+/// positions read as `Algorithm::zone_offset` says.
+///
+/// Eq. (3.1) prints `sgn(x_j - (x_i + h_i))` ([`ZoneOffset::AsPrinted`]): the
+/// robot's offset point is drawn to its neighbours' *raw* positions. For two robots
+/// with `h_1 != -h_2` the signum terms then never balance, and over an undirected
+/// graph they no longer cancel in the team sum, so the team mean is not driven to
+/// the optimum. Replacing `x_j` by `x_j + h_j` ([`ZoneOffset::OffsetPoints`]) makes
+/// the offset points `z_i = x_i + h_i` run exactly law (2.11): they meet at the
+/// optimum and the robots hold the formation `-h_i` around it (centred on it when
+/// the offsets sum to zero, which is what the thesis says the method achieves).
+///
+/// The default is the formula as printed, because the project reproduces the
+/// thesis; `OffsetPoints` is the self-consistent alternative.
 pub fn zone_offset(inputs: &LawInputs<'_>) -> Vector2<f64> {
     consensus(
         inputs,
         inputs.offset,
         inputs.algorithm.beta_per_s,
-        inputs.zone_offset,
+        inputs.algorithm.zone_offset,
     )
 }
 
 /// The shared body of (2.1), (2.11) and (3.1): `h` is the own offset (zero for
-/// the first two).
+/// the first two, which read the neighbours as printed whatever the algorithm's
+/// `zone_offset`).
 fn consensus(
     inputs: &LawInputs<'_>,
     h: Vector2<f64>,
     beta: f64,
-    reading: ZoneOffsetReading,
+    reading: ZoneOffset,
 ) -> Vector2<f64> {
     let me = inputs.position + h;
     if !finite_point(&me) {
@@ -133,11 +122,11 @@ fn consensus(
         .filter(|p| finite_point(&p.position))
     {
         let there = match reading {
-            ZoneOffsetReading::AsPrinted => peer.position,
-            ZoneOffsetReading::OffsetPoints if peer.offset.iter().all(|c| c.is_finite()) => {
+            ZoneOffset::AsPrinted => peer.position,
+            ZoneOffset::OffsetPoints if peer.offset.iter().all(|c| c.is_finite()) => {
                 peer.position + peer.offset
             }
-            ZoneOffsetReading::OffsetPoints => continue,
+            ZoneOffset::OffsetPoints => continue,
         };
         pull += signum(&(there - me), layer);
     }

@@ -44,7 +44,6 @@
 //!     neighbours: &neighbours,
 //!     others: &[],
 //!     algorithm: &algorithm,
-//!     zone_offset: laws::ZoneOffsetReading::AsPrinted,
 //! });
 //! assert_eq!(u, Vector2::new(0.02, 0.02));
 //! let wheels = drive::wheel_speeds(&drive::unicycle(&u, 0.0, algorithm.lookahead_m), 0.26, 0.5);

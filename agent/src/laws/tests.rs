@@ -10,7 +10,8 @@ fn algorithm(law: Law, alpha: f64, beta: f64) -> Algorithm {
         vision_radius_m: 0.5,
         safe_distance_m: 0.25,
         boundary_layer_m: None,
-        zone_offset: Default::default(),
+        // As the thesis prints law (3.1); the tests of the other reading set it.
+        zone_offset: ZoneOffset::AsPrinted,
     }
 }
 
@@ -43,7 +44,6 @@ fn inputs<'a>(
         neighbours,
         others: &[],
         algorithm,
-        zone_offset: ZoneOffsetReading::AsPrinted,
     }
 }
 
@@ -108,15 +108,36 @@ fn zone_offset_as_printed_uses_raw_neighbour_positions() {
 fn zone_offset_points_reading_offsets_both_ends() {
     let (region, mut n) = hand_case();
     n[1].offset = Vector2::new(2.0, 0.0); // (-1, 0) -> (1, 0)
-    let a = algorithm(Law::ZoneOffset, 0.5, 0.1);
+    let mut a = algorithm(Law::ZoneOffset, 0.5, 0.1);
+    a.zone_offset = ZoneOffset::OffsetPoints;
     let mut i = inputs(Point2::origin(), &region, &n, &a);
     i.offset = Vector2::new(0.5, 0.0);
-    i.zone_offset = ZoneOffsetReading::OffsetPoints;
     // x differences from 0.5: 0.5, 0.5, -0.5 -> +1; y -> 2.
     let z = Vector2::new(0.5, 0.0);
     let to_centre = Vector2::new(3.0, 4.0) - z;
     let proj = to_centre * (1.0 - 1.0 / to_centre.norm());
     assert_close(control(&i), Vector2::new(0.5, 1.0) + 0.1 * proj, 1e-12);
+}
+
+#[test]
+fn the_laws_without_offsets_read_neighbours_as_printed_whatever_the_algorithm_says() {
+    let (region, mut n) = hand_case();
+    for p in &mut n {
+        p.offset = Vector2::new(10.0, -10.0);
+    }
+    for law in [Law::Principal, Law::Scaled] {
+        let printed = algorithm(law, 0.5, 0.1);
+        let offset_points = Algorithm {
+            zone_offset: ZoneOffset::OffsetPoints,
+            ..printed.clone()
+        };
+        let p = Point2::new(0.3, -0.7);
+        assert_eq!(
+            control(&inputs(p, &region, &n, &offset_points)),
+            control(&inputs(p, &region, &n, &printed)),
+            "{law:?}"
+        );
+    }
 }
 
 #[test]
@@ -345,7 +366,7 @@ impl Team {
     }
 
     /// One synchronous Euler step; returns the commands.
-    fn step(&mut self, a: &Algorithm, reading: ZoneOffsetReading) -> Vec<Vector2<f64>> {
+    fn step(&mut self, a: &Algorithm) -> Vec<Vector2<f64>> {
         let n = self.x.len();
         let u: Vec<Vector2<f64>> = (0..n)
             .map(|i| {
@@ -363,7 +384,6 @@ impl Team {
                     neighbours: &neighbours,
                     others: &others,
                     algorithm: a,
-                    zone_offset: reading,
                 })
             })
             .collect();
@@ -450,7 +470,7 @@ fn run_to_optimum(a: &Algorithm, scale: f64, seconds: f64) -> (Team, Point2<f64>
     let target = optimum(&circles);
     let mut team = Team::ring(regions(&circles), start);
     for _ in 0..(seconds / DT) as usize {
-        team.step(a, ZoneOffsetReading::AsPrinted);
+        team.step(a);
     }
     (team, target)
 }
@@ -510,7 +530,7 @@ fn boundary_layer_stops_the_chattering() {
     let mut team = Team::ring(regions(&circles), start);
     let mut u = Vec::new();
     for _ in 0..(150.0 / DT) as usize {
-        u = team.step(&a, ZoneOffsetReading::AsPrinted);
+        u = team.step(&a);
     }
     // Without the layer the robots keep switching at speed ~alpha at the
     // meeting point; with it they come to rest.
@@ -524,7 +544,8 @@ fn boundary_layer_stops_the_chattering() {
 
 #[test]
 fn zone_offset_points_hold_the_formation_around_the_optimum() {
-    let a = algorithm(Law::ZoneOffset, 0.1, 0.1);
+    let mut a = algorithm(Law::ZoneOffset, 0.1, 0.1);
+    a.zone_offset = ZoneOffset::OffsetPoints;
     let (circles, start) = asymmetric_case(1.0);
     let target = optimum(&circles);
     let mut team = Team::ring(regions(&circles), start);
@@ -536,7 +557,7 @@ fn zone_offset_points_hold_the_formation_around_the_optimum() {
         Vector2::new(0.2, -0.2),
     ];
     for _ in 0..(150.0 / DT) as usize {
-        team.step(&a, ZoneOffsetReading::OffsetPoints);
+        team.step(&a);
     }
     assert!((team.mean() - target).norm() < 1e-3, "{:?}", team.mean());
     for (x, h) in team.x.iter().zip(&team.offsets) {
@@ -561,7 +582,7 @@ fn head_on(neighbours: bool, y_offset: f64) -> f64 {
     };
     let mut closest = f64::INFINITY;
     for _ in 0..(60.0 / DT) as usize {
-        team.step(&a, ZoneOffsetReading::AsPrinted);
+        team.step(&a);
         closest = closest.min((team.x[0] - team.x[1]).norm());
     }
     closest
@@ -595,7 +616,7 @@ fn without_avoidance_the_head_on_robots_collide() {
     };
     let mut closest = f64::INFINITY;
     for _ in 0..(60.0 / DT) as usize {
-        team.step(&a, ZoneOffsetReading::AsPrinted);
+        team.step(&a);
         closest = closest.min((team.x[0] - team.x[1]).norm());
     }
     assert!(closest < 0.01, "{closest}");
@@ -668,7 +689,7 @@ fn diagonal_stand_off(alpha: f64) -> f64 {
     };
     let mut closest = f64::INFINITY;
     for _ in 0..(120.0 / DT) as usize {
-        team.step(&a, ZoneOffsetReading::AsPrinted);
+        team.step(&a);
         closest = closest.min((team.x[0] - team.x[1]).norm());
     }
     closest
