@@ -4,13 +4,13 @@
 
 use crate::drive::{unicycle, wheel_speeds};
 use crate::estimate::{self, Estimator};
-use crate::laws::{control, LawInputs, Peer, ZoneOffsetReading};
+use crate::laws::{control, LawInputs, Peer};
 use nalgebra::{Isometry2, Point2, Vector2};
 use std::collections::{BTreeMap, VecDeque};
 use swarm::geometry::Region;
-use swarm::msg::{cmd_kind, Detection, Header, Odometry, PoseMsg, WheelCmd};
+use swarm::msg::{CmdKind, Detection, Header, Odometry, PoseMsg, WheelCmd};
 use swarm::time::ns_to_s;
-use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology, ZoneOffset};
+use swarm::topology::{Algorithm, RobotKind, RobotParams, RobotSpec, Topology};
 
 /// What a neighbour published lately: its newest step, and its last few valid
 /// positions by step (lockstep may ask for the one of an earlier step).
@@ -96,7 +96,7 @@ impl Brain {
         self.clock_ns = self.clock_ns.max(o.header.sim_time_ns);
         let exact = (self.params.kind == RobotKind::Ideal)
             .then(|| Isometry2::new(Vector2::new(o.odom_x_m, o.odom_y_m), o.odom_heading_rad));
-        let reading = estimate::Odometry {
+        let reading = estimate::OdometryReading {
             t_s: o.header.sim_time_s(),
             left_counts: o.left_counts,
             right_counts: o.right_counts,
@@ -113,12 +113,12 @@ impl Brain {
         for d in detections {
             let pose = Isometry2::new(Vector2::new(d.x_m, d.y_m), d.heading_rad);
             if d.id == self.id {
-                let fix = estimate::Detection {
+                let fix = estimate::Fix {
                     exposure_s,
                     pose,
                     confidence: f64::from(d.confidence),
                 };
-                match self.estimator.detection(&fix) {
+                match self.estimator.fix(&fix) {
                     Ok(_) => {
                         self.last_fix_s = Some(exposure_s);
                         self.exposure_mono_ns = exposure_mono_ns;
@@ -218,10 +218,6 @@ impl Brain {
             neighbours: &neighbours,
             others: &others,
             algorithm: &self.algorithm,
-            zone_offset: match self.algorithm.zone_offset {
-                ZoneOffset::AsPrinted => ZoneOffsetReading::AsPrinted,
-                ZoneOffset::OffsetPoints => ZoneOffsetReading::OffsetPoints,
-            },
         };
         Some(control(&inputs))
     }
@@ -230,10 +226,8 @@ impl Brain {
     /// or before: stop while not `running` or not localised.
     pub fn command(&self, seq: u64, limit: u64, now_ns: u64, running: bool) -> WheelCmd {
         let mut cmd = WheelCmd {
-            header: Header::new(seq, now_ns, self.id),
-            kind: cmd_kind::STOP,
             exposure_mono_ns: self.exposure_mono_ns,
-            ..Default::default()
+            ..WheelCmd::new(Header::new(seq, now_ns, self.id), CmdKind::Stop)
         };
         let (Some(u), Some(pose), true) = (self.law(limit), self.estimator.pose(), running) else {
             return cmd;
@@ -243,7 +237,7 @@ impl Brain {
         }
         match self.params.kind {
             RobotKind::Ideal => {
-                cmd.kind = cmd_kind::VELOCITY;
+                cmd.set_kind(CmdKind::Velocity);
                 cmd.vx_m_s = u.x;
                 cmd.vy_m_s = u.y;
             }
@@ -254,7 +248,7 @@ impl Brain {
                     self.params.wheel_base_m,
                     self.params.max_wheel_speed_m_s,
                 );
-                cmd.kind = cmd_kind::WHEELS;
+                cmd.set_kind(CmdKind::Wheels);
                 cmd.left_m_s = w.left_m_s;
                 cmd.right_m_s = w.right_m_s;
             }

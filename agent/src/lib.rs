@@ -6,7 +6,7 @@
 //! A control step goes through three modules in turn:
 //!
 //! 1. [`estimate`]: an [`estimate::Estimator`] takes every odometry reading
-//!    and every (late) camera detection of the robot's marker and answers the
+//!    and every (late) camera fix of the robot's marker and answers the
 //!    robot's pose; this is what the agent publishes to its out-neighbours.
 //! 2. [`laws`]: [`laws::control`] takes that position, the in-neighbours'
 //!    published positions (and, for the avoidance law, the other robots'), the
@@ -49,7 +49,6 @@
 //!     neighbours: &neighbours,
 //!     others: &[],
 //!     algorithm: &algorithm,
-//!     zone_offset: laws::ZoneOffsetReading::AsPrinted,
 //! });
 //! assert_eq!(u, Vector2::new(0.02, 0.02));
 //! let wheels = drive::wheel_speeds(&drive::unicycle(&u, 0.0, algorithm.lookahead_m), 0.26, 0.5);

@@ -73,7 +73,7 @@ fn run(args: &CameraArgs) -> Result<()> {
         );
     }
 
-    status.phase(msg::phase::READY)?;
+    status.phase(msg::Phase::Ready)?;
 
     let ws = bus.waitset()?;
     let _g = state.attach(&ws)?;

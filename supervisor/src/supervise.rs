@@ -237,11 +237,10 @@ impl<'a> Supervisor<'a> {
             add(Process::Agent(r.id))?;
         }
         let goal = bus.publish(&channels::DRIVER_GOAL)?;
-        goal.send(Goal {
-            header: Header::new(0, 0, msg::SENDER_SUPERVISOR),
-            kind: msg::goal_kind::HOLD,
-            reserved: 0,
-        })?;
+        goal.send(Goal::new(
+            Header::new(0, 0, msg::SENDER_SUPERVISOR),
+            msg::GoalKind::Hold,
+        ))?;
         Ok(Supervisor {
             spec,
             bus,
@@ -297,8 +296,9 @@ impl<'a> Supervisor<'a> {
                 return Ok(false);
             }
             let ready = |p: &Proc| {
-                p.status
-                    .is_some_and(|s| s.phase == msg::phase::READY || s.phase == msg::phase::RUNNING)
+                p.status.is_some_and(|s| {
+                    matches!(s.phase(), Ok(msg::Phase::Ready | msg::Phase::Running))
+                })
             };
             if self.procs.iter().all(ready) {
                 break;
@@ -314,11 +314,10 @@ impl<'a> Supervisor<'a> {
             }
         }
         self.started = true;
-        self.goal.send(Goal {
-            header: Header::new(1, 0, msg::SENDER_SUPERVISOR),
-            kind: msg::goal_kind::RUN,
-            reserved: 0,
-        })?;
+        self.goal.send(Goal::new(
+            Header::new(1, 0, msg::SENDER_SUPERVISOR),
+            msg::GoalKind::Run,
+        ))?;
         Ok(true)
     }
 
@@ -622,9 +621,9 @@ fn shown_state(p: &Proc, now: Instant) -> (String, Option<f64>) {
 fn state_name(p: &Proc) -> String {
     match p.state {
         State::Starting => "starting",
-        State::Running => match p.status.map(|s| s.phase) {
-            Some(msg::phase::LOCALISING) => "localising",
-            Some(msg::phase::STOPPING) => "stopping",
+        State::Running => match p.status.map(|s| s.phase()) {
+            Some(Ok(msg::Phase::Localising)) => "localising",
+            Some(Ok(msg::Phase::Stopping)) => "stopping",
             _ => "running",
         },
         State::Backoff { .. } => "backoff",

@@ -4,7 +4,7 @@
 //! loop (`supervise.rs`) reads the channels and `/proc`, and acts.
 
 use std::time::{Duration, Instant};
-use swarm::msg;
+use swarm::msg::Phase;
 
 /// A running process not heard from this long is shown `silent`: each beats every
 /// 250 ms, and at least every second while it waits on a stalled swarm.
@@ -25,12 +25,12 @@ pub enum Heard {
     Nobody,
 }
 
-/// Whose the status of `pid` in `phase` is, `live_pid` being the live process's.
-/// (Statuses of pids seen dead are dropped before.)
-pub fn heartbeat(live_pid: Option<u32>, pid: u32, phase: u32) -> Heard {
+/// Whose the status of `pid` in `phase` (as read from the wire) is, `live_pid`
+/// being the live process's. (Statuses of pids seen dead are dropped before.)
+pub fn heartbeat(live_pid: Option<u32>, pid: u32, phase: Result<Phase, u32>) -> Heard {
     match live_pid {
         Some(live) if live == pid => Heard::Ours,
-        None if phase != msg::phase::STOPPING => Heard::Stranger,
+        None if phase != Ok(Phase::Stopping) => Heard::Stranger,
         _ => Heard::Nobody,
     }
 }
@@ -106,13 +106,15 @@ mod tests {
 
     #[test]
     fn a_status_is_the_live_process_s_or_a_stranger_s_while_it_is_down() {
-        let running = msg::phase::RUNNING;
+        let running = Ok(Phase::Running);
         assert_eq!(heartbeat(Some(7), 7, running), Heard::Ours);
-        assert_eq!(heartbeat(Some(7), 7, msg::phase::STOPPING), Heard::Ours);
+        assert_eq!(heartbeat(Some(7), 7, Ok(Phase::Stopping)), Heard::Ours);
         assert_eq!(heartbeat(None, 8, running), Heard::Stranger);
         assert_eq!(heartbeat(Some(7), 8, running), Heard::Nobody);
         // One leaving is not taken in, only to be seen dying.
-        assert_eq!(heartbeat(None, 8, msg::phase::STOPPING), Heard::Nobody);
+        assert_eq!(heartbeat(None, 8, Ok(Phase::Stopping)), Heard::Nobody);
+        // A phase this supervisor does not know is not one of leaving.
+        assert_eq!(heartbeat(None, 8, Err(99)), Heard::Stranger);
     }
 
     #[test]

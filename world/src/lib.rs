@@ -137,6 +137,29 @@ pub enum Command {
 }
 
 impl Command {
+    /// A wheel command as it came on `robot/{id}/cmd`; `None` when malformed (a
+    /// kind this world does not know, a number that is not finite).
+    pub fn from_wire(c: &swarm::msg::WheelCmd) -> Option<Command> {
+        use swarm::msg::CmdKind;
+        let finite = [c.left_m_s, c.right_m_s, c.vx_m_s, c.vy_m_s]
+            .iter()
+            .all(|v| v.is_finite());
+        if !finite {
+            return None;
+        }
+        match c.kind() {
+            Ok(CmdKind::Stop) => Some(Command::Stop),
+            Ok(CmdKind::Wheels) => Some(Command::Wheels {
+                left_m_s: c.left_m_s,
+                right_m_s: c.right_m_s,
+            }),
+            Ok(CmdKind::Velocity) => Some(Command::Velocity {
+                v: Vector2::new(c.vx_m_s, c.vy_m_s),
+            }),
+            Err(_unknown) => None,
+        }
+    }
+
     fn sanitised(self) -> Command {
         let f = |x: f64| if x.is_finite() { x } else { 0.0 };
         match self {
@@ -155,9 +178,10 @@ impl Command {
     }
 }
 
-/// What a robot's own sensors report.
+/// What a robot's own sensors report (the process sends it out as
+/// [`swarm::msg::Odometry`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Odometry {
+pub struct SensorReading {
     /// Left encoder, a wrapping 16-bit counter like the Create's.
     pub left_counts: u16,
     /// Right encoder.
@@ -566,11 +590,11 @@ impl World {
     }
 
     /// What robot `index`'s own sensors report, or `None` past the end.
-    pub fn odometry(&self, index: usize) -> Option<Odometry> {
+    pub fn odometry(&self, index: usize) -> Option<SensorReading> {
         if index >= self.len() {
             return None;
         }
-        Some(Odometry {
+        Some(SensorReading {
             left_counts: encoder::reading(self.counts_l[index]),
             right_counts: encoder::reading(self.counts_r[index]),
             bumper: self.bumper[index],
@@ -996,3 +1020,44 @@ fn grid_extent(
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod wire_tests {
+    use super::*;
+    use swarm::msg::{self, Header, WheelCmd};
+
+    /// The process counts every command refused here in `bad_commands` and stops
+    /// the robot ([`crate::outcome::Outcome::bad_command`]): an unknown kind is one,
+    /// as a NaN speed is.
+    #[test]
+    fn a_command_of_unknown_kind_is_malformed() {
+        let wheels = WheelCmd {
+            left_m_s: 0.1,
+            right_m_s: 0.2,
+            ..WheelCmd::new(Header::default(), msg::CmdKind::Wheels)
+        };
+        assert_eq!(
+            Command::from_wire(&wheels),
+            Some(Command::Wheels {
+                left_m_s: 0.1,
+                right_m_s: 0.2
+            })
+        );
+        assert_eq!(
+            Command::from_wire(&WheelCmd::new(Header::default(), msg::CmdKind::Stop)),
+            Some(Command::Stop)
+        );
+        for kind in [3, 7, u32::MAX] {
+            assert_eq!(
+                Command::from_wire(&WheelCmd { kind, ..wheels }),
+                None,
+                "kind {kind}"
+            );
+        }
+        let nan = WheelCmd {
+            left_m_s: f64::NAN,
+            ..wheels
+        };
+        assert_eq!(Command::from_wire(&nan), None);
+    }
+}

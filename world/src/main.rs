@@ -98,13 +98,13 @@ fn run(args: &WorldArgs) -> Result<()> {
         actuation: Probe::new(latency::E2E_COMMAND_TO_ACTUATION, Kind::EndToEnd),
         control_loop: Probe::new(latency::E2E_EXPOSURE_TO_ACTUATION, Kind::EndToEnd),
     };
-    ports.status.borrow_mut().phase(msg::phase::READY)?;
+    ports.status.borrow_mut().phase(msg::Phase::Ready)?;
     // A resumed world was started long ago: the goal it would wait for was sent
     // to the dead one.
     if resume.is_none() && !wait_for_start(&bus, &ports)? {
         return Ok(());
     }
-    ports.status.borrow_mut().phase(msg::phase::RUNNING)?;
+    ports.status.borrow_mut().phase(msg::Phase::Running)?;
     let outcome = match topo.timing.mode {
         Mode::Lockstep => lockstep(&bus, &ports, &topo, &mut world, start)?,
         Mode::Realtime => realtime(&bus, &ports, &topo, &mut world, start)?,
@@ -172,7 +172,7 @@ fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
     let _g = ports.goal.attach(&ws)?;
     loop {
         if let Some(g) = ports.goal.latest()? {
-            if g.kind == msg::goal_kind::RUN {
+            if g.kind() == Ok(msg::GoalKind::Run) {
                 return Ok(true);
             }
         }
@@ -214,27 +214,6 @@ fn publish(
     Ok(())
 }
 
-/// A wheel command as the world's model takes it; `None` when malformed.
-fn to_command(c: &WheelCmd) -> Option<Command> {
-    let finite = [c.left_m_s, c.right_m_s, c.vx_m_s, c.vy_m_s]
-        .iter()
-        .all(|v| v.is_finite());
-    if !finite {
-        return None;
-    }
-    match c.kind {
-        msg::cmd_kind::STOP => Some(Command::Stop),
-        msg::cmd_kind::WHEELS => Some(Command::Wheels {
-            left_m_s: c.left_m_s,
-            right_m_s: c.right_m_s,
-        }),
-        msg::cmd_kind::VELOCITY => Some(Command::Velocity {
-            v: nalgebra::Vector2::new(c.vx_m_s, c.vy_m_s),
-        }),
-        _ => None,
-    }
-}
-
 /// Applies robot `i`'s command; `now` (monotonic) is the step's actuation time, read
 /// once for all robots.
 fn apply(
@@ -254,7 +233,7 @@ fn apply(
             .control_loop
             .delay(msg::SENDER_CAMERA, now.saturating_sub(c.exposure_mono_ns));
     }
-    match to_command(c) {
+    match Command::from_wire(c) {
         Some(cmd) => world.command(i, cmd),
         None => {
             if outcome.bad_command() {

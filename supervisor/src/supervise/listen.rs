@@ -52,7 +52,7 @@ impl Supervisor<'_> {
                 }
             })?;
             let Some(s) = heard else { continue };
-            match watch::heartbeat(p.life.as_ref().map(|l| l.pid), s.pid, s.phase) {
+            match watch::heartbeat(p.life.as_ref().map(|l| l.pid), s.pid, s.phase()) {
                 Heard::Ours => self.heard(i, s, now),
                 Heard::Stranger => {
                     if PidFd::open(s.pid).is_ok_and(|fd| !fd.ended()) {
