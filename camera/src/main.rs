@@ -13,6 +13,10 @@
 //! A state the camera has handled already (a restarted world re-announces its last
 //! step, maybe an earlier one than the camera saw) is not captured or delivered
 //! again; in lockstep it is acked again, as the world waits for that.
+//!
+//! Asked to leave, it handles the states already queued first, so that its totals at
+//! the end of a lockstep run do not depend on whether it or the supervisor's request
+//! came first after the world's last state.
 
 use anyhow::{Context, Result};
 use camera::shutter::Shutter;
@@ -91,8 +95,12 @@ fn run(args: &CameraArgs) -> Result<()> {
                 FIRST_STATE_POLL
             };
             let until = Instant::now() + sleep;
+            // Asked to leave, it still handles the states already queued: at the end
+            // of a lockstep run the supervisor asks as soon as the world has left, and
+            // the world's last state (the frame it may bring) is then in the queue,
+            // whether or not the camera got to it first.
             if waker.wait(&ws, until, || state.has_samples())? == Wake::Terminate {
-                break;
+                done = true;
             }
             status.beat()?;
         }
