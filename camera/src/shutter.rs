@@ -190,38 +190,18 @@ pub fn next_needed_step(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Isometry2, Point2, Vector2};
+    use nalgebra::{Isometry2, Vector2};
     use swarm::topology::CameraParams;
 
     const DT: f64 = 0.015;
 
-    /// A noisy 30 Hz camera with 0.1 s latency over the origin.
+    /// A noisy 30 Hz camera with 0.1 s latency over the origin: the lab's C600.
     fn params() -> CameraParams {
         CameraParams {
-            enabled: true,
-            position: Point2::new(0.0, 0.0),
-            height_m: 3.0,
-            width_px: 1600,
-            height_px: 1200,
-            fx_px: 1400.0,
-            fy_px: 1400.0,
-            cx_px: 800.0,
-            cy_px: 600.0,
-            k1: 0.0,
-            k2: 0.0,
-            k3: 0.0,
-            p1: 0.0,
-            p2: 0.0,
-            tilt_roll_rad: 0.0,
-            tilt_pitch_rad: 0.0,
             pixel_noise_px: 0.5,
-            marker_size_m: 0.1,
-            frame_rate_hz: 30.0,
             latency_s: 0.1,
-            exposure_s: 1.0 / 60.0,
             dropout_base: 0.2,
-            blur_limit_px: f64::INFINITY,
-            lights_off: vec![],
+            ..crate::rig::tests::c600()
         }
     }
 

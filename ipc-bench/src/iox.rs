@@ -105,43 +105,6 @@ pub fn channel_initiate(env: &Env, case: &Case, key: &str, m: &mut Measure) -> R
     }
 }
 
-fn chan_pub<T: swarm::channel::Message>(bus: &Bus, ch: &str, blocking: bool) -> Result<Pub<T>> {
-    Ok(if blocking {
-        bus.publisher(ch)?
-    } else {
-        bus.polled_publisher(ch)?
-    })
-}
-
-fn chan_sub<T: swarm::channel::Message>(bus: &Bus, ch: &str, blocking: bool) -> Result<Sub<T>> {
-    Ok(if blocking {
-        bus.subscriber(ch)?
-    } else {
-        bus.polled_subscriber(ch)?
-    })
-}
-
-fn chan_slice_pub(
-    bus: &Bus,
-    ch: &str,
-    len: usize,
-    blocking: bool,
-) -> Result<SlicePub<u64, Header>> {
-    Ok(if blocking {
-        bus.slice_publisher(ch, len)?
-    } else {
-        bus.polled_slice_publisher(ch, len)?
-    })
-}
-
-fn chan_slice_sub(bus: &Bus, ch: &str, blocking: bool) -> Result<SliceSub<u64, Header>> {
-    Ok(if blocking {
-        bus.slice_subscriber(ch)?
-    } else {
-        bus.polled_slice_subscriber(ch)?
-    })
-}
-
 /// Waits for `want` answers with sequence number `seq`; `take(seq)` counts those
 /// queued now (draining events first, as `for_each` does).
 fn await_answers(
@@ -176,8 +139,8 @@ fn channel_fixed<M: Framed>(env: &Env, case: &Case, key: &str, m: &mut Measure) 
     let blocking = case.wait == Wait::Blocking;
     let (ping, pong) = names(key);
     let bus = env.bus_for(case);
-    let tx: Pub<M> = chan_pub(bus, &ping, blocking)?;
-    let rx: Sub<M> = chan_sub(bus, &pong, blocking)?;
+    let tx: Pub<M> = bus.publisher_with(&ping, blocking)?;
+    let rx: Sub<M> = bus.subscriber_with(&pong, blocking)?;
     let ws = bus.waitset()?;
     let _guard = if blocking {
         Some(rx.attach(&ws)?)
@@ -209,8 +172,8 @@ fn channel_slice(env: &Env, case: &Case, key: &str, m: &mut Measure, len: usize)
     let blocking = case.wait == Wait::Blocking;
     let (ping, pong) = names(key);
     let bus = env.bus_for(case);
-    let tx = chan_slice_pub(bus, &ping, len, blocking)?;
-    let rx = chan_slice_sub(bus, &pong, blocking)?;
+    let tx: SlicePub<u64, Header> = bus.slice_publisher_with(&ping, len, blocking)?;
+    let rx: SliceSub<u64, Header> = bus.slice_subscriber_with(&pong, blocking)?;
     let ws = bus.waitset()?;
     let _guard = if blocking {
         Some(rx.attach(&ws)?)
@@ -272,8 +235,8 @@ fn next_request(
 fn channel_echo_fixed<M: Framed>(bus: &Bus, a: &EchoArgs) -> Result<()> {
     let blocking = a.blocking();
     let (ping, pong) = names(&a.key);
-    let rx: Sub<M> = chan_sub(bus, &ping, blocking)?;
-    let tx: Pub<M> = chan_pub(bus, &pong, blocking)?;
+    let rx: Sub<M> = bus.subscriber_with(&ping, blocking)?;
+    let tx: Pub<M> = bus.publisher_with(&pong, blocking)?;
     let ws = bus.waitset()?;
     let _guard = if blocking {
         Some(rx.attach(&ws)?)
@@ -305,8 +268,8 @@ fn channel_echo_fixed<M: Framed>(bus: &Bus, a: &EchoArgs) -> Result<()> {
 fn channel_echo_slice(bus: &Bus, a: &EchoArgs, len: usize) -> Result<()> {
     let blocking = a.blocking();
     let (ping, pong) = names(&a.key);
-    let rx = chan_slice_sub(bus, &ping, blocking)?;
-    let tx = chan_slice_pub(bus, &pong, len, blocking)?;
+    let rx: SliceSub<u64, Header> = bus.slice_subscriber_with(&ping, blocking)?;
+    let tx: SlicePub<u64, Header> = bus.slice_publisher_with(&pong, len, blocking)?;
     let ws = bus.waitset()?;
     let _guard = if blocking {
         Some(rx.attach(&ws)?)

@@ -1,9 +1,11 @@
 //! Typed channels over iceoryx2 publish-subscribe, each paired with an event
 //! service of the same name so that a receiver sleeps in a WaitSet until data comes.
 //!
-//! A [`Bus`] is one process's node in the run. `publisher`/`subscriber` give plain
-//! fixed-size messages; `slice_publisher`/`slice_subscriber` give a fixed user header
-//! followed by a slice of records, loaned from shared memory and written in place.
+//! A [`Bus`] is one process's node in the run. It opens the ports of a channel
+//! declared in [`crate::channels`]: `publish`/`subscribe` for plain fixed-size
+//! messages, `publish_slice`/`subscribe_slice` for a fixed user header followed by a
+//! slice of records, loaned from shared memory and written in place. (The `_with`
+//! forms take a bare name and say whether to wake, for benches and tests.)
 //! Every service is sized by [`Capacity`] for the whole swarm plus restarts (dead
 //! ports count until they are cleaned up) and has safe overflow on, so that a
 //! publisher never blocks on a subscriber that was killed.
@@ -395,19 +397,10 @@ impl Bus {
         })
     }
 
-    /// A publisher of fixed-size messages `T` on `channel`.
-    pub fn publisher<T: Message>(&self, channel: &str) -> Result<Pub<T>, ChannelError> {
-        self.publisher_with(channel, true)
-    }
-
-    /// A publisher on a channel whose every subscriber is polled (`polled_subscriber`):
-    /// no event service, so it costs one service less to open, to clean up after a
-    /// death, and nothing to notify on each send.
-    pub fn polled_publisher<T: Message>(&self, channel: &str) -> Result<Pub<T>, ChannelError> {
-        self.publisher_with(channel, false)
-    }
-
-    fn publisher_with<T: Message>(
+    /// A publisher of fixed-size messages `T` on `channel`, notifying its listeners
+    /// when `wake`. The swarm's processes open their ports from the declarations
+    /// instead ([`Self::publish`]); this is for channels of benches and tests.
+    pub fn publisher_with<T: Message>(
         &self,
         channel: &str,
         wake: bool,
@@ -425,19 +418,11 @@ impl Bus {
         })
     }
 
-    /// A subscriber of fixed-size messages `T` on `channel` with a listener, to wait
-    /// on in a WaitSet. It asks for the channel's history (the last message), so that
-    /// a late joiner sees the latest state.
-    pub fn subscriber<T: Message>(&self, channel: &str) -> Result<Sub<T>, ChannelError> {
-        self.subscriber_with(channel, true)
-    }
-
-    /// A subscriber that is only polled: no listener, so publishers send it no wake-ups.
-    pub fn polled_subscriber<T: Message>(&self, channel: &str) -> Result<Sub<T>, ChannelError> {
-        self.subscriber_with(channel, false)
-    }
-
-    fn subscriber_with<T: Message>(
+    /// A subscriber of fixed-size messages `T` on `channel`, with a listener to wait
+    /// on in a WaitSet when `waitable` (else only polled: publishers send it no
+    /// wake-ups). It asks for the channel's history (the last message), so that a
+    /// late joiner sees the latest state. See [`Self::subscribe`].
+    pub fn subscriber_with<T: Message>(
         &self,
         channel: &str,
         waitable: bool,
@@ -458,33 +443,9 @@ impl Bus {
         })
     }
 
-    /// A publisher of `H` followed by up to `max_len` records `T` on `channel`.
-    pub fn slice_publisher<T, H>(
-        &self,
-        channel: &str,
-        max_len: usize,
-    ) -> Result<SlicePub<T, H>, ChannelError>
-    where
-        T: Record,
-        H: Message + Default,
-    {
-        self.slice_publisher_with(channel, max_len, true)
-    }
-
-    /// As [`Self::slice_publisher`], for a channel whose every subscriber is polled.
-    pub fn polled_slice_publisher<T, H>(
-        &self,
-        channel: &str,
-        max_len: usize,
-    ) -> Result<SlicePub<T, H>, ChannelError>
-    where
-        T: Record,
-        H: Message + Default,
-    {
-        self.slice_publisher_with(channel, max_len, false)
-    }
-
-    fn slice_publisher_with<T, H>(
+    /// A publisher of `H` followed by up to `max_len` records `T` on `channel`,
+    /// notifying when `wake`. See [`Self::publish_slice`].
+    pub fn slice_publisher_with<T, H>(
         &self,
         channel: &str,
         max_len: usize,
@@ -509,28 +470,9 @@ impl Bus {
         })
     }
 
-    /// A subscriber of `H` plus a slice of `T` on `channel`, with a listener.
-    pub fn slice_subscriber<T, H>(&self, channel: &str) -> Result<SliceSub<T, H>, ChannelError>
-    where
-        T: Record,
-        H: Message + Default,
-    {
-        self.slice_subscriber_with(channel, true)
-    }
-
-    /// A subscriber of `H` plus a slice of `T` that is only polled (no listener).
-    pub fn polled_slice_subscriber<T, H>(
-        &self,
-        channel: &str,
-    ) -> Result<SliceSub<T, H>, ChannelError>
-    where
-        T: Record,
-        H: Message + Default,
-    {
-        self.slice_subscriber_with(channel, false)
-    }
-
-    fn slice_subscriber_with<T, H>(
+    /// A subscriber of `H` plus a slice of `T` on `channel`, with a listener when
+    /// `waitable`. See [`Self::subscribe_slice`].
+    pub fn slice_subscriber_with<T, H>(
         &self,
         channel: &str,
         waitable: bool,

@@ -160,12 +160,12 @@ mod tests {
         for (n, strategy) in STRATEGIES.into_iter().enumerate() {
             let channel = format!("wake/test/{n}");
             let bus = Bus::open(&run, &format!("rx-{n}"), cap).unwrap();
-            let sub = bus.subscriber::<Tick>(&channel).unwrap();
+            let sub = bus.subscriber_with::<Tick>(&channel, true).unwrap();
             let ws = bus.waitset().unwrap();
             let _g = sub.attach(&ws).unwrap();
             let waker = Waker::new(&bus, strategy);
             let tx_bus = Bus::open(&run, &format!("tx-{n}"), cap).unwrap();
-            let publisher = tx_bus.publisher::<Tick>(&channel).unwrap();
+            let publisher = tx_bus.publisher_with::<Tick>(&channel, true).unwrap();
 
             // Sent after the receiver looked, before it waits: not lost.
             assert_eq!(sub.latest().unwrap(), None);
@@ -196,7 +196,7 @@ mod tests {
                 let channel = channel.clone();
                 move || {
                     let bus = Bus::open(&run, &format!("tx2-{n}"), cap).unwrap();
-                    let p = bus.publisher::<Tick>(&channel).unwrap();
+                    let p = bus.publisher_with::<Tick>(&channel, true).unwrap();
                     waiting_rx.recv().unwrap();
                     std::thread::sleep(Duration::from_millis(20));
                     p.send(tick(2)).unwrap();

@@ -19,13 +19,13 @@ fn messages_and_slices_cross_and_the_run_leaves_no_shared_memory() {
     {
         let a = Bus::open(&run, "agent-1", cap).unwrap();
         let b = Bus::open(&run, "agent-2", cap).unwrap();
-        let pose_pub = a.publisher::<PoseMsg>("robot/1/pose").unwrap();
-        let pose_sub = b.subscriber::<PoseMsg>("robot/1/pose").unwrap();
+        let pose_pub = a.publisher_with::<PoseMsg>("robot/1/pose", true).unwrap();
+        let pose_sub = b.subscriber_with::<PoseMsg>("robot/1/pose", true).unwrap();
         let frame_pub = a
-            .slice_publisher::<Detection, FrameHeader>("camera/frame", 8)
+            .slice_publisher_with::<Detection, FrameHeader>("camera/frame", 8, true)
             .unwrap();
         let frame_sub = b
-            .slice_subscriber::<Detection, FrameHeader>("camera/frame")
+            .slice_subscriber_with::<Detection, FrameHeader>("camera/frame", true)
             .unwrap();
 
         let ws = b.waitset().unwrap();
@@ -92,8 +92,8 @@ fn overwritten_messages_are_counted_as_lost_and_history_is_not_a_delay() {
     {
         let a = Bus::open(&run, "agent-5", cap).unwrap();
         let b = Bus::open(&run, "agent-6", cap).unwrap();
-        let publisher = a.polled_publisher::<PoseMsg>("robot/5/pose").unwrap();
-        let sub = b.polled_subscriber::<PoseMsg>("robot/5/pose").unwrap();
+        let publisher = a.publisher_with::<PoseMsg>("robot/5/pose", false).unwrap();
+        let sub = b.subscriber_with::<PoseMsg>("robot/5/pose", false).unwrap();
         let pose = |k| PoseMsg {
             header: Header::new(k, 0, 5),
             ..Default::default()
@@ -110,7 +110,7 @@ fn overwritten_messages_are_counted_as_lost_and_history_is_not_a_delay() {
         assert_eq!(seen.len(), cap.buffer);
         assert_eq!(*seen.last().unwrap(), 41);
         // A subscriber that joins now finds the newest as history.
-        let late = b.polled_subscriber::<PoseMsg>("robot/5/pose").unwrap();
+        let late = b.subscriber_with::<PoseMsg>("robot/5/pose", false).unwrap();
         publisher.update_connections().unwrap();
         assert_eq!(late.latest().unwrap().map(|p| p.header.count), Some(41));
 
