@@ -27,7 +27,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Capacity, Heartbeat, Wake};
 use swarm::channels;
-use swarm::msg::{self, Detection};
+use swarm::msg;
 use swarm::process::{CameraArgs, Process, Role};
 use swarm::resume::CameraResume;
 use swarm::run::RunSpec;
@@ -124,16 +124,7 @@ fn run(args: &CameraArgs) -> Result<()> {
         for (h, truth) in states {
             let handled = shutter.handle(&h, &truth, monotonic_ns());
             for (header, f) in &handled.frames {
-                frames.send_with(*header, f.detections.len(), |i| {
-                    let d = &f.detections[i];
-                    Detection {
-                        id: d.id,
-                        confidence: d.confidence,
-                        x_m: d.pose.translation.vector.x,
-                        y_m: d.pose.translation.vector.y,
-                        heading_rad: d.pose.rotation.angle(),
-                    }
-                })?;
+                frames.send_with(*header, f.detections.len(), |i| f.detections[i].to_wire())?;
                 status.published()?;
             }
             status.beat()?;

@@ -75,6 +75,19 @@ pub struct Sighting {
     pub confidence: f32,
 }
 
+impl Sighting {
+    /// As `camera/frame` carries it.
+    pub fn to_wire(&self) -> swarm::msg::Detection {
+        swarm::msg::Detection {
+            id: self.id,
+            confidence: self.confidence,
+            x_m: self.pose.translation.vector.x,
+            y_m: self.pose.translation.vector.y,
+            heading_rad: self.pose.rotation.angle(),
+        }
+    }
+}
+
 /// One frame's output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Frame {

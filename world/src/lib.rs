@@ -194,6 +194,21 @@ pub struct SensorReading {
     pub odom: Isometry2<f64>,
 }
 
+impl SensorReading {
+    /// As `robot/{id}/odometry` carries it, under `header`.
+    pub fn to_wire(&self, header: swarm::msg::Header) -> swarm::msg::Odometry {
+        swarm::msg::Odometry {
+            header,
+            left_counts: self.left_counts,
+            right_counts: self.right_counts,
+            bumper: u32::from(self.bumper),
+            odom_x_m: self.odom.translation.vector.x,
+            odom_y_m: self.odom.translation.vector.y,
+            odom_heading_rad: self.odom.rotation.angle(),
+        }
+    }
+}
+
 /// A robot's true state, as the camera and the recorder see it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotState {

@@ -200,15 +200,7 @@ fn publish(
         let Some(o) = world.odometry(i) else {
             continue;
         };
-        p.send(Odometry {
-            header: Header::new(step, t_ns, truth[i].id),
-            left_counts: o.left_counts,
-            right_counts: o.right_counts,
-            bumper: u32::from(o.bumper),
-            odom_x_m: o.odom.translation.vector.x,
-            odom_y_m: o.odom.translation.vector.y,
-            odom_heading_rad: o.odom.rotation.angle(),
-        })?;
+        p.send(o.to_wire(Header::new(step, t_ns, truth[i].id)))?;
     }
     ports.status.borrow_mut().published()?;
     Ok(())

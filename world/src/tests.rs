@@ -853,3 +853,19 @@ fn bad_input_is_clamped_or_ignored() {
     let w = World::new(1, &field(1.0, 1.0), &[], 10.0);
     assert_eq!(w.physics_hz(), MIN_PHYSICS_HZ);
 }
+
+#[test]
+fn a_sensor_reading_goes_on_the_wire_under_its_header() {
+    let r = SensorReading {
+        left_counts: 65_535,
+        right_counts: 7,
+        bumper: true,
+        odom: Isometry2::new(Vector2::new(1.5, -2.0), -0.5),
+    };
+    let header = swarm::msg::Header::new(12, 180_000_000, 4);
+    let o = r.to_wire(header);
+    assert_eq!(o.header, header);
+    assert_eq!((o.left_counts, o.right_counts, o.bumper), (65_535, 7, 1));
+    assert_eq!((o.odom_x_m, o.odom_y_m), (1.5, -2.0));
+    assert!((o.odom_heading_rad + 0.5).abs() < 1e-12);
+}

@@ -563,3 +563,16 @@ fn bad_parameters_and_inputs_do_not_panic() {
     assert_eq!(f.detections.len(), 1);
     assert_eq!(cam.next_exposure_s(), f64::INFINITY);
 }
+
+#[test]
+fn a_sighting_goes_on_the_wire_as_it_was_seen() {
+    let s = Sighting {
+        id: 9,
+        pose: Isometry2::new(Vector2::new(0.5, -0.25), 3.0),
+        confidence: 0.75,
+    };
+    let d = s.to_wire();
+    assert_eq!((d.id, d.confidence), (9, 0.75));
+    assert_eq!((d.x_m, d.y_m), (0.5, -0.25));
+    assert!((d.heading_rad - 3.0).abs() < 1e-12);
+}
