@@ -48,13 +48,18 @@ fn completed(done: &Finished) -> Value {
     done.assert_ended(0, &[])
 }
 
-/// Stops `pid`, waits until the kernel has it stopped, holds it for `hold`,
-/// continues it and waits until it runs again.
-fn pause(pid: u64, hold: Duration) {
+/// Stops `pid` and waits until the kernel has it stopped.
+fn stop(pid: u64) {
     kill(pid, libc::SIGSTOP);
     wait_until(BACK, "the process stopped", || {
         proc_state(pid as u32) == Some('T')
     });
+}
+
+/// Stops `pid`, waits until the kernel has it stopped, holds it for `hold`,
+/// continues it and waits until it runs again.
+fn pause(pid: u64, hold: Duration) {
+    stop(pid);
     std::thread::sleep(hold);
     kill(pid, libc::SIGCONT);
     wait_until(BACK, "the process running again", || {
@@ -88,10 +93,7 @@ fn stopping_and_continuing_any_process_in_lockstep_changes_nothing() {
         let s = status(&dir);
         let t0 = f(&s, "sim_time_s");
         let pid = pid_of(&s, victim);
-        kill(pid, libc::SIGSTOP);
-        wait_until(BACK, "the victim stopped", || {
-            proc_state(pid as u32) == Some('T')
-        });
+        stop(pid);
         if round < VICTIMS.len() {
             // Shown as paused while it is, not as running with a frozen rate.
             let s = status(&dir);
@@ -141,14 +143,6 @@ fn stopping_and_continuing_any_process_in_realtime_keeps_the_run_and_its_figures
         world.contains("behind the wall clock"),
         "the world's pauses are in its log:\n{world}"
     );
-}
-
-/// Stops `pid` and waits until the kernel has it stopped.
-fn stop(pid: u64) {
-    kill(pid, libc::SIGSTOP);
-    wait_until(BACK, "the process stopped", || {
-        proc_state(pid as u32) == Some('T')
-    });
 }
 
 #[test]
