@@ -1,0 +1,36 @@
+//! The recording of a run (issue 11, in progress): every channel into MCAP
+//! segments, and the reading of them that info, replay, check and plot share.
+//!
+//! - [`segment`]: one segment being written, its chunks closed at least once a
+//!   period of wall clock, so that a recorder killed mid-run loses at most that.
+//! - [`read`]: the segments of a run in order, each to its last whole message.
+//! - [`encode`]: the swarm's messages as bincode 2 (serde), and back.
+//!
+//! The recorder process itself is not built yet: nothing here is started by the
+//! supervisor.
+
+pub mod encode;
+pub mod read;
+pub mod segment;
+
+use std::path::PathBuf;
+
+/// What went wrong, and with which file.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{0}: {1}")]
+    Io(PathBuf, std::io::Error),
+    #[error("{0}: {1}")]
+    Mcap(PathBuf, mcap::McapError),
+    #[error("{0} is not an MCAP file ({1})")]
+    NotMcap(PathBuf, String),
+    #[error("{0} has no recording (no recording.mcap in it)")]
+    NoRecording(PathBuf),
+    #[error("{topic}: message {sequence} does not decode as {schema}: {why}")]
+    Decode {
+        topic: String,
+        sequence: u32,
+        schema: String,
+        why: String,
+    },
+}
