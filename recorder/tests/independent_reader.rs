@@ -1,0 +1,141 @@
+//! The recorder's segments as another implementation reads them: the `mcap` package
+//! from PyPI (`read_mcap.py`), in a virtual environment this test makes once under
+//! the target directory. Nothing is skipped: without Python or PyPI the test fails.
+
+use recorder::encode::{encode, schema_of};
+use recorder::segment::{file_name, Encoding, Segment};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+use swarm::msg::{Goal, GoalKind, Header, PoseMsg};
+
+/// The PyPI package, pinned: the reader must not change under the test.
+const MCAP_PY: &str = "mcap==1.6.0";
+
+/// The environment's interpreter, made once for the tests of this binary.
+fn python() -> PathBuf {
+    static PYTHON: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    PYTHON.get_or_init(make_python).clone()
+}
+
+fn make_python() -> PathBuf {
+    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("py-mcap");
+    let python = venv.join("bin/python");
+    let ready = |p: &Path| {
+        Command::new(p)
+            .args(["-c", "import mcap.stream_reader"])
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    if !ready(&python) {
+        let made = Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .expect("python3 to make a virtual environment");
+        assert!(made.success(), "python3 -m venv {}", venv.display());
+        let pip = Command::new(venv.join("bin/pip"))
+            .args(["install", "--quiet", "--disable-pip-version-check", MCAP_PY])
+            .status()
+            .expect("pip");
+        assert!(pip.success(), "pip install {MCAP_PY}");
+    }
+    assert!(ready(&python), "{MCAP_PY} importable in {}", venv.display());
+    python
+}
+
+fn read(path: &Path) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_mcap.py");
+    let out = Command::new(python())
+        .arg(script)
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "the independent reader failed on {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn dir(test: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("independent-{test}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(s: &mut Segment, poses: std::ops::Range<u64>) {
+    let pose = s
+        .channel(
+            "robot/3/pose",
+            schema_of::<PoseMsg>(),
+            Encoding::Bincode,
+            &[],
+        )
+        .unwrap();
+    let goal = s
+        .channel("driver/goal", schema_of::<Goal>(), Encoding::Bincode, &[])
+        .unwrap();
+    for k in poses {
+        let p = PoseMsg {
+            header: Header::new(k, k * 15_000_000, 3),
+            ..Default::default()
+        };
+        s.write(pose, k as u32, k * 1_000, 0, &encode(&p)).unwrap();
+        if k % 10 == 0 {
+            let g = Goal::new(
+                Header::new(k, 0, swarm::msg::SENDER_SUPERVISOR),
+                GoalKind::Run,
+            );
+            s.write(goal, (k / 10) as u32, k * 1_000, 0, &encode(&g))
+                .unwrap();
+        }
+    }
+}
+
+#[test]
+fn another_reader_finds_every_message_its_schema_and_the_attachment() {
+    let d = dir("finished");
+    let path = d.join(file_name(1));
+    let mut s = Segment::create(&path, 4_096, Duration::from_secs(1)).unwrap();
+    s.attach("topology.toml", "application/toml", b"name = \"x\"\n")
+        .unwrap();
+    write(&mut s, 0..300);
+    s.finish().unwrap();
+    let r = read(&path);
+    assert_eq!(r["messages"]["robot/3/pose"], 300, "{r}");
+    assert_eq!(r["messages"]["driver/goal"], 30, "{r}");
+    assert_eq!(r["schemas"]["robot/3/pose"], "swarm::PoseMsg/2");
+    assert_eq!(r["schemas"]["driver/goal"], "swarm::Goal/1");
+    assert_eq!(r["encodings"]["robot/3/pose"], "bincode");
+    let seq: Vec<u64> = r["sequences"]["robot/3/pose"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(seq, (0..300).collect::<Vec<_>>());
+    assert_eq!(r["attachments"][0], "topology.toml");
+    assert_eq!(r["truncated"], false);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn another_reader_opens_what_a_killed_recorder_flushed() {
+    let d = dir("killed");
+    let path = d.join(file_name(1));
+    let mut s = Segment::create(&path, 1 << 30, Duration::from_secs(3600)).unwrap();
+    write(&mut s, 0..120);
+    s.flush().unwrap();
+    write(&mut s, 120..150);
+    std::mem::forget(s);
+    let r = read(&path);
+    assert_eq!(r["messages"]["robot/3/pose"], 120, "{r}");
+    assert_eq!(r["messages"]["driver/goal"], 12, "{r}");
+    assert_eq!(r["truncated"], true);
+    let _ = std::fs::remove_dir_all(&d);
+}

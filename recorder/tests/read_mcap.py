@@ -1,0 +1,54 @@
+"""An independent reader of the recorder's segments: the `mcap` package from PyPI.
+
+Prints, as JSON, every topic's message count, schema name and encoding, the
+attachments, and whether the file ended before its footer (a killed recorder).
+"""
+import json
+import sys
+
+from mcap.exceptions import McapError
+from mcap.records import Attachment, Channel, Footer, Message, Schema
+from mcap.stream_reader import StreamReader
+
+
+def main(path):
+    schemas, channels, counts, attachments = {}, {}, {}, []
+    sequences = {}
+    footer = False
+    truncated = False
+    with open(path, "rb") as f:
+        try:
+            for r in StreamReader(f, skip_magic=False).records:
+                if isinstance(r, Schema):
+                    schemas[r.id] = r.name
+                elif isinstance(r, Channel):
+                    channels[r.id] = r
+                elif isinstance(r, Message):
+                    topic = channels[r.channel_id].topic
+                    counts[topic] = counts.get(topic, 0) + 1
+                    sequences.setdefault(topic, []).append(r.sequence)
+                elif isinstance(r, Attachment):
+                    attachments.append(r.name)
+                elif isinstance(r, Footer):
+                    footer = True
+        except (McapError, EOFError, ValueError, struct_error()):
+            truncated = True
+    out = {
+        "messages": counts,
+        "sequences": sequences,
+        "schemas": {c.topic: schemas.get(c.schema_id, "") for c in channels.values()},
+        "encodings": {c.topic: c.message_encoding for c in channels.values()},
+        "attachments": attachments,
+        "truncated": truncated or not footer,
+    }
+    json.dump(out, sys.stdout)
+
+
+def struct_error():
+    import struct
+
+    return struct.error
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
