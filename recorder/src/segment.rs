@@ -127,6 +127,20 @@ impl Segment {
         Ok(id)
     }
 
+    /// The id of channel `topic` carrying the swarm's message `T` as bincode, under
+    /// `T`'s versioned type name.
+    pub fn channel_of<T: swarm::channel::Message>(
+        &mut self,
+        topic: &str,
+    ) -> Result<u16, RecordError> {
+        self.channel(
+            topic,
+            crate::encode::schema_of::<T>(),
+            Encoding::Bincode,
+            &[],
+        )
+    }
+
     /// Writes one message on channel `id`; closes the chunk when it is due.
     pub fn write(
         &mut self,

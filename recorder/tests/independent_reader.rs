@@ -2,8 +2,8 @@
 //! from PyPI (`read_mcap.py`), in a virtual environment this test makes once under
 //! the target directory. Nothing is skipped: without Python or PyPI the test fails.
 
-use recorder::encode::{encode, schema_of};
-use recorder::segment::{file_name, Encoding, Segment};
+use recorder::encode::encode;
+use recorder::segment::{file_name, Segment};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -69,17 +69,8 @@ fn dir(test: &str) -> PathBuf {
 }
 
 fn write(s: &mut Segment, poses: std::ops::Range<u64>) {
-    let pose = s
-        .channel(
-            "robot/3/pose",
-            schema_of::<PoseMsg>(),
-            Encoding::Bincode,
-            &[],
-        )
-        .unwrap();
-    let goal = s
-        .channel("driver/goal", schema_of::<Goal>(), Encoding::Bincode, &[])
-        .unwrap();
+    let pose = s.channel_of::<PoseMsg>("robot/3/pose").unwrap();
+    let goal = s.channel_of::<Goal>("driver/goal").unwrap();
     for k in poses {
         let p = PoseMsg {
             header: Header::new(k, k * 15_000_000, 3),

@@ -1,9 +1,9 @@
 //! Segments on real files: written and read back, cut short as a killed recorder
 //! leaves them, and files that are not recordings.
 
-use recorder::encode::{decode, encode, schema_of};
+use recorder::encode::{decode, encode};
 use recorder::read::{read_bytes, read_run, read_segment, segment_paths};
-use recorder::segment::{file_name, Encoding, Segment};
+use recorder::segment::{file_name, Segment};
 use recorder::RecordError;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -41,14 +41,7 @@ fn pose(seq: u64) -> PoseMsg {
 
 /// Writes `n` poses on `robot/3/pose`, sequence = step, log time 1 ms apart.
 fn write_poses(s: &mut Segment, from: u64, n: u64) {
-    let id = s
-        .channel(
-            "robot/3/pose",
-            schema_of::<PoseMsg>(),
-            Encoding::Bincode,
-            &[],
-        )
-        .unwrap();
+    let id = s.channel_of::<PoseMsg>("robot/3/pose").unwrap();
     for k in from..from + n {
         let p = pose(k);
         s.write(

@@ -247,15 +247,9 @@ impl Checker<'_> {
             }
         }
         if let Some(p) = &r.principal_px {
-            let cx = self.num(
-                &p.get_ref().0,
-                "camera.principal_px cx",
-                Dim::Px,
-                Rule::Finite,
-            );
-            let cy = self.num(
-                &p.get_ref().1,
-                "camera.principal_px cy",
+            let (cx, cy) = self.pair(
+                p.get_ref(),
+                ["camera.principal_px cx", "camera.principal_px cy"],
                 Dim::Px,
                 Rule::Finite,
             );
@@ -348,15 +342,9 @@ impl Checker<'_> {
         if let Some(l) = &r.lights_off {
             c.lights_off.clear();
             for iv in l.get_ref() {
-                let t0 = self.num(
-                    &iv.get_ref().0,
-                    "camera.lights_off start",
-                    Dim::Time,
-                    Rule::NonNegative,
-                );
-                let t1 = self.num(
-                    &iv.get_ref().1,
-                    "camera.lights_off end",
+                let (t0, t1) = self.pair(
+                    iv.get_ref(),
+                    ["camera.lights_off start", "camera.lights_off end"],
                     Dim::Time,
                     Rule::NonNegative,
                 );

@@ -11,8 +11,12 @@ impl Checker<'_> {
         let r = f.get_ref();
         let size = match &r.size {
             Some(s) => {
-                let w = self.num(&s.get_ref().0, "field width", Dim::Length, Rule::Positive);
-                let h = self.num(&s.get_ref().1, "field height", Dim::Length, Rule::Positive);
+                let (w, h) = self.pair(
+                    s.get_ref(),
+                    ["field width", "field height"],
+                    Dim::Length,
+                    Rule::Positive,
+                );
                 Some(Vector2::new(w?, h?))
             }
             None => None,

@@ -198,17 +198,26 @@ impl Checker<'_> {
         }
     }
 
+    /// Both numbers of a `[a, b]`, each checked as [`Self::num`] does (so that both
+    /// are reported), named `names`.
+    pub(super) fn pair(
+        &mut self,
+        v: &Pair<f64>,
+        names: [&str; 2],
+        dim: Dim,
+        rule: Rule,
+    ) -> (Option<f64>, Option<f64>) {
+        let a = self.num(&v.0, names[0], dim, rule);
+        let b = self.num(&v.1, names[1], dim, rule);
+        (a, b)
+    }
+
     /// A finite `[x, y]` in the file's length unit, in metres.
     pub(super) fn point(&mut self, v: &S<Pair<f64>>, what: &str) -> Option<Point2<f64>> {
-        let x = self.num(
-            &v.get_ref().0,
-            &format!("{what} x"),
-            Dim::Length,
-            Rule::Finite,
-        );
-        let y = self.num(
-            &v.get_ref().1,
-            &format!("{what} y"),
+        let names = [format!("{what} x"), format!("{what} y")];
+        let (x, y) = self.pair(
+            v.get_ref(),
+            [&names[0], &names[1]],
             Dim::Length,
             Rule::Finite,
         );
