@@ -76,41 +76,25 @@ impl Overrides {
 pub const TOPOLOGY_FILE: &str = "topology.toml";
 
 fn unique_prefix() -> String {
-    // pid and a nanosecond clock: unique among live processes, short enough for
-    // iceoryx2's file names and unix socket paths.
-    let pid = std::process::id();
-    let t = crate::time::monotonic_ns();
-    let mix = (u64::from(pid) << 40) ^ t ^ (t >> 17);
-    format!("sw{:010x}_", mix & 0xff_ffff_ffff)
+    // The pid (below 2^22 on Linux) tells apart the runs of live processes; a counter
+    // those of one process; a few bits of the clock make a dead process's leftovers
+    // unlikely to bear a reused pid's next id, and `create` refuses one that does.
+    // Short enough for iceoryx2's file names and unix socket paths.
+    static MADE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let pid = std::process::id() & 0xff_ffff;
+    let n = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed) & 0xff;
+    let t = (crate::time::monotonic_ns() >> 10) as u32 & 0xff;
+    format!("sw{pid:06x}{n:02x}{t:02x}_")
 }
+
+/// How many ids `create` tries before it gives up: each taken one was left by a dead
+/// run whose pid came back, or is being made by another.
+const ID_ATTEMPTS: usize = 64;
 
 impl RunSpec {
     /// A fresh identity for a run in `run_dir`, owned by this process; writes `run.json`.
     pub fn create(run_dir: &Path, overrides: Overrides) -> io::Result<RunSpec> {
-        let prefix = unique_prefix();
-        let id = prefix.trim_end_matches('_');
-        let root = Path::new(RUNS_ROOT).join(format!("{ROOT_PREFIX}{id}"));
-        // The root appears with its owner file already in it (made under a staging
-        // name, then renamed), so that another run's `clear_stale_runs` never takes
-        // it for the leftover of a dead run.
-        let staging = Path::new(RUNS_ROOT).join(format!("{STAGING_PREFIX}{id}"));
-        let named = |path: &Path| {
-            let path = path.to_path_buf();
-            move |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", path.display()))
-        };
-        let made = (|| {
-            std::fs::create_dir_all(&staging).map_err(named(&staging))?;
-            let owner = staging.join("owner");
-            std::fs::write(&owner, owner_stamp(std::process::id())).map_err(named(&owner))?;
-            // Where the run lives, so that `supervisor status` finds it from anywhere.
-            let dir = staging.join("run_dir");
-            std::fs::write(&dir, run_dir.as_os_str().as_encoded_bytes()).map_err(named(&dir))?;
-            std::fs::rename(&staging, &root).map_err(named(&root))
-        })();
-        if let Err(e) = made {
-            let _ = std::fs::remove_dir_all(&staging);
-            return Err(e);
-        }
+        let (prefix, root) = Self::make_root(run_dir)?;
         let spec = RunSpec {
             prefix,
             root,
@@ -125,6 +109,62 @@ impl RunSpec {
             return Err(e);
         }
         Ok(spec)
+    }
+
+    /// Makes the run's root directory under a fresh id: (prefix, root).
+    ///
+    /// The root appears with its owner file already in it (made under a staging name,
+    /// then renamed), so that another run's `clear_stale_runs` never takes it for the
+    /// leftover of a dead run. The staging directory is made exclusively and the
+    /// owner file appears whole: a staging name or root that exists already is
+    /// another's, and the next id is tried.
+    fn make_root(run_dir: &Path) -> io::Result<(String, PathBuf)> {
+        let named = |path: &Path| {
+            let path = path.to_path_buf();
+            move |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+        };
+        let mut last = None;
+        for _ in 0..ID_ATTEMPTS {
+            let prefix = unique_prefix();
+            let id = prefix.trim_end_matches('_');
+            let root = Path::new(RUNS_ROOT).join(format!("{ROOT_PREFIX}{id}"));
+            let staging = Path::new(RUNS_ROOT).join(format!("{STAGING_PREFIX}{id}"));
+            if root.exists() {
+                continue;
+            }
+            match std::fs::create_dir(&staging) {
+                Ok(()) => {}
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(named(&staging)(e)),
+            }
+            let made = (|| {
+                let owner = staging.join("owner");
+                crate::report::write_atomic(&owner, owner_stamp(std::process::id()).as_bytes())?;
+                // Where the run lives, so that `supervisor status` finds it from anywhere.
+                let dir = staging.join("run_dir");
+                std::fs::write(&dir, run_dir.as_os_str().as_encoded_bytes())
+                    .map_err(named(&dir))?;
+                // Refuses to replace a root that appeared meanwhile (a non-empty one
+                // cannot be replaced anyway): `renameat2(RENAME_NOREPLACE)`.
+                rename_no_replace(&staging, &root).map_err(named(&root))
+            })();
+            match made {
+                Ok(()) => return Ok((prefix, root)),
+                Err(e) => {
+                    let _ = std::fs::remove_dir_all(&staging);
+                    if e.kind() != io::ErrorKind::AlreadyExists {
+                        return Err(e);
+                    }
+                    last = Some(e);
+                }
+            }
+        }
+        Err(last.unwrap_or_else(|| {
+            io::Error::new(
+                io::ErrorKind::AlreadyExists,
+                format!("no free run id in {RUNS_ROOT} after {ID_ATTEMPTS} tries"),
+            )
+        }))
     }
 
     /// The identity of the run in `run_dir`.
@@ -228,6 +268,31 @@ fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
         .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
         .map(|e| e.path())
         .collect()
+}
+
+/// `rename(2)` that fails with `AlreadyExists` rather than replace `to`.
+fn rename_no_replace(from: &Path, to: &Path) -> io::Result<()> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = |p: &Path| {
+        std::ffi::CString::new(p.as_os_str().as_bytes())
+            .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e))
+    };
+    let (from, to) = (c(from)?, c(to)?);
+    // SAFETY: both are valid NUL-terminated paths; AT_FDCWD resolves them as given.
+    let rc = unsafe {
+        libc::renameat2(
+            libc::AT_FDCWD,
+            from.as_ptr(),
+            libc::AT_FDCWD,
+            to.as_ptr(),
+            libc::RENAME_NOREPLACE,
+        )
+    };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
 }
 
 /// `pid starttime`: the start time tells a live owner from a reused pid.
@@ -401,8 +466,9 @@ pub fn clear_stale_runs() -> Vec<String> {
     let mut cleared = Vec::new();
     for (root, id, staging) in run_roots() {
         let stamp = std::fs::read_to_string(root.join("owner")).unwrap_or_default();
-        // A root being made has no owner file for a moment: not stale.
-        if owner_alive(&stamp) || (staging && stamp.is_empty()) {
+        // A root being made has no owner file for a moment: not stale, unless its
+        // maker died before it wrote one.
+        if owner_alive(&stamp) || (staging && stamp.is_empty() && !abandoned(&root)) {
             continue;
         }
         let prefix = format!("{id}_");
@@ -413,6 +479,18 @@ pub fn clear_stale_runs() -> Vec<String> {
         cleared.push(prefix);
     }
     cleared
+}
+
+/// How long a root being made may go without its owner file before it is taken for the
+/// leftover of a maker that died: making it takes microseconds.
+const STAGING_GRACE: std::time::Duration = std::time::Duration::from_secs(60);
+
+fn abandoned(staging: &Path) -> bool {
+    std::fs::metadata(staging)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .is_some_and(|age| age > STAGING_GRACE)
 }
 
 /// Every run root (and root being made) in [`RUNS_ROOT`]: (path, run id, staging).
@@ -467,10 +545,65 @@ mod tests {
 
     #[test]
     fn prefixes_differ_between_calls() {
+        // Back to back, in one process: the counter tells them apart.
         let a = unique_prefix();
-        std::thread::sleep(std::time::Duration::from_millis(1));
         let b = unique_prefix();
         assert_ne!(a, b);
         assert!(a.starts_with("sw") && a.ends_with('_'));
+        assert_eq!(a.len(), "sw".len() + 10 + 1);
+    }
+
+    #[test]
+    fn a_rename_never_replaces_what_is_there() {
+        let dir = std::env::temp_dir().join(format!("swarm-noreplace-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (from, to) = (dir.join("from"), dir.join("to"));
+        std::fs::create_dir_all(&from).unwrap();
+        // An empty directory is what a plain rename(2) would silently replace.
+        std::fs::create_dir_all(&to).unwrap();
+        let e = rename_no_replace(&from, &to).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::AlreadyExists, "{e}");
+        assert!(from.exists());
+        std::fs::remove_dir(&to).unwrap();
+        rename_no_replace(&from, &to).unwrap();
+        assert!(to.exists() && !from.exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn runs_made_at_once_by_many_threads_each_get_their_own_root() {
+        let dir = std::env::temp_dir().join(format!("swarm-many-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let specs: Vec<RunSpec> = std::thread::scope(|s| {
+            let makers: Vec<_> = (0..8)
+                .map(|t| {
+                    let d = dir.join(t.to_string());
+                    std::fs::create_dir_all(&d).unwrap();
+                    s.spawn(move || {
+                        (0..20)
+                            .map(|_| RunSpec::create(&d, Overrides::default()).unwrap())
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            // Another run clearing stale roots meanwhile takes none of them.
+            let cleaner = s.spawn(|| {
+                for _ in 0..200 {
+                    clear_stale_runs();
+                }
+            });
+            let all = makers.into_iter().flat_map(|m| m.join().unwrap()).collect();
+            cleaner.join().unwrap();
+            all
+        });
+        let mut roots: Vec<&PathBuf> = specs.iter().map(|s| &s.root).collect();
+        roots.sort();
+        roots.dedup();
+        assert_eq!(roots.len(), 160);
+        for s in &specs {
+            assert!(s.root.join("owner").exists(), "{}", s.root.display());
+            assert_eq!(s.remove_shared_memory(), 1);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
