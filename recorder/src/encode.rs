@@ -7,7 +7,7 @@ use crate::read::Recorded;
 use crate::RecordError;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use swarm::channel::Message;
+use swarm::channel::{Message, Record};
 
 fn config() -> bincode::config::Configuration {
     bincode::config::standard()
@@ -20,6 +20,31 @@ pub fn schema_of<T: Message>() -> &'static str {
     unsafe { <T as iceoryx2::prelude::ZeroCopySend>::type_name() }
 }
 
+/// The schema name of a slice channel's payload: its header's type, then its
+/// records' in brackets (`swarm::WorldStateHeader/3[swarm::RobotTruth/2]`).
+pub fn schema_of_slice<T: Record, H: Message>() -> String {
+    // SAFETY: as in `schema_of`.
+    let records = unsafe { <T as iceoryx2::prelude::ZeroCopySend>::type_name() };
+    format!("{}[{records}]", schema_of::<H>())
+}
+
+/// A slice message as one value: its header and its records.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SliceMsg<H, T> {
+    pub header: H,
+    pub records: Vec<T>,
+}
+
+/// The slice message `m` holds, if it is of this header and record type and
+/// decodes whole.
+pub fn decode_slice<T, H>(m: &Recorded) -> Result<SliceMsg<H, T>, RecordError>
+where
+    T: Record + DeserializeOwned,
+    H: Message + DeserializeOwned,
+{
+    decode_as(m, &schema_of_slice::<T, H>())
+}
+
 /// `value` as bincode.
 pub fn encode<T: Serialize>(value: &T) -> Vec<u8> {
     // Encoding plain data into a Vec cannot fail: no I/O, no size limit.
@@ -28,13 +53,16 @@ pub fn encode<T: Serialize>(value: &T) -> Vec<u8> {
 
 /// The message `m` holds, if it is a `T` of this version and decodes whole.
 pub fn decode<T: Message + DeserializeOwned>(m: &Recorded) -> Result<T, RecordError> {
+    decode_as(m, schema_of::<T>())
+}
+
+fn decode_as<T: DeserializeOwned>(m: &Recorded, want: &str) -> Result<T, RecordError> {
     let fail = |why: String| RecordError::Decode {
         topic: m.topic.clone(),
         sequence: m.sequence,
         schema: m.schema.clone(),
         why,
     };
-    let want = schema_of::<T>();
     if m.schema != want {
         return Err(fail(format!("expected {want}")));
     }

@@ -12,6 +12,8 @@
 pub mod encode;
 pub mod read;
 pub mod segment;
+pub mod tally;
+pub mod taps;
 
 use std::path::PathBuf;
 

@@ -6,59 +6,11 @@ use recorder::encode::encode;
 use recorder::segment::{file_name, Segment};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Duration;
 use swarm::msg::{Goal, GoalKind, Header, PoseMsg};
 
-/// The PyPI package, pinned: the reader must not change under the test.
-const MCAP_PY: &str = "mcap==1.6.0";
-
-/// The environment's interpreter, made once for the tests of this binary.
-fn python() -> PathBuf {
-    static PYTHON: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    PYTHON.get_or_init(make_python).clone()
-}
-
-fn make_python() -> PathBuf {
-    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("py-mcap");
-    let python = venv.join("bin/python");
-    let ready = |p: &Path| {
-        Command::new(p)
-            .args(["-c", "import mcap.stream_reader"])
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if !ready(&python) {
-        let made = Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .expect("python3 to make a virtual environment");
-        assert!(made.success(), "python3 -m venv {}", venv.display());
-        let pip = Command::new(venv.join("bin/pip"))
-            .args(["install", "--quiet", "--disable-pip-version-check", MCAP_PY])
-            .status()
-            .expect("pip");
-        assert!(pip.success(), "pip install {MCAP_PY}");
-    }
-    assert!(ready(&python), "{MCAP_PY} importable in {}", venv.display());
-    python
-}
-
 fn read(path: &Path) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_mcap.py");
-    let out = Command::new(python())
-        .arg(script)
-        .arg(path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "the independent reader failed on {}: {}",
-        path.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    e2e::mcap_py::read(Path::new(env!("CARGO_TARGET_TMPDIR")), path)
 }
 
 fn dir(test: &str) -> PathBuf {

@@ -14,6 +14,7 @@ from mcap.stream_reader import StreamReader
 def main(path):
     schemas, channels, counts, attachments = {}, {}, {}, []
     sequences = {}
+    log_times = []
     footer = False
     truncated = False
     with open(path, "rb") as f:
@@ -27,6 +28,7 @@ def main(path):
                     topic = channels[r.channel_id].topic
                     counts[topic] = counts.get(topic, 0) + 1
                     sequences.setdefault(topic, []).append(r.sequence)
+                    log_times.append(r.log_time)
                 elif isinstance(r, Attachment):
                     attachments.append(r.name)
                 elif isinstance(r, Footer):
@@ -39,6 +41,7 @@ def main(path):
         "schemas": {c.topic: schemas.get(c.schema_id, "") for c in channels.values()},
         "encodings": {c.topic: c.message_encoding for c in channels.values()},
         "attachments": attachments,
+        "log_time": [min(log_times), max(log_times)] if log_times else None,
         "truncated": truncated or not footer,
     }
     json.dump(out, sys.stdout)

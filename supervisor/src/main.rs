@@ -69,6 +69,9 @@ enum Cmd {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// No recorder: no recording.mcap (as `[record] enabled = false`).
+        #[arg(long)]
+        no_record: bool,
     },
     /// Check a topology file and print what it describes.
     Check {
@@ -183,12 +186,14 @@ fn main() -> ExitCode {
             rate,
             seed,
             quiet,
+            no_record,
         } => {
             let overrides = Overrides {
                 duration_s: duration,
                 lockstep: mode.map(|m| matches!(m, ModeArg::Lockstep)),
                 rate,
                 seed,
+                record: no_record.then_some(false),
             };
             run(&file, overrides, run_dir, quiet)
         }
@@ -269,7 +274,7 @@ fn check(file: &Path) -> Result<ExitCode> {
 /// Where the world, camera and agent binaries are: `SWARM_BIN_DIR`, else beside this one.
 /// Under `cargo run` the siblings are built first, so that they are never stale.
 /// The swarm's process binaries.
-const PROCESSES: [&str; 3] = ["world", "camera", "agent"];
+const PROCESSES: [&str; 4] = ["world", "camera", "agent", "recorder"];
 
 fn bin_dir(packages: &[&str]) -> Result<PathBuf> {
     if let Some(dir) = std::env::var_os("SWARM_BIN_DIR") {
@@ -491,7 +496,7 @@ fn supervise(
         CameraReport::default()
     };
     let clean = outcome.exits.iter().all(|e| e.success) && outcome.given_up.is_empty();
-    let s = summary::build(
+    let mut s = summary::build(
         topo,
         &world,
         &camera,
@@ -500,6 +505,15 @@ fn supervise(
         outcome.restarts,
         outcome.given_up,
     );
+    if topo.record.enabled {
+        let file = spec.run_dir.join(swarm::report::RECORDING_FILE);
+        s.recording = Some(
+            match swarm::report::read_json::<swarm::report::RecordingReport>(&file) {
+                Ok(r) => summary::Recording::of(&r),
+                Err(e) => summary::Recording::missing(format!("the recorder left no report: {e}")),
+            },
+        );
+    }
     // The summary reaches the terminal whatever becomes of the files (a full disk):
     // the run's results are never lost with them.
     let path = spec.run_dir.join("summary.json");
@@ -781,6 +795,31 @@ fn robots_text(n: usize) -> String {
     }
 }
 
+fn print_recording(r: &summary::Recording, run_dir: &Path) {
+    let files: Vec<String> = r
+        .files
+        .iter()
+        .map(|f| run_dir.join(f).display().to_string())
+        .collect();
+    if !files.is_empty() {
+        println!(
+            "  recording: {} ({:.1} MiB, {} messages, {} lost{})",
+            files.join(", "),
+            r.bytes as f64 / (1024.0 * 1024.0),
+            r.messages,
+            r.lost,
+            if r.complete {
+                ""
+            } else {
+                "; a segment was cut short"
+            }
+        );
+    }
+    for e in &r.errors {
+        println!("  recording: error: {e}");
+    }
+}
+
 fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
     let mode = s.mode.name();
     println!(
@@ -813,6 +852,9 @@ fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
         "  camera: {} frames, {} detections, {} dropouts",
         s.camera_frames, s.detections, s.dropouts
     );
+    if let Some(r) = &s.recording {
+        print_recording(r, path.parent().unwrap_or(Path::new(".")));
+    }
     let failed: Vec<String> = s
         .exits
         .iter()

@@ -101,6 +101,59 @@ pub struct Summary {
     pub restarts: Vec<RestartRecord>,
     /// Processes restarted too often, left down.
     pub given_up: Vec<String>,
+    /// What the recorder wrote; `null` in a run without one (`--no-record`).
+    pub recording: Option<Recording>,
+}
+
+/// The recording of a run, over all its segments.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Recording {
+    /// The segments, in order: `recording.mcap`, then one per restart of the recorder.
+    pub files: Vec<String>,
+    pub bytes: u64,
+    pub messages: u64,
+    /// Messages known missed: gaps in the publishers' counters.
+    pub lost: u64,
+    /// Every segment has its footer (none was cut short by a killed recorder).
+    pub complete: bool,
+    /// Why the recording stopped early, per segment (a full disk), or why there is
+    /// none.
+    pub errors: Vec<String>,
+    pub channels: std::collections::BTreeMap<String, swarm::report::ChannelTally>,
+}
+
+impl Recording {
+    /// Sums the recorder's report.
+    pub fn of(report: &swarm::report::RecordingReport) -> Recording {
+        let mut r = Recording {
+            complete: !report.segments.is_empty(),
+            ..Recording::default()
+        };
+        for s in &report.segments {
+            r.files.push(s.file.clone());
+            r.bytes += s.bytes;
+            r.messages += s.messages;
+            r.lost += s.lost;
+            r.complete &= s.complete;
+            if let Some(e) = &s.error {
+                r.errors.push(format!("{}: {e}", s.file));
+            }
+            for (c, t) in &s.channels {
+                let sum = r.channels.entry(c.clone()).or_default();
+                sum.messages += t.messages;
+                sum.lost += t.lost;
+            }
+        }
+        r
+    }
+
+    /// A run whose recorder left no report.
+    pub fn missing(why: String) -> Recording {
+        Recording {
+            errors: vec![why],
+            ..Recording::default()
+        }
+    }
 }
 
 /// The optimum of the team: `argmin_x sum_i dist(x, X_i)^2`.
@@ -179,6 +232,7 @@ pub fn build(
         exits,
         restarts,
         given_up,
+        recording: None,
     }
 }
 

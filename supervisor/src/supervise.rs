@@ -236,6 +236,9 @@ impl<'a> Supervisor<'a> {
         for r in &topo.robots {
             add(Process::Agent(r.id))?;
         }
+        if topo.record.enabled {
+            add(Process::Recorder)?;
+        }
         let goal = bus.publish(&channels::DRIVER_GOAL)?;
         goal.send(Goal::new(
             Header::new(0, 0, msg::SENDER_SUPERVISOR),

@@ -918,6 +918,11 @@ where
         }
     }
 
+    /// The channel's name.
+    pub fn channel(&self) -> &str {
+        &self.channel
+    }
+
     /// As [`Sub::sampled`].
     pub fn sampled(self) -> Self {
         SliceSub {

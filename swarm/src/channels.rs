@@ -15,7 +15,7 @@ use crate::msg::{
     WorldStateHeader,
 };
 use crate::process::Process;
-use crate::process::Role::{self, Agent, Camera, Supervisor, World};
+use crate::process::Role::{self, Agent, Camera, Recorder, Supervisor, World};
 use std::borrow::Cow;
 use std::marker::PhantomData;
 
@@ -123,41 +123,60 @@ use Reading::{Polled, Sampled, Woken, WokenSampled};
 /// camera only on the steps it asked for ([`Ack::next_step`]).
 pub const WORLD_STATE: Channel<Slice<RobotTruth, WorldStateHeader>> = Channel::fixed(
     "world/state",
-    &[(Camera, WokenSampled), (Supervisor, Sampled)],
+    &[
+        (Camera, WokenSampled),
+        (Supervisor, Sampled),
+        (Recorder, Polled),
+    ],
 );
 
 /// `camera/frame`: the detections of one frame. Agents look for the frames due at
 /// their step; the supervisor samples the newest (a replacement camera's totals).
-pub const CAMERA_FRAME: Channel<Slice<Detection, FrameHeader>> =
-    Channel::fixed("camera/frame", &[(Agent, Polled), (Supervisor, Sampled)]);
+pub const CAMERA_FRAME: Channel<Slice<Detection, FrameHeader>> = Channel::fixed(
+    "camera/frame",
+    &[(Agent, Polled), (Supervisor, Sampled), (Recorder, Polled)],
+);
 
 /// `driver/goal`: hold or run. The world sleeps on it until the start; agents look
 /// at it each step.
-pub const DRIVER_GOAL: Channel<Goal> =
-    Channel::fixed("driver/goal", &[(World, Woken), (Agent, Polled)]);
+pub const DRIVER_GOAL: Channel<Goal> = Channel::fixed(
+    "driver/goal",
+    &[(World, Woken), (Agent, Polled), (Recorder, Polled)],
+);
 
-/// `clock/tick` (lockstep): the step to compute; agents sleep on it.
-pub const CLOCK_TICK: Channel<Tick> = Channel::fixed("clock/tick", &[(Agent, Woken)]);
+/// `clock/tick` (lockstep): the step to compute; agents sleep on it, and so does the
+/// recorder, which takes in every channel on each tick.
+pub const CLOCK_TICK: Channel<Tick> =
+    Channel::fixed("clock/tick", &[(Agent, Woken), (Recorder, Woken)]);
 
 /// `clock/ack` (lockstep): the camera has finished a step; the world sleeps on it.
-pub const CLOCK_ACK: Channel<Ack> = Channel::fixed("clock/ack", &[(World, Woken)]);
+pub const CLOCK_ACK: Channel<Ack> =
+    Channel::fixed("clock/ack", &[(World, Woken), (Recorder, Polled)]);
+
+/// `recorder/ack` (lockstep): the recorder has taken in everything published before
+/// tick k (`header.seq` = k). The world waits for it before it publishes step k + 1,
+/// so that no recorder queue overflows however fast the swarm runs.
+pub const RECORDER_ACK: Channel<Ack> = Channel::fixed("recorder/ack", &[(World, Woken)]);
 
 /// `robot/{id}/odometry`: the robot's own sensors; its agent looks each step.
-pub const ODOMETRY: PerRobot<Odometry> = PerRobot::new("odometry", &[(Agent, Polled)]);
+pub const ODOMETRY: PerRobot<Odometry> =
+    PerRobot::new("odometry", &[(Agent, Polled), (Recorder, Polled)]);
 
 /// `robot/{id}/cmd`: the agent's wheel command; the world sleeps on every robot's.
-pub const CMD: PerRobot<WheelCmd> = PerRobot::new("cmd", &[(World, Woken)]);
+pub const CMD: PerRobot<WheelCmd> = PerRobot::new("cmd", &[(World, Woken), (Recorder, Polled)]);
 
 /// `robot/{id}/pose`: the agent's pose estimate; its out-neighbours sleep on it.
-pub const POSE: PerRobot<PoseMsg> = PerRobot::new("pose", &[(Agent, Woken)]);
+pub const POSE: PerRobot<PoseMsg> = PerRobot::new("pose", &[(Agent, Woken), (Recorder, Polled)]);
 
 /// A process's phase and heartbeat (`world/status`, `camera/status`,
-/// `robot/{id}/status`): the supervisor polls every one.
+/// `robot/{id}/status`, `recorder/status`): the supervisor polls every one, and the
+/// recorder records them.
 pub fn status(of: Process) -> Channel<Status> {
-    const READERS: &[(Role, Reading)] = &[(Supervisor, Polled)];
+    const READERS: &[(Role, Reading)] = &[(Supervisor, Polled), (Recorder, Polled)];
     match of {
         Process::World => Channel::fixed("world/status", READERS),
         Process::Camera => Channel::fixed("camera/status", READERS),
+        Process::Recorder => Channel::fixed("recorder/status", READERS),
         Process::Agent(id) => PerRobot::new("status", READERS).of(id),
     }
 }

@@ -76,6 +76,8 @@ pub const SENDER_WORLD: u32 = 0x1_0000;
 pub const SENDER_CAMERA: u32 = 0x1_0001;
 /// Sender id of the supervisor.
 pub const SENDER_SUPERVISOR: u32 = 0x1_0002;
+/// Sender id of the recorder.
+pub const SENDER_RECORDER: u32 = 0x1_0003;
 
 impl Header {
     /// A header; the channel layer stamps its publish time and count at send.

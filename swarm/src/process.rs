@@ -7,7 +7,7 @@
 //! reads it with the [`WorldArgs`], [`CameraArgs`] or [`AgentArgs`] parser: both ends
 //! of the contract are here, and a test holds them together.
 
-use crate::msg::{SENDER_CAMERA, SENDER_SUPERVISOR, SENDER_WORLD};
+use crate::msg::{SENDER_CAMERA, SENDER_RECORDER, SENDER_SUPERVISOR, SENDER_WORLD};
 use std::ffi::OsString;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -19,6 +19,8 @@ pub enum Process {
     Camera,
     /// The agent of the robot with this id.
     Agent(u32),
+    /// Writes every channel of the run into `recording.mcap` (`[record]`).
+    Recorder,
 }
 
 /// A kind of process, as a channel's declaration names its readers
@@ -29,6 +31,7 @@ pub enum Role {
     Camera,
     Agent,
     Supervisor,
+    Recorder,
 }
 
 impl fmt::Display for Role {
@@ -38,6 +41,7 @@ impl fmt::Display for Role {
             Role::Camera => "the camera",
             Role::Agent => "an agent",
             Role::Supervisor => "the supervisor",
+            Role::Recorder => "the recorder",
         })
     }
 }
@@ -52,6 +56,7 @@ impl Process {
             Process::World => Role::World,
             Process::Camera => Role::Camera,
             Process::Agent(_) => Role::Agent,
+            Process::Recorder => Role::Recorder,
         }
     }
 
@@ -63,6 +68,7 @@ impl Process {
         match name {
             "world" => Some(Process::World),
             "camera" => Some(Process::Camera),
+            "recorder" => Some(Process::Recorder),
             _ => {
                 let id = name.strip_prefix(AGENT_PREFIX)?;
                 // `agent-03` or `agent-+3` would name agent 3 twice.
@@ -78,6 +84,7 @@ impl Process {
             Process::World => "world",
             Process::Camera => "camera",
             Process::Agent(_) => "agent",
+            Process::Recorder => "recorder",
         }
     }
 
@@ -87,6 +94,7 @@ impl Process {
             Process::World => SENDER_WORLD,
             Process::Camera => SENDER_CAMERA,
             Process::Agent(id) => id,
+            Process::Recorder => SENDER_RECORDER,
         }
     }
 
@@ -115,6 +123,7 @@ impl fmt::Display for Process {
             Process::World => f.write_str("world"),
             Process::Camera => f.write_str("camera"),
             Process::Agent(id) => write!(f, "{AGENT_PREFIX}{id}"),
+            Process::Recorder => f.write_str("recorder"),
         }
     }
 }
@@ -126,6 +135,7 @@ pub fn sender_name(sender: u32) -> String {
         SENDER_WORLD => Process::World.to_string(),
         SENDER_CAMERA => Process::Camera.to_string(),
         SENDER_SUPERVISOR => "supervisor".into(),
+        SENDER_RECORDER => Process::Recorder.to_string(),
         id => Process::Agent(id).to_string(),
     }
 }
@@ -152,6 +162,15 @@ pub struct CameraArgs {
     /// Go on from this dead camera's last frame (its totals, as JSON).
     #[arg(long, value_name = "FILE")]
     pub resume: Option<PathBuf>,
+}
+
+/// The recorder's command line.
+#[derive(Debug, clap::Parser)]
+#[command(about = "The recorder process of a swarm run (started by the supervisor)")]
+pub struct RecorderArgs {
+    /// The run directory.
+    #[arg(long)]
+    pub run: PathBuf,
 }
 
 /// An agent's command line.
@@ -192,6 +211,8 @@ mod tests {
         // An agent takes no state up: a resume file is not passed to it.
         let a = AgentArgs::try_parse_from(line(Process::Agent(12), Some(file))).unwrap();
         assert_eq!((a.run.as_path(), a.id), (Path::new("/runs/a b"), 12));
+        let r = RecorderArgs::try_parse_from(line(Process::Recorder, Some(file))).unwrap();
+        assert_eq!(r.run.as_path(), Path::new("/runs/a b"));
     }
 
     #[test]
@@ -201,6 +222,7 @@ mod tests {
             Process::Camera,
             Process::Agent(0),
             Process::Agent(4_000),
+            Process::Recorder,
         ] {
             assert_eq!(Process::parse(&p.to_string()), Some(p));
             assert_eq!(sender_name(p.sender()), p.to_string());

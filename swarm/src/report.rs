@@ -38,6 +38,46 @@ pub struct WorldReport {
     pub robots: Vec<FinalPose>,
 }
 
+/// `recording.json`: what the recorder has written so far, segment by segment. Each
+/// life of the recorder rewrites it whenever it closes a chunk, so that a killed one
+/// leaves the figures of what it flushed; the next life takes the earlier segments up
+/// and adds its own.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RecordingReport {
+    pub segments: Vec<SegmentReport>,
+}
+
+/// One segment of the recording (one life of the recorder).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SegmentReport {
+    /// File name in the run directory: `recording.mcap`, `recording.2.mcap`, ...
+    pub file: String,
+    /// Bytes on disk when this was written.
+    pub bytes: u64,
+    pub messages: u64,
+    /// Messages the recorder knows it did not get: gaps in a publisher's counter
+    /// after its first message this segment saw.
+    pub lost: u64,
+    /// The segment was finished (footer written); false while it is written, and
+    /// for ever if the recorder died.
+    pub complete: bool,
+    /// Per channel: messages and losses.
+    pub channels: std::collections::BTreeMap<String, ChannelTally>,
+    /// Why the recorder stopped writing, if it did before the run's end (a full disk).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// A channel's messages in a segment.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ChannelTally {
+    pub messages: u64,
+    pub lost: u64,
+}
+
+/// Name of the recorder's report in a run directory.
+pub const RECORDING_FILE: &str = "recording.json";
+
 /// One robot's final true pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FinalPose {

@@ -49,6 +49,9 @@ pub struct Overrides {
     pub rate: Option<f64>,
     /// `--seed`.
     pub seed: Option<u64>,
+    /// `--no-record`: `Some(false)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record: Option<bool>,
 }
 
 impl Overrides {
@@ -68,6 +71,9 @@ impl Overrides {
         }
         if let Some(s) = self.seed {
             topo.seed = s;
+        }
+        if let Some(r) = self.record {
+            topo.record.enabled = r;
         }
     }
 }

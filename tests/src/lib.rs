@@ -6,6 +6,8 @@
 //! (`target/<profile>/`); `cargo test --workspace` builds them because every
 //! process crate has integration tests of its own.
 
+pub mod mcap_py;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -36,7 +38,7 @@ pub fn bin_dir() -> PathBuf {
         .and_then(|deps| deps.parent())
         .expect("target/<profile>/deps/<test>")
         .to_path_buf();
-    for b in ["supervisor", "world", "camera", "agent"] {
+    for b in ["supervisor", "world", "camera", "agent", "recorder"] {
         assert!(
             dir.join(b).exists(),
             "{} is missing: run the tests with `cargo test --workspace`",
@@ -336,7 +338,7 @@ pub fn roots_naming(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// The processes of the run in `dir`, as its topology names them: `world`, `camera`
-/// (when it has one), `agent-N` for every robot.
+/// (when it has one), `agent-N` for every robot, `recorder` (when it records).
 pub fn process_names(dir: &Path) -> Vec<String> {
     let spec = swarm::run::RunSpec::load(dir).expect("the run's run.json");
     let topo = spec.topology().expect("the run's topology");
@@ -345,6 +347,9 @@ pub fn process_names(dir: &Path) -> Vec<String> {
         names.push("camera".into());
     }
     names.extend(topo.robots.iter().map(|r| format!("agent-{}", r.id)));
+    if topo.record.enabled {
+        names.push("recorder".into());
+    }
     names
 }
 

@@ -43,6 +43,8 @@ struct Ports {
     cmds: Vec<Sub<WheelCmd>>,
     tick: Pub<Tick>,
     ack: Sub<Ack>,
+    /// Lockstep with a recorder: its acks (everything before tick k is recorded).
+    recorder_ack: Option<Sub<Ack>>,
     status: RefCell<Heartbeat>,
     goal: Sub<Goal>,
     /// End-to-end: an agent's command (and the exposure behind it) to its actuation.
@@ -93,6 +95,9 @@ fn run(args: &WorldArgs) -> Result<()> {
             .collect::<Result<_, _>>()?,
         tick: bus.publish(&channels::CLOCK_TICK)?,
         ack: bus.subscribe(&channels::CLOCK_ACK, Role::World)?,
+        recorder_ack: (topo.record.enabled && topo.timing.mode == Mode::Lockstep)
+            .then(|| bus.subscribe(&channels::RECORDER_ACK, Role::World))
+            .transpose()?,
         status: RefCell::new(Heartbeat::new(&bus, Process::World)?),
         goal: bus.subscribe(&channels::DRIVER_GOAL, Role::World)?,
         actuation: Probe::new(latency::E2E_COMMAND_TO_ACTUATION, Kind::EndToEnd),
@@ -286,9 +291,16 @@ fn lockstep(
         guards.push(c.attach(&ws)?);
     }
     guards.push(ports.ack.attach(&ws)?);
+    if let Some(r) = &ports.recorder_ack {
+        guards.push(r.attach(&ws)?);
+    }
     let waker = Waker::new(bus, topo.ipc.wake);
 
     let mut outcome = Outcome::from(start);
+    // The recorder acks every tick once it has taken in what was published before
+    // it; the world waits for that as for the camera, so that no recorder queue
+    // overflows. Silent past the timeout, it is not waited for until it answers.
+    let mut recorder_absent = false;
     let mut absent = vec![false; n];
     let mut pending: Vec<Option<WheelCmd>> = vec![None; n];
     // The camera tells in each ack which step it needs next (its next exposure or
@@ -312,6 +324,7 @@ fn lockstep(
         }
         pending.iter_mut().for_each(|p| *p = None);
         let mut camera_done = !camera_step || camera_absent;
+        let mut recorder_done = ports.recorder_ack.is_none() || recorder_absent;
         let began = Instant::now();
         let deadline = began + timeout;
         let mut next_hand_over = began + HAND_OVER;
@@ -345,7 +358,20 @@ fn lockstep(
                     eprintln!("world: camera answers again at step {k}");
                 }
             })?;
-            let waiting = (0..n).any(|i| pending[i].is_none() && !absent[i]) || !camera_done;
+            if let Some(r) = &ports.recorder_ack {
+                r.for_each(|a| {
+                    if a.header.seq == k {
+                        recorder_done = true;
+                        if recorder_absent {
+                            recorder_absent = false;
+                            eprintln!("world: recorder answers again at step {k}");
+                        }
+                    }
+                })?;
+            }
+            let waiting = (0..n).any(|i| pending[i].is_none() && !absent[i])
+                || !camera_done
+                || !recorder_done;
             if !waiting {
                 break;
             }
@@ -367,6 +393,12 @@ fn lockstep(
                         "world: camera: no ack for step {k} within {timeout:?}: not waited for until it answers"
                     );
                 }
+                if !recorder_done {
+                    recorder_absent = true;
+                    eprintln!(
+                        "world: recorder: no ack for step {k} within {timeout:?}: not waited for until it answers"
+                    );
+                }
                 break;
             }
             if now >= next_hand_over {
@@ -382,6 +414,8 @@ fn lockstep(
                     .enumerate()
                     .any(|(i, c)| pending[i].is_none() && c.has_samples())
                     || (!camera_done && ports.ack.has_samples())
+                    || (!recorder_done
+                        && ports.recorder_ack.as_ref().is_some_and(|r| r.has_samples()))
             };
             if waker.wait(&ws, deadline.min(next_hand_over), arrived)? == Wake::Terminate {
                 outcome.terminated_early = true;

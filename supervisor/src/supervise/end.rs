@@ -8,6 +8,7 @@ use crate::summary::{CameraReport, ExitStatus, FinalPose};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use swarm::process::Process;
 use swarm::resume::WorldResume;
 
 impl Supervisor<'_> {
@@ -44,31 +45,10 @@ impl Supervisor<'_> {
     /// child reaped. Returns how each process ended.
     pub fn stop_all(&mut self) -> Result<Outcome> {
         self.ending = true;
-        for p in &mut self.procs {
-            if let Some(l) = &mut p.life {
-                l.ask_to_leave();
-            }
-        }
-        let deadline = Instant::now() + GRACE + Duration::from_secs(1);
-        while self.procs.iter().any(|p| p.life.is_some()) && Instant::now() < deadline {
-            self.step(TICK)?;
-        }
-        for p in &mut self.procs {
-            if let Some(l) = &mut p.life {
-                if l.child.is_some() {
-                    signal_group(l.pid, libc::SIGKILL);
-                }
-            }
-        }
-        for i in 0..self.procs.len() {
-            if self.procs[i]
-                .life
-                .as_ref()
-                .is_some_and(|l| l.child.is_some())
-            {
-                self.died(i)?;
-            }
-        }
+        // The recorder last: it takes in what the others say last (their final
+        // statuses, the last commands) before it closes the recording.
+        self.stop_wave(|p| p != Process::Recorder)?;
+        self.stop_wave(|_| true)?;
         Ok(Outcome {
             exits: self
                 .procs
@@ -91,6 +71,38 @@ impl Supervisor<'_> {
                 .map(|p| p.name.clone())
                 .collect(),
         })
+    }
+
+    /// SIGTERM to the live processes `which` picks, the grace, SIGKILL, reaped.
+    fn stop_wave(&mut self, which: impl Fn(Process) -> bool) -> Result<()> {
+        for p in &mut self.procs {
+            if let Some(l) = p.life.as_mut().filter(|_| which(p.process)) {
+                l.ask_to_leave();
+            }
+        }
+        let alive = |s: &Self| s.procs.iter().any(|p| which(p.process) && p.life.is_some());
+        let deadline = Instant::now() + GRACE + Duration::from_secs(1);
+        while alive(self) && Instant::now() < deadline {
+            self.step(TICK)?;
+        }
+        for p in &mut self.procs {
+            if let Some(l) = p.life.as_mut().filter(|_| which(p.process)) {
+                if l.child.is_some() {
+                    signal_group(l.pid, libc::SIGKILL);
+                }
+            }
+        }
+        for i in 0..self.procs.len() {
+            let straggler = which(self.procs[i].process)
+                && self.procs[i]
+                    .life
+                    .as_ref()
+                    .is_some_and(|l| l.child.is_some());
+            if straggler {
+                self.died(i)?;
+            }
+        }
+        Ok(())
     }
 
     /// The log tail of every process whose last life failed, for the console.

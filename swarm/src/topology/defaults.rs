@@ -200,6 +200,7 @@ pub fn default_supervision(robot_ids: impl IntoIterator<Item = u32>) -> Supervis
     Supervision {
         world: DEFAULT_WORLD_POLICY,
         camera: DEFAULT_POLICY,
+        recorder: DEFAULT_POLICY,
         agents: robot_ids
             .into_iter()
             .map(|id| (id, DEFAULT_POLICY))

@@ -100,6 +100,7 @@
 //! on_give_up = "continue"     # "continue" (default) | "end-run" (the world's default)
 //! world = { restart = "always" }  # any of the keys above, over the keys above, for the world
 //! camera = { }                #   ... for the camera
+//! recorder = { }              #   ... for the recorder
 //! agents = { }                #   ... for every agent (and a robot's `supervision` over these)
 //!
 //! [ipc]                       # optional; how the processes use the shared-memory transport
@@ -108,6 +109,11 @@
 //!                             # | "spin-then-wait" (polls up to spin_budget_us, then sleeps)
 //! spin_budget_us = 50         # spin-then-wait only (default 50): 0 < budget <= 1000000
 //! measure = true              # record each received message's latency in-band (default true)
+//!
+//! [record]                    # optional; what the recorder writes into recording.mcap
+//! enabled = true              # default true; `supervisor run --no-record` turns it off
+//! exclude = ["camera/frame"]  # channels left out; `*` stands for one level: "robot/*/odometry"
+//! chunk_kib = 256             # a chunk is closed at this size, and at least once a second
 //! ```
 //!
 //! Every number has a range (the constants of `limits`, re-exported here, say why):

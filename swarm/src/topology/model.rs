@@ -312,6 +312,8 @@ pub struct Topology {
     pub supervision: Supervision,
     /// How the processes use the shared-memory transport (`[ipc]`).
     pub ipc: Ipc,
+    /// What the recorder writes (`[record]`).
+    pub record: Record,
     /// Things that are legal but probably not what was meant.
     #[serde(skip)]
     pub warnings: Vec<String>,
@@ -393,6 +395,7 @@ pub struct Policy {
 pub struct Supervision {
     pub world: Policy,
     pub camera: Policy,
+    pub recorder: Policy,
     /// Keyed by robot id; every robot has one.
     pub agents: std::collections::BTreeMap<u32, Policy>,
 }
@@ -404,6 +407,7 @@ impl Supervision {
         match process {
             Process::World => Some(&self.world),
             Process::Camera => Some(&self.camera),
+            Process::Recorder => Some(&self.recorder),
             Process::Agent(id) => self.agents.get(&id),
         }
     }
@@ -485,6 +489,51 @@ pub struct Ipc {
     pub wake: WakeStrategy,
     /// Record each received message's latency in-band (default true).
     pub measure: bool,
+}
+
+/// What the recorder writes into `recording.mcap` (`[record]`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Record {
+    /// Whether the run has a recorder (default true; `supervisor run --no-record`).
+    pub enabled: bool,
+    /// Channels left out: names (`camera/frame`), `*` standing for one level
+    /// (`robot/*/odometry`).
+    pub exclude: Vec<String>,
+    /// How large a chunk grows before it is closed (it is closed at least once a
+    /// second whatever its size).
+    pub chunk_bytes: u64,
+}
+
+/// The default chunk: 256 KiB, about a second of a 10-robot lockstep run.
+pub const DEFAULT_CHUNK_BYTES: u64 = 256 * 1024;
+
+impl Default for Record {
+    fn default() -> Self {
+        Record {
+            enabled: true,
+            exclude: Vec::new(),
+            chunk_bytes: DEFAULT_CHUNK_BYTES,
+        }
+    }
+}
+
+impl Record {
+    /// Whether `channel` is recorded.
+    pub fn records(&self, channel: &str) -> bool {
+        !self.exclude.iter().any(|p| channel_matches(p, channel))
+    }
+}
+
+/// Whether `channel` matches `pattern`, level by level, `*` matching any one level.
+pub fn channel_matches(pattern: &str, channel: &str) -> bool {
+    let (mut p, mut c) = (pattern.split('/'), channel.split('/'));
+    loop {
+        match (p.next(), c.next()) {
+            (None, None) => return true,
+            (Some(a), Some(b)) if a == "*" || a == b => {}
+            _ => return false,
+        }
+    }
 }
 
 impl Default for Ipc {

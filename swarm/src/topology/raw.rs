@@ -103,6 +103,15 @@ pub(crate) struct RawIpc {
     pub measure: Option<S<bool>>,
 }
 
+/// `[record]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRecord {
+    pub enabled: Option<S<bool>>,
+    pub exclude: Option<S<Vec<S<String>>>>,
+    pub chunk_kib: Option<S<i64>>,
+}
+
 /// `[field]`
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

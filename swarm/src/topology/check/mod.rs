@@ -19,6 +19,7 @@ mod field;
 mod graph;
 mod ipc;
 mod messages;
+mod record;
 mod robot_model;
 mod robots;
 mod supervision;
@@ -58,6 +59,7 @@ const TOP_KEYS: &[&str] = &[
     "graph",
     "supervision",
     "ipc",
+    "record",
 ];
 
 type Span = Range<usize>;
@@ -103,6 +105,7 @@ struct Sections<'i> {
     graph: Option<Tree<'i>>,
     supervision: Option<Tree<'i>>,
     ipc: Option<Tree<'i>>,
+    record: Option<Tree<'i>>,
 }
 
 impl<'a> Checker<'a> {
@@ -227,6 +230,7 @@ impl<'a> Checker<'a> {
                 "graph" => &mut s.graph,
                 "supervision" => &mut s.supervision,
                 "ipc" => &mut s.ipc,
+                "record" => &mut s.record,
                 other => {
                     let msg = unknown_key_message(other, "at the top level", TOP_KEYS);
                     self.err(&k.span(), msg);
@@ -419,6 +423,12 @@ impl<'a> Checker<'a> {
             Some(t) => self.de::<RawIpc>(t, "", "ipc").and_then(|i| self.ipc(&i)),
             None => Some(Ipc::default()),
         };
+        let record = match &s.record {
+            Some(t) => self
+                .de::<RawRecord>(t, "", "record")
+                .and_then(|r| self.record(&r)),
+            None => Some(Record::default()),
+        };
 
         Some(Topology {
             name: name?,
@@ -430,6 +440,7 @@ impl<'a> Checker<'a> {
             algorithm: algorithm?,
             supervision: supervision?,
             ipc: ipc?,
+            record: record?,
             robots: {
                 let mut r: Vec<RobotSpec> = robots?.into_iter().map(|r| r.spec).collect();
                 r.sort_by_key(|r| r.id);

@@ -110,6 +110,7 @@ pub(super) struct Layers {
     top: Patch,
     world: Patch,
     camera: Patch,
+    recorder: Patch,
     agents: Patch,
     /// Nothing in them was wrong.
     ok: bool,
@@ -120,6 +121,7 @@ pub(super) struct Layers {
 enum Proc {
     World,
     Camera,
+    Recorder,
     /// Every agent, when the robots could not all be read.
     Agents,
     Agent(u32),
@@ -132,14 +134,19 @@ impl Checker<'_> {
             top: Patch::default(),
             world: Patch::default(),
             camera: Patch::default(),
+            recorder: Patch::default(),
             agents: Patch::default(),
             ok: true,
         };
         let Some(t) = t else {
             return layers;
         };
-        let (top, ok, rest) =
-            self.policy_table(t, "", "supervision", &["world", "camera", "agents"]);
+        let (top, ok, rest) = self.policy_table(
+            t,
+            "",
+            "supervision",
+            &["world", "camera", "recorder", "agents"],
+        );
         layers.top = top;
         layers.ok = ok;
         for (key, v) in rest {
@@ -148,6 +155,7 @@ impl Checker<'_> {
             match key {
                 "world" => layers.world = p,
                 "camera" => layers.camera = p,
+                "recorder" => layers.recorder = p,
                 _ => layers.agents = p,
             }
         }
@@ -308,6 +316,11 @@ impl Checker<'_> {
                 layers.camera.over(&layers.top),
                 DEFAULT_POLICY,
             ),
+            (
+                Proc::Recorder,
+                layers.recorder.over(&layers.top),
+                DEFAULT_POLICY,
+            ),
         ];
         match robots {
             Some(rs) => {
@@ -404,12 +417,14 @@ impl Checker<'_> {
         let mut out = Supervision {
             world: world_policy,
             camera: DEFAULT_POLICY,
+            recorder: DEFAULT_POLICY,
             agents: std::collections::BTreeMap::new(),
         };
         for (who, patch, base) in &procs {
             let policy = patch.apply(base);
             match who {
                 Proc::Camera => out.camera = policy,
+                Proc::Recorder => out.recorder = policy,
                 Proc::Agent(id) => {
                     out.agents.insert(*id, policy);
                 }
@@ -443,6 +458,9 @@ fn who_list(who: &[Proc], n_agents: usize) -> String {
     }
     if who.contains(&Proc::Camera) {
         parts.push("the camera".into());
+    }
+    if who.contains(&Proc::Recorder) {
+        parts.push("the recorder".into());
     }
     let ids: Vec<u32> = who
         .iter()

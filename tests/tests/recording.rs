@@ -1,0 +1,156 @@
+//! The recorder in real runs: every channel of a lockstep run in `recording.mcap`,
+//! as an independent reader (PyPI's `mcap`) counts it; a recorder killed mid-run
+//! restarted onto a second segment, both readable, with at most about a second lost.
+
+use e2e::{
+    ctl, is_back, pid_of, run_dir, shut_down, start_file, status, wait_running, wait_status,
+    workspace,
+};
+use serde_json::Value;
+use std::path::Path;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+const LIMIT: Duration = Duration::from_secs(900);
+
+fn read(path: &Path) -> Value {
+    e2e::mcap_py::read(Path::new(env!("CARGO_TARGET_TMPDIR")), path)
+}
+
+fn count(v: &Value, topic: &str) -> u64 {
+    v["messages"][topic].as_u64().unwrap_or(0)
+}
+
+/// The publisher's counter runs 1, 2, ... n without a gap on `topic`: n.
+fn contiguous(v: &Value, topic: &str) -> u64 {
+    let seqs: Vec<u64> = v["sequences"][topic]
+        .as_array()
+        .unwrap_or_else(|| panic!("{topic} is in the recording: {v}"))
+        .iter()
+        .map(|s| s.as_u64().expect("a sequence"))
+        .collect();
+    let expected: Vec<u64> = (1..=seqs.len() as u64).collect();
+    assert_eq!(
+        seqs, expected,
+        "{topic}: every message its publisher counted"
+    );
+    seqs.len() as u64
+}
+
+#[test]
+fn a_lockstep_run_records_every_message_of_every_channel() {
+    let dir = run_dir("record-lockstep");
+    let file = workspace().join("topologies/thesis-avoidance.toml");
+    let done = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "6"]).wait(LIMIT);
+    let summary = done.assert_ended(0, &[]);
+    let rec = &summary["recording"];
+    assert_eq!(
+        rec["files"],
+        serde_json::json!(["recording.mcap"]),
+        "{rec:#}"
+    );
+    assert_eq!(rec["complete"], true, "{rec:#}");
+    assert_eq!(rec["lost"], 0, "{rec:#}");
+
+    let v = read(&dir.join("recording.mcap"));
+    assert_eq!(v["truncated"], false);
+    assert_eq!(v["attachments"], serde_json::json!(["topology.toml"]));
+    let world: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("world.json")).unwrap()).unwrap();
+    // States, ticks and odometry of steps 0..=last, each its publisher's count.
+    let steps = world["steps"].as_u64().expect("the world's last step") + 1;
+    assert!(steps > 300, "{world}");
+    for topic in ["world/state", "clock/tick"] {
+        assert_eq!(contiguous(&v, topic), steps, "{topic}");
+    }
+    for id in 1..=4 {
+        assert_eq!(contiguous(&v, &format!("robot/{id}/odometry")), steps);
+        // An agent answers every step but the last.
+        let cmd = contiguous(&v, &format!("robot/{id}/cmd"));
+        assert_eq!(cmd, steps - 1, "robot {id}'s commands");
+        contiguous(&v, &format!("robot/{id}/pose"));
+        contiguous(&v, &format!("robot/{id}/status"));
+    }
+    assert_eq!(
+        contiguous(&v, "camera/frame"),
+        summary["camera_frames"].as_u64().unwrap()
+    );
+    // The summary's counts are the reader's, channel by channel.
+    let channels = rec["channels"].as_object().expect("per channel counts");
+    for (topic, c) in channels {
+        assert_eq!(c["messages"].as_u64(), Some(count(&v, topic)), "{topic}");
+    }
+    assert_eq!(channels.len(), v["messages"].as_object().unwrap().len());
+    assert!(v["schemas"]["world/state"]
+        .as_str()
+        .unwrap()
+        .starts_with("swarm::WorldStateHeader/"));
+    assert_eq!(v["encodings"]["robot/1/cmd"], "bincode");
+}
+
+fn wall_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64
+}
+
+#[test]
+fn a_killed_recorder_is_restarted_onto_a_second_segment_with_at_most_a_second_lost() {
+    let dir = run_dir("record-kill");
+    let file = workspace().join("topologies/thesis-circles.toml");
+    let sup = start_file(
+        &dir,
+        &file,
+        &[
+            "--mode",
+            "realtime",
+            "--rate",
+            "1",
+            "--duration",
+            e2e::UNENDING,
+        ],
+    );
+    wait_running(&sup);
+    // Running for a while: the first segment has chunks on disk.
+    wait_status(&dir, Duration::from_secs(120), "two seconds in", |s| {
+        s["sim_time_s"].as_f64().unwrap_or(0.0) > 2.0
+    });
+    let before = pid_of(&status(&dir), "recorder");
+    let killed_at = wall_ns();
+    let said = String::from_utf8_lossy(&ctl(&dir, &["kill", "recorder"]).stdout).into_owned();
+    assert!(said.contains("sent SIGKILL to recorder"), "{said}");
+    wait_status(&dir, Duration::from_secs(120), "recorder back", |s| {
+        is_back(s, "recorder", Some(before))
+    });
+    let sim_at_back = status(&dir)["sim_time_s"].as_f64().unwrap();
+    wait_status(&dir, Duration::from_secs(120), "two more seconds", |s| {
+        s["sim_time_s"].as_f64().unwrap_or(0.0) > sim_at_back + 2.0
+    });
+    let summary = shut_down(sup).summary();
+    let rec = &summary["recording"];
+    assert_eq!(
+        rec["files"],
+        serde_json::json!(["recording.mcap", "recording.2.mcap"]),
+        "{rec:#}"
+    );
+    // The killed life left a segment without footer; the reader still reads it.
+    let first = read(&dir.join("recording.mcap"));
+    let second = read(&dir.join("recording.2.mcap"));
+    assert_eq!(first["truncated"], true);
+    assert_eq!(second["truncated"], false);
+    assert!(count(&first, "world/state") > 0 && count(&second, "world/state") > 0);
+    let first_last = first["log_time"][1].as_u64().unwrap();
+    let second_first = second["log_time"][0].as_u64().unwrap();
+    assert!(first_last < killed_at && killed_at < second_first);
+    // What the kill cost: what the dead recorder had not flushed (a chunk is closed
+    // at least once a second, at its next look at the channels, every 5 ms).
+    let lost_s = (killed_at - first_last) as f64 / 1e9;
+    assert!(
+        lost_s <= 1.5,
+        "{lost_s:.3} s of messages before the kill are missing"
+    );
+    eprintln!(
+        "recorder killed: {lost_s:.3} s before the kill lost, {:.3} s between segments",
+        (second_first - first_last) as f64 / 1e9
+    );
+}
