@@ -10,6 +10,7 @@
 //! supervisor.
 
 pub mod encode;
+pub mod foxglove;
 pub mod read;
 pub mod segment;
 

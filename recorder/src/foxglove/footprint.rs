@@ -1,0 +1,252 @@
+//! Where the overhead camera sees: the outline of its image on the plane of the
+//! markers, for the scene.
+//!
+//! The camera's own model (`camera/src/rig.rs`) is a process crate's, which the
+//! recorder may not import, so its geometry is redone here from the same
+//! `CameraParams` and the same conventions: the nominal camera looks straight down
+//! with image `u` along world `+x` and `v` along world `-y` (`R_nominal = diag(1, -1,
+//! -1)`), the true one is turned by the mounting tilt `R_y(pitch) R_x(roll)`, and the
+//! markers lie at [`MARKER_PLANE_HEIGHT_M`]. Each of [`SAMPLES_PER_SIDE`] pixels along
+//! each image border is undistorted (Brown-Conrady, inverted by fixed-point
+//! iteration), turned into the true ray and met with the marker plane. So the outline
+//! is the true one, tilt and lens included, up to its sampling: between two samples
+//! it is a chord of the (slightly curved, under distortion) border. A sample whose
+//! undistortion does not converge, lies beyond the lens's fold (where the radial
+//! polynomial stops growing, which the camera treats as not imaged) or whose ray does
+//! not go down is left out.
+
+use nalgebra::{Matrix3, Point2, Rotation3, Vector3};
+use swarm::topology::CameraParams;
+
+/// Height above the floor of the plane the markers lie in: the camera's
+/// `MARKER_PLANE_HEIGHT_M` (the top of an iRobot Create), which this must follow.
+pub const MARKER_PLANE_HEIGHT_M: f64 = 0.07;
+
+/// Samples along each of the image's four borders, corners included once.
+pub const SAMPLES_PER_SIDE: usize = 32;
+
+/// Fixed-point undistortion stops after this many steps, and accepts its answer when
+/// the distorted point is this close to the pixel's (normalised units; about 1.4e-6
+/// px at a focal length of 1400 px).
+const UNDISTORT_ITERATIONS: usize = 100;
+const UNDISTORT_ACCEPT: f64 = 1e-9;
+
+/// The camera's view of the marker plane: the image border's points there, in order
+/// round the image (top-left, along the top, down the right, ...). `None` for a
+/// disabled camera, parameters that cannot image (non-finite or non-positive focal
+/// lengths, an empty image, the optical centre not above the markers, a non-finite
+/// number) or fewer than three points seen.
+pub fn camera_footprint(camera: &CameraParams) -> Option<Vec<Point2<f64>>> {
+    let depth_m = camera.height_m - MARKER_PLANE_HEIGHT_M;
+    let numbers = [
+        camera.position.x,
+        camera.position.y,
+        camera.cx_px,
+        camera.cy_px,
+        camera.k1,
+        camera.k2,
+        camera.k3,
+        camera.p1,
+        camera.p2,
+        camera.tilt_roll_rad,
+        camera.tilt_pitch_rad,
+    ];
+    let usable = camera.enabled
+        && numbers.iter().all(|v| v.is_finite())
+        && depth_m.is_finite()
+        && depth_m > 0.0
+        && camera.fx_px.is_finite()
+        && camera.fy_px.is_finite()
+        && camera.fx_px > 0.0
+        && camera.fy_px > 0.0
+        && camera.width_px > 0
+        && camera.height_px > 0;
+    if !usable {
+        return None;
+    }
+    let nominal = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+    let tilt = Rotation3::from_euler_angles(camera.tilt_roll_rad, camera.tilt_pitch_rad, 0.0);
+    let world_from_camera = tilt.matrix() * nominal;
+    let (w, h) = (f64::from(camera.width_px), f64::from(camera.height_px));
+    let corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)];
+    let points: Vec<Point2<f64>> = (0..4)
+        .flat_map(|side| {
+            let (a, b) = (corners[side], corners[(side + 1) % 4]);
+            (0..SAMPLES_PER_SIDE).map(move |i| {
+                let s = i as f64 / SAMPLES_PER_SIDE as f64;
+                (a.0 + s * (b.0 - a.0), a.1 + s * (b.1 - a.1))
+            })
+        })
+        .filter_map(|(u, v)| {
+            let d = Point2::new(
+                (u - camera.cx_px) / camera.fx_px,
+                (v - camera.cy_px) / camera.fy_px,
+            );
+            let n = undistort(camera, &d)?;
+            let ray = world_from_camera * Vector3::new(n.x, n.y, 1.0);
+            let downwards = ray.z < 0.0;
+            if !downwards {
+                return None;
+            }
+            let t = depth_m / -ray.z;
+            let p = Point2::new(camera.position.x + t * ray.x, camera.position.y + t * ray.y);
+            p.iter().all(|c| c.is_finite()).then_some(p)
+        })
+        .collect();
+    (points.len() >= 3).then_some(points)
+}
+
+/// The lens's Brown-Conrady model, as the camera crate's `Distortion::distort`:
+/// ideal normalised coordinates to distorted ones.
+fn distort(c: &CameraParams, n: &Point2<f64>) -> Point2<f64> {
+    let (x, y) = (n.x, n.y);
+    let r2 = x * x + y * y;
+    let radial = 1.0 + r2 * (c.k1 + r2 * (c.k2 + r2 * c.k3));
+    Point2::new(
+        x * radial + 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x),
+        y * radial + c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y,
+    )
+}
+
+/// The ideal normalised point that the lens puts at `d`, inside its fold radius;
+/// `None` when the iteration does not settle there. The fixed point of
+/// `n = (d - tangential(n)) / radial(n)` (OpenCV's `undistortPoints`) converges for
+/// the mild distortion of a webcam, which is all the picture needs.
+fn undistort(c: &CameraParams, d: &Point2<f64>) -> Option<Point2<f64>> {
+    let mut n = *d;
+    for _ in 0..UNDISTORT_ITERATIONS {
+        let (x, y) = (n.x, n.y);
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (c.k1 + r2 * (c.k2 + r2 * c.k3));
+        let tx = 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x);
+        let ty = c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y;
+        n = Point2::new((d.x - tx) / radial, (d.y - ty) / radial);
+        if !(n.x.is_finite() && n.y.is_finite()) {
+            return None;
+        }
+    }
+    let r2 = n.coords.norm_squared();
+    // d(r radial(r))/dr: the radial part still grows here, so the lens images n.
+    let growing = 1.0 + r2 * (3.0 * c.k1 + r2 * (5.0 * c.k2 + r2 * 7.0 * c.k3)) > 0.0;
+    let settled = (distort(c, &n) - d).norm() < UNDISTORT_ACCEPT;
+    (growing && settled).then_some(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lab's Logitech C600 at 3 m, ideal lens and mount (as the camera's tests).
+    fn c600() -> CameraParams {
+        CameraParams {
+            enabled: true,
+            position: Point2::new(1.0, 2.0),
+            height_m: 3.0,
+            width_px: 1600,
+            height_px: 1200,
+            fx_px: 1400.0,
+            fy_px: 1400.0,
+            cx_px: 800.0,
+            cy_px: 600.0,
+            k1: 0.0,
+            k2: 0.0,
+            k3: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            tilt_roll_rad: 0.0,
+            tilt_pitch_rad: 0.0,
+            pixel_noise_px: 0.0,
+            marker_size_m: 0.1,
+            frame_rate_hz: 30.0,
+            latency_s: 0.0,
+            exposure_s: 1.0 / 60.0,
+            dropout_base: 0.0,
+            blur_limit_px: f64::INFINITY,
+            lights_off: Vec::new(),
+        }
+    }
+
+    /// The forward model written out apart from the code under test: a point of the
+    /// marker plane to its pixel, through the tilted pinhole and the lens.
+    fn pixel_of(c: &CameraParams, p: &Point2<f64>) -> Point2<f64> {
+        let nominal = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+        let r =
+            Rotation3::from_euler_angles(c.tilt_roll_rad, c.tilt_pitch_rad, 0.0).matrix() * nominal;
+        let v = Vector3::new(
+            p.x - c.position.x,
+            p.y - c.position.y,
+            MARKER_PLANE_HEIGHT_M - c.height_m,
+        );
+        let cam = r.transpose() * v;
+        let d = distort(c, &Point2::new(cam.x / cam.z, cam.y / cam.z));
+        Point2::new(c.fx_px * d.x + c.cx_px, c.fy_px * d.y + c.cy_px)
+    }
+
+    #[test]
+    fn an_ideal_camera_sees_the_pinhole_rectangle() {
+        let c = c600();
+        let points = camera_footprint(&c).expect("a footprint");
+        assert_eq!(points.len(), 4 * SAMPLES_PER_SIDE);
+        let d = 3.0 - MARKER_PLANE_HEIGHT_M;
+        let (hx, hy) = (800.0 / 1400.0 * d, 600.0 / 1400.0 * d);
+        // The image's top-left corner is the floor's far left (-x, +y).
+        assert!((points[0] - Point2::new(1.0 - hx, 2.0 + hy)).norm() < 1e-12);
+        let (lo, hi) = points.iter().fold(
+            (
+                Point2::new(f64::MAX, f64::MAX),
+                Point2::new(f64::MIN, f64::MIN),
+            ),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        assert!(
+            (lo - Point2::new(1.0 - hx, 2.0 - hy)).norm() < 1e-12,
+            "{lo:?}"
+        );
+        assert!(
+            (hi - Point2::new(1.0 + hx, 2.0 + hy)).norm() < 1e-12,
+            "{hi:?}"
+        );
+    }
+
+    #[test]
+    fn every_point_is_imaged_on_the_border_with_tilt_and_distortion() {
+        let mut c = c600();
+        c.tilt_roll_rad = 0.03;
+        c.tilt_pitch_rad = -0.05;
+        (c.k1, c.k2, c.k3, c.p1, c.p2) = (0.08, -0.25, 0.1, 1e-3, -5e-4);
+        // With k1 = -0.2 the lens folds at a distorted radius of about 0.66, short of
+        // the image corners' 0.71: the seven samples round each corner image nothing,
+        // and only they go.
+        let all = 4 * SAMPLES_PER_SIDE;
+        for (k1, seen) in [(0.08, all), (-0.05, all), (-0.2, all - 4 * 7)] {
+            c.k1 = k1;
+            let points = camera_footprint(&c).expect("a footprint");
+            assert_eq!(points.len(), seen, "k1 {k1}");
+            for p in &points {
+                let px = pixel_of(&c, p);
+                let off_border = [px.x, px.y, 1600.0 - px.x, 1200.0 - px.y]
+                    .iter()
+                    .map(|e| e.abs())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(off_border < 1e-4, "k1 {k1}: {p:?} images at {px:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_camera_that_cannot_image_has_no_footprint() {
+        let mut c = c600();
+        c.enabled = false;
+        assert_eq!(camera_footprint(&c), None);
+        let mut c = c600();
+        c.fx_px = f64::NAN;
+        assert_eq!(camera_footprint(&c), None);
+        let mut c = c600();
+        c.height_m = MARKER_PLANE_HEIGHT_M;
+        assert_eq!(camera_footprint(&c), None);
+        // Tilted past the horizon: no ray of the image goes down.
+        let mut c = c600();
+        c.tilt_pitch_rad = std::f64::consts::PI;
+        assert_eq!(camera_footprint(&c), None);
+    }
+}
