@@ -43,6 +43,8 @@ fn channels_of(file: &std::path::Path) -> Vec<(String, bool)> {
         "driver/goal",
         "camera/frame",
         "camera/status",
+        "recorder/status",
+        "recorder/ack",
         swarm::latency::STATS_CHANNEL,
     ]
     .iter()
@@ -244,7 +246,7 @@ fn latency_of_a_directory_that_is_no_run_is_a_clear_error() {
 
 #[test]
 fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
-    // The load case's swarm (35 processes on this machine's cores), on the world's
+    // The load case's swarm (36 processes on this machine's cores), on the world's
     // clock: the world announces step k+1 only when every agent answered step k,
     // having taken its tick, odometry and neighbours' poses of step k, so no queue
     // can overflow however slow the machine is.
@@ -257,8 +259,9 @@ fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
     let report: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("latency.json")).unwrap()).unwrap();
     // Every process's last word is in, though the run was over before most of them
-    // published a periodic snapshot: 32 agents, the world, the camera, the supervisor.
-    assert_eq!(report["processes"], 35, "{report:#}");
+    // published a periodic snapshot: 32 agents, the world, the camera, the recorder,
+    // the supervisor.
+    assert_eq!(report["processes"], 36, "{report:#}");
     let mut hops = 0;
     for c in report["channels"].as_array().unwrap() {
         let name = c["channel"].as_str().unwrap();

@@ -152,7 +152,7 @@ fn a_signal_stops_the_swarm(test: &str, signal: i32) {
     assert!(s["restarts"].as_array().unwrap().is_empty(), "{s:#}");
     assert!(dir.join("latency.json").exists());
     assert!(
-        done.stdout.contains("all 6 processes exited cleanly"),
+        done.stdout.contains("all 7 processes exited cleanly"),
         "{}",
         done.stdout
     );
