@@ -177,3 +177,46 @@ fn ipc_errors_come_with_the_rest_of_the_files() {
     assert!(e.diagnostics[0].message.contains("alpha"), "{e}");
     assert!(e.diagnostics[1].message.contains("spin_budget_us"), "{e}");
 }
+
+/// `GOOD` with a `[record]` table holding `body` (its first key on line 25).
+fn with_record(body: &str) -> String {
+    format!("{GOOD}[record]\n{body}\n")
+}
+
+#[test]
+fn a_file_without_record_is_recorded_whole_and_record_reads_its_keys() {
+    use super::model::{Record, DEFAULT_CHUNK_BYTES};
+    assert_eq!(ok(GOOD).record, Record::default());
+    assert!(ok(GOOD).record.enabled);
+    let r = ok(&with_record(
+        "enabled = false\nexclude = [\"camera/frame\", \"robot/*/odometry\"]\nchunk_kib = 64",
+    ))
+    .record;
+    assert!(!r.enabled);
+    assert_eq!(r.chunk_bytes, 64 * 1024);
+    assert!(!r.records("camera/frame") && !r.records("robot/7/odometry"));
+    assert!(r.records("robot/7/pose") && r.records("world/state"));
+    assert_eq!(ok(&with_record("")).record.chunk_bytes, DEFAULT_CHUNK_BYTES);
+}
+
+#[test]
+fn record_refuses_a_channel_no_run_has_and_a_chunk_out_of_range_where_they_are() {
+    let e = bad(&with_record("exclude = [\"camera/frames\"]"));
+    let lines: Vec<String> = e.diagnostics.iter().map(|d| d.headline()).collect();
+    assert_eq!(lines.len(), 1, "{e}");
+    assert!(lines[0].starts_with("t.toml:25:12: "), "{e}");
+    assert!(
+        lines[0].contains("\"camera/frames\" names no channel"),
+        "{e}"
+    );
+    for kib in ["0", "65537", "-3"] {
+        let e = bad(&with_record(&format!("chunk_kib = {kib}")));
+        let lines: Vec<String> = e.diagnostics.iter().map(|d| d.headline()).collect();
+        assert_eq!(lines.len(), 1, "{e}");
+        assert!(lines[0].starts_with("t.toml:25:13: "), "{e}");
+        assert!(
+            lines[0].contains("record.chunk_kib must be 1 to 65536 KiB"),
+            "{e}"
+        );
+    }
+}
