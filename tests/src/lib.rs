@@ -353,6 +353,16 @@ pub fn process_names(dir: &Path) -> Vec<String> {
     names
 }
 
+/// A summary without what depends on the wall clock, for runs that repeat to the
+/// last bit: its duration, and the recording's counts (statuses beat in wall-clock
+/// time, so their number is the wall clock's).
+pub fn without_wall_clock(mut s: serde_json::Value) -> serde_json::Value {
+    let o = s.as_object_mut().expect("a summary is an object");
+    o.remove("wall_time_s");
+    o.remove("recording");
+    s
+}
+
 /// A process whose last life is expected to end otherwise than `exited 0`.
 #[derive(Debug, Clone, Copy)]
 pub struct LastLife<'a> {

@@ -67,12 +67,6 @@ fn pause(pid: u64, hold: Duration) {
     });
 }
 
-/// Everything but the wall clock repeats in lockstep.
-fn without_wall_clock(mut s: Value) -> Value {
-    s.as_object_mut().expect("an object").remove("wall_time_s");
-    s
-}
-
 const VICTIMS: [&str; 3] = ["world", "camera", "agent-2"];
 
 #[test]
@@ -110,7 +104,10 @@ fn stopping_and_continuing_any_process_in_lockstep_changes_nothing() {
     assert_eq!(pids(&status(&dir)), before, "nobody left or was replaced");
     let paused = completed(&sup.wait(LIMIT));
     assert!(paused["restarts"].as_array().unwrap().is_empty());
-    assert_eq!(without_wall_clock(paused), without_wall_clock(reference));
+    assert_eq!(
+        e2e::without_wall_clock(paused),
+        e2e::without_wall_clock(reference)
+    );
 }
 
 #[test]

@@ -65,12 +65,6 @@ fn the_load_case_crossings_never_touch() {
     assert_eq!(s["missed_commands"], 0, "{s:#}");
 }
 
-/// Everything but the wall clock must repeat to the last bit.
-fn without_wall_clock(mut s: serde_json::Value) -> serde_json::Value {
-    s.as_object_mut().expect("an object").remove("wall_time_s");
-    s
-}
-
 #[test]
 fn lockstep_runs_repeat_bit_for_bit() {
     let a = run_patient(
@@ -88,7 +82,7 @@ fn lockstep_runs_repeat_bit_for_bit() {
     let (sa, sb) = (a.assert_ended(0, &[]), b.assert_ended(0, &[]));
     // Final poses are printed with shortest round-trip formatting: equal text is equal bits.
     assert_eq!(sa["final_poses"], sb["final_poses"]);
-    assert_eq!(without_wall_clock(sa), without_wall_clock(sb));
+    assert_eq!(e2e::without_wall_clock(sa), e2e::without_wall_clock(sb));
 }
 
 #[test]
@@ -290,7 +284,10 @@ fn a_seed_repeats_its_run_bit_for_bit_and_another_seed_does_not() {
     assert_eq!(c["seed"], 12, "{c:#}");
     // Poses are printed with shortest round-trip formatting: equal text is equal bits.
     assert_eq!(a["final_poses"], b["final_poses"]);
-    assert_eq!(without_wall_clock(a.clone()), without_wall_clock(b));
+    assert_eq!(
+        e2e::without_wall_clock(a.clone()),
+        e2e::without_wall_clock(b)
+    );
     // Another seed draws other noise (camera, encoders, radio): other poses, every one.
     let (pa, pc) = (
         a["final_poses"].as_array().unwrap(),
@@ -372,8 +369,8 @@ fn the_ideal_scenario_repeats_bit_for_bit_however_its_processes_are_scheduled() 
         assert_nothing_left(&dir);
         let s = done.assert_ended(0, &[]);
         assert_eq!(
-            without_wall_clock(s),
-            without_wall_clock(first.clone()),
+            e2e::without_wall_clock(s),
+            e2e::without_wall_clock(first.clone()),
             "camera scheduled last, run {n}: {}\nas it came: {}",
             frames(&done),
             frames(&plain)

@@ -37,12 +37,6 @@ fn run(test: &str, base: &str, extra: &str, flags: &[&str], patient: bool) -> Va
     done.assert_ended(0, &[])
 }
 
-/// Everything but the wall clock.
-fn without_wall_clock(mut s: Value) -> Value {
-    s.as_object_mut().expect("an object").remove("wall_time_s");
-    s
-}
-
 #[test]
 fn every_strategy_runs_the_same_lockstep_run_to_the_same_end() {
     let flags = ["--mode", "lockstep", "--duration", "6"];
@@ -69,8 +63,8 @@ fn every_strategy_runs_the_same_lockstep_run_to_the_same_end() {
         assert_eq!(s["final_poses"], first["final_poses"], "{name}");
         assert_eq!(s["contacts"], first["contacts"], "{name}");
         assert_eq!(
-            without_wall_clock(s.clone()),
-            without_wall_clock(first.clone()),
+            e2e::without_wall_clock(s.clone()),
+            e2e::without_wall_clock(first.clone()),
             "{name} against waitset"
         );
     }
