@@ -10,6 +10,7 @@
 //! supervisor.
 
 pub mod encode;
+pub mod plot;
 pub mod read;
 pub mod segment;
 

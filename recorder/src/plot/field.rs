@@ -1,0 +1,269 @@
+//! The floor seen from above: `paths.png` (the whole run) and `panels.png` (the
+//! team at a few instants, as the thesis's "(a) initial" to "(f) final" figures).
+
+use super::canvas::{
+    fail, floor_chart, font, outline, picture, polyline, robot_colour, shape, text, titled, Area,
+    Chart, INK,
+};
+use super::data::{Scene, State};
+use super::legend::{self, mark, Legend, Mark, Swatch};
+use super::view::{clip, thin, View};
+use super::{Outcome, PlotError};
+use nalgebra::{Point2, Vector2};
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+use swarm::geometry::Region;
+
+const PATHS: &str = "paths.png";
+const PANELS: &str = "panels.png";
+
+/// The floor the pictures show: the field, the regions, the optimum and every true
+/// position (estimates are left out: a wild one would shrink everything else).
+fn floor_view(scene: &Scene) -> View {
+    let field = scene.run.topology.field;
+    let mut points = vec![field.min, field.max];
+    for r in &scene.robots {
+        let (lo, hi) = r.region.bounding_box();
+        points.extend([lo, hi]);
+    }
+    points.extend(scene.optimum);
+    points.extend(scene.weighted);
+    points.extend(scene.robots.iter().flat_map(|r| scene.truth_path(r.id)));
+    View::around(points, 0.03)
+}
+
+/// A line under the title: the run, and what the optimum means for its graph.
+fn note(scene: &Scene) -> String {
+    let topo = &scene.run.topology;
+    let mut note = format!(
+        "{} robots, law {}, {:.1} to {:.1} s simulated",
+        scene.robots.len(),
+        topo.algorithm.law,
+        scene.first().t_s,
+        scene.last().t_s
+    );
+    if !scene.spanning_tree {
+        note.push_str("; no spanning tree: the optimum is no common meeting point");
+    } else if scene.weighted.is_some() {
+        note.push_str("; directed, unbalanced graph: the team minimises a weighted sum (+)");
+    }
+    note
+}
+
+/// Walls, regions and the optimum: what every view of the floor shows first.
+fn draw_floor(
+    chart: &Chart,
+    name: &'static str,
+    view: &View,
+    scene: &Scene,
+) -> Result<(), PlotError> {
+    let area = chart.plotting_area();
+    let field = scene.run.topology.field;
+    let walls = outline(&Region::Box {
+        min: field.min,
+        max: field.max,
+    });
+    polyline(area, name, view, &walls, INK.stroke_width(3))?;
+    let n = scene.robots.len();
+    for r in &scene.robots {
+        let c = robot_colour(r.index, n);
+        let line = outline(&r.region);
+        shape(area, name, view, &line, c.mix(0.12), c.stroke_width(2))?;
+    }
+    draw_optima(chart, name, view, scene)
+}
+
+fn draw_optima(
+    chart: &Chart,
+    name: &'static str,
+    view: &View,
+    scene: &Scene,
+) -> Result<(), PlotError> {
+    let area = chart.plotting_area();
+    let at = |p: Point2<f64>| view.contains((p.x, p.y)).then_some((p.x, p.y));
+    if let Some(w) = scene.weighted.and_then(at) {
+        mark(area, name, w, Mark::Plus, BLACK, 8)?;
+    }
+    if let Some(o) = scene.optimum.and_then(at) {
+        mark(area, name, o, Mark::Cross, BLACK, 7)?;
+    }
+    Ok(())
+}
+
+/// The legend entries of what `draw_floor` draws.
+fn optimum_entries(scene: &Scene) -> Vec<(Swatch, String)> {
+    let mut entries = vec![
+        (Swatch::Line(INK, 3), "field walls".to_string()),
+        (Swatch::Region(INK), "robot's region".to_string()),
+    ];
+    if scene.optimum.is_some() {
+        entries.push((Swatch::Mark(Mark::Cross, BLACK), "team optimum".into()));
+    }
+    if scene.weighted.is_some() {
+        entries.push((Swatch::Mark(Mark::Plus, BLACK), "weighted optimum".into()));
+    }
+    entries
+}
+
+fn robot_entries(scene: &Scene) -> Vec<(Swatch, String)> {
+    let robots: Vec<(usize, u32)> = scene.robots.iter().map(|r| (r.index, r.id)).collect();
+    legend::robot_entries(&robots, scene.robots.len())
+}
+
+/// Metres per pixel across the chart.
+fn metres_per_px(chart: &Chart, view: &View) -> f64 {
+    let (w, _) = chart.plotting_area().dim_in_pixel();
+    (view.x.1 - view.x.0) / f64::from(w.max(1))
+}
+
+/// `paths.png`: the field, the regions, the optimum, and every robot's true path
+/// (solid) and estimate (dashed, same colour), with its start and end.
+pub(super) fn paths(scene: &Scene) -> Outcome {
+    let mut legend = robot_entries(scene);
+    legend.extend([
+        (Swatch::Line(INK, 2), "true path".to_string()),
+        (Swatch::Dashed(INK), "estimate".to_string()),
+        (Swatch::Mark(Mark::Ring, INK), "start".to_string()),
+        (Swatch::Mark(Mark::Square, INK), "end".to_string()),
+    ]);
+    legend.extend(optimum_entries(scene));
+    let title = format!("{}: paths on the floor", scene.run.topology.name);
+    Ok(Ok(picture(PATHS, (1200, 900), |root| {
+        let body = titled(root, PATHS, &title, Some(&note(scene)))?;
+        let (w, h) = body.dim_in_pixel();
+        let legend = Legend::down(legend, h);
+        let (floor, side) = body.split_horizontally(w.saturating_sub(legend.size().0));
+        let (chart, view) = floor_chart(&floor, PATHS, floor_view(scene), 15.0)?;
+        draw_floor(&chart, PATHS, &view, scene)?;
+        let step = metres_per_px(&chart, &view) * 0.75;
+        let area = chart.plotting_area();
+        let n = scene.robots.len();
+        for r in &scene.robots {
+            let c = robot_colour(r.index, n);
+            for piece in clip(&thin(&scene.estimate_path(r.id), step), &view) {
+                area.draw(&DashedPathElement::new(
+                    piece,
+                    7,
+                    5,
+                    c.mix(0.9).stroke_width(1),
+                ))
+                .map_err(fail(PATHS))?;
+            }
+            let truth = scene.truth_path(r.id);
+            polyline(area, PATHS, &view, &thin(&truth, step), c.stroke_width(2))?;
+            let ends = [
+                (truth.first(), Mark::Ring, 6),
+                (truth.last(), Mark::Square, 5),
+            ];
+            for (p, m, size) in ends {
+                if let Some(p) = p.filter(|p| view.contains((p.x, p.y))) {
+                    mark(area, PATHS, (p.x, p.y), m, c, size)?;
+                }
+            }
+        }
+        // The optimum on top of the paths that end on it.
+        draw_optima(&chart, PATHS, &view, scene)?;
+        legend.draw(&side, PATHS)
+    })?))
+}
+
+/// Size of one panel, in pixels.
+const PANEL: (u32, u32) = (440, 410);
+/// Height of the page's title and note.
+const HEADER_H: u32 = 66;
+
+/// `panels.png`: a grid of small views of the floor at the instants `at` (the
+/// state nearest to each), each with the regions, the optimum, the robots' bodies
+/// (circles of their radius, a tick towards the heading) and their paths so far.
+pub(super) fn panels(scene: &Scene, at: &[f64]) -> Outcome {
+    let states = scene.instants(at);
+    let n = states.len();
+    let cols = match n {
+        0..=3 => n.max(1),
+        4 => 2,
+        5..=9 => 3,
+        _ => (n as f64).sqrt().ceil() as usize,
+    };
+    let rows = n.div_ceil(cols).max(1);
+    let width = cols as u32 * PANEL.0;
+    let mut entries = robot_entries(scene);
+    entries.extend([
+        (Swatch::Body(INK), "body, heading".to_string()),
+        (
+            Swatch::Line(RGBColor(170, 170, 170), 1),
+            "path so far".to_string(),
+        ),
+    ]);
+    entries.extend(optimum_entries(scene));
+    font(PANELS)?;
+    let legend = Legend::across(entries, width);
+    let height = HEADER_H + rows as u32 * PANEL.1 + legend.size().1;
+    let title = format!("{}: the team at {n} instants", scene.run.topology.name);
+    let span = scene.last().t_s - scene.first().t_s;
+    let view = floor_view(scene);
+    Ok(Ok(picture(PANELS, (width, height), |root| {
+        let (header, rest) = root.split_vertically(HEADER_H);
+        titled(&header, PANELS, &title, Some(&note(scene)))?;
+        let (grid, foot) = rest.split_vertically(rows as u32 * PANEL.1);
+        let cells = grid.split_evenly((rows, cols));
+        for (k, (state, cell)) in states.iter().zip(&cells).enumerate() {
+            let label = format!("({}) t = {}", letter(k), seconds(state.t_s, span));
+            panel(scene, state, cell, &label, view)?;
+        }
+        legend.draw(&foot, PANELS)
+    })?))
+}
+
+/// `a` to `z` (at most 26 panels are asked for).
+fn letter(k: usize) -> char {
+    char::from(b'a' + (k % 26) as u8)
+}
+
+/// A time with as many decimals as the run's length calls for.
+fn seconds(t_s: f64, span_s: f64) -> String {
+    let decimals = if span_s < 2.0 { 2 } else { 1 };
+    format!("{t_s:.decimals$} s")
+}
+
+fn panel(
+    scene: &Scene,
+    state: &State,
+    cell: &Area,
+    label: &str,
+    view: View,
+) -> Result<(), PlotError> {
+    let area = cell.titled(label, text(17.0)).map_err(fail(PANELS))?;
+    let (chart, view) = floor_chart(&area, PANELS, view, 12.0)?;
+    draw_floor(&chart, PANELS, &view, scene)?;
+    let plot = chart.plotting_area();
+    let step = metres_per_px(&chart, &view);
+    // A point robot has no body: a dot of a few pixels with a tick of 3% of the view.
+    let tick_m = 0.03 * (view.x.1 - view.x.0);
+    let n = scene.robots.len();
+    for r in &scene.robots {
+        let c = robot_colour(r.index, n);
+        let so_far: Vec<Point2<f64>> = scene
+            .states
+            .iter()
+            .take_while(|s| s.t_s <= state.t_s)
+            .filter_map(|s| s.position(r.id))
+            .collect();
+        let trail = c.mix(0.4).stroke_width(1);
+        polyline(plot, PANELS, &view, &thin(&so_far, step), trail)?;
+        let Some((p, heading)) = state.pose(r.id) else {
+            continue;
+        };
+        let radius = r.body_radius_m;
+        let reach = if radius > 0.0 { radius } else { tick_m };
+        let tip = p + reach * Vector2::new(heading.cos(), heading.sin());
+        if radius > 0.0 {
+            let body = outline(&Region::Circle { center: p, radius });
+            shape(plot, PANELS, &view, &body, c.mix(0.35), c.stroke_width(2))?;
+        } else if view.contains((p.x, p.y)) {
+            plot.draw(&Circle::new((p.x, p.y), 4, c.filled()))
+                .map_err(fail(PANELS))?;
+        }
+        polyline(plot, PANELS, &view, &[p, tip], INK.stroke_width(2))?;
+    }
+    draw_optima(&chart, PANELS, &view, scene)
+}
