@@ -1,16 +1,20 @@
-//! The recording of a run (issue 11, in progress): every channel into MCAP
-//! segments, and the reading of them that info, replay, check and plot share.
+//! The recording of a run (issue 11, in progress): the recorder process
+//! (`main.rs`) writes every channel into MCAP segments; this library holds the
+//! writing and the reading that info, replay, check and plot share.
 //!
 //! - [`segment`]: one segment being written, its chunks closed at least once a
 //!   period of wall clock, so that a recorder killed mid-run loses at most that.
+//! - [`taps`]: the recorder's subscriber of each channel; [`tally`]: what it got and
+//!   what it knows it missed.
 //! - [`read`]: the segments of a run in order, each to its last whole message.
 //! - [`encode`]: the swarm's messages as bincode 2 (serde), and back.
-//!
-//! The recorder process itself is not built yet: nothing here is started by the
-//! supervisor.
+//! - [`foxglove`]: the views under Foxglove's schemas (not yet written by the
+//!   process).
+//! - [`plot`]: a run's pictures as PNG.
 
 pub mod encode;
 pub mod foxglove;
+pub mod plot;
 pub mod read;
 pub mod segment;
 pub mod tally;
