@@ -14,6 +14,7 @@
 
 pub mod encode;
 pub mod foxglove;
+pub mod load;
 pub mod plot;
 pub mod read;
 pub mod segment;
@@ -33,6 +34,10 @@ pub enum RecordError {
     NotMcap(PathBuf, String),
     #[error("{0} has no recording (no recording.mcap in it)")]
     NoRecording(PathBuf),
+    #[error("{0} has no topology attached (is it a recording of a swarm run?)")]
+    NoTopology(PathBuf),
+    #[error("the topology of {0} does not load: {1}")]
+    Topology(String, String),
     #[error("{topic}: message {sequence} does not decode as {schema}: {why}")]
     Decode {
         topic: String,

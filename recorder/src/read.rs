@@ -5,6 +5,7 @@
 
 use crate::segment::file_name;
 use crate::RecordError;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// One message as recorded.
@@ -31,6 +32,10 @@ pub struct SegmentRead {
     /// It ended before its footer (its recorder died); what is in `messages` is
     /// everything up to its last closed chunk.
     pub truncated: bool,
+    /// The attachments (name, bytes): the topology file as it was.
+    pub attachments: Vec<(String, Vec<u8>)>,
+    /// The metadata records by name (`run`, `summary`).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
 /// The segments of the recording in `run_dir`, in order: `recording.mcap`, then
@@ -84,11 +89,42 @@ pub fn read_bytes(path: &Path, bytes: &[u8]) -> Result<SegmentRead, RecordError>
             "no MCAP header".into(),
         ));
     }
+    let (attachments, metadata) = records_outside_chunks(bytes);
     Ok(SegmentRead {
         path: path.to_path_buf(),
         messages,
         truncated,
+        attachments,
+        metadata,
     })
+}
+
+type Attachments = Vec<(String, Vec<u8>)>;
+type Metadata = BTreeMap<String, BTreeMap<String, String>>;
+
+/// The attachments and metadata, read record by record from the start (a killed
+/// recorder's segment has no summary to find them by), to the first record that
+/// does not read.
+fn records_outside_chunks(bytes: &[u8]) -> (Attachments, Metadata) {
+    let mut attachments = Vec::new();
+    let mut metadata = BTreeMap::new();
+    let options = mcap::read::Options::IgnoreEndMagic.into();
+    let Ok(reader) = mcap::read::LinearReader::new_with_options(bytes, options) else {
+        return (attachments, metadata);
+    };
+    for r in reader {
+        match r {
+            Ok(mcap::records::Record::Attachment { header, data, .. }) => {
+                attachments.push((header.name, data.into_owned()));
+            }
+            Ok(mcap::records::Record::Metadata(m)) => {
+                metadata.insert(m.name, m.metadata);
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    (attachments, metadata)
 }
 
 /// The MCAP magic and a header record.

@@ -11,7 +11,7 @@
 use std::fs::File;
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::SystemTime;
 
 /// Longest line kept whole; a longer one is cut there (a runaway process cannot make
 /// the supervisor hold unbounded memory).
@@ -223,37 +223,11 @@ pub fn tail_of(path: &Path, lines: usize) -> Vec<String> {
     all[all.len().saturating_sub(lines)..].to_vec()
 }
 
-/// `2026-12-13T06:05:22.123Z`.
-pub fn utc_stamp(t: SystemTime) -> String {
-    let d = t.duration_since(UNIX_EPOCH).unwrap_or_default();
-    let secs = d.as_secs();
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, m, day) = civil_from_days(days as i64);
-    format!(
-        "{y:04}-{m:02}-{day:02}T{:02}:{:02}:{:02}.{:03}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60,
-        d.subsec_millis()
-    )
-}
+pub use swarm::time::utc_stamp;
 
 /// `06:05:22.123`, for the console.
 pub fn clock_stamp(t: SystemTime) -> String {
     utc_stamp(t)[11..23].to_string()
-}
-
-/// Howard Hinnant's days-to-civil algorithm: days since 1970-01-01 to (y, m, d).
-pub fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    (yoe + era * 400 + i64::from(m <= 2), m, d)
 }
 
 #[cfg(test)]
@@ -294,9 +268,10 @@ mod tests {
 
     #[test]
     fn stamps_are_utc_with_milliseconds() {
-        let t = UNIX_EPOCH + Duration::from_millis(1_797_138_322_123);
+        let t = std::time::UNIX_EPOCH + Duration::from_millis(1_797_138_322_123);
         assert_eq!(utc_stamp(t), "2026-12-13T05:05:22.123Z");
         assert_eq!(clock_stamp(t), "05:05:22.123");
+        use swarm::time::civil_from_days;
         assert_eq!(civil_from_days(0), (1970, 1, 1));
         assert_eq!(civil_from_days(11_016), (2000, 2, 29));
     }

@@ -72,6 +72,10 @@ enum Cmd {
         /// No recorder: no recording.mcap (as `[record] enabled = false`).
         #[arg(long)]
         no_record: bool,
+        /// No pictures drawn from the recording at the end (`supervisor plot` draws
+        /// them later).
+        #[arg(long)]
+        no_plot: bool,
     },
     /// Check a topology file and print what it describes.
     Check {
@@ -143,6 +147,25 @@ enum Cmd {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
+    /// A recording's channels, message counts, duration and sizes, and the run's
+    /// name and seed (runs `recording info`).
+    Info {
+        /// A run directory (every segment) or one `.mcap` file.
+        path: PathBuf,
+    },
+    /// The run's pictures as PNG from its recording: paths, the team at a few
+    /// instants, distance to the optimum, closest approach, estimation error (runs
+    /// `recording plot`).
+    Plot {
+        /// A run directory (every segment) or one `.mcap` file.
+        path: PathBuf,
+        /// Simulated instants of the panels, in seconds (default: six, first to last).
+        #[arg(long, value_name = "T1,T2,...")]
+        at: Option<String>,
+        /// Where the pictures go (default: `plots/` in the run directory).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Latency of every channel: count, rate, p50 to max, losses. On a finished run,
     /// its latency.json.
     Latency {
@@ -187,6 +210,7 @@ fn main() -> ExitCode {
             seed,
             quiet,
             no_record,
+            no_plot,
         } => {
             let overrides = Overrides {
                 duration_s: duration,
@@ -195,7 +219,7 @@ fn main() -> ExitCode {
                 seed,
                 record: no_record.then_some(false),
             };
-            run(&file, overrides, run_dir, quiet)
+            run(&file, overrides, run_dir, quiet, !no_plot)
         }
         Cmd::Check { file } => check(&file),
         Cmd::Status { run, json } => status(&run, json),
@@ -207,6 +231,17 @@ fn main() -> ExitCode {
         Cmd::Start { name, run } => ask(&run, Request::Start { name }),
         Cmd::Shutdown { run } => ask(&run, Request::Shutdown),
         Cmd::Bench { what, args } => bench(what, &args),
+        Cmd::Info { path } => recording(&["info".into(), path.into()]),
+        Cmd::Plot { path, at, out } => {
+            let mut args: Vec<std::ffi::OsString> = vec!["plot".into(), path.into()];
+            if let Some(at) = at {
+                args.extend(["--at".into(), at.into()]);
+            }
+            if let Some(out) = out {
+                args.extend(["--out".into(), out.into()]);
+            }
+            recording(&args)
+        }
         Cmd::Latency {
             run,
             watch,
@@ -326,7 +361,7 @@ fn default_run_dir(topo: &Topology) -> PathBuf {
         .unwrap_or(0);
     // UTC date and time without a calendar crate: days since 1970 to y-m-d.
     let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, m, d) = logs::civil_from_days(days as i64);
+    let (y, m, d) = swarm::time::civil_from_days(days as i64);
     PathBuf::from("runs").join(format!(
         "{}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{}",
         topo.name,
@@ -342,6 +377,7 @@ fn run(
     overrides: Overrides,
     run_dir: Option<PathBuf>,
     quiet: bool,
+    plot: bool,
 ) -> Result<ExitCode> {
     let mut topo = load(file)?;
     overrides.apply(&mut topo);
@@ -379,7 +415,7 @@ fn run(
     let spec = RunSpec::create(&run_dir, overrides)?;
     let _cleanup = Cleanup(&spec);
     logs::Iceoryx2Log::into_run(&run_dir)?;
-    supervise(&spec, &topo, &bins, quiet, wall_start)
+    supervise(&spec, &topo, &bins, quiet, plot, wall_start)
 }
 
 /// The name the supervisor holds in its run directory's locks.
@@ -404,6 +440,7 @@ fn supervise(
     topo: &Topology,
     bins: &Path,
     quiet: bool,
+    plot: bool,
     wall_start: Instant,
 ) -> Result<ExitCode> {
     swarm::latency::set_enabled(topo.ipc.measure);
@@ -514,6 +551,9 @@ fn supervise(
             },
         );
     }
+    if plot && s.recording.as_ref().is_some_and(|r| !r.files.is_empty()) {
+        s.pictures = draw_pictures(bins, &spec.run_dir);
+    }
     // The summary reaches the terminal whatever becomes of the files (a full disk):
     // the run's results are never lost with them.
     let path = spec.run_dir.join("summary.json");
@@ -584,6 +624,43 @@ fn bench(what: BenchArg, args: &[String]) -> Result<ExitCode> {
     let dir = bin_dir(&[bin])?;
     let err = std::process::Command::new(dir.join(bin)).args(args).exec();
     Err(anyhow!("running {}: {err}", dir.join(bin).display()))
+}
+
+/// The run's pictures from its recording (`recording plot`): the files drawn. A
+/// failure is said and costs the run nothing.
+fn draw_pictures(bins: &Path, run_dir: &Path) -> Vec<String> {
+    let tool = bins.join("recording");
+    match std::process::Command::new(&tool)
+        .arg("plot")
+        .arg(run_dir)
+        .output()
+    {
+        Ok(out) if out.status.success() => String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter(|l| l.ends_with(".png"))
+            .map(str::to_string)
+            .collect(),
+        Ok(out) => {
+            eprintln!(
+                "supervisor: no pictures: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+            Vec::new()
+        }
+        Err(e) => {
+            eprintln!("supervisor: no pictures: running {}: {e}", tool.display());
+            Vec::new()
+        }
+    }
+}
+
+/// `info` and `plot`: the recorder crate's `recording` tool, beside the supervisor.
+fn recording(args: &[std::ffi::OsString]) -> Result<ExitCode> {
+    use std::os::unix::process::CommandExt;
+    let dir = bin_dir(&["recorder"])?;
+    let tool = dir.join("recording");
+    let err = std::process::Command::new(&tool).args(args).exec();
+    Err(anyhow!("running {}: {err}", tool.display()))
 }
 
 /// The file a finished run keeps its latency profile in.
@@ -854,6 +931,15 @@ fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
     );
     if let Some(r) = &s.recording {
         print_recording(r, path.parent().unwrap_or(Path::new(".")));
+    }
+    if let Some(first) = s.pictures.first() {
+        let dir = Path::new(first).parent().unwrap_or(Path::new("."));
+        let names: Vec<&str> = s
+            .pictures
+            .iter()
+            .filter_map(|p| Path::new(p).file_name().and_then(|n| n.to_str()))
+            .collect();
+        println!("  pictures: {}/ ({})", dir.display(), names.join(", "));
     }
     let failed: Vec<String> = s
         .exits

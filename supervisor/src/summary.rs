@@ -103,6 +103,8 @@ pub struct Summary {
     pub given_up: Vec<String>,
     /// What the recorder wrote; `null` in a run without one (`--no-record`).
     pub recording: Option<Recording>,
+    /// The pictures drawn from the recording at the end (`--no-plot`: none).
+    pub pictures: Vec<String>,
 }
 
 /// The recording of a run, over all its segments.
@@ -233,6 +235,7 @@ pub fn build(
         restarts,
         given_up,
         recording: None,
+        pictures: Vec::new(),
     }
 }
 

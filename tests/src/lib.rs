@@ -353,13 +353,15 @@ pub fn process_names(dir: &Path) -> Vec<String> {
     names
 }
 
-/// A summary without what depends on the wall clock, for runs that repeat to the
-/// last bit: its duration, and the recording's counts (statuses beat in wall-clock
-/// time, so their number is the wall clock's).
+/// A summary without what depends on the wall clock or the run directory, for runs
+/// that repeat to the last bit: its duration, the recording's counts (statuses beat
+/// in wall-clock time, so their number is the wall clock's), the pictures' paths.
 pub fn without_wall_clock(mut s: serde_json::Value) -> serde_json::Value {
     let o = s.as_object_mut().expect("a summary is an object");
     o.remove("wall_time_s");
     o.remove("recording");
+    // Paths into the run's own directory.
+    o.remove("pictures");
     s
 }
 

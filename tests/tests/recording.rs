@@ -85,6 +85,42 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
         .unwrap()
         .starts_with("swarm::WorldStateHeader/"));
     assert_eq!(v["encodings"]["robot/1/cmd"], "bincode");
+
+    // The pictures were drawn at the end, from the recording.
+    let pictures: Vec<&str> = summary["pictures"]
+        .as_array()
+        .expect("the pictures' paths")
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert_eq!(pictures.len(), 5, "{pictures:?}");
+    for p in &pictures {
+        assert!(Path::new(p).starts_with(dir.join("plots")), "{p}");
+        let bytes = std::fs::read(p).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{p}");
+    }
+    // `supervisor info` counts what the independent reader counts.
+    let info = ctl_out(&["info", dir.to_str().unwrap()]);
+    let line = info
+        .lines()
+        .find(|l| l.trim_start().starts_with("world/state "))
+        .unwrap_or_else(|| panic!("{info}"));
+    assert!(line.contains(&format!(" {steps} msgs")), "{line}");
+    assert!(info.contains("run:       thesis-avoidance (seed"), "{info}");
+}
+
+/// `supervisor ARGS`' output; it must succeed.
+fn ctl_out(args: &[&str]) -> String {
+    let out = std::process::Command::new(e2e::bin_dir().join("supervisor"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 fn wall_ns() -> u64 {

@@ -172,6 +172,12 @@ pub use model::*;
 use std::path::Path;
 
 /// Reads and checks the topology file at `path`. Errors name the file as `path` shows.
+/// Parses and checks the text of a topology file; `name` is the file its
+/// diagnostics name (a recording's attachment, say).
+pub fn load_str(text: &str, name: &str) -> Result<Topology, TopologyError> {
+    parse(text, name)
+}
+
 pub fn load(path: &Path) -> Result<Topology, TopologyError> {
     let file = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| TopologyError {
