@@ -20,6 +20,7 @@ pub mod read;
 pub mod segment;
 pub mod tally;
 pub mod taps;
+pub mod views;
 
 use std::path::PathBuf;
 

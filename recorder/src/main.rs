@@ -17,6 +17,7 @@ use clap::Parser;
 use recorder::segment::{file_name, Segment};
 use recorder::tally::Tally;
 use recorder::taps::{MsgTap, Sink, SliceTap, Tap, TapError};
+use recorder::views::ViewWriter;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::ExitCode;
@@ -53,7 +54,10 @@ fn wall_ns() -> u64 {
 /// Every channel of the run but the tick that `[record]` does not leave out.
 fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
     let mut all: Vec<Box<dyn Tap>> = vec![
-        SliceTap::open(bus, &channels::WORLD_STATE)?,
+        Box::new(
+            SliceTap::new(bus, &channels::WORLD_STATE)?
+                .viewed(|v, seg, now, m| v.state(seg, now, &m.header, &m.records)),
+        ),
         SliceTap::open(bus, &channels::CAMERA_FRAME)?,
         MsgTap::open(bus, &channels::DRIVER_GOAL)?,
         MsgTap::open(bus, &channels::CLOCK_ACK)?,
@@ -64,7 +68,10 @@ fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
     }
     for r in &topo.robots {
         all.push(MsgTap::open(bus, &channels::ODOMETRY.of(r.id))?);
-        all.push(MsgTap::open(bus, &channels::POSE.of(r.id))?);
+        all.push(Box::new(
+            MsgTap::new(bus, &channels::POSE.of(r.id))?
+                .viewed(|v, seg, now, p| v.pose(seg, now, p)),
+        ));
         all.push(MsgTap::open(bus, &channels::CMD.of(r.id))?);
         processes.push(Process::Agent(r.id));
     }
@@ -85,6 +92,8 @@ fn next_segment(run_dir: &Path) -> u32 {
 /// This life's segment and what it has written, beside the earlier lives'.
 struct Recording {
     segment: Option<Segment>,
+    /// The Foxglove views of this segment.
+    views: ViewWriter,
     tally: Tally,
     report: RecordingReport,
     /// Index of this life's entry in `report.segments`.
@@ -123,6 +132,7 @@ impl Recording {
         }
         Ok(Recording {
             segment,
+            views: ViewWriter::new(topo),
             tally: Tally::default(),
             report,
             mine,
@@ -164,6 +174,7 @@ impl Recording {
                 } else {
                     None
                 },
+                views: Some(&mut rec.views),
                 tally: &mut rec.tally,
                 now_ns,
             };

@@ -4,20 +4,16 @@
 use crate::encode::{encode, schema_of_slice, SliceMsg};
 use crate::segment::{Encoding, Segment};
 use crate::tally::Tally;
+use crate::views::ViewWriter;
 use crate::RecordError;
 use serde::Serialize;
 use swarm::channel::{Bus, ChannelError, Message, Record, SliceSub, Sub};
 use swarm::channels::{Channel, Slice};
+use swarm::msg::Header;
 use swarm::process::Role;
 
-/// A message taken off a channel, before it is written.
-struct Taken {
-    sender: u32,
-    count: u32,
-    seq: u64,
-    sim_time_ns: u64,
-    data: Vec<u8>,
-}
+/// How a channel's messages also make views (world states, estimates).
+pub type View<V> = fn(&mut ViewWriter, &mut Segment, u64, &V) -> Result<(), RecordError>;
 
 /// One channel's subscriber.
 pub trait Tap {
@@ -27,9 +23,11 @@ pub trait Tap {
     fn take(&self, into: &mut Sink) -> Result<Option<u64>, TapError>;
 }
 
-/// Where taken messages go: the segment (none once writing failed) and the tally.
+/// Where taken messages go: the segment (none once writing failed), its views, and
+/// the tally.
 pub struct Sink<'a> {
     pub segment: Option<&'a mut Segment>,
+    pub views: Option<&'a mut ViewWriter>,
     pub tally: &'a mut Tally,
     /// The wall clock at this round of taking, nanoseconds since 1970: the log time.
     pub now_ns: u64,
@@ -45,34 +43,29 @@ pub enum TapError {
 }
 
 impl Sink<'_> {
-    fn put(
+    /// Writes the messages not taken before, and their views; the newest step.
+    fn put<V: Serialize>(
         &mut self,
         channel: &str,
         schema: &str,
-        taken: Vec<Taken>,
+        taken: Vec<(Header, V)>,
+        view: Option<View<V>>,
     ) -> Result<Option<u64>, TapError> {
         let mut newest = None;
-        for t in taken {
-            if !self.tally.saw(channel, t.sender, t.count) {
+        for (h, value) in taken {
+            if !self.tally.saw(channel, h.sender, h.count) {
                 continue;
             }
-            newest = Some(newest.map_or(t.seq, |n: u64| n.max(t.seq)));
+            newest = Some(newest.map_or(h.seq, |n: u64| n.max(h.seq)));
             if let Some(seg) = self.segment.as_deref_mut() {
                 let id = seg.channel(channel, schema, Encoding::Bincode, &[])?;
-                seg.write(id, t.count, self.now_ns, t.sim_time_ns, &t.data)?;
+                seg.write(id, h.count, self.now_ns, h.sim_time_ns, &encode(&value))?;
+                if let (Some(f), Some(views)) = (view, self.views.as_deref_mut()) {
+                    f(views, seg, self.now_ns, &value)?;
+                }
             }
         }
         Ok(newest)
-    }
-}
-
-fn taken<M: Serialize>(h: &swarm::msg::Header, value: &M) -> Taken {
-    Taken {
-        sender: h.sender,
-        count: h.count,
-        seq: h.seq,
-        sim_time_ns: h.sim_time_ns,
-        data: encode(value),
     }
 }
 
@@ -80,6 +73,7 @@ fn taken<M: Serialize>(h: &swarm::msg::Header, value: &M) -> Taken {
 pub struct MsgTap<T: Message> {
     sub: Sub<T>,
     schema: &'static str,
+    view: Option<View<T>>,
 }
 
 impl<T: Message + Serialize> MsgTap<T> {
@@ -87,7 +81,14 @@ impl<T: Message + Serialize> MsgTap<T> {
         Ok(MsgTap {
             sub: bus.subscribe(c, Role::Recorder)?,
             schema: crate::encode::schema_of::<T>(),
+            view: None,
         })
+    }
+
+    /// With views made of each new message.
+    pub fn viewed(mut self, view: View<T>) -> Self {
+        self.view = Some(view);
+        self
     }
 
     pub fn open(bus: &Bus, c: &Channel<T>) -> Result<Box<dyn Tap>, ChannelError> {
@@ -107,8 +108,8 @@ impl<T: Message + Serialize> Tap for MsgTap<T> {
 
     fn take(&self, into: &mut Sink) -> Result<Option<u64>, TapError> {
         let mut all = Vec::new();
-        self.sub.for_each_ref(|m| all.push(taken(m.header(), m)))?;
-        into.put(self.sub.channel(), self.schema, all)
+        self.sub.for_each_ref(|m| all.push((*m.header(), *m)))?;
+        into.put(self.sub.channel(), self.schema, all, self.view)
     }
 }
 
@@ -116,6 +117,7 @@ impl<T: Message + Serialize> Tap for MsgTap<T> {
 pub struct SliceTap<T: Record, H: Message> {
     sub: SliceSub<T, H>,
     schema: String,
+    view: Option<View<SliceMsg<H, T>>>,
 }
 
 impl<T, H> SliceTap<T, H>
@@ -123,11 +125,22 @@ where
     T: Record + Serialize,
     H: Message + Default + Serialize,
 {
-    pub fn open(bus: &Bus, c: &Channel<Slice<T, H>>) -> Result<Box<dyn Tap>, ChannelError> {
-        Ok(Box::new(SliceTap {
+    pub fn new(bus: &Bus, c: &Channel<Slice<T, H>>) -> Result<SliceTap<T, H>, ChannelError> {
+        Ok(SliceTap {
             sub: bus.subscribe_slice(c, Role::Recorder)?,
             schema: schema_of_slice::<T, H>(),
-        }))
+            view: None,
+        })
+    }
+
+    pub fn open(bus: &Bus, c: &Channel<Slice<T, H>>) -> Result<Box<dyn Tap>, ChannelError> {
+        Ok(Box::new(Self::new(bus, c)?))
+    }
+
+    /// With views made of each new message.
+    pub fn viewed(mut self, view: View<SliceMsg<H, T>>) -> Self {
+        self.view = Some(view);
+        self
     }
 }
 
@@ -147,8 +160,8 @@ where
                 header: *h,
                 records: records.to_vec(),
             };
-            all.push(taken(h.header(), &m));
+            all.push((*h.header(), m));
         })?;
-        into.put(self.sub.channel(), &self.schema, all)
+        into.put(self.sub.channel(), &self.schema, all, self.view)
     }
 }

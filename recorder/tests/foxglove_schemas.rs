@@ -8,86 +8,16 @@ use nalgebra::{Point2, Vector2};
 use recorder::foxglove::{self, Level, Views, SCHEMAS};
 use serde::Serialize;
 use serde_json::{json, Value};
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::sync::OnceLock;
 use swarm::geometry::Region;
 use swarm::msg::{Header, PoseMsg, RobotTruth, WorldStateHeader, SENDER_WORLD};
 use swarm::topology::Topology;
 
-/// The packages, pinned: the schemas and the validator must not change under the test.
-/// The vendored schemas say which version they are (`assets/foxglove/README.md`).
-const PACKAGES: [(&str, &str); 3] = [
-    ("@foxglove/schemas", "2.1.0"),
-    ("ajv", "8.17.1"),
-    ("ajv-formats", "3.0.1"),
-];
-
-/// The directory holding `node_modules` with [`PACKAGES`], made once for this binary.
-fn npm_dir() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(install)
-}
-
-fn installed(dir: &Path, name: &str) -> Option<String> {
-    let manifest = dir.join("node_modules").join(name).join("package.json");
-    let v: Value = serde_json::from_slice(&std::fs::read(manifest).ok()?).ok()?;
-    v["version"].as_str().map(str::to_string)
-}
-
-fn all_installed(dir: &Path) -> bool {
-    PACKAGES
-        .iter()
-        .all(|(name, version)| installed(dir, name).as_deref() == Some(*version))
-}
-
-fn install() -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("npm-foxglove");
-    if !all_installed(&dir) {
-        std::fs::create_dir_all(&dir).unwrap();
-        // A project of its own, so that npm does not install into an enclosing one.
-        std::fs::write(dir.join("package.json"), "{\"private\": true}\n").unwrap();
-        let specs: Vec<String> = PACKAGES.iter().map(|(n, v)| format!("{n}@{v}")).collect();
-        let status = Command::new("npm")
-            .args(["install", "--no-audit", "--no-fund"])
-            .args(&specs)
-            .current_dir(&dir)
-            .status()
-            .expect("npm to install the Foxglove schemas and ajv (is npm installed?)");
-        assert!(
-            status.success(),
-            "npm install {specs:?} in {}",
-            dir.display()
-        );
-    }
-    assert!(all_installed(&dir), "{PACKAGES:?} in {}", dir.display());
-    dir
-}
+use e2e::foxglove_npm::PACKAGES;
 
 /// Runs the validator script in `mode` with `args`, `input` on its stdin.
 fn node(mode: &str, args: &[String], input: &str) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/validate_foxglove.js");
-    let mut child = Command::new("node")
-        .arg(script)
-        .arg(npm_dir())
-        .arg(mode)
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node to run the validator (is node installed?)");
-    let mut stdin = child.stdin.take().unwrap();
-    stdin.write_all(input.as_bytes()).unwrap();
-    drop(stdin);
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "the validator failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    e2e::foxglove_npm::node(Path::new(env!("CARGO_TARGET_TMPDIR")), mode, args, input)
 }
 
 /// Messages to validate, each under its schema's name.

@@ -1,7 +1,8 @@
 """An independent reader of the recorder's segments: the `mcap` package from PyPI.
 
-Prints, as JSON, every topic's message count, schema name and encoding, the
-attachments, and whether the file ended before its footer (a killed recorder).
+Prints, as JSON, every topic's message count, sequences, schema name and encoding,
+the attachments, the first and last log time, and whether the file ended before its
+footer (a killed recorder).
 """
 import json
 import sys
@@ -11,7 +12,7 @@ from mcap.records import Attachment, Channel, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
 
 
-def main(path):
+def main(path, json_out=None):
     schemas, channels, counts, attachments = {}, {}, {}, []
     sequences = {}
     log_times = []
@@ -25,7 +26,18 @@ def main(path):
                 elif isinstance(r, Channel):
                     channels[r.id] = r
                 elif isinstance(r, Message):
-                    topic = channels[r.channel_id].topic
+                    channel = channels[r.channel_id]
+                    topic = channel.topic
+                    if json_out is not None and channel.message_encoding == "json":
+                        json_out.write(
+                            json.dumps(
+                                {
+                                    "schema": schemas.get(channel.schema_id, ""),
+                                    "message": json.loads(r.data),
+                                }
+                            )
+                            + "\n"
+                        )
                     counts[topic] = counts.get(topic, 0) + 1
                     sequences.setdefault(topic, []).append(r.sequence)
                     log_times.append(r.log_time)
@@ -54,4 +66,10 @@ def struct_error():
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    # With a second argument, every JSON message is also written there, a line
+    # {"schema": name, "message": value} each, for a schema validator.
+    if len(sys.argv) > 2:
+        with open(sys.argv[2], "w") as out:
+            main(sys.argv[1], out)
+    else:
+        main(sys.argv[1])

@@ -6,6 +6,7 @@
 //! (`target/<profile>/`); `cargo test --workspace` builds them because every
 //! process crate has integration tests of its own.
 
+pub mod foxglove_npm;
 pub mod mcap_py;
 
 use std::path::{Path, PathBuf};

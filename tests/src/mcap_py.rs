@@ -46,10 +46,17 @@ fn make_python(tmp: &Path) -> PathBuf {
 /// message count, sequences, schema and encoding; the attachments; the first and last
 /// log time; whether the file ends before its footer.
 pub fn read(tmp: &Path, path: &Path) -> Value {
+    read_with(tmp, path, None)
+}
+
+/// As [`read`], writing every JSON message into `json_lines` too, a line
+/// `{"schema": name, "message": value}` each.
+pub fn read_with(tmp: &Path, path: &Path, json_lines: Option<&Path>) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../recorder/tests/read_mcap.py");
     let out = Command::new(python(tmp))
         .arg(script)
         .arg(path)
+        .args(json_lines)
         .output()
         .expect("running the independent reader");
     assert!(

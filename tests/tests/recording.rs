@@ -51,7 +51,9 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
     assert_eq!(rec["complete"], true, "{rec:#}");
     assert_eq!(rec["lost"], 0, "{rec:#}");
 
-    let v = read(&dir.join("recording.mcap"));
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let views = dir.join("views.jsonl");
+    let v = e2e::mcap_py::read_with(tmp, &dir.join("recording.mcap"), Some(&views));
     assert_eq!(v["truncated"], false);
     assert_eq!(v["attachments"], serde_json::json!(["topology.toml"]));
     let world: Value =
@@ -79,12 +81,48 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
     for (topic, c) in channels {
         assert_eq!(c["messages"].as_u64(), Some(count(&v, topic)), "{topic}");
     }
-    assert_eq!(channels.len(), v["messages"].as_object().unwrap().len());
+    let raw = v["messages"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .filter(|t| !t.starts_with("foxglove/"))
+        .count();
+    assert_eq!(
+        channels.len(),
+        raw,
+        "every channel of the run, and the views beside them"
+    );
     assert!(v["schemas"]["world/state"]
         .as_str()
         .unwrap()
         .starts_with("swarm::WorldStateHeader/"));
     assert_eq!(v["encodings"]["robot/1/cmd"], "bincode");
+
+    // The Foxglove views, as the independent reader found them, are valid under the
+    // schemas npm publishes (Foxglove's) and the project's own (`swarm.Figures`).
+    for (topic, schema) in [
+        ("foxglove/scene/fixed", "foxglove.SceneUpdate"),
+        ("foxglove/scene/robots", "foxglove.SceneUpdate"),
+        ("foxglove/robot/1/truth", "foxglove.PosesInFrame"),
+        ("foxglove/robot/4/estimate", "foxglove.PosesInFrame"),
+        ("foxglove/figures", "swarm.Figures"),
+    ] {
+        assert_eq!(v["schemas"][topic], schema, "{topic}");
+        assert_eq!(v["encodings"][topic], "json", "{topic}");
+    }
+    // Thinned to at most 30 per simulated second, and the last state.
+    let scenes = count(&v, "foxglove/scene/robots");
+    assert!(
+        scenes > 100 && (scenes as f64) <= 6.0 * 30.0 + 2.0,
+        "{scenes}"
+    );
+    let lines = std::fs::read_to_string(&views).unwrap();
+    let sent = lines.lines().count();
+    let own = workspace().join("recorder/assets/swarm/Figures.json");
+    let r = e2e::foxglove_npm::node(tmp, "validate", &[own.display().to_string()], &lines);
+    assert_eq!(r["validated"].as_u64(), Some(sent as u64), "{r}");
+    assert_eq!(r["failures"], serde_json::json!([]), "{r}");
+    assert!(sent as u64 > scenes * 3, "{sent}");
 
     // The pictures were drawn at the end, from the recording.
     let pictures: Vec<&str> = summary["pictures"]
