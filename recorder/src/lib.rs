@@ -12,6 +12,7 @@
 //!   process).
 //! - [`plot`]: a run's pictures as PNG.
 
+pub mod check;
 pub mod encode;
 pub mod foxglove;
 pub mod load;

@@ -40,6 +40,17 @@ impl Recording {
         serde_json::from_str(json).ok()
     }
 
+    /// The topology file as it was, attached to the first segment.
+    pub fn topology_text(&self) -> Option<String> {
+        let (_, bytes) = self
+            .segments
+            .first()?
+            .attachments
+            .iter()
+            .find(|(name, _)| name == TOPOLOGY_FILE)?;
+        String::from_utf8(bytes.clone()).ok()
+    }
+
     /// The topology the run was made under: the attached file with the command
     /// line's overrides applied.
     pub fn topology(&self) -> Result<Topology, RecordError> {

@@ -147,6 +147,21 @@ enum Cmd {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
+    /// Checks an agent against a lockstep recording: a fresh agent process fed only
+    /// what its recorded self received, every command compared bit for bit with the
+    /// recorded one; the first step that differs, and by how much (runs
+    /// `recording check`). Exit 0: all agree; 1: some differ.
+    Replay {
+        /// A run directory (every segment) or one `.mcap` file.
+        path: PathBuf,
+        /// The agent to check: `agent-N`.
+        #[arg(long, value_name = "agent-N")]
+        check: String,
+        /// A change to the topology the agent runs under, `KEY=VALUE`
+        /// (`algorithm.beta=0.2`); repeat for more.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
     /// A recording's channels, message counts, duration and sizes, and the run's
     /// name and seed (runs `recording info`).
     Info {
@@ -232,6 +247,13 @@ fn main() -> ExitCode {
         Cmd::Shutdown { run } => ask(&run, Request::Shutdown),
         Cmd::Bench { what, args } => bench(what, &args),
         Cmd::Info { path } => recording(&["info".into(), path.into()]),
+        Cmd::Replay { path, check, sets } => {
+            let mut args: Vec<std::ffi::OsString> = vec!["check".into(), check.into(), path.into()];
+            for set in sets {
+                args.extend(["--set".into(), set.into()]);
+            }
+            recording(&args)
+        }
         Cmd::Plot { path, at, out } => {
             let mut args: Vec<std::ffi::OsString> = vec!["plot".into(), path.into()];
             if let Some(at) = at {
@@ -657,7 +679,7 @@ fn draw_pictures(bins: &Path, run_dir: &Path) -> Vec<String> {
 /// `info` and `plot`: the recorder crate's `recording` tool, beside the supervisor.
 fn recording(args: &[std::ffi::OsString]) -> Result<ExitCode> {
     use std::os::unix::process::CommandExt;
-    let dir = bin_dir(&["recorder"])?;
+    let dir = bin_dir(&["recorder", "agent"])?;
     let tool = dir.join("recording");
     let err = std::process::Command::new(&tool).args(args).exec();
     Err(anyhow!("running {}: {err}", tool.display()))

@@ -317,8 +317,9 @@ fn a_lockstep_run_records_its_end_to_end_latency() {
     let (summary, report, world, stdout) = lockstep_run("latency-e2e", "", "10");
     assert_eq!(summary["missed_commands"], 0, "{summary:#}");
     assert!(summary["restarts"].as_array().unwrap().is_empty());
-    // Every process's last word: the world, the camera, four agents, the supervisor.
-    assert_eq!(report["processes"], 7, "{report:#}");
+    // Every process's last word: the world, the camera, four agents, the recorder,
+    // the supervisor.
+    assert_eq!(report["processes"], 8, "{report:#}");
     let steps = world["steps"].as_u64().expect("world.json steps");
     assert!(steps > 0, "{world:#}");
     let e2e = |name: &str| {

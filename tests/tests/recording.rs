@@ -145,14 +145,57 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
         .unwrap_or_else(|| panic!("{info}"));
     assert!(line.contains(&format!(" {steps} msgs")), "{line}");
     assert!(info.contains("run:       thesis-avoidance (seed"), "{info}");
+
+    // Every agent, replayed alone from what its recorded self received, sends the
+    // very commands it sent.
+    for id in 1..=4 {
+        let agent = format!("agent-{id}");
+        let said = ctl_out(&["replay", dir.to_str().unwrap(), "--check", &agent]);
+        assert!(
+            said.contains(&format!(
+                "{agent}: all {} commands agree bit for bit",
+                steps - 1
+            )),
+            "{said}"
+        );
+    }
+    // A changed law departs, and the check says where.
+    let changed = supervisor(&[
+        "replay",
+        dir.to_str().unwrap(),
+        "--check",
+        "agent-2",
+        "--set",
+        "algorithm.beta=0.2",
+    ]);
+    let said = String::from_utf8_lossy(&changed.stdout);
+    assert_eq!(changed.status.code(), Some(1), "{said}");
+    assert!(said.contains("agent-2 with algorithm.beta=0.2: "), "{said}");
+    assert!(
+        said.contains("commands differ from the recording; the first at step "),
+        "{said}"
+    );
+    // What is not an agent is refused by name.
+    let camera = supervisor(&["replay", dir.to_str().unwrap(), "--check", "camera"]);
+    let err = String::from_utf8_lossy(&camera.stderr);
+    assert_eq!(camera.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("\"camera\" is not an agent: --check takes agent-N"),
+        "{err}"
+    );
+    assert!(!dir.join("checks").exists(), "the checks' runs are removed");
+}
+
+fn supervisor(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(e2e::bin_dir().join("supervisor"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 /// `supervisor ARGS`' output; it must succeed.
 fn ctl_out(args: &[&str]) -> String {
-    let out = std::process::Command::new(e2e::bin_dir().join("supervisor"))
-        .args(args)
-        .output()
-        .unwrap();
+    let out = supervisor(args);
     assert!(
         out.status.success(),
         "{}",
@@ -223,6 +266,11 @@ fn a_killed_recorder_is_restarted_onto_a_second_segment_with_at_most_a_second_lo
         lost_s <= 1.5,
         "{lost_s:.3} s of messages before the kill are missing"
     );
+    // A realtime recording cannot be checked step by step: a clear error.
+    let check = supervisor(&["replay", dir.to_str().unwrap(), "--check", "agent-1"]);
+    let err = String::from_utf8_lossy(&check.stderr);
+    assert_eq!(check.status.code(), Some(2), "{err}");
+    assert!(err.contains("is a realtime recording"), "{err}");
     eprintln!(
         "recorder killed: {lost_s:.3} s before the kill lost, {:.3} s between segments",
         (second_first - first_last) as f64 / 1e9

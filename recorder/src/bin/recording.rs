@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(about = "A swarm run's recording: info, plot")]
+#[command(about = "A swarm run's recording: info, plot, check")]
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
@@ -36,6 +36,19 @@ enum Cmd {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Replays a lockstep recording to a fresh agent process, fed only what its
+    /// recorded self received, and compares every command it sends with the
+    /// recorded one, bit for bit.
+    Check {
+        /// The agent: `agent-N`.
+        process: String,
+        /// A run directory (every segment) or one `.mcap` file.
+        path: PathBuf,
+        /// A change to the topology the agent runs under, `KEY=VALUE`
+        /// (`algorithm.beta=0.2`); repeat for more.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -45,11 +58,16 @@ fn main() -> ExitCode {
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match cli.command {
-        Cmd::Info { path } => info(&path),
-        Cmd::Plot { path, at, out } => plot(&path, &at, out.as_deref()),
+        Cmd::Info { path } => info(&path).map(|()| ExitCode::SUCCESS),
+        Cmd::Plot { path, at, out } => plot(&path, &at, out.as_deref()).map(|()| ExitCode::SUCCESS),
+        Cmd::Check {
+            process,
+            path,
+            sets,
+        } => check(&process, &path, &sets),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("recording: error: {e:#}");
             ExitCode::from(2)
@@ -165,6 +183,49 @@ fn plot(path: &Path, at: &[f64], out: Option<&Path>) -> Result<()> {
         println!("{}: not drawn ({})", s.name, s.why);
     }
     Ok(())
+}
+
+/// Exit 0 when every command agrees, 1 when one differs.
+fn check(process: &str, path: &Path, sets: &[String]) -> Result<ExitCode> {
+    let exe = std::env::current_exe().context("locating the recording tool")?;
+    let agent = exe.with_file_name("agent");
+    if !agent.exists() {
+        bail!(
+            "{} is missing: build the agent (cargo build -p agent)",
+            agent.display()
+        );
+    }
+    let r = recorder::check::check(path, process, sets, &agent)?;
+    let changed = if sets.is_empty() {
+        String::new()
+    } else {
+        format!(" with {}", sets.join(", "))
+    };
+    match &r.first {
+        None => {
+            println!(
+                "{}{changed}: all {} commands agree bit for bit with the recording",
+                r.process, r.steps
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(d) => {
+            println!(
+                "{}{changed}: {} of {} commands differ from the recording; the first at step {} (t = {:.3} s):",
+                r.process, r.differing, r.steps, d.step, d.sim_time_s
+            );
+            for (field, replayed, recorded) in &d.fields {
+                println!(
+                    "  {field}: {replayed} replayed, {recorded} recorded ({:+.3e})",
+                    replayed - recorded
+                );
+            }
+            if let Some((step, field, by)) = r.largest {
+                println!("  largest difference: {field} by {by:.3e} at step {step}");
+            }
+            Ok(ExitCode::from(1))
+        }
+    }
 }
 
 fn size(bytes: u64) -> String {
