@@ -147,16 +147,36 @@ enum Cmd {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
-    /// Checks an agent against a lockstep recording: a fresh agent process fed only
-    /// what its recorded self received, every command compared bit for bit with the
-    /// recorded one; the first step that differs, and by how much (runs
-    /// `recording check`). Exit 0: all agree; 1: some differ.
+    /// Publishes a recording again on a fresh run's channels, with its timing scaled
+    /// by --rate, so that `status`, `latency` and any subscriber see the run again.
+    /// With --check agent-N: a fresh agent process fed only what its recorded self
+    /// received, every command compared bit for bit with the recorded one; the first
+    /// step that differs, and by how much (exit 0: all agree; 1: some differ).
     Replay {
         /// A run directory (every segment) or one `.mcap` file.
         path: PathBuf,
-        /// The agent to check: `agent-N`.
+        /// Instead of publishing: check this agent (`agent-N`) against the
+        /// recording, command by command.
         #[arg(long, value_name = "agent-N")]
-        check: String,
+        check: Option<String>,
+        /// Wall-clock speed against the recording's (2: half the time).
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+        /// Start at this simulated second of the recording.
+        #[arg(long, value_name = "S")]
+        from: Option<f64>,
+        /// End at this simulated second of the recording.
+        #[arg(long, value_name = "S")]
+        to: Option<f64>,
+        /// Over again from the start until stopped (Ctrl-C).
+        #[arg(long = "loop")]
+        looped: bool,
+        /// Run directory of the replay (default: runs/<name>-replay-<time>/).
+        #[arg(long)]
+        run_dir: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
         /// A change to the topology the agent runs under, `KEY=VALUE`
         /// (`algorithm.beta=0.2`); repeat for more.
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -233,6 +253,7 @@ fn main() -> ExitCode {
                 rate,
                 seed,
                 record: no_record.then_some(false),
+                replay: None,
             };
             run(&file, overrides, run_dir, quiet, !no_plot)
         }
@@ -247,13 +268,40 @@ fn main() -> ExitCode {
         Cmd::Shutdown { run } => ask(&run, Request::Shutdown),
         Cmd::Bench { what, args } => bench(what, &args),
         Cmd::Info { path } => recording(&["info".into(), path.into()]),
-        Cmd::Replay { path, check, sets } => {
+        Cmd::Replay {
+            path,
+            check: Some(check),
+            sets,
+            ..
+        } => {
             let mut args: Vec<std::ffi::OsString> = vec!["check".into(), check.into(), path.into()];
             for set in sets {
                 args.extend(["--set".into(), set.into()]);
             }
             recording(&args)
         }
+        Cmd::Replay {
+            path,
+            check: None,
+            sets,
+            rate,
+            from,
+            to,
+            looped,
+            run_dir,
+            quiet,
+        } => replay(
+            swarm::run::Replay {
+                recording: path,
+                rate,
+                from_s: from,
+                to_s: to,
+                looped,
+            },
+            &sets,
+            run_dir,
+            quiet,
+        ),
         Cmd::Plot { path, at, out } => {
             let mut args: Vec<std::ffi::OsString> = vec!["plot".into(), path.into()];
             if let Some(at) = at {
@@ -646,6 +694,58 @@ fn bench(what: BenchArg, args: &[String]) -> Result<ExitCode> {
     let dir = bin_dir(&[bin])?;
     let err = std::process::Command::new(dir.join(bin)).args(args).exec();
     Err(anyhow!("running {}: {err}", dir.join(bin).display()))
+}
+
+/// `supervisor replay`: a run whose one process publishes the recording again; its
+/// topology and overrides are the recording's (`recording topology`).
+fn replay(
+    mut what: swarm::run::Replay,
+    sets: &[String],
+    run_dir: Option<PathBuf>,
+    quiet: bool,
+) -> Result<ExitCode> {
+    if !sets.is_empty() {
+        bail!("--set changes what an agent computes: it goes with --check agent-N");
+    }
+    if !(what.rate > 0.0 && what.rate.is_finite()) {
+        bail!("--rate must be a positive number, got {}", what.rate);
+    }
+    what.recording = what
+        .recording
+        .canonicalize()
+        .with_context(|| format!("{}", what.recording.display()))?;
+    let dir = bin_dir(&["recorder"])?;
+    let out = std::process::Command::new(dir.join("recording"))
+        .arg("topology")
+        .arg(&what.recording)
+        .output()
+        .context("running the recording tool")?;
+    if !out.status.success() {
+        bail!(
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+                .trim()
+                .trim_start_matches("recording: error: ")
+        );
+    }
+    let found: RecordedTopology =
+        serde_json::from_slice(&out.stdout).context("reading the recording tool's answer")?;
+    let file = std::env::temp_dir().join(format!("swarm-replay-{}.toml", std::process::id()));
+    std::fs::write(&file, &found.text).with_context(|| format!("writing {}", file.display()))?;
+    let mut overrides = found.overrides;
+    overrides.record = Some(false);
+    overrides.replay = Some(what);
+    let result = run(&file, overrides, run_dir, quiet, false);
+    let _ = std::fs::remove_file(&file);
+    result
+}
+
+/// What `recording topology` answers: the recorded topology file and the overrides
+/// it ran under.
+#[derive(serde::Deserialize)]
+struct RecordedTopology {
+    text: String,
+    overrides: Overrides,
 }
 
 /// The run's pictures from its recording (`recording plot`): the files drawn. A

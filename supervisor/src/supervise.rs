@@ -229,15 +229,20 @@ impl<'a> Supervisor<'a> {
             });
             Ok(())
         };
-        add(Process::World)?;
-        if topo.camera.enabled {
-            add(Process::Camera)?;
-        }
-        for r in &topo.robots {
-            add(Process::Agent(r.id))?;
-        }
-        if topo.record.enabled {
-            add(Process::Recorder)?;
+        if spec.overrides.replay.is_some() {
+            // A replay run has one process: the recording published again.
+            add(Process::Replay)?;
+        } else {
+            add(Process::World)?;
+            if topo.camera.enabled {
+                add(Process::Camera)?;
+            }
+            for r in &topo.robots {
+                add(Process::Agent(r.id))?;
+            }
+            if topo.record.enabled {
+                add(Process::Recorder)?;
+            }
         }
         let goal = bus.publish(&channels::DRIVER_GOAL)?;
         goal.send(Goal::new(
@@ -503,7 +508,8 @@ impl<'a> Supervisor<'a> {
             success,
             uptime: up,
             asked,
-            world: name == "world",
+            // A replay run's one process plays the world's part: its end is the run's.
+            world: matches!(p.process, Process::World | Process::Replay),
             run: RunPhase::of(self.started, self.end.is_some(), self.ending),
         };
         let policy = p.policy;

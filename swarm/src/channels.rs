@@ -177,6 +177,7 @@ pub fn status(of: Process) -> Channel<Status> {
         Process::World => Channel::fixed("world/status", READERS),
         Process::Camera => Channel::fixed("camera/status", READERS),
         Process::Recorder => Channel::fixed("recorder/status", READERS),
+        Process::Replay => Channel::fixed("replay/status", READERS),
         Process::Agent(id) => PerRobot::new("status", READERS).of(id),
     }
 }

@@ -78,6 +78,8 @@ pub const SENDER_CAMERA: u32 = 0x1_0001;
 pub const SENDER_SUPERVISOR: u32 = 0x1_0002;
 /// Sender id of the recorder.
 pub const SENDER_RECORDER: u32 = 0x1_0003;
+/// Sender id of a replay's own messages (what it replays keeps its senders).
+pub const SENDER_REPLAY: u32 = 0x1_0004;
 
 impl Header {
     /// A header; the channel layer stamps its publish time and count at send.

@@ -7,7 +7,7 @@
 //! reads it with the [`WorldArgs`], [`CameraArgs`] or [`AgentArgs`] parser: both ends
 //! of the contract are here, and a test holds them together.
 
-use crate::msg::{SENDER_CAMERA, SENDER_RECORDER, SENDER_SUPERVISOR, SENDER_WORLD};
+use crate::msg::{SENDER_CAMERA, SENDER_RECORDER, SENDER_REPLAY, SENDER_SUPERVISOR, SENDER_WORLD};
 use std::ffi::OsString;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -21,6 +21,9 @@ pub enum Process {
     Agent(u32),
     /// Writes every channel of the run into `recording.mcap` (`[record]`).
     Recorder,
+    /// Publishes a recording again on a fresh run's channels (`supervisor replay`):
+    /// the one process of a replay run.
+    Replay,
 }
 
 /// A kind of process, as a channel's declaration names its readers
@@ -32,6 +35,8 @@ pub enum Role {
     Agent,
     Supervisor,
     Recorder,
+    /// Reads no channel: it publishes what it replays.
+    Replay,
 }
 
 impl fmt::Display for Role {
@@ -42,6 +47,7 @@ impl fmt::Display for Role {
             Role::Agent => "an agent",
             Role::Supervisor => "the supervisor",
             Role::Recorder => "the recorder",
+            Role::Replay => "the replay",
         })
     }
 }
@@ -57,6 +63,7 @@ impl Process {
             Process::Camera => Role::Camera,
             Process::Agent(_) => Role::Agent,
             Process::Recorder => Role::Recorder,
+            Process::Replay => Role::Replay,
         }
     }
 
@@ -69,6 +76,7 @@ impl Process {
             "world" => Some(Process::World),
             "camera" => Some(Process::Camera),
             "recorder" => Some(Process::Recorder),
+            "replay" => Some(Process::Replay),
             _ => {
                 let id = name.strip_prefix(AGENT_PREFIX)?;
                 // `agent-03` or `agent-+3` would name agent 3 twice.
@@ -85,6 +93,7 @@ impl Process {
             Process::Camera => "camera",
             Process::Agent(_) => "agent",
             Process::Recorder => "recorder",
+            Process::Replay => "replayer",
         }
     }
 
@@ -95,6 +104,7 @@ impl Process {
             Process::Camera => SENDER_CAMERA,
             Process::Agent(id) => id,
             Process::Recorder => SENDER_RECORDER,
+            Process::Replay => SENDER_REPLAY,
         }
     }
 
@@ -124,6 +134,7 @@ impl fmt::Display for Process {
             Process::Camera => f.write_str("camera"),
             Process::Agent(id) => write!(f, "{AGENT_PREFIX}{id}"),
             Process::Recorder => f.write_str("recorder"),
+            Process::Replay => f.write_str("replay"),
         }
     }
 }
@@ -136,6 +147,7 @@ pub fn sender_name(sender: u32) -> String {
         SENDER_CAMERA => Process::Camera.to_string(),
         SENDER_SUPERVISOR => "supervisor".into(),
         SENDER_RECORDER => Process::Recorder.to_string(),
+        SENDER_REPLAY => Process::Replay.to_string(),
         id => Process::Agent(id).to_string(),
     }
 }
@@ -223,6 +235,7 @@ mod tests {
             Process::Agent(0),
             Process::Agent(4_000),
             Process::Recorder,
+            Process::Replay,
         ] {
             assert_eq!(Process::parse(&p.to_string()), Some(p));
             assert_eq!(sender_name(p.sender()), p.to_string());

@@ -52,6 +52,23 @@ pub struct Overrides {
     /// `--no-record`: `Some(false)`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub record: Option<bool>,
+    /// `supervisor replay`: the run is a recording published again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay: Option<Replay>,
+}
+
+/// What a replay run publishes again, and how.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Replay {
+    /// A run directory (every segment) or one `.mcap` file.
+    pub recording: PathBuf,
+    /// Wall-clock speed against the recording's: 2 takes half the time.
+    pub rate: f64,
+    /// Simulated seconds of the recording to start at, and to end at.
+    pub from_s: Option<f64>,
+    pub to_s: Option<f64>,
+    /// Over again from the start until stopped.
+    pub looped: bool,
 }
 
 impl Overrides {

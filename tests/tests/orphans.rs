@@ -62,8 +62,8 @@ fn a_killed_supervisor_leaves_no_child_and_the_next_run_clears_its_memory() {
         .collect();
     assert_eq!(
         children.len(),
-        6,
-        "world, camera, four agents: {children:?}"
+        7,
+        "world, camera, four agents, the recorder: {children:?}"
     );
     let run: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();

@@ -276,3 +276,95 @@ fn a_killed_recorder_is_restarted_onto_a_second_segment_with_at_most_a_second_lo
         (second_first - first_last) as f64 / 1e9
     );
 }
+
+/// `supervisor info`'s wall-clock duration of the recording in `dir`, in seconds.
+fn recorded_wall_s(dir: &Path) -> f64 {
+    let info = ctl_out(&["info", dir.to_str().unwrap()]);
+    let line = info
+        .lines()
+        .find(|l| l.starts_with("duration:"))
+        .unwrap_or_else(|| panic!("{info}"));
+    line["duration:".len()..]
+        .split_whitespace()
+        .next()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"))
+}
+
+#[test]
+fn a_realtime_recording_replayed_at_twice_its_rate_is_seen_again_on_every_channel() {
+    let dir = run_dir("record-rt");
+    let file = workspace().join("topologies/thesis-circles.toml");
+    let done = start_file(
+        &dir,
+        &file,
+        &[
+            "--mode",
+            "realtime",
+            "--rate",
+            "1",
+            "--duration",
+            "3",
+            "--no-plot",
+        ],
+    )
+    .wait(LIMIT);
+    let original = done.assert_ended(0, &[]);
+    let recorded_s = recorded_wall_s(&dir);
+    assert!(recorded_s > 2.0, "{recorded_s}");
+
+    let replay_dir = run_dir("replay-rt");
+    let sup = e2e::Supervisor::start(
+        &[
+            "replay",
+            dir.to_str().unwrap(),
+            "--rate",
+            "2",
+            "--quiet",
+            "--run-dir",
+            replay_dir.to_str().unwrap(),
+        ],
+        &replay_dir,
+    );
+    let replayed = sup.wait(LIMIT);
+    e2e::assert_nothing_left(&replay_dir);
+    assert!(replayed.status.success(), "{}", replayed.stderr);
+    let summary = replayed.summary();
+    // The run seen again: the same last state, so the same final poses.
+    assert_eq!(summary["final_poses"], original["final_poses"]);
+    assert_eq!(summary["sim_time_s"], original["sim_time_s"]);
+    // Paced by the recording's clock at twice its rate: never faster than that.
+    let wall = summary["wall_time_s"].as_f64().unwrap();
+    assert!(
+        wall >= recorded_s / 2.0 - 0.05,
+        "{wall} s for {recorded_s} s recorded"
+    );
+    eprintln!("replay at rate 2: {wall:.2} s wall for {recorded_s:.2} s recorded");
+    // `supervisor latency` of the replay lists every channel recorded, each message
+    // of it sent again.
+    let latency: Value =
+        serde_json::from_str(&std::fs::read_to_string(replay_dir.join("latency.json")).unwrap())
+            .unwrap();
+    let sent: std::collections::BTreeMap<&str, u64> = latency["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["channel"].as_str().unwrap(),
+                c["sent"].as_u64().unwrap_or(0),
+            )
+        })
+        .collect();
+    let recorded = original["recording"]["channels"].as_object().unwrap();
+    for (channel, c) in recorded {
+        if channel == "driver/goal" {
+            continue; // the replay's own supervisor publishes the goal
+        }
+        assert_eq!(
+            sent.get(channel.as_str()).copied(),
+            c["messages"].as_u64(),
+            "{channel}"
+        );
+    }
+}

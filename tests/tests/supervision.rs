@@ -60,7 +60,7 @@ fn status_shows_every_process_with_its_pid_and_state() {
     let lines: Vec<&str> = table.lines().collect();
     assert!(lines[1].starts_with("PROCESS"), "{table}");
     assert!(lines[1].contains("RESTARTS") && lines[1].contains("LAST EXIT"));
-    assert_eq!(lines.len(), 2 + 6, "{table}");
+    assert_eq!(lines.len(), 2 + 7, "{table}");
     assert!(lines.iter().any(|l| l.starts_with("agent-3 ")), "{table}");
     let summary = shut_down(sup).summary();
     assert!(summary["restarts"].as_array().unwrap().is_empty());

@@ -36,6 +36,12 @@ enum Cmd {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// The recorded topology file and the command line's overrides it ran under, as
+    /// JSON `{"text", "overrides"}` (for `supervisor replay`).
+    Topology {
+        /// A run directory (every segment) or one `.mcap` file.
+        path: PathBuf,
+    },
     /// Replays a lockstep recording to a fresh agent process, fed only what its
     /// recorded self received, and compares every command it sends with the
     /// recorded one, bit for bit.
@@ -60,6 +66,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Cmd::Info { path } => info(&path).map(|()| ExitCode::SUCCESS),
         Cmd::Plot { path, at, out } => plot(&path, &at, out.as_deref()).map(|()| ExitCode::SUCCESS),
+        Cmd::Topology { path } => topology(&path).map(|()| ExitCode::SUCCESS),
         Cmd::Check {
             process,
             path,
@@ -182,6 +189,19 @@ fn plot(path: &Path, at: &[f64], out: Option<&Path>) -> Result<()> {
     for s in &pictures.skipped {
         println!("{}: not drawn ({})", s.name, s.why);
     }
+    Ok(())
+}
+
+fn topology(path: &Path) -> Result<()> {
+    let rec = Recording::open(path)?;
+    // The topology must load as recorded: a replay runs under it.
+    rec.topology()?;
+    let text = rec
+        .topology_text()
+        .with_context(|| format!("{} has no topology attached", path.display()))?;
+    let overrides = rec.spec().map(|s| s.overrides).unwrap_or_default();
+    let answer = serde_json::json!({ "text": text, "overrides": overrides });
+    println!("{answer}");
     Ok(())
 }
 

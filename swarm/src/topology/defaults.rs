@@ -195,6 +195,12 @@ pub const DEFAULT_WORLD_POLICY: Policy = Policy {
     ..DEFAULT_POLICY
 };
 
+/// A replay's policy: never restarted by itself.
+pub const REPLAY_POLICY: Policy = Policy {
+    restart: Restart::Never,
+    ..DEFAULT_POLICY
+};
+
 /// Every process with its built-in policy.
 pub fn default_supervision(robot_ids: impl IntoIterator<Item = u32>) -> Supervision {
     Supervision {

@@ -408,6 +408,8 @@ impl Supervision {
             Process::World => Some(&self.world),
             Process::Camera => Some(&self.camera),
             Process::Recorder => Some(&self.recorder),
+            // A replay that fails is not started again from the beginning.
+            Process::Replay => Some(&crate::topology::defaults::REPLAY_POLICY),
             Process::Agent(id) => self.agents.get(&id),
         }
     }
