@@ -60,6 +60,10 @@ fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
         ),
         SliceTap::open(bus, &channels::CAMERA_FRAME)?,
         MsgTap::open(bus, &channels::DRIVER_GOAL)?,
+        Box::new(
+            SliceTap::new(bus, &channels::SUPERVISOR_EVENT)?
+                .viewed(|v, seg, now, m| v.event(seg, now, &m.header, &m.records)),
+        ),
         MsgTap::open(bus, &channels::CLOCK_ACK)?,
     ];
     let mut processes = vec![Process::World, Process::Recorder];

@@ -14,7 +14,7 @@ use crate::segment::Segment;
 use crate::RecordError;
 use serde::Serialize;
 use std::collections::HashMap;
-use swarm::msg::{PoseMsg, RobotTruth, WorldStateHeader};
+use swarm::msg::{EventHeader, PoseMsg, RobotTruth, WorldStateHeader};
 use swarm::topology::Topology;
 
 /// How many states per simulated second get their views written.
@@ -123,6 +123,26 @@ impl ViewWriter {
             }
         }
         Ok(())
+    }
+
+    /// A lifecycle event of a process, as `foxglove.Log`.
+    pub fn event(
+        &mut self,
+        seg: &mut Segment,
+        now_ns: u64,
+        h: &EventHeader,
+        text: &[u8],
+    ) -> Result<(), RecordError> {
+        let level = match h.level {
+            3 => foxglove::Level::Warning,
+            4 => foxglove::Level::Error,
+            _ => foxglove::Level::Info,
+        };
+        let name = swarm::process::Process::from_wire(h.process_kind, h.process_id)
+            .map_or_else(|| "supervisor".to_string(), |p| p.to_string());
+        let t = h.header.sim_time_ns;
+        let log = foxglove::log(t, level, &name, &String::from_utf8_lossy(text));
+        self.put(seg, &foxglove::LOG, foxglove::TOPIC_LOG, now_ns, t, &log)
     }
 
     /// The view of an agent's estimate (none before its first fix).

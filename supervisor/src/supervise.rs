@@ -38,7 +38,7 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Child;
 use std::time::{Duration, Instant, SystemTime};
-use swarm::channel::{Bus, Pub, SliceSub, Sub};
+use swarm::channel::{Bus, Pub, SlicePub, SliceSub, Sub};
 use swarm::channels;
 use swarm::msg::{
     self, Detection, FrameHeader, Goal, Header, RobotTruth, Status, WorldStateHeader,
@@ -157,6 +157,41 @@ pub enum Ended {
     GaveUp(String),
 }
 
+/// How serious a lifecycle event is (Foxglove's log levels).
+#[derive(Debug, Clone, Copy)]
+enum Level {
+    Info = 2,
+    Warning = 3,
+    Error = 4,
+}
+
+/// The simulated time of the newest state read (0 before the first).
+fn sim_ns(last: &Option<WorldResume>) -> u64 {
+    last.as_ref().map_or(0, |s| s.header.header.sim_time_ns)
+}
+
+/// A lifecycle event of `p`: into its log, and onto `supervisor/event` (a recording
+/// that cannot take it loses the line, not the run).
+fn lifecycle(
+    events: &SlicePub<u8, msg::EventHeader>,
+    sim_time_ns: u64,
+    p: &mut Proc,
+    level: Level,
+    text: &str,
+) {
+    p.log.event(text);
+    let (process_kind, process_id) = p.process.wire();
+    let header = msg::EventHeader {
+        header: Header::new(0, sim_time_ns, msg::SENDER_SUPERVISOR),
+        process_kind,
+        process_id,
+        level: level as u32,
+        reserved: 0,
+    };
+    let bytes = &text.as_bytes()[..text.len().min(msg::MAX_EVENT_BYTES)];
+    let _ = events.send_copy(header, bytes);
+}
+
 /// What the run leaves for its summary.
 pub struct Outcome {
     pub exits: Vec<ExitStatus>,
@@ -173,6 +208,8 @@ pub struct Supervisor<'a> {
     state_sub: SliceSub<RobotTruth, WorldStateHeader>,
     frame_sub: SliceSub<Detection, FrameHeader>,
     goal: Pub<Goal>,
+    /// `supervisor/event`: every lifecycle line of a process's log, for the recording.
+    events: SlicePub<u8, msg::EventHeader>,
     last_state: Option<WorldResume>,
     last_frame: Option<FrameHeader>,
     camera_restarts: u32,
@@ -257,6 +294,7 @@ impl<'a> Supervisor<'a> {
             state_sub: bus.subscribe_slice(&channels::WORLD_STATE, Role::Supervisor)?,
             frame_sub: bus.subscribe_slice(&channels::CAMERA_FRAME, Role::Supervisor)?,
             goal,
+            events: bus.publish_slice(&channels::SUPERVISOR_EVENT, msg::MAX_EVENT_BYTES)?,
             last_state: None,
             last_frame: None,
             camera_restarts: 0,
@@ -285,10 +323,25 @@ impl<'a> Supervisor<'a> {
     /// Starts every process, waits until all are ready, and starts the swarm.
     /// A process that dies before the start ends the run with its log's tail.
     pub fn start(&mut self) -> Result<bool> {
-        for i in 0..self.procs.len() {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        // The recorder first, and ready before the others start: their "started"
+        // events and first messages are then in the recording.
+        let recorder = self
+            .procs
+            .iter()
+            .position(|p| p.process == Process::Recorder);
+        if let Some(r) = recorder {
+            self.launch(r, Origin::Supervisor)?;
+            while !self.procs[r].status.is_some_and(|s| s.phase().is_ok())
+                && self.procs[r].exit.is_none()
+                && Instant::now() < deadline
+            {
+                self.step(Duration::from_millis(2))?;
+            }
+        }
+        for i in (0..self.procs.len()).filter(|i| Some(*i) != recorder) {
             self.launch(i, Origin::Supervisor)?;
         }
-        let deadline = Instant::now() + Duration::from_secs(60);
         loop {
             self.step(Duration::from_millis(2))?;
             if let Some(p) = self.procs.iter().find(|p| p.exit.is_some()) {
@@ -481,8 +534,9 @@ impl<'a> Supervisor<'a> {
             p.log.drain(life.pid, out);
         }
         let up = life.started.elapsed();
-        p.log
-            .event(&format!("{reason} after {:.1} s", up.as_secs_f64()));
+        let level = if success { Level::Info } else { Level::Warning };
+        let text = format!("{reason} after {:.1} s", up.as_secs_f64());
+        lifecycle(&self.events, sim_ns(&self.last_state), p, level, &text);
         p.dead_pids.insert(life.pid);
         let exit = Exit {
             reason: reason.clone(),
@@ -558,7 +612,13 @@ impl<'a> Supervisor<'a> {
                         "; the run goes on without it"
                     }
                 );
-                p.log.event(&text);
+                lifecycle(
+                    &self.events,
+                    sim_ns(&self.last_state),
+                    p,
+                    Level::Error,
+                    &text,
+                );
                 self.say(text);
                 if ends_run {
                     self.end = Some(Ended::GaveUp(name));

@@ -11,8 +11,8 @@
 //! ([`Bus::stats_publisher`](crate::channel::Bus::stats_publisher)).
 
 use crate::msg::{
-    Ack, Detection, FrameHeader, Goal, Odometry, PoseMsg, RobotTruth, Status, Tick, WheelCmd,
-    WorldStateHeader,
+    Ack, Detection, EventHeader, FrameHeader, Goal, Odometry, PoseMsg, RobotTruth, Status, Tick,
+    WheelCmd, WorldStateHeader,
 };
 use crate::process::Process;
 use crate::process::Role::{self, Agent, Camera, Recorder, Supervisor, World};
@@ -157,6 +157,12 @@ pub const CLOCK_ACK: Channel<Ack> =
 /// tick k (`header.seq` = k). The world waits for it before it publishes step k + 1,
 /// so that no recorder queue overflows however fast the swarm runs.
 pub const RECORDER_ACK: Channel<Ack> = Channel::fixed("recorder/ack", &[(World, Woken)]);
+
+/// `supervisor/event`: the processes' lifecycle (started, exited, killed, restarted,
+/// given up), as their logs say it; the recorder writes it down (and as
+/// `foxglove.Log`).
+pub const SUPERVISOR_EVENT: Channel<Slice<u8, EventHeader>> =
+    Channel::fixed("supervisor/event", &[(Recorder, Polled)]);
 
 /// `robot/{id}/odometry`: the robot's own sensors; its agent looks each step.
 pub const ODOMETRY: PerRobot<Odometry> =

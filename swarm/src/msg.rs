@@ -325,6 +325,25 @@ impl Status {
     }
 }
 
+/// `supervisor/event`: a lifecycle event of a process (started, exited, killed,
+/// restarted, given up), its words as the process's log has them in the records (UTF-8).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::EventHeader/1")]
+#[repr(C)]
+pub struct EventHeader {
+    /// `header.sim_time_ns`: the simulated time of the newest state the supervisor read.
+    pub header: Header,
+    /// The process, as [`crate::process::Process::wire`] writes it.
+    pub process_kind: u32,
+    pub process_id: u32,
+    /// Foxglove's log levels: 2 info, 3 warning, 4 error.
+    pub level: u32,
+    pub reserved: u32,
+}
+
+/// The longest event text on the wire, in bytes.
+pub const MAX_EVENT_BYTES: usize = 512;
+
 wire_enum! {
     /// What `driver/goal` asks ([`Goal::kind`]).
     pub enum GoalKind {
@@ -428,7 +447,8 @@ stamped!(
     Status,
     Goal,
     Tick,
-    Ack
+    Ack,
+    EventHeader
 );
 
 #[cfg(test)]

@@ -108,6 +108,29 @@ impl Process {
         }
     }
 
+    /// The process on the wire: (kind, robot id or 0).
+    pub fn wire(self) -> (u32, u32) {
+        match self {
+            Process::World => (0, 0),
+            Process::Camera => (1, 0),
+            Process::Agent(id) => (2, id),
+            Process::Recorder => (3, 0),
+            Process::Replay => (4, 0),
+        }
+    }
+
+    /// The process [`Process::wire`] wrote; `None` for an unknown kind.
+    pub fn from_wire(kind: u32, id: u32) -> Option<Process> {
+        Some(match kind {
+            0 => Process::World,
+            1 => Process::Camera,
+            2 => Process::Agent(id),
+            3 => Process::Recorder,
+            4 => Process::Replay,
+            _ => return None,
+        })
+    }
+
     /// Whether a replacement takes up the dead one's state (`--resume FILE`).
     pub fn resumes(self) -> bool {
         matches!(self, Process::World | Process::Camera)
@@ -238,6 +261,8 @@ mod tests {
             Process::Replay,
         ] {
             assert_eq!(Process::parse(&p.to_string()), Some(p));
+            let (kind, id) = p.wire();
+            assert_eq!(Process::from_wire(kind, id), Some(p));
             assert_eq!(sender_name(p.sender()), p.to_string());
         }
         assert_eq!(Process::Agent(3).to_string(), "agent-3");

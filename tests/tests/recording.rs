@@ -110,6 +110,16 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
         assert_eq!(v["schemas"][topic], schema, "{topic}");
         assert_eq!(v["encodings"][topic], "json", "{topic}");
     }
+    // The processes' lifecycle: every start (the recorder is ready before the
+    // others start) and every exit but the recorder's own, each as a foxglove.Log.
+    let events = count(&v, "supervisor/event");
+    assert!(
+        events >= 12,
+        "{events} lifecycle events: {:#}",
+        v["messages"]
+    );
+    assert_eq!(count(&v, "foxglove/log"), events);
+    assert_eq!(v["schemas"]["foxglove/log"], "foxglove.Log");
     // Thinned to at most 30 per simulated second, and the last state.
     let scenes = count(&v, "foxglove/scene/robots");
     assert!(

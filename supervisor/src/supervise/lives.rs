@@ -1,7 +1,7 @@
 //! A process's lives begin here: started as a child (with what a replacement takes
 //! up), or adopted when a live process already holds its name.
 
-use super::{Life, Origin, Proc, State, Supervisor};
+use super::{lifecycle, sim_ns, Level, Life, Origin, Proc, State, Supervisor};
 use crate::children::{spawn, PidFd};
 use crate::policy::{self, Resume};
 use anyhow::Result;
@@ -27,14 +27,21 @@ impl Supervisor<'_> {
         let s = spawn(&name, &p.program, &args)?;
         let pid = s.child.id();
         let again = p.exit.is_some();
-        p.log.event(&format!(
+        let text = format!(
             "{} pid {pid}{}",
             if again { "restarted as" } else { "started as" },
             match origin {
                 Origin::Hand => " (asked by hand)",
                 Origin::Supervisor => "",
             }
-        ));
+        );
+        lifecycle(
+            &self.events,
+            sim_ns(&self.last_state),
+            p,
+            Level::Info,
+            &text,
+        );
         p.begin(Life {
             pid,
             child: Some(s.child),
@@ -90,9 +97,16 @@ impl Supervisor<'_> {
     pub(super) fn adopt(&mut self, i: usize, pid: u32) -> Result<()> {
         let pidfd = PidFd::open(pid)?;
         let p = &mut self.procs[i];
-        p.log.event(&format!(
+        let text = format!(
             "pid {pid} joined: started outside the supervisor (its output stays in its own terminal)"
-        ));
+        );
+        lifecycle(
+            &self.events,
+            sim_ns(&self.last_state),
+            p,
+            Level::Info,
+            &text,
+        );
         p.begin(Life {
             pid,
             child: None,
