@@ -332,7 +332,7 @@ impl<'a> Supervisor<'a> {
             .position(|p| p.process == Process::Recorder);
         if let Some(r) = recorder {
             self.launch(r, Origin::Supervisor)?;
-            while !self.procs[r].status.is_some_and(|s| s.phase().is_ok())
+            while self.procs[r].status.is_none_or(|s| s.phase().is_err())
                 && self.procs[r].exit.is_none()
                 && Instant::now() < deadline
             {
