@@ -504,7 +504,7 @@ fn a_first_delay_above_the_cap_is_reported_once_for_everyone_it_affects() {
         &text,
         "first = @10",
         &[
-            "first delay above the cap for the world, the camera and every agent",
+            "first delay above the cap for the world, the camera, the recorder and every agent",
             "supervision.backoff.first = 10 s, but the backoff's max is 5 s (the built-in default)",
         ],
     );
@@ -516,7 +516,7 @@ fn a_first_delay_above_the_cap_is_reported_once_for_everyone_it_affects() {
         &text,
         "first = @6",
         &[
-            "first delay above the cap for the world: ",
+            "first delay above the cap for the world and the recorder: ",
             "the built-in default",
         ],
     );
@@ -603,7 +603,7 @@ fn cross_checks_run_beside_bad_keys_but_not_on_them() {
     expect(
         &e,
         pos(&text, "first = @10"),
-        &["first delay above the cap for the world, the camera and every agent"],
+        &["first delay above the cap for the world, the camera, the recorder and every agent"],
     );
     expect(
         &e,
