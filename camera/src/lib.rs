@@ -65,7 +65,8 @@
 
 #![warn(missing_docs)]
 
-pub mod lens;
+/// The lens model, shared with the recorder's view of the camera's footprint.
+pub use swarm::lens;
 pub mod model;
 pub mod rig;
 pub mod shutter;

@@ -21,8 +21,7 @@ use crate::lens::{Distortion, Intrinsics};
 use nalgebra::{Point2, Point3, Rotation3, Vector2, Vector3};
 use swarm::topology::{CameraParams, Field};
 
-/// Height above the floor of the plane the markers lie in (the top of an iRobot Create).
-pub const MARKER_PLANE_HEIGHT_M: f64 = 0.07;
+pub use swarm::lens::MARKER_PLANE_HEIGHT_M;
 
 /// The camera geometry, checked: only built from parameters it can image with.
 #[derive(Debug, Clone)]

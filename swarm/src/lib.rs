@@ -18,6 +18,7 @@ pub mod channel;
 pub mod channels;
 pub mod geometry;
 pub mod latency;
+pub mod lens;
 pub mod msg;
 pub mod process;
 pub mod report;

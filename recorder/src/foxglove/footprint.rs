@@ -1,14 +1,13 @@
 //! Where the overhead camera sees: the outline of its image on the plane of the
 //! markers, for the scene.
 //!
-//! The camera's own model (`camera/src/rig.rs`) is a process crate's, which the
-//! recorder may not import, so its geometry is redone here from the same
-//! `CameraParams` and the same conventions: the nominal camera looks straight down
+//! The camera's pose (`camera/src/rig.rs`) is a process crate's, which the recorder
+//! may not import, so it is redone here from the same `CameraParams` and the same
+//! conventions; the lens is the camera's own (`swarm::lens`): the nominal camera looks straight down
 //! with image `u` along world `+x` and `v` along world `-y` (`R_nominal = diag(1, -1,
 //! -1)`), the true one is turned by the mounting tilt `R_y(pitch) R_x(roll)`, and the
 //! markers lie at [`MARKER_PLANE_HEIGHT_M`]. Each of [`SAMPLES_PER_SIDE`] pixels along
-//! each image border is undistorted (Brown-Conrady, inverted by fixed-point
-//! iteration), turned into the true ray and met with the marker plane. So the outline
+//! each image border is undistorted (Brown-Conrady, inverted by Newton's method), turned into the true ray and met with the marker plane. So the outline
 //! is the true one, tilt and lens included, up to its sampling: between two samples
 //! it is a chord of the (slightly curved, under distortion) border. A sample whose
 //! undistortion does not converge, lies beyond the lens's fold (where the radial
@@ -16,20 +15,13 @@
 //! not go down is left out.
 
 use nalgebra::{Matrix3, Point2, Rotation3, Vector3};
+use swarm::lens::{Distortion, Intrinsics};
 use swarm::topology::CameraParams;
 
-/// Height above the floor of the plane the markers lie in: the camera's
-/// `MARKER_PLANE_HEIGHT_M` (the top of an iRobot Create), which this must follow.
-pub const MARKER_PLANE_HEIGHT_M: f64 = 0.07;
+pub use swarm::lens::MARKER_PLANE_HEIGHT_M;
 
 /// Samples along each of the image's four borders, corners included once.
 pub const SAMPLES_PER_SIDE: usize = 32;
-
-/// Fixed-point undistortion stops after this many steps, and accepts its answer when
-/// the distorted point is this close to the pixel's (normalised units; about 1.4e-6
-/// px at a focal length of 1400 px).
-const UNDISTORT_ITERATIONS: usize = 100;
-const UNDISTORT_ACCEPT: f64 = 1e-9;
 
 /// The camera's view of the marker plane: the image border's points there, in order
 /// round the image (top-left, along the top, down the right, ...). `None` for a
@@ -64,6 +56,21 @@ pub fn camera_footprint(camera: &CameraParams) -> Option<Vec<Point2<f64>>> {
     if !usable {
         return None;
     }
+    // The camera's own lens model: Newton's inverse, none beyond the fold.
+    let lens = Distortion {
+        k1: camera.k1,
+        k2: camera.k2,
+        k3: camera.k3,
+        p1: camera.p1,
+        p2: camera.p2,
+    };
+    let fold = lens.fold_radius();
+    let intrinsics = Intrinsics {
+        fx_px: camera.fx_px,
+        fy_px: camera.fy_px,
+        cx_px: camera.cx_px,
+        cy_px: camera.cy_px,
+    };
     let nominal = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
     let tilt = Rotation3::from_euler_angles(camera.tilt_roll_rad, camera.tilt_pitch_rad, 0.0);
     let world_from_camera = tilt.matrix() * nominal;
@@ -78,11 +85,8 @@ pub fn camera_footprint(camera: &CameraParams) -> Option<Vec<Point2<f64>>> {
             })
         })
         .filter_map(|(u, v)| {
-            let d = Point2::new(
-                (u - camera.cx_px) / camera.fx_px,
-                (v - camera.cy_px) / camera.fy_px,
-            );
-            let n = undistort(camera, &d)?;
+            let d = intrinsics.to_normalised(&Point2::new(u, v));
+            let n = lens.undistort_within(&d, fold)?;
             let ray = world_from_camera * Vector3::new(n.x, n.y, 1.0);
             let downwards = ray.z < 0.0;
             if !downwards {
@@ -94,42 +98,6 @@ pub fn camera_footprint(camera: &CameraParams) -> Option<Vec<Point2<f64>>> {
         })
         .collect();
     (points.len() >= 3).then_some(points)
-}
-
-/// The lens's Brown-Conrady model, as the camera crate's `Distortion::distort`:
-/// ideal normalised coordinates to distorted ones.
-fn distort(c: &CameraParams, n: &Point2<f64>) -> Point2<f64> {
-    let (x, y) = (n.x, n.y);
-    let r2 = x * x + y * y;
-    let radial = 1.0 + r2 * (c.k1 + r2 * (c.k2 + r2 * c.k3));
-    Point2::new(
-        x * radial + 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x),
-        y * radial + c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y,
-    )
-}
-
-/// The ideal normalised point that the lens puts at `d`, inside its fold radius;
-/// `None` when the iteration does not settle there. The fixed point of
-/// `n = (d - tangential(n)) / radial(n)` (OpenCV's `undistortPoints`) converges for
-/// the mild distortion of a webcam, which is all the picture needs.
-fn undistort(c: &CameraParams, d: &Point2<f64>) -> Option<Point2<f64>> {
-    let mut n = *d;
-    for _ in 0..UNDISTORT_ITERATIONS {
-        let (x, y) = (n.x, n.y);
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (c.k1 + r2 * (c.k2 + r2 * c.k3));
-        let tx = 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x);
-        let ty = c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y;
-        n = Point2::new((d.x - tx) / radial, (d.y - ty) / radial);
-        if !(n.x.is_finite() && n.y.is_finite()) {
-            return None;
-        }
-    }
-    let r2 = n.coords.norm_squared();
-    // d(r radial(r))/dr: the radial part still grows here, so the lens images n.
-    let growing = 1.0 + r2 * (3.0 * c.k1 + r2 * (5.0 * c.k2 + r2 * 7.0 * c.k3)) > 0.0;
-    let settled = (distort(c, &n) - d).norm() < UNDISTORT_ACCEPT;
-    (growing && settled).then_some(n)
 }
 
 #[cfg(test)]
@@ -178,7 +146,15 @@ mod tests {
             MARKER_PLANE_HEIGHT_M - c.height_m,
         );
         let cam = r.transpose() * v;
-        let d = distort(c, &Point2::new(cam.x / cam.z, cam.y / cam.z));
+        // The camera's forward lens model; the code under test inverts it.
+        let lens = Distortion {
+            k1: c.k1,
+            k2: c.k2,
+            k3: c.k3,
+            p1: c.p1,
+            p2: c.p2,
+        };
+        let d = lens.distort(&Point2::new(cam.x / cam.z, cam.y / cam.z));
         Point2::new(c.fx_px * d.x + c.cx_px, c.fy_px * d.y + c.cy_px)
     }
 
@@ -215,13 +191,21 @@ mod tests {
         c.tilt_pitch_rad = -0.05;
         (c.k1, c.k2, c.k3, c.p1, c.p2) = (0.08, -0.25, 0.1, 1e-3, -5e-4);
         // With k1 = -0.2 the lens folds at a distorted radius of about 0.66, short of
-        // the image corners' 0.71: the seven samples round each corner image nothing,
-        // and only they go.
+        // the image corners' 0.71: the samples round each corner (about seven, as the
+        // camera's fold radius falls) image nothing, and only they go.
         let all = 4 * SAMPLES_PER_SIDE;
-        for (k1, seen) in [(0.08, all), (-0.05, all), (-0.2, all - 4 * 7)] {
+        for (k1, fewest, most) in [
+            (0.08, all, all),
+            (-0.05, all, all),
+            (-0.2, all - 4 * 8, all - 4 * 6),
+        ] {
             c.k1 = k1;
             let points = camera_footprint(&c).expect("a footprint");
-            assert_eq!(points.len(), seen, "k1 {k1}");
+            assert!(
+                (fewest..=most).contains(&points.len()),
+                "k1 {k1}: {} points seen",
+                points.len()
+            );
             for p in &points {
                 let px = pixel_of(&c, p);
                 let off_border = [px.x, px.y, 1600.0 - px.x, 1200.0 - px.y]

@@ -18,6 +18,11 @@
 
 use nalgebra::{Matrix2, Point2, Vector2};
 
+/// Height above the floor of the plane the camera's markers lie in: the top of an
+/// iRobot Create, where the lab stuck them. The camera images that plane, and the
+/// recorder's view of the camera's footprint is drawn on it.
+pub const MARKER_PLANE_HEIGHT_M: f64 = 0.07;
+
 /// Pinhole intrinsics, in pixels: focal lengths and principal point (no skew).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Intrinsics {
@@ -126,7 +131,7 @@ impl Distortion {
     }
 
     /// [`Distortion::undistort`] with the fold radius computed once by the caller.
-    pub(crate) fn undistort_within(&self, d: &Point2<f64>, fold: f64) -> Option<Point2<f64>> {
+    pub fn undistort_within(&self, d: &Point2<f64>, fold: f64) -> Option<Point2<f64>> {
         if !(d.x.is_finite() && d.y.is_finite()) {
             return None;
         }
