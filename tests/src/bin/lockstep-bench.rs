@@ -4,7 +4,8 @@
 //!
 //! cargo build --release --workspace && target/release/lockstep-bench [RUNS] [FILE[:VARIANT]...]
 //!
-//! VARIANT `same-step` or `previous-step` runs the file with `neighbour_poses` set so.
+//! VARIANT `same-step` or `previous-step` runs the file with `neighbour_poses` set so;
+//! `no-record` runs it without its recorder.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -36,6 +37,8 @@ fn main() {
                     "--mode",
                     "lockstep",
                     "--quiet",
+                    // The pictures are drawn after the run: a figure of their own.
+                    "--no-plot",
                 ])
                 .arg("--run-dir")
                 .arg(&dir)
@@ -85,6 +88,13 @@ fn prepare(file: &Path, variant: &str, scratch: &Path, i: usize) -> PathBuf {
             std::fs::write(&copy, text).expect("variant file");
             copy
         }
-        other => panic!("unknown variant {other:?} (known: same-step, previous-step)"),
+        "no-record" => {
+            let text = std::fs::read_to_string(file).expect("scenario file");
+            let copy = scratch.join(format!("variant-{i}.toml"));
+            std::fs::write(&copy, format!("{text}\n[record]\nenabled = false\n"))
+                .expect("variant file");
+            copy
+        }
+        other => panic!("unknown variant {other:?} (known: same-step, previous-step, no-record)"),
     }
 }
