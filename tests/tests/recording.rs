@@ -368,8 +368,8 @@ fn a_realtime_recording_replayed_at_twice_its_rate_is_seen_again_on_every_channe
         .collect();
     let recorded = original["recording"]["channels"].as_object().unwrap();
     for (channel, c) in recorded {
-        if channel == "driver/goal" {
-            continue; // the replay's own supervisor publishes the goal
+        if channel == "driver/goal" || channel == "supervisor/event" {
+            continue; // the replay's own supervisor publishes its goal and its events
         }
         assert_eq!(
             sent.get(channel.as_str()).copied(),

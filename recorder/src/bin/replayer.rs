@@ -5,8 +5,9 @@
 //! The last state it publishes is marked the run's last, so that the supervisor ends
 //! the run as a world's end would; with `--loop` it starts over until stopped.
 //!
-//! Not published again: the Foxglove views (made of the raw channels) and the
-//! supervisor's `driver/goal` (the replay run's supervisor has its own).
+//! Not published again: the Foxglove views (made of the raw channels), and the
+//! supervisor's `driver/goal` and `supervisor/event` (the replay run's supervisor
+//! has its own: the replay's start and end).
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
