@@ -1,11 +1,12 @@
 //! The recorder process: every channel of the run into `recording.mcap` (a restarted
 //! recorder writes the next segment, `recording.2.mcap`, ...).
 //!
-//! Lockstep: it sleeps on `clock/tick`; woken by tick k it takes in every channel and
-//! acks k on `recorder/ack`, and the world waits for that ack before it publishes
-//! step k + 1: every message published before tick k is then in the recording, and
-//! no queue holds more than a step's messages. Realtime: it polls every channel
-//! each `POLL` and counts what it missed (gaps in the publishers' counters).
+//! Lockstep: it looks at every channel a few times a step (`LOCKSTEP_POLL`), the tick
+//! first, and acks the newest tick k on `recorder/ack`: every message published
+//! before tick k is then in the recording. The world goes on while the recorder is
+//! at most `swarm::channels::RECORDER_WINDOW` steps behind and waits beyond, so no
+//! queue overflows and nothing is lost. Realtime: it polls every channel each `POLL`
+//! and counts what it missed (gaps in the publishers' counters).
 //!
 //! A chunk is closed at least once a second (`FLUSH_EVERY`), and `recording.json`
 //! rewritten with it: a SIGKILL loses at most that second. A write that fails (a
@@ -22,14 +23,13 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
-use swarm::channel::{Bus, Capacity, Heartbeat, Wake};
+use swarm::channel::{Bus, Capacity, Heartbeat};
 use swarm::channels;
 use swarm::msg::{self, Ack, Header, Tick};
 use swarm::process::{Process, RecorderArgs};
 use swarm::report::{RecordingReport, SegmentReport, RECORDING_FILE};
 use swarm::run::RunSpec;
 use swarm::topology::{Mode, Topology};
-use swarm::wake::Waker;
 
 fn main() -> ExitCode {
     swarm::channel::handle_termination_signals();
@@ -39,9 +39,11 @@ fn main() -> ExitCode {
 /// Realtime: how often every channel is looked at. Subscribers queue 16 messages: at
 /// this period a channel may carry up to 3 kHz before any is lost.
 const POLL: Duration = Duration::from_millis(5);
-/// Lockstep: the longest sleep on the tick (statuses come in wall-clock time, also
-/// while the swarm stalls).
-const LOCKSTEP_IDLE: Duration = Duration::from_millis(50);
+/// Lockstep: how often every channel is looked at. A step takes 100 us or more, and
+/// the world goes on while the recorder is at most `RECORDER_WINDOW` steps behind:
+/// looking a few times a step keeps it off the step's critical path, with no wake-up
+/// to cost the swarm.
+const LOCKSTEP_POLL: Duration = Duration::from_micros(200);
 /// A chunk is closed, and the report rewritten, at least this often.
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
@@ -282,13 +284,10 @@ fn run(args: &RecorderArgs) -> Result<()> {
 
     let lockstep = topo.timing.mode == Mode::Lockstep;
     let dt_ns = swarm::time::s_to_ns(topo.timing.control_period_s);
-    let ws = bus.waitset()?;
-    let _g = tick.subscriber().attach(&ws)?;
-    let waker = Waker::new(&bus, topo.ipc.wake);
+    let poll = if lockstep { LOCKSTEP_POLL } else { POLL };
     let mut done = false;
     while !done {
-        let until = Instant::now() + if lockstep { LOCKSTEP_IDLE } else { POLL };
-        if waker.wait(&ws, until, || tick.subscriber().has_samples())? == Wake::Terminate {
+        if !bus.sleep(poll) {
             // What is queued still goes in: the last state, the last commands.
             done = true;
         }

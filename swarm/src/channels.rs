@@ -144,19 +144,25 @@ pub const DRIVER_GOAL: Channel<Goal> = Channel::fixed(
     &[(World, Woken), (Agent, Polled), (Recorder, Polled)],
 );
 
-/// `clock/tick` (lockstep): the step to compute; agents sleep on it, and so does the
-/// recorder, which takes in every channel on each tick.
+/// `clock/tick` (lockstep): the step to compute; agents sleep on it. The recorder
+/// looks at it with every channel, a few times a step.
 pub const CLOCK_TICK: Channel<Tick> =
-    Channel::fixed("clock/tick", &[(Agent, Woken), (Recorder, Woken)]);
+    Channel::fixed("clock/tick", &[(Agent, Woken), (Recorder, Polled)]);
 
 /// `clock/ack` (lockstep): the camera has finished a step; the world sleeps on it.
 pub const CLOCK_ACK: Channel<Ack> =
     Channel::fixed("clock/ack", &[(World, Woken), (Recorder, Polled)]);
 
 /// `recorder/ack` (lockstep): the recorder has taken in everything published before
-/// tick k (`header.seq` = k). The world waits for it before it publishes step k + 1,
-/// so that no recorder queue overflows however fast the swarm runs.
+/// tick k (`header.seq` = k). The world goes on while the recorder is at most
+/// [`RECORDER_WINDOW`] steps behind and waits for it beyond, so that no recorder
+/// queue overflows however fast the swarm runs, and the recorder is not on the
+/// step's critical path.
 pub const RECORDER_ACK: Channel<Ack> = Channel::fixed("recorder/ack", &[(World, Woken)]);
+
+/// How many steps the recorder may lag behind the world in lockstep: each channel
+/// carries at most a message or two per step, and a subscriber queues 16.
+pub const RECORDER_WINDOW: u64 = 8;
 
 /// `supervisor/event`: the processes' lifecycle (started, exited, killed, restarted,
 /// given up), as their logs say it; the recorder writes it down (and as

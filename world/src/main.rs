@@ -297,10 +297,12 @@ fn lockstep(
     let waker = Waker::new(bus, topo.ipc.wake);
 
     let mut outcome = Outcome::from(start);
-    // The recorder acks every tick once it has taken in what was published before
-    // it; the world waits for that as for the camera, so that no recorder queue
-    // overflows. Silent past the timeout, it is not waited for until it answers.
+    // The recorder acks the newest tick it has taken in with everything published
+    // before it; the world waits only when it is more than RECORDER_WINDOW steps
+    // behind, so that no recorder queue overflows. Silent past the timeout, it is not
+    // waited for until it answers.
     let mut recorder_absent = false;
+    let mut recorder_acked: Option<u64> = None;
     let mut absent = vec![false; n];
     let mut pending: Vec<Option<WheelCmd>> = vec![None; n];
     // The camera tells in each ack which step it needs next (its next exposure or
@@ -324,7 +326,11 @@ fn lockstep(
         }
         pending.iter_mut().for_each(|p| *p = None);
         let mut camera_done = !camera_step || camera_absent;
-        let mut recorder_done = ports.recorder_ack.is_none() || recorder_absent;
+        let behind = |acked: Option<u64>| {
+            k > channels::RECORDER_WINDOW && acked.is_none_or(|a| a < k - channels::RECORDER_WINDOW)
+        };
+        let mut recorder_done =
+            ports.recorder_ack.is_none() || recorder_absent || !behind(recorder_acked);
         let began = Instant::now();
         let deadline = began + timeout;
         let mut next_hand_over = began + HAND_OVER;
@@ -360,14 +366,15 @@ fn lockstep(
             })?;
             if let Some(r) = &ports.recorder_ack {
                 r.for_each(|a| {
-                    if a.header.seq == k {
-                        recorder_done = true;
-                        if recorder_absent {
-                            recorder_absent = false;
-                            eprintln!("world: recorder answers again at step {k}");
-                        }
+                    // The newest: a restarted world may be at an earlier step than
+                    // the acks it finds.
+                    recorder_acked = Some(a.header.seq);
+                    if recorder_absent {
+                        recorder_absent = false;
+                        eprintln!("world: recorder answers again at step {k}");
                     }
                 })?;
+                recorder_done |= !behind(recorder_acked);
             }
             let waiting = (0..n).any(|i| pending[i].is_none() && !absent[i])
                 || !camera_done
