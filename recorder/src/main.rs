@@ -1,7 +1,7 @@
 //! The recorder process: every channel of the run into `recording.mcap` (a restarted
 //! recorder writes the next segment, `recording.2.mcap`, ...).
 //!
-//! Lockstep: it looks at every channel a few times a step (`LOCKSTEP_POLL`), the tick
+//! Lockstep: it looks at every channel every few steps (`LOCKSTEP_POLL`), the tick
 //! first, and acks the newest tick k on `recorder/ack`: every message published
 //! before tick k is then in the recording. The world goes on while the recorder is
 //! at most `swarm::channels::RECORDER_WINDOW` steps behind and waits beyond, so no
@@ -41,9 +41,10 @@ fn main() -> ExitCode {
 const POLL: Duration = Duration::from_millis(5);
 /// Lockstep: how often every channel is looked at. A step takes 100 us or more, and
 /// the world goes on while the recorder is at most `RECORDER_WINDOW` steps behind:
-/// looking a few times a step keeps it off the step's critical path, with no wake-up
-/// to cost the swarm.
-const LOCKSTEP_POLL: Duration = Duration::from_micros(200);
+/// looking every few steps keeps it off the step's critical path, with no wake-up to
+/// cost the swarm, and takes in several steps a look (measured: 200 us cost the
+/// recorder a tenth more CPU, BENCHMARKS.md).
+const LOCKSTEP_POLL: Duration = Duration::from_micros(500);
 /// A chunk is closed, and the report rewritten, at least this often.
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 

@@ -18,7 +18,7 @@ use swarm::msg::{EventHeader, PoseMsg, RobotTruth, WorldStateHeader};
 use swarm::topology::Topology;
 
 /// How many states per simulated second get their views written.
-pub const VIEWS_PER_SIM_S: f64 = 30.0;
+pub const VIEWS_PER_SIM_S: f64 = 10.0;
 
 /// What the views of a segment need to remember.
 pub struct ViewWriter {

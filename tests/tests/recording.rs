@@ -120,10 +120,10 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
     );
     assert_eq!(count(&v, "foxglove/log"), events);
     assert_eq!(v["schemas"]["foxglove/log"], "foxglove.Log");
-    // Thinned to at most 30 per simulated second, and the last state.
+    // Thinned to at most 10 per simulated second, and the last state.
     let scenes = count(&v, "foxglove/scene/robots");
     assert!(
-        scenes > 100 && (scenes as f64) <= 6.0 * 30.0 + 2.0,
+        scenes > 40 && (scenes as f64) <= 6.0 * 10.0 + 2.0,
         "{scenes}"
     );
     let lines = std::fs::read_to_string(&views).unwrap();
