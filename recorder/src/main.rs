@@ -269,7 +269,10 @@ fn run(args: &RecorderArgs) -> Result<()> {
     let n = topo.robots.len();
     let name = Process::Recorder.to_string();
     let _lock = swarm::run::lock_or_exit(&spec.run_dir, &name)?;
-    swarm::latency::set_enabled(topo.ipc.measure);
+    // The latency profile is the swarm's hops: a monitor that looks every 500 us
+    // would put its own message ages into every channel's row. What the recorder
+    // missed it counts itself (`tally.rs`).
+    swarm::latency::set_enabled(false);
     let bus = Bus::open(&spec, &name, Capacity::for_robots(n))?;
     let taps = taps(&bus, &topo)?;
     // The tick is taken whatever `exclude` says: the lockstep acks hang on it (it is

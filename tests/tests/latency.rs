@@ -43,8 +43,6 @@ fn channels_of(file: &std::path::Path) -> Vec<(String, bool)> {
         "driver/goal",
         "camera/frame",
         "camera/status",
-        "recorder/status",
-        "recorder/ack",
         swarm::latency::STATS_CHANNEL,
     ]
     .iter()
@@ -246,7 +244,7 @@ fn latency_of_a_directory_that_is_no_run_is_a_clear_error() {
 
 #[test]
 fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
-    // The load case's swarm (36 processes on this machine's cores), on the world's
+    // The load case's swarm (35 processes on this machine's cores), on the world's
     // clock: the world announces step k+1 only when every agent answered step k,
     // having taken its tick, odometry and neighbours' poses of step k, so no queue
     // can overflow however slow the machine is.
@@ -259,9 +257,9 @@ fn thirty_two_agents_in_lockstep_lose_no_message_on_any_hop() {
     let report: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("latency.json")).unwrap()).unwrap();
     // Every process's last word is in, though the run was over before most of them
-    // published a periodic snapshot: 32 agents, the world, the camera, the recorder,
-    // the supervisor.
-    assert_eq!(report["processes"], 36, "{report:#}");
+    // published a periodic snapshot: 32 agents, the world, the camera, the supervisor
+    // (the recorder takes no figures: the profile is the swarm's hops).
+    assert_eq!(report["processes"], 35, "{report:#}");
     let mut hops = 0;
     for c in report["channels"].as_array().unwrap() {
         let name = c["channel"].as_str().unwrap();
@@ -317,9 +315,9 @@ fn a_lockstep_run_records_its_end_to_end_latency() {
     let (summary, report, world, stdout) = lockstep_run("latency-e2e", "", "10");
     assert_eq!(summary["missed_commands"], 0, "{summary:#}");
     assert!(summary["restarts"].as_array().unwrap().is_empty());
-    // Every process's last word: the world, the camera, four agents, the recorder,
-    // the supervisor.
-    assert_eq!(report["processes"], 8, "{report:#}");
+    // Every process's last word: the world, the camera, four agents, the supervisor
+    // (the recorder takes no figures).
+    assert_eq!(report["processes"], 7, "{report:#}");
     let steps = world["steps"].as_u64().expect("world.json steps");
     assert!(steps > 0, "{world:#}");
     let e2e = |name: &str| {
