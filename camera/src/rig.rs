@@ -270,32 +270,7 @@ pub(crate) mod tests {
 
     /// The lab's Logitech C600 at 3 m, ideal lens and mount.
     pub(crate) fn c600() -> CameraParams {
-        CameraParams {
-            enabled: true,
-            position: Point2::new(0.0, 0.0),
-            height_m: 3.0,
-            width_px: 1600,
-            height_px: 1200,
-            fx_px: 1400.0,
-            fy_px: 1400.0,
-            cx_px: 800.0,
-            cy_px: 600.0,
-            k1: 0.0,
-            k2: 0.0,
-            k3: 0.0,
-            p1: 0.0,
-            p2: 0.0,
-            tilt_roll_rad: 0.0,
-            tilt_pitch_rad: 0.0,
-            pixel_noise_px: 0.0,
-            marker_size_m: 0.1,
-            frame_rate_hz: 30.0,
-            latency_s: 0.0,
-            exposure_s: 1.0 / 60.0,
-            dropout_base: 0.0,
-            blur_limit_px: f64::INFINITY,
-            lights_off: Vec::new(),
-        }
+        CameraParams::ideal_c600(Point2::new(0.0, 0.0), 3.0)
     }
 
     pub(crate) fn webcam_lens(p: &mut CameraParams) {

@@ -146,6 +146,39 @@ impl CameraParams {
         }
     }
 
+    /// The lab's Logitech C600 with an ideal lens and mount, `height_m` above
+    /// `position`: no noise, latency, distortion, tilt, blur or dropouts; 30 frames a
+    /// second of 1/60 s, 10 cm markers. What a test of the camera's geometry starts
+    /// from (the camera's and the recorder's).
+    pub fn ideal_c600(position: Point2<f64>, height_m: f64) -> Self {
+        CameraParams {
+            enabled: true,
+            position,
+            height_m,
+            width_px: 1600,
+            height_px: 1200,
+            fx_px: 1400.0,
+            fy_px: 1400.0,
+            cx_px: 800.0,
+            cy_px: 600.0,
+            k1: 0.0,
+            k2: 0.0,
+            k3: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            tilt_roll_rad: 0.0,
+            tilt_pitch_rad: 0.0,
+            pixel_noise_px: 0.0,
+            marker_size_m: 0.1,
+            frame_rate_hz: 30.0,
+            latency_s: 0.0,
+            exposure_s: 1.0 / 60.0,
+            dropout_base: 0.0,
+            blur_limit_px: f64::INFINITY,
+            lights_off: Vec::new(),
+        }
+    }
+
     /// The height at which this camera, at its `position` and with its intrinsics, sees
     /// all of `field` with [`CAMERA_MARGIN`] to spare (pinhole model, no tilt).
     /// Infinite if the principal point is on or outside the image's edge.
