@@ -165,33 +165,6 @@ enum Level {
     Error = 4,
 }
 
-/// The simulated time of the newest state read (0 before the first).
-fn sim_ns(last: &Option<WorldResume>) -> u64 {
-    last.as_ref().map_or(0, |s| s.header.header.sim_time_ns)
-}
-
-/// A lifecycle event of `p`: into its log, and onto `supervisor/event` (a recording
-/// that cannot take it loses the line, not the run).
-fn lifecycle(
-    events: &SlicePub<u8, msg::EventHeader>,
-    sim_time_ns: u64,
-    p: &mut Proc,
-    level: Level,
-    text: &str,
-) {
-    p.log.event(text);
-    let (process_kind, process_id) = p.process.wire();
-    let header = msg::EventHeader {
-        header: Header::new(0, sim_time_ns, msg::SENDER_SUPERVISOR),
-        process_kind,
-        process_id,
-        level: level as u32,
-        reserved: 0,
-    };
-    let bytes = &text.as_bytes()[..text.len().min(msg::MAX_EVENT_BYTES)];
-    let _ = events.send_copy(header, bytes);
-}
-
 /// What the run leaves for its summary.
 pub struct Outcome {
     pub exits: Vec<ExitStatus>,
@@ -512,6 +485,27 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
+    /// A lifecycle event of process `i`: into its log, and onto `supervisor/event`
+    /// (a recording that cannot take it loses the line, not the run).
+    fn lifecycle(&mut self, i: usize, level: Level, text: &str) {
+        let p = &mut self.procs[i];
+        p.log.event(text);
+        let (process_kind, process_id) = p.process.wire();
+        let sim_time_ns = self
+            .last_state
+            .as_ref()
+            .map_or(0, |s| s.header.header.sim_time_ns);
+        let header = msg::EventHeader {
+            header: Header::new(0, sim_time_ns, msg::SENDER_SUPERVISOR),
+            process_kind,
+            process_id,
+            level: level as u32,
+            reserved: 0,
+        };
+        let bytes = &text.as_bytes()[..text.len().min(msg::MAX_EVENT_BYTES)];
+        let _ = self.events.send_copy(header, bytes);
+    }
+
     /// Process `i` ended: reap, log, keep what a replacement needs, clean, decide.
     fn died(&mut self, i: usize) -> Result<()> {
         let died_mono_ns = monotonic_ns();
@@ -536,7 +530,8 @@ impl<'a> Supervisor<'a> {
         let up = life.started.elapsed();
         let level = if success { Level::Info } else { Level::Warning };
         let text = format!("{reason} after {:.1} s", up.as_secs_f64());
-        lifecycle(&self.events, sim_ns(&self.last_state), p, level, &text);
+        self.lifecycle(i, level, &text);
+        let p = &mut self.procs[i];
         p.dead_pids.insert(life.pid);
         let exit = Exit {
             reason: reason.clone(),
@@ -612,13 +607,7 @@ impl<'a> Supervisor<'a> {
                         "; the run goes on without it"
                     }
                 );
-                lifecycle(
-                    &self.events,
-                    sim_ns(&self.last_state),
-                    p,
-                    Level::Error,
-                    &text,
-                );
+                self.lifecycle(i, Level::Error, &text);
                 self.say(text);
                 if ends_run {
                     self.end = Some(Ended::GaveUp(name));

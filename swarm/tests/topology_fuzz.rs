@@ -538,6 +538,7 @@ const OTHER_KEYS: &[&str] = &[
     "graph",
     "supervision",
     "ipc",
+    "record",
     "mode",
     "neighbour_poses",
     "radio",
@@ -644,12 +645,14 @@ const TABLE_KEYS: &[(&str, &[&str])] = &[
     ),
     ("graph", &["radius", "center", "directed"]),
     ("ipc", &["spin_budget_us"]),
+    ("record", &["chunk_kib", "exclude", "enabled"]),
     (
         "supervision.backoff",
         &["first", "next", "factor", "max", "reset_after"],
     ),
     ("supervision.intensity", &["restarts", "within"]),
     ("supervision.world", &["restart", "on_give_up"]),
+    ("supervision.recorder", &["restart", "on_give_up"]),
     ("robot", &["id", "heading_deg", "start", "offset"]),
     ("robot.model", MODEL_KEYS),
 ];

@@ -214,6 +214,13 @@ fn ctl_out(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// A realtime run at the wall clock's pace for `duration` simulated seconds, and `extra`.
+fn realtime<'a>(duration: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["--mode", "realtime", "--rate", "1", "--duration", duration];
+    args.extend_from_slice(extra);
+    args
+}
+
 fn wall_ns() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -225,18 +232,7 @@ fn wall_ns() -> u64 {
 fn a_killed_recorder_is_restarted_onto_a_second_segment_with_at_most_a_second_lost() {
     let dir = run_dir("record-kill");
     let file = workspace().join("topologies/thesis-circles.toml");
-    let sup = start_file(
-        &dir,
-        &file,
-        &[
-            "--mode",
-            "realtime",
-            "--rate",
-            "1",
-            "--duration",
-            e2e::UNENDING,
-        ],
-    );
+    let sup = start_file(&dir, &file, &realtime(e2e::UNENDING, &[]));
     wait_running(&sup);
     // Running for a while: the first segment has chunks on disk.
     wait_status(&dir, Duration::from_secs(120), "two seconds in", |s| {
@@ -305,20 +301,7 @@ fn recorded_wall_s(dir: &Path) -> f64 {
 fn a_realtime_recording_replayed_at_twice_its_rate_is_seen_again_on_every_channel() {
     let dir = run_dir("record-rt");
     let file = workspace().join("topologies/thesis-circles.toml");
-    let done = start_file(
-        &dir,
-        &file,
-        &[
-            "--mode",
-            "realtime",
-            "--rate",
-            "1",
-            "--duration",
-            "3",
-            "--no-plot",
-        ],
-    )
-    .wait(LIMIT);
+    let done = start_file(&dir, &file, &realtime("3", &["--no-plot"])).wait(LIMIT);
     let original = done.assert_ended(0, &[]);
     let recorded_s = recorded_wall_s(&dir);
     assert!(recorded_s > 2.0, "{recorded_s}");

@@ -1,7 +1,7 @@
 //! A process's lives begin here: started as a child (with what a replacement takes
 //! up), or adopted when a live process already holds its name.
 
-use super::{lifecycle, sim_ns, Level, Life, Origin, Proc, State, Supervisor};
+use super::{Level, Life, Origin, Proc, State, Supervisor};
 use crate::children::{spawn, PidFd};
 use crate::policy::{self, Resume};
 use anyhow::Result;
@@ -35,13 +35,8 @@ impl Supervisor<'_> {
                 Origin::Supervisor => "",
             }
         );
-        lifecycle(
-            &self.events,
-            sim_ns(&self.last_state),
-            p,
-            Level::Info,
-            &text,
-        );
+        self.lifecycle(i, Level::Info, &text);
+        let p = &mut self.procs[i];
         p.begin(Life {
             pid,
             child: Some(s.child),
@@ -96,17 +91,11 @@ impl Supervisor<'_> {
     /// Watches a live process that someone else started.
     pub(super) fn adopt(&mut self, i: usize, pid: u32) -> Result<()> {
         let pidfd = PidFd::open(pid)?;
-        let p = &mut self.procs[i];
         let text = format!(
             "pid {pid} joined: started outside the supervisor (its output stays in its own terminal)"
         );
-        lifecycle(
-            &self.events,
-            sim_ns(&self.last_state),
-            p,
-            Level::Info,
-            &text,
-        );
+        self.lifecycle(i, Level::Info, &text);
+        let p = &mut self.procs[i];
         p.begin(Life {
             pid,
             child: None,
