@@ -45,10 +45,27 @@ where
     decode_as(m, &schema_of_slice::<T, H>())
 }
 
+/// A slice message where it lies (in shared memory): encodes as [`SliceMsg`] does,
+/// with nothing copied.
+#[derive(Debug, serde::Serialize)]
+pub struct SliceRef<'a, H, T> {
+    pub header: &'a H,
+    pub records: &'a [T],
+}
+
 /// `value` as bincode.
-pub fn encode<T: Serialize>(value: &T) -> Vec<u8> {
+pub fn encode<T: Serialize + ?Sized>(value: &T) -> Vec<u8> {
+    let mut buf = Vec::new();
+    encode_into(value, &mut buf);
+    buf
+}
+
+/// `value` as bincode in `buf` (cleared first): the recorder reuses one buffer for
+/// every message.
+pub fn encode_into<T: Serialize + ?Sized>(value: &T, buf: &mut Vec<u8>) {
+    buf.clear();
     // Encoding plain data into a Vec cannot fail: no I/O, no size limit.
-    bincode::serde::encode_to_vec(value, config()).unwrap_or_default()
+    let _ = bincode::serde::encode_into_std_write(value, buf, config());
 }
 
 /// The message `m` holds, if it is a `T` of this version and decodes whole.
@@ -72,4 +89,31 @@ fn decode_as<T: DeserializeOwned>(m: &Recorded, want: &str) -> Result<T, RecordE
         return Err(fail(format!("{} bytes left over", m.data.len() - used)));
     }
     Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarm::msg::{Header, RobotTruth, WorldStateHeader};
+
+    #[test]
+    fn a_slice_where_it_lies_encodes_as_its_copy() {
+        let header = WorldStateHeader {
+            header: Header::new(7, 105_000_000, 0x1_0000),
+            ..WorldStateHeader::default()
+        };
+        let records = [RobotTruth::default(), RobotTruth::default()];
+        let copy = SliceMsg {
+            header,
+            records: records.to_vec(),
+        };
+        let borrowed = SliceRef {
+            header: &header,
+            records: &records,
+        };
+        assert_eq!(encode(&borrowed), encode(&copy));
+        let mut buf = vec![1, 2, 3];
+        encode_into(&copy, &mut buf);
+        assert_eq!(buf, encode(&copy), "the buffer is cleared first");
+    }
 }

@@ -1,7 +1,7 @@
 //! The recorder process: every channel of the run into `recording.mcap` (a restarted
 //! recorder writes the next segment, `recording.2.mcap`, ...).
 //!
-//! Lockstep: it looks at every channel every few steps (`LOCKSTEP_POLL`), the tick
+//! Lockstep: it looks at every channel every half window of steps (`Pace`), the tick
 //! first, and acks the newest tick k on `recorder/ack`: every message published
 //! before tick k is then in the recording. The world goes on while the recorder is
 //! at most `swarm::channels::RECORDER_WINDOW` steps behind and waits beyond, so no
@@ -17,7 +17,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use recorder::segment::{file_name, Segment};
 use recorder::tally::Tally;
-use recorder::taps::{MsgTap, Sink, SliceTap, Tap, TapError};
+use recorder::taps::{MsgTap, Sink, SliceTap, Tap};
 use recorder::views::ViewWriter;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -36,15 +36,16 @@ fn main() -> ExitCode {
     swarm::run::exit_code(&Process::Recorder.to_string(), run(&RecorderArgs::parse()))
 }
 
-/// Realtime: how often every channel is looked at. Subscribers queue 16 messages: at
-/// this period a channel may carry up to 3 kHz before any is lost.
-const POLL: Duration = Duration::from_millis(5);
-/// Lockstep: how often every channel is looked at. A step takes 100 us or more, and
-/// the world goes on while the recorder is at most `RECORDER_WINDOW` steps behind:
-/// looking every few steps keeps it off the step's critical path, with no wake-up to
-/// cost the swarm, and takes in several steps a look (measured: 200 us cost the
-/// recorder a tenth more CPU, BENCHMARKS.md).
-const LOCKSTEP_POLL: Duration = Duration::from_micros(500);
+/// Realtime: how often every channel is looked at. The recorder's subscribers
+/// queue `swarm::channel::RECORDER_BUFFER` (128) messages: at this period a channel
+/// may carry up to 12 kHz before any is lost.
+const POLL: Duration = Duration::from_millis(10);
+/// Lockstep: the shortest and the longest time between looks. The world goes on
+/// while the recorder is at most `RECORDER_WINDOW` steps behind: the recorder looks
+/// about every half window of steps (`Pace`), so that it takes in many steps a
+/// look, with no wake-up to cost the swarm, and the world seldom waits for it.
+const LOCKSTEP_POLL_MIN: Duration = Duration::from_micros(200);
+const LOCKSTEP_POLL_MAX: Duration = Duration::from_millis(5);
 /// A chunk is closed, and the report rewritten, at least this often.
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
@@ -54,19 +55,42 @@ fn wall_ns() -> u64 {
         .map_or(0, |d| d.as_nanos() as u64)
 }
 
+/// How long a lockstep recorder sleeps between looks: half a window of the steps
+/// the world made lately.
+struct Pace {
+    poll: Duration,
+    last: Option<(u64, Instant)>,
+}
+
+impl Pace {
+    fn new() -> Pace {
+        Pace {
+            poll: Duration::from_millis(1),
+            last: None,
+        }
+    }
+
+    /// The next sleep, after a look that found `newest` the newest tick.
+    fn next(&mut self, newest: Option<u64>, now: Instant) -> Duration {
+        if let Some(k) = newest {
+            if let Some((prev, at)) = self.last.filter(|(prev, _)| k > *prev) {
+                let per_step = now.duration_since(at) / (k - prev) as u32;
+                let half = (channels::RECORDER_WINDOW / 2) as u32;
+                self.poll = (per_step * half).clamp(LOCKSTEP_POLL_MIN, LOCKSTEP_POLL_MAX);
+            }
+            self.last = Some((k, now));
+        }
+        self.poll
+    }
+}
+
 /// Every channel of the run but the tick that `[record]` does not leave out.
 fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
     let mut all: Vec<Box<dyn Tap>> = vec![
-        Box::new(
-            SliceTap::new(bus, &channels::WORLD_STATE)?
-                .viewed(|v, seg, now, m| v.state(seg, now, &m.header, &m.records)),
-        ),
+        Box::new(SliceTap::new(bus, &channels::WORLD_STATE)?.viewed(ViewWriter::state)),
         SliceTap::open(bus, &channels::CAMERA_FRAME)?,
         MsgTap::open(bus, &channels::DRIVER_GOAL)?,
-        Box::new(
-            SliceTap::new(bus, &channels::SUPERVISOR_EVENT)?
-                .viewed(|v, seg, now, m| v.event(seg, now, &m.header, &m.records)),
-        ),
+        Box::new(SliceTap::new(bus, &channels::SUPERVISOR_EVENT)?.viewed(ViewWriter::event)),
         MsgTap::open(bus, &channels::CLOCK_ACK)?,
     ];
     let mut processes = vec![Process::World, Process::Recorder];
@@ -76,8 +100,7 @@ fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
     for r in &topo.robots {
         all.push(MsgTap::open(bus, &channels::ODOMETRY.of(r.id))?);
         all.push(Box::new(
-            MsgTap::new(bus, &channels::POSE.of(r.id))?
-                .viewed(|v, seg, now, p| v.pose(seg, now, p)),
+            MsgTap::new(bus, &channels::POSE.of(r.id))?.viewed(ViewWriter::pose),
         ));
         all.push(MsgTap::open(bus, &channels::CMD.of(r.id))?);
         processes.push(Process::Agent(r.id));
@@ -101,7 +124,12 @@ struct Recording {
     segment: Option<Segment>,
     /// The Foxglove views of this segment.
     views: ViewWriter,
+    /// Lane 0 the tick, then one per tap.
     tally: Tally,
+    /// The segment's MCAP channel id per tally lane.
+    ids: Vec<Option<u16>>,
+    /// The encoding buffer of every message.
+    buf: Vec<u8>,
     report: RecordingReport,
     /// Index of this life's entry in `report.segments`.
     mine: usize,
@@ -110,7 +138,7 @@ struct Recording {
 }
 
 impl Recording {
-    fn open(spec: &RunSpec, topo: &Topology) -> Result<Recording> {
+    fn open(spec: &RunSpec, topo: &Topology, taps: &[Box<dyn Tap>]) -> Result<Recording> {
         let run_dir = &spec.run_dir;
         let report_path = run_dir.join(RECORDING_FILE);
         // The earlier lives' segments; a report that cannot be read is started afresh
@@ -137,10 +165,18 @@ impl Recording {
         if segment.is_some() && n > 1 {
             eprintln!("recorder: restarted, writing {file}");
         }
+        let mut tally = Tally::default();
+        let tick = channels::CLOCK_TICK;
+        tally.lane(tick.name(), topo.record.records(tick.name()));
+        for t in taps {
+            tally.lane(t.channel(), true);
+        }
         Ok(Recording {
             segment,
             views: ViewWriter::new(topo),
-            tally: Tally::default(),
+            tally,
+            ids: Vec::new(),
+            buf: Vec::new(),
             report,
             mine,
             path: report_path,
@@ -172,34 +208,27 @@ impl Recording {
         record_ticks: bool,
         taps: &[Box<dyn Tap>],
     ) -> Result<Option<u64>> {
-        let now_ns = wall_ns();
-        let mut failed = None;
-        let mut take = |rec: &mut Recording, t: &dyn Tap, write: bool| {
-            let mut sink = Sink {
-                segment: if write && failed.is_none() {
-                    rec.segment.as_mut()
-                } else {
-                    None
-                },
-                views: Some(&mut rec.views),
-                tally: &mut rec.tally,
-                now_ns,
-            };
-            match t.take(&mut sink) {
-                Ok(n) => Ok(n),
-                Err(TapError::Channel(e)) => Err(e),
-                Err(TapError::Write(e)) => {
-                    // Nothing more goes into this segment; the tally goes on.
-                    failed = Some(e);
-                    Ok(None)
-                }
-            }
+        let mut sink = Sink {
+            segment: self.segment.as_mut(),
+            views: &mut self.views,
+            tally: &mut self.tally,
+            ids: &mut self.ids,
+            buf: &mut self.buf,
+            now_ns: wall_ns(),
+            failed: None,
         };
-        let newest = take(self, tick, record_ticks)?;
-        for t in taps {
-            take(self, &**t, true)?;
+        let segment = if record_ticks {
+            None
+        } else {
+            sink.segment.take()
+        };
+        let newest = tick.take(&mut sink, 0)?;
+        sink.segment = sink.segment.take().or(segment);
+        for (i, t) in taps.iter().enumerate() {
+            t.take(&mut sink, i + 1)?;
         }
-        if let Some(e) = failed {
+        if let Some(e) = sink.failed {
+            // Nothing more goes into this segment; the tally goes on.
             self.stop_writing(format!("{e}"));
         }
         Ok(newest)
@@ -231,7 +260,7 @@ impl Recording {
         let entry = &mut self.report.segments[self.mine];
         entry.messages = self.tally.messages();
         entry.lost = self.tally.lost();
-        entry.channels = self.tally.channels().clone();
+        entry.channels = self.tally.channels();
         if let Some(s) = &self.segment {
             entry.bytes = std::fs::metadata(s.path()).map_or(0, |m| m.len());
         }
@@ -281,14 +310,15 @@ fn run(args: &RecorderArgs) -> Result<()> {
     let record_ticks = topo.record.records(channels::CLOCK_TICK.name());
     let ack = bus.publish(&channels::RECORDER_ACK)?;
     let mut status = Heartbeat::new(&bus, Process::Recorder)?;
-    let mut rec = Recording::open(&spec, &topo)?;
+    let mut rec = Recording::open(&spec, &topo, &taps)?;
     status.phase(msg::Phase::Ready)?;
     // It waits for nobody: recording starts now, before the swarm is started.
     status.phase(msg::Phase::Running)?;
 
     let lockstep = topo.timing.mode == Mode::Lockstep;
     let dt_ns = swarm::time::s_to_ns(topo.timing.control_period_s);
-    let poll = if lockstep { LOCKSTEP_POLL } else { POLL };
+    let mut pace = Pace::new();
+    let mut poll = if lockstep { pace.poll } else { POLL };
     let mut done = false;
     while !done {
         if !bus.sleep(poll) {
@@ -299,11 +329,14 @@ fn run(args: &RecorderArgs) -> Result<()> {
         let newest = rec.take(&tick, record_ticks, &taps)?;
         // Every new tick is acked, an earlier step's too: a restarted world
         // announces again the step it resumes.
-        if let Some(k) = newest.filter(|_| lockstep) {
-            ack.send(Ack {
-                header: Header::new(k, k * dt_ns, msg::SENDER_RECORDER),
-                next_step: k + 1,
-            })?;
+        if lockstep {
+            if let Some(k) = newest {
+                ack.send(Ack {
+                    header: Header::new(k, k * dt_ns, msg::SENDER_RECORDER),
+                    next_step: k + 1,
+                })?;
+            }
+            poll = pace.next(newest, Instant::now());
         }
         // Its output is the recording: a round that took messages in is its
         // "message" (the first one tells the supervisor when a restart rejoined).

@@ -141,7 +141,8 @@ impl Segment {
         )
     }
 
-    /// Writes one message on channel `id`; closes the chunk when it is due.
+    /// Writes one message on channel `id` (the chunk is closed by
+    /// [`Self::flush_if_due`], once a round: not a clock read per message).
     pub fn write(
         &mut self,
         id: u16,
@@ -159,7 +160,7 @@ impl Segment {
         let r = self.writer.write_to_known_channel(&header, data);
         self.mcap(r)?;
         self.messages += 1;
-        self.flush_if_due()
+        Ok(())
     }
 
     /// Closes the chunk if [`Self::flush_every`] has passed since the last one

@@ -104,7 +104,7 @@ fn a_chunk_is_closed_once_its_period_has_passed() {
     let mut s = Segment::create(&path, 1 << 30, Duration::from_millis(50)).unwrap();
     write_poses(&mut s, 0, 10);
     std::thread::sleep(Duration::from_millis(60));
-    // Due now: the next write (or a bare `flush_if_due`) closes the chunk.
+    // Due now: the recorder's next round's `flush_if_due` closes the chunk.
     s.flush_if_due().unwrap();
     std::mem::forget(s);
     assert_eq!(read_segment(&path).unwrap().messages.len(), 10);

@@ -62,6 +62,9 @@ fn err(channel: &str, what: impl Debug) -> ChannelError {
     }
 }
 
+/// Samples a recorder's subscriber queues (see [`Capacity::recorder_buffer`]).
+pub const RECORDER_BUFFER: usize = 128;
+
 /// How large every service of the run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Capacity {
@@ -71,6 +74,10 @@ pub struct Capacity {
     pub nodes: usize,
     /// Samples a subscriber queues before the oldest is overwritten.
     pub buffer: usize,
+    /// Samples the recorder's subscribers queue: it looks every few milliseconds,
+    /// and in lockstep the world runs up to `channels::RECORDER_WINDOW` steps ahead
+    /// of it (a message or so per step and channel).
+    pub recorder_buffer: usize,
 }
 
 impl Capacity {
@@ -82,6 +89,7 @@ impl Capacity {
             ports: 2 * live,
             nodes: 2 * live,
             buffer: 16,
+            recorder_buffer: RECORDER_BUFFER,
         }
     }
 }
@@ -199,7 +207,7 @@ impl Bus {
             .max_publishers(c.ports)
             .max_subscribers(c.ports)
             .max_nodes(c.nodes)
-            .subscriber_max_buffer_size(c.buffer)
+            .subscriber_max_buffer_size(c.buffer.max(c.recorder_buffer))
             .history_size(1)
             .enable_safe_overflow(true)
     }
@@ -357,7 +365,7 @@ impl Bus {
         role: Role,
     ) -> Result<Sub<T>, ChannelError> {
         let reading = reading(c, role)?;
-        let sub = self.subscriber_with(c.name(), reading.woken())?;
+        let sub = self.subscriber_sized(c.name(), reading.woken(), self.buffer_of(role))?;
         Ok(if reading.sampled() {
             sub.sampled()
         } else {
@@ -389,7 +397,7 @@ impl Bus {
         H: Message + Default,
     {
         let reading = reading(c, role)?;
-        let sub = self.slice_subscriber_with(c.name(), reading.woken())?;
+        let sub = self.slice_subscriber_sized(c.name(), reading.woken(), self.buffer_of(role))?;
         Ok(if reading.sampled() {
             sub.sampled()
         } else {
@@ -427,11 +435,27 @@ impl Bus {
         channel: &str,
         waitable: bool,
     ) -> Result<Sub<T>, ChannelError> {
-        let c = self.capacity;
+        self.subscriber_sized(channel, waitable, self.capacity.buffer)
+    }
+
+    /// How many samples `role`'s subscribers queue.
+    fn buffer_of(&self, role: Role) -> usize {
+        match role {
+            Role::Recorder => self.capacity.recorder_buffer,
+            _ => self.capacity.buffer,
+        }
+    }
+
+    fn subscriber_sized<T: Message>(
+        &self,
+        channel: &str,
+        waitable: bool,
+        buffer: usize,
+    ) -> Result<Sub<T>, ChannelError> {
         let service = self.fixed_service::<T>(channel)?;
         let subscriber = service
             .subscriber_builder()
-            .buffer_size(c.buffer)
+            .buffer_size(buffer)
             .history_request(1)
             .create()
             .map_err(|e| err(channel, e))?;
@@ -481,11 +505,23 @@ impl Bus {
         T: Record,
         H: Message + Default,
     {
-        let c = self.capacity;
+        self.slice_subscriber_sized(channel, waitable, self.capacity.buffer)
+    }
+
+    fn slice_subscriber_sized<T, H>(
+        &self,
+        channel: &str,
+        waitable: bool,
+        buffer: usize,
+    ) -> Result<SliceSub<T, H>, ChannelError>
+    where
+        T: Record,
+        H: Message + Default,
+    {
         let service = self.slice_service::<T, H>(channel)?;
         let subscriber = service
             .subscriber_builder()
-            .buffer_size(c.buffer)
+            .buffer_size(buffer)
             .history_request(1)
             .create()
             .map_err(|e| err(channel, e))?;

@@ -157,12 +157,21 @@ pub const CLOCK_ACK: Channel<Ack> =
 /// tick k (`header.seq` = k). The world goes on while the recorder is at most
 /// [`RECORDER_WINDOW`] steps behind and waits for it beyond, so that no recorder
 /// queue overflows however fast the swarm runs, and the recorder is not on the
-/// step's critical path.
-pub const RECORDER_ACK: Channel<Ack> = Channel::fixed("recorder/ack", &[(World, Woken)]);
+/// step's critical path. Polled: a wake-up of the world per ack cost the swarm more
+/// than the recording itself (BENCHMARKS.md); the world, seldom behind, looks again
+/// every [`RECORDER_RECHECK`] while it waits.
+pub const RECORDER_ACK: Channel<Ack> = Channel::fixed("recorder/ack", &[(World, Polled)]);
+
+/// How often a world waiting for the recorder looks at `recorder/ack` again.
+pub const RECORDER_RECHECK: std::time::Duration = std::time::Duration::from_micros(100);
 
 /// How many steps the recorder may lag behind the world in lockstep: each channel
-/// carries at most a message or two per step, and a subscriber queues 16.
-pub const RECORDER_WINDOW: u64 = 8;
+/// carries at most a message per step, and the recorder's subscribers queue
+/// `channel::RECORDER_BUFFER`. Wide, so that it takes in many steps a look: a
+/// look every step or two cost the swarm a fifth of its speed, the look's own
+/// work aside (BENCHMARKS.md).
+pub const RECORDER_WINDOW: u64 = 96;
+const _: () = assert!(RECORDER_WINDOW as usize + 8 <= crate::channel::RECORDER_BUFFER);
 
 /// `supervisor/event`: the processes' lifecycle (started, exited, killed, restarted,
 /// given up), as their logs say it; the recorder writes it down (and as

@@ -291,9 +291,6 @@ fn lockstep(
         guards.push(c.attach(&ws)?);
     }
     guards.push(ports.ack.attach(&ws)?);
-    if let Some(r) = &ports.recorder_ack {
-        guards.push(r.attach(&ws)?);
-    }
     let waker = Waker::new(bus, topo.ipc.wake);
 
     let mut outcome = Outcome::from(start);
@@ -424,7 +421,13 @@ fn lockstep(
                     || (!recorder_done
                         && ports.recorder_ack.as_ref().is_some_and(|r| r.has_samples()))
             };
-            if waker.wait(&ws, deadline.min(next_hand_over), arrived)? == Wake::Terminate {
+            // The recorder's acks wake nobody: while it is awaited the world looks
+            // again every RECORDER_RECHECK.
+            let mut until = deadline.min(next_hand_over);
+            if !recorder_done {
+                until = until.min(now + channels::RECORDER_RECHECK);
+            }
+            if waker.wait(&ws, until, arrived)? == Wake::Terminate {
                 outcome.terminated_early = true;
                 return Ok(outcome);
             }

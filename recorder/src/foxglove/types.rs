@@ -29,11 +29,23 @@ pub struct Duration {
     pub nsec: u32,
 }
 
+/// A coordinate to the micrometre (a unit quaternion's part to 1e-6): what a
+/// person can see, in a third of the digits (`0.075`, not `0.07500000000000001`);
+/// the views are a fifth of a recording and its JSON is the recorder's costliest
+/// work (BENCHMARKS.md). The raw channels keep every bit.
+fn micro<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    let r = (v * 1e6).round() / 1e6;
+    s.serialize_f64(if r.is_finite() { r } else { *v })
+}
+
 /// `foxglove.Vector3`, also `foxglove.Point3` (the same fields).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Vector3 {
+    #[serde(serialize_with = "micro")]
     pub x: f64,
+    #[serde(serialize_with = "micro")]
     pub y: f64,
+    #[serde(serialize_with = "micro")]
     pub z: f64,
 }
 
@@ -43,9 +55,13 @@ pub type Point3 = Vector3;
 /// `foxglove.Quaternion`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Quaternion {
+    #[serde(serialize_with = "micro")]
     pub x: f64,
+    #[serde(serialize_with = "micro")]
     pub y: f64,
+    #[serde(serialize_with = "micro")]
     pub z: f64,
+    #[serde(serialize_with = "micro")]
     pub w: f64,
 }
 
@@ -312,4 +328,31 @@ pub struct Log {
     /// The source file and line: empty and 0 (the event is not a line of code).
     pub file: String,
     pub line: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coordinates_are_written_to_the_micrometre_and_huge_ones_whole() {
+        let v = Vector3 {
+            x: 0.075_000_000_000_000_01,
+            y: -1.234_567_890_1,
+            z: f64::MAX,
+        };
+        let json = serde_json::to_string(&v).unwrap();
+        assert!(
+            json.starts_with(r#"{"x":0.075,"y":-1.234568,"z":"#),
+            "{json}"
+        );
+        let back: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(
+            back["z"].as_f64(),
+            Some(f64::MAX),
+            "not rounded to infinity"
+        );
+        let q = serde_json::to_string(&Quaternion::yaw(std::f64::consts::FRAC_PI_4)).unwrap();
+        assert_eq!(q, r#"{"x":0.0,"y":0.0,"z":0.382683,"w":0.92388}"#);
+    }
 }
