@@ -1,6 +1,6 @@
-//! The recording of a run (issue 11, in progress): the recorder process
-//! (`main.rs`) writes every channel into MCAP segments; this library holds the
-//! writing and the reading that info, replay, check and plot share.
+//! The recording of a run: the recorder process (`main.rs`) writes every channel
+//! into MCAP segments; this library holds the writing and the reading that info,
+//! replay, check and plot share.
 //!
 //! - [`segment`]: one segment being written, its chunks closed at least once a
 //!   period of wall clock, so that a recorder killed mid-run loses at most that.
@@ -8,8 +8,8 @@
 //!   what it knows it missed.
 //! - [`read`]: the segments of a run in order, each to its last whole message.
 //! - [`encode`]: the swarm's messages as bincode 2 (serde), and back.
-//! - [`foxglove`]: the views under Foxglove's schemas (not yet written by the
-//!   process).
+//! - [`foxglove`]: the views under Foxglove's schemas; [`views`]: which of them the
+//!   recorder writes, and when.
 //! - [`plot`]: a run's pictures as PNG.
 
 pub mod check;
@@ -30,7 +30,7 @@ use std::path::PathBuf;
 pub enum RecordError {
     #[error("{0}: {1}")]
     Io(PathBuf, std::io::Error),
-    #[error("{0}: {1}")]
+    #[error("{}: {}", .0.display(), with_cause(.1))]
     Mcap(PathBuf, mcap::McapError),
     #[error("{0} is not an MCAP file ({1})")]
     NotMcap(PathBuf, String),
@@ -47,4 +47,13 @@ pub enum RecordError {
         schema: String,
         why: String,
     },
+}
+
+/// An MCAP error with what caused it: "I/O error from writing" alone does not say
+/// that the disk is full.
+fn with_cause(e: &mcap::McapError) -> String {
+    match std::error::Error::source(e) {
+        Some(cause) => format!("{e} ({cause})"),
+        None => e.to_string(),
+    }
 }

@@ -33,6 +33,10 @@ use swarm::topology::{Mode, Topology};
 
 fn main() -> ExitCode {
     swarm::channel::handle_termination_signals();
+    // A file-size limit (`ulimit -f`) is a failed write, as a full disk is, not the
+    // recorder's death.
+    // SAFETY: ignoring a signal installs no handler code.
+    unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
     swarm::run::exit_code(&Process::Recorder.to_string(), run(&RecorderArgs::parse()))
 }
 
@@ -112,6 +116,23 @@ fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
     Ok(all)
 }
 
+/// Space the recorder holds on the run's disk while it writes
+/// (`swarm::report::RESERVE_FILE`).
+const RESERVE_BYTES: usize = 256 * 1024;
+
+/// Takes the reserve (written out, not sparse: blocks the disk really gives).
+fn reserve(run_dir: &Path) -> Option<std::path::PathBuf> {
+    let path = run_dir.join(swarm::report::RESERVE_FILE);
+    match std::fs::write(&path, vec![0u8; RESERVE_BYTES]) {
+        Ok(()) => Some(path),
+        Err(e) => {
+            let _ = std::fs::remove_file(&path);
+            eprintln!("recorder: no space reserved for the report ({e})");
+            None
+        }
+    }
+}
+
 /// The first segment number free in `run_dir`.
 fn next_segment(run_dir: &Path) -> u32 {
     (1..)
@@ -134,7 +155,12 @@ struct Recording {
     /// Index of this life's entry in `report.segments`.
     mine: usize,
     path: std::path::PathBuf,
-    flushed: Instant,
+    /// This life's segment file.
+    file: std::path::PathBuf,
+    /// When the report was last rewritten.
+    reported: Instant,
+    /// The space held for the report (`swarm::report::RESERVE_FILE`).
+    reserve: Option<std::path::PathBuf>,
 }
 
 impl Recording {
@@ -165,6 +191,7 @@ impl Recording {
         if segment.is_some() && n > 1 {
             eprintln!("recorder: restarted, writing {file}");
         }
+        let reserve = segment.as_ref().and_then(|_| reserve(run_dir));
         let mut tally = Tally::default();
         let tick = channels::CLOCK_TICK;
         tally.lane(tick.name(), topo.record.records(tick.name()));
@@ -180,7 +207,9 @@ impl Recording {
             report,
             mine,
             path: report_path,
-            flushed: Instant::now(),
+            file: run_dir.join(&file),
+            reported: Instant::now(),
+            reserve,
         })
     }
 
@@ -228,7 +257,7 @@ impl Recording {
             t.take(&mut sink, i + 1)?;
         }
         if let Some(e) = sink.failed {
-            // Nothing more goes into this segment; the tally goes on.
+            // Nothing more goes into this segment.
             self.stop_writing(format!("{e}"));
         }
         Ok(newest)
@@ -236,33 +265,52 @@ impl Recording {
 
     fn stop_writing(&mut self, why: String) {
         eprintln!("recorder: {why}; the recording stops here, the swarm goes on");
+        // Dropping the writer tries to finish the file, which on a full disk fails
+        // too: what was flushed before stays readable.
         self.segment = None;
+        self.release_reserve();
         self.report.segments[self.mine].error = Some(why);
         self.write_report();
     }
 
-    /// Closes the chunk and rewrites the report, once a `FLUSH_EVERY`.
+    /// Closes the chunk when it is full or a `FLUSH_EVERY` old; rewrites the report
+    /// once a `FLUSH_EVERY`.
     fn flush_if_due(&mut self) {
-        if self.flushed.elapsed() < FLUSH_EVERY {
-            return;
-        }
-        self.flushed = Instant::now();
         if let Some(s) = self.segment.as_mut() {
-            if let Err(e) = s.flush() {
-                self.stop_writing(format!("{e}"));
-                return;
+            match s.flush_if_due() {
+                Ok(true) => self.on_disk(),
+                Ok(false) => {}
+                Err(e) => {
+                    self.stop_writing(format!("{e}"));
+                    return;
+                }
             }
         }
-        self.write_report();
+        if self.reported.elapsed() >= FLUSH_EVERY {
+            self.reported = Instant::now();
+            self.write_report();
+        }
     }
 
-    fn write_report(&mut self) {
+    /// Everything tallied is on disk now: the report's counts are the tally's. A
+    /// write that fails later leaves them those of what readers find in the file.
+    fn on_disk(&mut self) {
         let entry = &mut self.report.segments[self.mine];
         entry.messages = self.tally.messages();
         entry.lost = self.tally.lost();
         entry.channels = self.tally.channels();
-        if let Some(s) = &self.segment {
-            entry.bytes = std::fs::metadata(s.path()).map_or(0, |m| m.len());
+    }
+
+    fn release_reserve(&mut self) {
+        if let Some(path) = self.reserve.take() {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+
+    fn write_report(&mut self) {
+        let entry = &mut self.report.segments[self.mine];
+        if let Ok(m) = std::fs::metadata(&self.file) {
+            entry.bytes = m.len();
         }
         if let Err(e) = swarm::report::write_json(&self.path, &self.report) {
             eprintln!("recorder: {e}");
@@ -271,6 +319,8 @@ impl Recording {
 
     /// Writes the summary (if the supervisor has written it by now) and the footer.
     fn finish(mut self, run_dir: &Path) {
+        // The footer and the summary go into the space held for them.
+        self.release_reserve();
         if let Some(mut s) = self.segment.take() {
             if let Ok(text) = std::fs::read_to_string(run_dir.join("summary.json")) {
                 let mut meta = BTreeMap::new();
@@ -281,6 +331,7 @@ impl Recording {
             }
             match s.finish() {
                 Ok(bytes) => {
+                    self.on_disk();
                     let entry = &mut self.report.segments[self.mine];
                     entry.complete = true;
                     entry.bytes = bytes;

@@ -4,6 +4,10 @@
 //! A segment closes its chunk at least every [`Segment::flush_every`] of wall
 //! clock, so that a recorder killed mid-run loses at most that much: what was
 //! flushed is a valid MCAP data section that readers open ([`crate::read`]).
+//!
+//! Chunks are closed here, never by the `mcap` writer on its own (its chunk size
+//! is unbounded): every write to the file is a [`Segment::flush`], so the recorder
+//! knows exactly what a failed write (a full disk) left readable.
 
 use crate::RecordError;
 use std::collections::{BTreeMap, HashMap};
@@ -49,6 +53,10 @@ pub struct Segment {
     flushed: Instant,
     flush_every: Duration,
     messages: u64,
+    /// The chunk is closed once it holds about this much.
+    chunk_bytes: u64,
+    /// Bytes written into the open chunk.
+    pending: u64,
 }
 
 impl Segment {
@@ -69,7 +77,7 @@ impl Segment {
             .profile("swarm")
             .library(concat!("swarm-recorder/", env!("CARGO_PKG_VERSION")))
             .compression(None)
-            .chunk_size(Some(chunk_bytes.max(1)));
+            .chunk_size(None);
         let writer = options
             .create(BufWriter::new(file))
             .map_err(|e| RecordError::Mcap(path.to_path_buf(), e))?;
@@ -80,6 +88,8 @@ impl Segment {
             flushed: Instant::now(),
             flush_every,
             messages: 0,
+            chunk_bytes: chunk_bytes.max(1),
+            pending: 0,
         })
     }
 
@@ -160,16 +170,25 @@ impl Segment {
         let r = self.writer.write_to_known_channel(&header, data);
         self.mcap(r)?;
         self.messages += 1;
+        // The message record: opcode, length, channel, sequence and two times.
+        self.pending += data.len() as u64 + 31;
         Ok(())
     }
 
-    /// Closes the chunk if [`Self::flush_every`] has passed since the last one
-    /// (call it also when nothing comes, so that a quiet second is on disk too).
-    pub fn flush_if_due(&mut self) -> Result<(), RecordError> {
-        if self.flushed.elapsed() >= self.flush_every {
+    /// Whether the open chunk holds its size or more.
+    pub fn chunk_full(&self) -> bool {
+        self.pending >= self.chunk_bytes
+    }
+
+    /// Closes the chunk if it is full or [`Self::flush_every`] has passed since the
+    /// last one (call it also when nothing comes, so that a quiet second is on disk
+    /// too); whether it did.
+    pub fn flush_if_due(&mut self) -> Result<bool, RecordError> {
+        if self.chunk_full() || self.flushed.elapsed() >= self.flush_every {
             self.flush()?;
+            return Ok(true);
         }
-        Ok(())
+        Ok(false)
     }
 
     /// Closes the chunk and flushes the file: everything written so far is readable.
@@ -177,6 +196,7 @@ impl Segment {
         let r = self.writer.flush();
         self.mcap(r)?;
         self.flushed = Instant::now();
+        self.pending = 0;
         Ok(())
     }
 

@@ -1,19 +1,19 @@
 """An independent reader of the recorder's segments: the `mcap` package from PyPI.
 
 Prints, as JSON, every topic's message count, sequences, schema name and encoding,
-the attachments, the first and last log time, and whether the file ended before its
-footer (a killed recorder).
+the attachments, the metadata records (name to their key-value pairs), the first and
+last log time, and whether the file ended before its footer (a killed recorder).
 """
 import json
 import sys
 
 from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, Footer, Message, Schema
+from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 
 def main(path, json_out=None):
-    schemas, channels, counts, attachments = {}, {}, {}, []
+    schemas, channels, counts, attachments, metadata = {}, {}, {}, [], {}
     sequences = {}
     log_times = []
     footer = False
@@ -43,6 +43,8 @@ def main(path, json_out=None):
                     log_times.append(r.log_time)
                 elif isinstance(r, Attachment):
                     attachments.append(r.name)
+                elif isinstance(r, Metadata):
+                    metadata[r.name] = dict(r.metadata)
                 elif isinstance(r, Footer):
                     footer = True
         except (McapError, EOFError, ValueError, struct_error()):
@@ -53,6 +55,7 @@ def main(path, json_out=None):
         "schemas": {c.topic: schemas.get(c.schema_id, "") for c in channels.values()},
         "encodings": {c.topic: c.message_encoding for c in channels.values()},
         "attachments": attachments,
+        "metadata": metadata,
         "log_time": [min(log_times), max(log_times)] if log_times else None,
         "truncated": truncated or not footer,
     }

@@ -39,7 +39,8 @@ fn pose(seq: u64) -> PoseMsg {
     }
 }
 
-/// Writes `n` poses on `robot/3/pose`, sequence = step, log time 1 ms apart.
+/// Writes `n` poses on `robot/3/pose`, sequence = step, log time 1 ms apart, a
+/// chunk closed whenever it is due (as the recorder looks after each round).
 fn write_poses(s: &mut Segment, from: u64, n: u64) {
     let id = s.channel_of::<PoseMsg>("robot/3/pose").unwrap();
     for k in from..from + n {
@@ -52,7 +53,25 @@ fn write_poses(s: &mut Segment, from: u64, n: u64) {
             &encode(&p),
         )
         .unwrap();
+        s.flush_if_due().unwrap();
     }
+}
+
+#[test]
+fn a_chunk_is_closed_once_it_holds_its_size() {
+    let dir = Dir::new("size");
+    let path = dir.0.join(file_name(1));
+    // A period that never passes here: only the size closes chunks.
+    let mut s = Segment::create(&path, 2_000, Duration::from_secs(3600)).unwrap();
+    write_poses(&mut s, 0, 300);
+    assert!(!s.chunk_full(), "just closed, or not full yet");
+    std::mem::forget(s);
+    let on_disk = read_segment(&path).unwrap().messages.len();
+    // A pose record is about 90 bytes: at most one chunk's worth is still open.
+    assert!(
+        (300 - 2_000 / 60..300).contains(&on_disk),
+        "{on_disk} of 300 on disk"
+    );
 }
 
 #[test]

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use summary::{CameraReport, WorldReport};
-use supervise::{Ended, Supervisor};
+use supervise::{Ended, Outcome, Supervisor};
 use swarm::channel::{Bus, Capacity};
 use swarm::run::{Overrides, ProcessLock, RunSpec};
 use swarm::topology::Topology;
@@ -478,6 +478,7 @@ fn run(
             run_dir.display()
         ),
     };
+    clear_previous_results(&run_dir)?;
     let copy = run_dir.join(swarm::run::TOPOLOGY_FILE);
     let text = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
     swarm::report::write_atomic(&copy, &text)
@@ -487,6 +488,44 @@ fn run(
     logs::Iceoryx2Log::into_run(&run_dir)?;
     supervise(&spec, &topo, &bins, quiet, plot, wall_start)
 }
+
+/// What a run leaves in its directory that a later run there must not mix with its
+/// own: a stale `world.json` would stand in for a world that died, the recorder would
+/// add its segments to the old ones, and a stale summary go into the recording.
+fn clear_previous_results(run_dir: &Path) -> Result<()> {
+    let entries = std::fs::read_dir(run_dir)
+        .with_context(|| format!("reading run directory {}", run_dir.display()))?;
+    let mut cleared = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let result = [
+            SUMMARY_FILE,
+            LATENCY_FILE,
+            swarm::report::WORLD_FILE,
+            swarm::report::CAMERA_FILE,
+            swarm::report::RECORDING_FILE,
+            swarm::report::RESERVE_FILE,
+        ]
+        .contains(&name.as_str())
+            || (name.starts_with("recording") && name.ends_with(".mcap"));
+        if result {
+            std::fs::remove_file(entry.path()).with_context(|| {
+                format!("removing the previous run's {}", entry.path().display())
+            })?;
+            cleared += 1;
+        }
+    }
+    if cleared > 0 {
+        eprintln!(
+            "{}: the previous run's results were removed ({cleared} files)",
+            run_dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// The run's summary in its directory.
+const SUMMARY_FILE: &str = "summary.json";
 
 /// The name the supervisor holds in its run directory's locks.
 const SUPERVISOR_LOCK: &str = "supervisor";
@@ -562,71 +601,43 @@ fn supervise(
     if matches!(result, Ok(Ended::Interrupted)) {
         eprintln!("interrupted: stopping the swarm");
     }
-    let outcome = sup.stop_all()?;
+    sup.stop_swarm()?;
+    let ending = Ending {
+        spec,
+        topo,
+        wall_start,
+        world_fallback: sup.last_world_state().map(WorldReport::from_state),
+        camera_fallback: sup.last_camera_report(),
+    };
+    // The recorder closes the recording with the summary in it (MCAP metadata
+    // `summary`): the summary as the swarm's end left it, the recorder running.
+    let path = spec.run_dir.join(SUMMARY_FILE);
+    if sup.recording() {
+        if let Ok(early) = ending.summary(sup.outcome(), false) {
+            // Rewritten below: a failure here is told there.
+            let _ = swarm::report::write_json(&path, &early);
+        }
+    }
+    let outcome = sup.stop_recorder()?;
+    // What a recorder killed at the end left of its reserve.
+    let _ = std::fs::remove_file(spec.run_dir.join(swarm::report::RESERVE_FILE));
     for (name, reason, tail, log) in sup.failure_tails() {
         eprintln!("{name} {reason}; last lines of {}:", log.display());
         for line in tail {
             eprintln!("  | {line}");
         }
     }
-    let fallback = sup.last_world_state().map(WorldReport::from_state);
-    let camera_fallback = sup.last_camera_report();
     let latency = sup.latency_report(false)?;
     drop(sup);
     drop(bus);
     let ended = result?;
-    // Without the world's own report (it was given up, say), the last state the
-    // supervisor read stands in: the summary is made either way.
-    let world: WorldReport = match read_json(&spec.run_dir.join(swarm::report::WORLD_FILE)) {
-        Ok(w) => w,
-        Err(e) => {
-            match fallback {
-                Some(w) => {
-                    eprintln!("the world wrote no final report ({e:#}); using the last state it published");
-                    w
-                }
-                None => return Err(e.context("the world wrote no final report")),
-            }
-        }
-    };
-    let camera: CameraReport = if topo.camera.enabled {
-        match read_json(&spec.run_dir.join(swarm::report::CAMERA_FILE)) {
-            Ok(c) => c,
-            Err(e) => {
-                eprintln!(
-                    "the camera wrote no final report ({e:#}); using the totals of its last frame"
-                );
-                camera_fallback.unwrap_or_default()
-            }
-        }
-    } else {
-        CameraReport::default()
-    };
     let clean = outcome.exits.iter().all(|e| e.success) && outcome.given_up.is_empty();
-    let mut s = summary::build(
-        topo,
-        &world,
-        &camera,
-        wall_start.elapsed().as_secs_f64(),
-        outcome.exits,
-        outcome.restarts,
-        outcome.given_up,
-    );
-    if topo.record.enabled {
-        let file = spec.run_dir.join(swarm::report::RECORDING_FILE);
-        s.recording = Some(
-            match swarm::report::read_json::<swarm::report::RecordingReport>(&file) {
-                Ok(r) => summary::Recording::of(&r),
-                Err(e) => summary::Recording::missing(format!("the recorder left no report: {e}")),
-            },
-        );
-    }
+    let mut s = ending.summary(outcome, true)?;
     if plot && s.recording.as_ref().is_some_and(|r| !r.files.is_empty()) {
         s.pictures = draw_pictures(bins, &spec.run_dir);
     }
     // The summary reaches the terminal whatever becomes of the files (a full disk):
     // the run's results are never lost with them.
-    let path = spec.run_dir.join("summary.json");
     let latency_path = spec.run_dir.join(LATENCY_FILE);
     let mut unwritten = Vec::new();
     for (file, written) in [
@@ -666,6 +677,75 @@ fn supervise(
         }
         Ended::Interrupted => ExitCode::from(130),
     })
+}
+
+/// What a run's summary is made of once its swarm has stopped.
+struct Ending<'a> {
+    spec: &'a RunSpec,
+    topo: &'a Topology,
+    wall_start: Instant,
+    /// The last world state the supervisor read, for a world that left no report.
+    world_fallback: Option<WorldReport>,
+    /// The camera's totals from its last frame, for a camera that left no report.
+    camera_fallback: Option<CameraReport>,
+}
+
+impl Ending<'_> {
+    /// The summary of the run with `outcome`; `say` tells on the console what
+    /// stands in for a missing report.
+    fn summary(&self, outcome: Outcome, say: bool) -> Result<summary::Summary> {
+        let (spec, topo) = (self.spec, self.topo);
+        // Without the world's own report (it was given up, say), the last state the
+        // supervisor read stands in: the summary is made either way.
+        let world: WorldReport = match read_json(&spec.run_dir.join(swarm::report::WORLD_FILE)) {
+            Ok(w) => w,
+            Err(e) => match &self.world_fallback {
+                Some(w) => {
+                    if say {
+                        eprintln!("the world wrote no final report ({e:#}); using the last state it published");
+                    }
+                    w.clone()
+                }
+                None => return Err(e.context("the world wrote no final report")),
+            },
+        };
+        let camera: CameraReport = if topo.camera.enabled {
+            match read_json(&spec.run_dir.join(swarm::report::CAMERA_FILE)) {
+                Ok(c) => c,
+                Err(e) => {
+                    if say {
+                        eprintln!(
+                            "the camera wrote no final report ({e:#}); using the totals of its last frame"
+                        );
+                    }
+                    self.camera_fallback.clone().unwrap_or_default()
+                }
+            }
+        } else {
+            CameraReport::default()
+        };
+        let mut s = summary::build(
+            topo,
+            &world,
+            &camera,
+            self.wall_start.elapsed().as_secs_f64(),
+            outcome.exits,
+            outcome.restarts,
+            outcome.given_up,
+        );
+        if topo.record.enabled {
+            let file = spec.run_dir.join(swarm::report::RECORDING_FILE);
+            s.recording = Some(
+                match swarm::report::read_json::<swarm::report::RecordingReport>(&file) {
+                    Ok(r) => summary::Recording::of(&r),
+                    Err(e) => {
+                        summary::Recording::missing(format!("the recorder left no report: {e}"))
+                    }
+                },
+            );
+        }
+        Ok(s)
+    }
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {

@@ -78,6 +78,12 @@ pub struct ChannelTally {
 /// Name of the recorder's report in a run directory.
 pub const RECORDING_FILE: &str = "recording.json";
 
+/// Space the recorder holds in the run directory while it writes: a full disk stops
+/// the recording, and the recorder gives this back so that its report saying why,
+/// the footer and the supervisor's summary can still be written. Gone once the
+/// recorder has ended (the supervisor removes what a killed recorder left).
+pub const RESERVE_FILE: &str = "recording.reserve";
+
 /// One robot's final true pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FinalPose {

@@ -56,6 +56,34 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
     let v = e2e::mcap_py::read_with(tmp, &dir.join("recording.mcap"), Some(&views));
     assert_eq!(v["truncated"], false);
     assert_eq!(v["attachments"], serde_json::json!(["topology.toml"]));
+    // The run and its summary travel with the recording: `run.json` as it was, and
+    // the summary as the swarm's end left it (before the recording was closed).
+    let meta = &v["metadata"];
+    let run: Value = serde_json::from_str(meta["run"]["json"].as_str().expect("run.json")).unwrap();
+    let run_file: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run, run_file);
+    assert_eq!(meta["run"]["name"], "thesis-avoidance");
+    let inside: Value =
+        serde_json::from_str(meta["summary"]["json"].as_str().expect("the summary")).unwrap();
+    for key in [
+        "name",
+        "seed",
+        "sim_time_s",
+        "final_mean",
+        "mean_error_m",
+        "contacts",
+        "restarts",
+    ] {
+        assert_eq!(
+            inside[key], summary[key],
+            "{key} in the recording's summary"
+        );
+    }
+    assert_eq!(
+        inside["recording"]["complete"], false,
+        "written before the footer"
+    );
     let world: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("world.json")).unwrap()).unwrap();
     // States, ticks and odometry of steps 0..=last, each its publisher's count.
@@ -360,4 +388,115 @@ fn a_realtime_recording_replayed_at_twice_its_rate_is_seen_again_on_every_channe
             "{channel}"
         );
     }
+}
+
+#[test]
+fn a_run_in_a_used_directory_records_itself_alone() {
+    let dir = run_dir("record-reused");
+    let file = workspace().join("topologies/thesis-avoidance.toml");
+    let args = ["--mode", "lockstep", "--duration", "1"];
+    let first = start_file(&dir, &file, &args)
+        .wait(LIMIT)
+        .assert_ended(0, &[]);
+    // A leftover of a dead run besides: a later segment and a stale world report.
+    std::fs::copy(dir.join("recording.mcap"), dir.join("recording.2.mcap")).unwrap();
+    let again = start_file(&dir, &file, &["--mode", "lockstep", "--duration", "2"]).wait(LIMIT);
+    assert!(
+        again
+            .stderr
+            .contains("the previous run's results were removed (7 files)"),
+        "{}",
+        again.stderr
+    );
+    let summary = again.assert_ended(0, &[]);
+    let rec = &summary["recording"];
+    assert_eq!(
+        rec["files"],
+        serde_json::json!(["recording.mcap"]),
+        "{rec:#}"
+    );
+    assert!(!dir.join("recording.2.mcap").exists());
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let v = e2e::mcap_py::read(tmp, &dir.join("recording.mcap"));
+    // This run's 2 s only: its ticks counted from 1, as many as its steps.
+    let world: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("world.json")).unwrap()).unwrap();
+    assert_ne!(summary["sim_time_s"], first["sim_time_s"]);
+    assert_eq!(world["sim_time_s"], summary["sim_time_s"], "{world}");
+    assert_eq!(
+        contiguous(&v, "clock/tick"),
+        world["steps"].as_u64().unwrap() + 1
+    );
+    let inside: Value =
+        serde_json::from_str(v["metadata"]["summary"]["json"].as_str().unwrap()).unwrap();
+    assert_eq!(
+        inside["sim_time_s"], summary["sim_time_s"],
+        "this run's summary, not the last one's"
+    );
+}
+
+/// A full disk: the run directory on a 3 MiB tmpfs of a mount namespace of its own
+/// (`unshare`, so that no mount outlives the test), copied out before the namespace
+/// ends. The lockstep recording fills it about 15 s into the run, whatever the load.
+#[test]
+fn a_full_disk_stops_the_recording_and_says_why_and_the_swarm_runs_on() {
+    let dir = run_dir("record-full-disk");
+    let (disk, out) = (dir.join("disk"), dir.join("out"));
+    std::fs::create_dir_all(&disk).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    let file = workspace().join("topologies/thesis-avoidance.toml");
+    let supervisor = e2e::bin_dir().join("supervisor");
+    let script = format!(
+        "mount -t tmpfs -o size=3m tmpfs {disk} && {sup} run {file} --mode lockstep --duration 60 --no-plot --quiet --run-dir {disk}/run; rc=$?; cp -r {disk}/run/. {out}/; exit $rc",
+        disk = disk.display(),
+        sup = supervisor.display(),
+        file = file.display(),
+        out = out.display(),
+    );
+    let args = ["--user", "--map-root-user", "--mount", "sh", "-c", &script];
+    let ran = e2e::Supervisor::start_program(Path::new("unshare"), &args, &dir).wait(LIMIT);
+    let said = format!("{}{}", ran.stdout, ran.stderr);
+    assert_eq!(ran.status.code(), Some(0), "{said}");
+    let read = |name: &str| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(name)).expect(name)).unwrap()
+    };
+    let summary = read("summary.json");
+    let world = read("world.json");
+    // The swarm ran its whole minute, every process to a clean exit.
+    assert_eq!(summary["sim_time_s"], world["sim_time_s"]);
+    assert!(world["sim_time_s"].as_f64().unwrap() >= 60.0, "{world}");
+    for e in summary["exits"].as_array().unwrap() {
+        assert_eq!(e["success"], true, "{e}");
+    }
+    // The summary says why the recording stopped.
+    let rec = &summary["recording"];
+    assert_eq!(rec["complete"], false, "{rec:#}");
+    let errors = rec["errors"].as_array().unwrap();
+    assert_eq!(errors.len(), 1, "{rec:#}");
+    assert!(
+        errors[0]
+            .as_str()
+            .unwrap()
+            .contains("No space left on device"),
+        "{rec:#}"
+    );
+    assert!(said.contains("No space left on device"), "{said}");
+    assert!(
+        !out.join("recording.reserve").exists(),
+        "the reserve given back"
+    );
+    // What the file holds, the report counts: channel by channel, to the message.
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let v = e2e::mcap_py::read(tmp, &out.join("recording.mcap"));
+    assert_eq!(v["truncated"], true, "no footer on a full disk");
+    let channels = rec["channels"].as_object().expect("per channel counts");
+    assert!(channels.len() > 20, "{rec:#}");
+    for (topic, c) in channels {
+        assert_eq!(v["messages"][topic], c["messages"], "{topic}");
+    }
+    let ticks = v["messages"]["clock/tick"].as_u64().unwrap();
+    assert!(
+        ticks > 300 && ticks < world["steps"].as_u64().unwrap(),
+        "{ticks} ticks on disk"
+    );
 }

@@ -12,7 +12,7 @@ use swarm::process::Process;
 use swarm::resume::WorldResume;
 
 impl Supervisor<'_> {
-    /// The run's latency profile so far (after `stop_all`: the whole run's, every
+    /// The run's latency profile so far (after `stop_recorder`: the whole run's, every
     /// process's last word included).
     pub fn latency_report(&mut self, recent: bool) -> Result<Report> {
         self.read_stats()?;
@@ -40,16 +40,26 @@ impl Supervisor<'_> {
         ))
     }
 
-    /// Ends the run: SIGTERM to every live process (a child's whole group), a grace
-    /// period while their output is still logged, SIGKILL to what is left, every
-    /// child reaped. Returns how each process ended.
-    pub fn stop_all(&mut self) -> Result<Outcome> {
+    /// Ends every process but the recorder: SIGTERM to each (a child's whole group),
+    /// a grace period while their output is still logged, SIGKILL to what is left,
+    /// every child reaped. The recorder meanwhile takes in what the others say last
+    /// (their final statuses, the last commands); [`Self::stop_recorder`] ends it.
+    pub fn stop_swarm(&mut self) -> Result<()> {
         self.ending = true;
-        // The recorder last: it takes in what the others say last (their final
-        // statuses, the last commands) before it closes the recording.
-        self.stop_wave(|p| p != Process::Recorder)?;
-        self.stop_wave(|_| true)?;
-        Ok(Outcome {
+        self.stop_wave(|p| p != Process::Recorder)
+    }
+
+    /// Whether a recorder is still running (it closes the recording when stopped).
+    pub fn recording(&self) -> bool {
+        self.procs
+            .iter()
+            .any(|p| p.process == Process::Recorder && p.life.is_some())
+    }
+
+    /// How each process ended so far (the recorder is running until
+    /// [`Self::stop_recorder`]).
+    pub fn outcome(&self) -> Outcome {
+        Outcome {
             exits: self
                 .procs
                 .iter()
@@ -63,14 +73,21 @@ impl Supervisor<'_> {
                     )
                 })
                 .collect(),
-            restarts: std::mem::take(&mut self.records),
+            restarts: self.records.clone(),
             given_up: self
                 .procs
                 .iter()
                 .filter(|p| p.state == State::GivenUp)
                 .map(|p| p.name.clone())
                 .collect(),
-        })
+        }
+    }
+
+    /// Ends the recorder after [`Self::stop_swarm`]; how each process ended.
+    pub fn stop_recorder(&mut self) -> Result<Outcome> {
+        self.ending = true;
+        self.stop_wave(|_| true)?;
+        Ok(self.outcome())
     }
 
     /// SIGTERM to the live processes `which` picks, the grace, SIGKILL, reaped.
