@@ -632,7 +632,9 @@ fn supervise(
     drop(bus);
     let ended = result?;
     let clean = outcome.exits.iter().all(|e| e.success) && outcome.given_up.is_empty();
-    let mut s = ending.summary(outcome, true)?;
+    // A replay has no world nor camera to report: its figures are the replayed
+    // last state's, as the supervisor read it.
+    let mut s = ending.summary(outcome, spec.overrides.replay.is_none())?;
     if plot && s.recording.as_ref().is_some_and(|r| !r.files.is_empty()) {
         s.pictures = draw_pictures(bins, &spec.run_dir);
     }

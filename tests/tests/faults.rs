@@ -364,7 +364,9 @@ fn a_run_directory_too_small_for_the_topology_is_refused_naming_the_file_and_lea
 
 #[test]
 fn a_disk_that_fills_during_the_run_loses_no_figure_from_the_terminal_and_leaves_nothing() {
-    let t = on_tiny_disk("disk-full", "1m", &["--duration", "6"]);
+    // Unrecorded: a recorder gives back the space it holds when its writes fail, and
+    // the summary would then be written (`recording.rs` has that run).
+    let t = on_tiny_disk("disk-full", "1m", &["--duration", "6", "--no-record"]);
     wait_running(&t.sup);
     // The supervisor's view of the tmpfs, through its mount namespace.
     let inside = PathBuf::from(format!("/proc/{}/root", t.sup.pid()))
