@@ -5,6 +5,17 @@
 
 use serde::{Serialize, Serializer};
 
+/// A Foxglove enum: its integer on the wire.
+macro_rules! on_the_wire_as_u8 {
+    ($t:ty) => {
+        impl Serialize for $t {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_u8(*self as u8)
+            }
+        }
+    };
+}
+
 /// A point in time: `foxglove` `time`, seconds and nanoseconds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct Time {
@@ -166,11 +177,7 @@ pub enum LineType {
     List = 2,
 }
 
-impl Serialize for LineType {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_u8(*self as u8)
-    }
-}
+on_the_wire_as_u8!(LineType);
 
 /// `foxglove.LinePrimitive`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -270,11 +277,7 @@ pub enum DeletionType {
     All = 1,
 }
 
-impl Serialize for DeletionType {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_u8(*self as u8)
-    }
-}
+on_the_wire_as_u8!(DeletionType);
 
 /// `foxglove.SceneEntityDeletion`: entities older than `timestamp` go.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -311,11 +314,7 @@ pub enum Level {
     Fatal = 5,
 }
 
-impl Serialize for Level {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_u8(*self as u8)
-    }
-}
+on_the_wire_as_u8!(Level);
 
 /// `foxglove.Log`.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -188,17 +188,21 @@ impl<'a> Scene<'a> {
             .any(|r| self.estimates(r.id).next().is_some())
     }
 
+    /// The positions of the topology's robots that state `s` has, sane.
+    fn positions(&self, s: &State) -> Vec<Point2<f64>> {
+        self.robots
+            .iter()
+            .filter_map(|r| s.position(r.id))
+            .collect()
+    }
+
     /// Over time, the distance from the mean of the robots' positions (those in the
     /// state) to `target`.
     pub fn mean_distance(&self, target: Point2<f64>) -> Vec<(f64, f64)> {
         self.states
             .iter()
             .filter_map(|s| {
-                let ps: Vec<_> = self
-                    .robots
-                    .iter()
-                    .filter_map(|r| s.position(r.id))
-                    .collect();
+                let ps = self.positions(s);
                 let n = ps.len() as f64;
                 let sum = ps
                     .iter()
@@ -222,11 +226,7 @@ impl<'a> Scene<'a> {
         self.states
             .iter()
             .filter_map(|s| {
-                let ps: Vec<_> = self
-                    .robots
-                    .iter()
-                    .filter_map(|r| s.position(r.id))
-                    .collect();
+                let ps = self.positions(s);
                 let mut least: Option<f64> = None;
                 for (i, a) in ps.iter().enumerate() {
                     for b in &ps[i + 1..] {
