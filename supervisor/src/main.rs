@@ -20,6 +20,7 @@ use std::time::{Duration, Instant};
 use summary::{CameraReport, WorldReport};
 use supervise::{Ended, Outcome, Supervisor};
 use swarm::channel::{Bus, Capacity};
+use swarm::process::Process;
 use swarm::run::{Overrides, ProcessLock, RunSpec};
 use swarm::topology::Topology;
 
@@ -613,7 +614,12 @@ fn supervise(
     // `summary`): the summary as the swarm's end left it, the recorder running.
     let path = spec.run_dir.join(SUMMARY_FILE);
     if sup.recording() {
-        if let Ok(early) = ending.summary(sup.outcome(), false) {
+        if let Ok(mut early) = ending.summary(sup.outcome(), false) {
+            // Alive, and not by hand: it is about to close the file this goes into.
+            let recorder = Process::Recorder.to_string();
+            for e in early.exits.iter_mut().filter(|e| e.process == recorder) {
+                e.status = "closing the recording".to_string();
+            }
             // Rewritten below: a failure here is told there.
             let _ = swarm::report::write_json(&path, &early);
         }

@@ -84,6 +84,13 @@ fn a_lockstep_run_records_every_message_of_every_channel() {
         inside["recording"]["complete"], false,
         "written before the footer"
     );
+    let exits = inside["exits"].as_array().unwrap();
+    let recorder = exits.iter().find(|e| e["process"] == "recorder").unwrap();
+    assert_eq!(recorder["status"], "closing the recording", "{recorder}");
+    assert!(exits
+        .iter()
+        .filter(|e| e["process"] != "recorder")
+        .all(|e| e["success"] == true));
     let world: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("world.json")).unwrap()).unwrap();
     // States, ticks and odometry of steps 0..=last, each its publisher's count.
