@@ -96,6 +96,7 @@ pub mod events;
 pub mod narrow_phase;
 pub mod outcome;
 pub mod radio;
+pub mod range;
 pub mod resume;
 pub mod solver;
 

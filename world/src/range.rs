@@ -1,0 +1,283 @@
+//! Range sensing (seed 000's Nomad 200): what one beam of a ring returns, a sonar's
+//! or an infrared's cone, is the nearest surface inside its cone, another robot's
+//! body or a wall. A robot behind a nearer one is not seen: the nearer one answers.
+//!
+//! The cone is the set of points whose bearing from the sensor is within
+//! `half_angle` of the beam's axis (below 90 degrees). The distance to the nearest
+//! point of a convex body inside a convex cone is either the body's nearest point,
+//! when that lies in the cone, or lies on one of the cone's two edges (the minimum of
+//! a convex function over the intersection of two convex sets is at the free
+//! minimum or on the boundary of the constraint): so a disc or a segment takes the
+//! free nearest point and the two edge rays, no sampling. The tests check it
+//! against a brute force over points of the body.
+
+use nalgebra::{Point2, Vector2};
+
+/// One beam: where it starts, where it points, how wide and how far it sees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Beam {
+    pub origin: Point2<f64>,
+    /// Unit vector along the cone's axis.
+    pub axis: Vector2<f64>,
+    /// Half the cone's opening, in (0, pi/2).
+    pub half_angle_rad: f64,
+    /// Nothing farther answers.
+    pub max_m: f64,
+}
+
+impl Beam {
+    /// A beam from `origin` along `bearing_rad` (world frame).
+    pub fn new(origin: Point2<f64>, bearing_rad: f64, half_angle_rad: f64, max_m: f64) -> Beam {
+        let (s, c) = bearing_rad.sin_cos();
+        Beam {
+            origin,
+            axis: Vector2::new(c, s),
+            half_angle_rad,
+            max_m,
+        }
+    }
+
+    /// Whether `p` lies inside the cone (its apex counts as inside).
+    pub fn contains(&self, p: Point2<f64>) -> bool {
+        let rel = p - self.origin;
+        let n = rel.norm();
+        n == 0.0 || rel.dot(&self.axis) >= n * self.half_angle_rad.cos() - 1e-12 * n
+    }
+
+    /// The cone's two edges, as unit vectors.
+    fn edges(&self) -> [Vector2<f64>; 2] {
+        let (s, c) = self.half_angle_rad.sin_cos();
+        let a = self.axis;
+        [
+            Vector2::new(a.x * c - a.y * s, a.x * s + a.y * c),
+            Vector2::new(a.x * c + a.y * s, -a.x * s + a.y * c),
+        ]
+    }
+
+    fn within(&self, d: f64) -> Option<f64> {
+        (d <= self.max_m).then_some(d)
+    }
+
+    /// The distance to the nearest point of the disc (`centre`, `radius`) inside the
+    /// cone, if there is one within range; 0 when the sensor is inside the disc.
+    pub fn to_disc(&self, centre: Point2<f64>, radius: f64) -> Option<f64> {
+        let rel = centre - self.origin;
+        let dist = rel.norm();
+        if dist <= radius {
+            return Some(0.0);
+        }
+        // The disc's nearest point lies on the line to its centre.
+        if self.contains(centre) {
+            return self.within(dist - radius);
+        }
+        let c = dist * dist - radius * radius;
+        let hit = |d: Vector2<f64>| {
+            let b = rel.dot(&d);
+            let disc = b * b - c;
+            (b > 0.0 && disc >= 0.0).then(|| b - disc.sqrt())
+        };
+        let [l, r] = self.edges();
+        let nearest = match (hit(l), hit(r)) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        nearest.and_then(|d| self.within(d))
+    }
+
+    /// The distance to the nearest point of the segment `a`..`b` inside the cone, if
+    /// there is one within range.
+    pub fn to_segment(&self, a: Point2<f64>, b: Point2<f64>) -> Option<f64> {
+        let o = self.origin;
+        let ab = b - a;
+        let len2 = ab.norm_squared();
+        let t = if len2 > 0.0 {
+            ((o - a).dot(&ab) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let q = a + ab * t;
+        if self.contains(q) {
+            return self.within((q - o).norm());
+        }
+        // The part of the segment inside the cone ends at an endpoint inside it or
+        // where an edge crosses it: the nearest point of that part is one of these.
+        let mut best: Option<f64> = None;
+        let mut take = |d: f64| best = Some(best.map_or(d, |x: f64| x.min(d)));
+        for p in [a, b] {
+            if self.contains(p) {
+                take((p - o).norm());
+            }
+        }
+        for e in self.edges() {
+            // o + s e = a + u ab, s >= 0, u in [0, 1].
+            let den = e.x * (-ab.y) - e.y * (-ab.x);
+            if den.abs() < 1e-15 {
+                continue;
+            }
+            let w = a - o;
+            let s = (w.x * (-ab.y) - w.y * (-ab.x)) / den;
+            let u = (e.x * w.y - e.y * w.x) / den;
+            if s >= 0.0 && (0.0..=1.0).contains(&u) {
+                take(s);
+            }
+        }
+        best.and_then(|d| self.within(d))
+    }
+
+    /// The distance to the nearest wall of the box `min`..`max` (from inside) in the
+    /// cone, if within range.
+    pub fn to_walls(&self, min: Point2<f64>, max: Point2<f64>) -> Option<f64> {
+        let corners = [
+            min,
+            Point2::new(max.x, min.y),
+            max,
+            Point2::new(min.x, max.y),
+        ];
+        (0..4)
+            .filter_map(|i| self.to_segment(corners[i], corners[(i + 1) % 4]))
+            .reduce(f64::min)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// The nearest of many points of the body inside the cone: what the exact
+    /// answers must agree with to the sampling's resolution.
+    fn brute(beam: &Beam, points: impl Iterator<Item = Point2<f64>>) -> Option<f64> {
+        points
+            .filter(|p| beam.contains(*p))
+            .map(|p| (p - beam.origin).norm())
+            .filter(|d| *d <= beam.max_m)
+            .reduce(f64::min)
+    }
+
+    fn disc_points(c: Point2<f64>, r: f64) -> impl Iterator<Item = Point2<f64>> {
+        (0..=200).flat_map(move |i| {
+            (0..720).map(move |k| {
+                let rho = r * i as f64 / 200.0;
+                let a = 2.0 * PI * k as f64 / 720.0;
+                c + Vector2::new(rho * a.cos(), rho * a.sin())
+            })
+        })
+    }
+
+    fn segment_points(a: Point2<f64>, b: Point2<f64>) -> impl Iterator<Item = Point2<f64>> {
+        (0..=20_000).map(move |i| a + (b - a) * (i as f64 / 20_000.0))
+    }
+
+    fn agree(exact: Option<f64>, sampled: Option<f64>, tol: f64, what: &str) {
+        match (exact, sampled) {
+            (Some(e), Some(s)) => assert!(
+                e <= s + 1e-9 && s - e <= tol,
+                "{what}: exact {e}, sampled {s}"
+            ),
+            // A sliver of the body inside the cone can fall between samples.
+            (Some(e), None) => assert!(tol > 0.0, "{what}: exact {e}, no sample inside"),
+            (None, Some(s)) => panic!("{what}: no answer, but a point at {s} is inside"),
+            (None, None) => {}
+        }
+    }
+
+    #[test]
+    fn a_disc_answers_its_nearest_point_inside_the_cone() {
+        // A sonar of the Nomad's ring: 22.5 degree spacing, a cone of about 25
+        // degrees, 6.5 m.
+        let half = 12.5_f64.to_radians();
+        let mut cases = 0;
+        for k in 0..36 {
+            let bearing = k as f64 * 10_f64.to_radians();
+            let beam = Beam::new(Point2::new(0.3, -0.2), bearing, half, 6.5);
+            for (cx, cy, r) in [
+                (2.0, 0.0, 0.23),
+                (1.0, 1.0, 0.23),
+                (0.0, 3.0, 0.5),
+                (-2.0, -0.5, 0.23),
+                (0.5, -0.1, 0.23),
+                (5.0, 4.0, 1.0),
+            ] {
+                let c = Point2::new(cx, cy);
+                let exact = beam.to_disc(c, r);
+                agree(exact, brute(&beam, disc_points(c, r)), 0.01, "disc");
+                cases += usize::from(exact.is_some());
+            }
+        }
+        assert!(cases > 20, "the cases reach the cone: {cases}");
+    }
+
+    #[test]
+    fn a_disc_off_the_axis_answers_on_the_cone_edge() {
+        // The centre at 20 degrees, outside a 12.5 degree cone, the body reaching in.
+        let beam = Beam::new(Point2::origin(), 0.0, 12.5_f64.to_radians(), 10.0);
+        let c = Point2::new(
+            2.0 * 20_f64.to_radians().cos(),
+            2.0 * 20_f64.to_radians().sin(),
+        );
+        let d = beam
+            .to_disc(c, 0.4)
+            .expect("the body reaches into the cone");
+        assert!(d > 2.0 - 0.4, "farther than the body's nearest point: {d}");
+        let hit = beam.origin + beam.edges()[0] * d;
+        assert!(((hit - c).norm() - 0.4).abs() < 1e-9, "on the disc's rim");
+        // Too far round: nothing.
+        assert_eq!(beam.to_disc(Point2::new(0.0, 2.0), 0.4), None);
+        // Behind: nothing.
+        assert_eq!(beam.to_disc(Point2::new(-2.0, 0.0), 0.4), None);
+        // Inside the body: touching.
+        assert_eq!(beam.to_disc(Point2::new(0.1, 0.0), 0.4), Some(0.0));
+    }
+
+    #[test]
+    fn a_nearer_body_is_what_the_beam_returns() {
+        let beam = Beam::new(Point2::origin(), 0.0, 12.5_f64.to_radians(), 6.5);
+        let near = beam.to_disc(Point2::new(1.0, 0.0), 0.23).unwrap();
+        let far = beam.to_disc(Point2::new(2.0, 0.0), 0.23).unwrap();
+        assert!((near - 0.77).abs() < 1e-12 && (far - 1.77).abs() < 1e-12);
+        // Out of range.
+        assert_eq!(beam.to_disc(Point2::new(7.0, 0.0), 0.23), None);
+    }
+
+    #[test]
+    fn a_segment_answers_its_nearest_point_inside_the_cone() {
+        let half = 12.5_f64.to_radians();
+        let mut cases = 0;
+        for k in 0..72 {
+            let bearing = k as f64 * 5_f64.to_radians();
+            let beam = Beam::new(Point2::new(0.4, 0.1), bearing, half, 6.5);
+            for (a, b) in [
+                ((2.0, -1.0), (2.0, 1.0)),
+                ((-1.0, 1.5), (3.0, 2.5)),
+                ((-3.0, -3.0), (-3.0, 3.0)),
+                ((1.0, 0.5), (1.5, 0.6)),
+                ((0.0, -2.0), (5.0, -2.0)),
+            ] {
+                let (a, b) = (Point2::new(a.0, a.1), Point2::new(b.0, b.1));
+                let exact = beam.to_segment(a, b);
+                agree(exact, brute(&beam, segment_points(a, b)), 0.002, "segment");
+                cases += usize::from(exact.is_some());
+            }
+        }
+        assert!(cases > 40, "the cases reach the cone: {cases}");
+    }
+
+    #[test]
+    fn the_walls_of_the_field_answer_from_inside() {
+        let (min, max) = (Point2::new(0.0, 0.0), Point2::new(4.0, 3.0));
+        let half = 12.5_f64.to_radians();
+        // Straight at the right wall: its perpendicular distance.
+        let beam = Beam::new(Point2::new(1.0, 1.5), 0.0, half, 6.5);
+        assert!((beam.to_walls(min, max).unwrap() - 3.0).abs() < 1e-12);
+        // Into a corner: the nearer wall's edge of the cone.
+        let beam = Beam::new(Point2::new(3.5, 2.5), 45_f64.to_radians(), half, 6.5);
+        let d = beam.to_walls(min, max).unwrap();
+        assert!(
+            d > 0.5 && d < 0.5 / (45_f64 - 12.5).to_radians().cos() + 1e-9,
+            "{d}"
+        );
+        // A short infrared sees no wall far off.
+        let ir = Beam::new(Point2::new(2.0, 1.5), PI, half, 0.6);
+        assert_eq!(ir.to_walls(min, max), None);
+    }
+}
