@@ -16,6 +16,7 @@ use nalgebra::{Point2, Vector2};
 /// One beam: where it starts, where it points, how wide and how far it sees.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Beam {
+    /// The sensor, on the robot's rim.
     pub origin: Point2<f64>,
     /// Unit vector along the cone's axis.
     pub axis: Vector2<f64>,
