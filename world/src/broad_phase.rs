@@ -179,6 +179,20 @@ impl Grid {
         }
     }
 
+    /// Calls `f(slot)` for every sorted slot whose cell overlaps the square of
+    /// half-width `reach` around `(x, y)`: every robot whose centre is within
+    /// `reach`, and some farther (the caller measures). Each row of cells is one run
+    /// of slots. For range sensing: the bodies a ring of beams may meet.
+    pub(crate) fn for_each_within(&self, x: f64, y: f64, reach: f64, mut f: impl FnMut(usize)) {
+        let (cx0, cy0) = self.column_row(x - reach, y - reach);
+        let (cx1, cy1) = self.column_row(x + reach, y + reach);
+        for cy in cy0..=cy1 {
+            let lo = self.cell_start[self.cell_index(cx0, cy)] as usize;
+            let hi = self.cell_start[self.cell_index(cx1, cy) + 1] as usize;
+            (lo..hi).for_each(&mut f);
+        }
+    }
+
     /// The smallest squared centre distance between two robots, if it is below
     /// `bound2`; otherwise `bound2`. Searches square rings of cells outward from
     /// each robot, stopping once a ring cannot hold anything closer than the best

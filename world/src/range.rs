@@ -140,6 +140,66 @@ impl Beam {
     }
 }
 
+/// A ring of beams around a robot's rim, evenly spaced: beam `k` points at
+/// `first_rad + k 2 pi / beams` from the robot's heading (the Nomad 200's 16 sonars,
+/// 22.5 degrees apart, or its 16 infrared sensors).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ring {
+    pub beams: usize,
+    /// Bearing of beam 0 from the heading.
+    pub first_rad: f64,
+    /// Half of each beam's cone.
+    pub half_angle_rad: f64,
+    /// Nothing farther answers.
+    pub max_m: f64,
+}
+
+impl Ring {
+    /// Beam `k` of a robot at `(centre, heading_rad)`, the sensors on its rim at
+    /// `rim_m` from the centre.
+    pub fn beam(&self, centre: Point2<f64>, heading_rad: f64, rim_m: f64, k: usize) -> Beam {
+        let bearing =
+            heading_rad + self.first_rad + k as f64 * std::f64::consts::TAU / self.beams as f64;
+        let (s, c) = bearing.sin_cos();
+        Beam::new(
+            centre + Vector2::new(c, s) * rim_m,
+            bearing,
+            self.half_angle_rad,
+            self.max_m,
+        )
+    }
+
+    /// Every beam's reading into `out` (cleared first): the nearest of the discs
+    /// `bodies` (centre, radius; the robot's own left out by the caller) and the
+    /// walls of the box `walls`, or `None` where nothing is within range.
+    pub fn cast(
+        &self,
+        centre: Point2<f64>,
+        heading_rad: f64,
+        rim_m: f64,
+        bodies: &[(Point2<f64>, f64)],
+        walls: (Point2<f64>, Point2<f64>),
+        out: &mut Vec<Option<f64>>,
+    ) {
+        out.clear();
+        for k in 0..self.beams {
+            let beam = self.beam(centre, heading_rad, rim_m, k);
+            let nearest = bodies
+                .iter()
+                .filter_map(|&(c, r)| beam.to_disc(c, r))
+                .chain(beam.to_walls(walls.0, walls.1))
+                .reduce(f64::min);
+            out.push(nearest);
+        }
+    }
+
+    /// How far from a robot's centre a body can be and still answer: what a
+    /// broad-phase query must reach, for bodies of radius at most `body_m`.
+    pub fn reach(&self, rim_m: f64, body_m: f64) -> f64 {
+        rim_m + self.max_m + body_m
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -280,5 +340,82 @@ mod tests {
         // A short infrared sees no wall far off.
         let ir = Beam::new(Point2::new(2.0, 1.5), PI, half, 0.6);
         assert_eq!(ir.to_walls(min, max), None);
+    }
+
+    /// The Nomad 200's sonar ring: 16 beams, 22.5 degrees apart, about 25 degree
+    /// cones, 6.5 m (255 in).
+    fn sonar() -> Ring {
+        Ring {
+            beams: 16,
+            first_rad: 0.0,
+            half_angle_rad: 12.5_f64.to_radians(),
+            max_m: 6.5,
+        }
+    }
+
+    #[test]
+    fn a_ring_sees_the_nearer_of_two_robots_in_a_row_and_the_walls_elsewhere() {
+        let ring = sonar();
+        let me = Point2::new(2.0, 2.0);
+        let r = 0.2286; // 9 in
+        let bodies = [(Point2::new(3.0, 2.0), r), (Point2::new(4.0, 2.0), r)];
+        let walls = (Point2::new(0.0, 0.0), Point2::new(6.0, 5.0));
+        let mut out = Vec::new();
+        ring.cast(me, 0.0, r, &bodies, walls, &mut out);
+        assert_eq!(out.len(), 16);
+        // Beam 0 looks along the heading at the nearer robot, from the rim.
+        assert!(
+            (out[0].unwrap() - (1.0 - 2.0 * r)).abs() < 1e-12,
+            "{:?}",
+            out[0]
+        );
+        // Beam 8 looks back at the left wall.
+        assert!((out[8].unwrap() - (2.0 - r)).abs() < 1e-12, "{:?}", out[8]);
+        // Turned half a turn, the same robot is behind beam 8.
+        ring.cast(me, std::f64::consts::PI, r, &bodies, walls, &mut out);
+        assert!(
+            (out[8].unwrap() - (1.0 - 2.0 * r)).abs() < 1e-9,
+            "{:?}",
+            out[8]
+        );
+    }
+
+    #[test]
+    fn the_broad_phase_gives_a_ring_every_body_it_can_see() {
+        use crate::broad_phase::Grid;
+        let ring = sonar();
+        let n = 300;
+        let (min, max) = (Point2::new(0.0, 0.0), Point2::new(30.0, 20.0));
+        let mut rng = swarm::rng::Stream::new(7, "world", "range-test");
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for _ in 0..n {
+            x.push(0.3 + 29.4 * rng.uniform());
+            y.push(0.3 + 19.4 * rng.uniform());
+        }
+        let radius = vec![0.2286; n];
+        let mut grid = Grid::new(min, max, 0.6, n);
+        grid.build(&x, &y, &radius, &vec![true; n]);
+        let (mut all, mut near) = (Vec::new(), Vec::new());
+        let mut bodies = Vec::new();
+        let mut seen = 0;
+        for i in 0..n {
+            let me = Point2::new(x[i], y[i]);
+            let others: Vec<_> = (0..n)
+                .filter(|&j| j != i)
+                .map(|j| (Point2::new(x[j], y[j]), radius[j]))
+                .collect();
+            ring.cast(me, 0.3 * i as f64, 0.2286, &others, (min, max), &mut all);
+            bodies.clear();
+            grid.for_each_within(me.x, me.y, ring.reach(0.2286, 0.2286), |slot| {
+                if grid.order[slot] as usize != i {
+                    bodies.push((Point2::new(grid.x[slot], grid.y[slot]), grid.radius[slot]));
+                }
+            });
+            assert!(bodies.len() < n - 1, "the query is not all pairs");
+            ring.cast(me, 0.3 * i as f64, 0.2286, &bodies, (min, max), &mut near);
+            assert_eq!(all, near, "robot {i}");
+            seen += all.iter().flatten().count();
+        }
+        assert!(seen > 1000, "the beams met something: {seen}");
     }
 }
