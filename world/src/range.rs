@@ -145,6 +145,7 @@ impl Beam {
 /// 22.5 degrees apart, or its 16 infrared sensors).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ring {
+    /// How many beams, evenly spaced.
     pub beams: usize,
     /// Bearing of beam 0 from the heading.
     pub first_rad: f64,
