@@ -91,10 +91,17 @@ impl CameraParams {
     /// skew from a badly fixed mount, limited view, frame lag, blur) without numbers, so
     /// every other value is an assumption for a webcam of that class.
     pub fn logitech_c600(field: &Field) -> Self {
-        let mut c = CameraParams {
+        let mut c = Self::c600_at(field_centre(field), 1.0);
+        c.height_m = c.height_to_see(field);
+        c
+    }
+
+    /// The C600 of [`Self::logitech_c600`] at `position`, `height_m` up.
+    fn c600_at(position: Point2<f64>, height_m: f64) -> Self {
+        CameraParams {
             enabled: true,
-            position: field_centre(field),
-            height_m: 1.0, // set below
+            position,
+            height_m,
             width_px: 1600,
             height_px: 1200,
             // About 60 degrees horizontal field of view.
@@ -120,14 +127,12 @@ impl CameraParams {
             dropout_base: 0.02,
             blur_limit_px: 12.0,
             lights_off: Vec::new(),
-        };
-        c.height_m = c.height_to_see(field);
-        c
+        }
     }
 
-    /// A camera with no errors: no noise, latency, distortion, tilt, blur or dropouts, a
-    /// frame every control period, and the whole field in view (C600 intrinsics).
-    pub fn perfect(field: &Field, control_period_s: f64) -> Self {
+    /// The same camera with no errors: no noise, latency, distortion, tilt, blur or
+    /// dropouts.
+    fn without_errors(self) -> Self {
         CameraParams {
             k1: 0.0,
             k2: 0.0,
@@ -137,12 +142,20 @@ impl CameraParams {
             tilt_roll_rad: 0.0,
             tilt_pitch_rad: 0.0,
             pixel_noise_px: 0.0,
-            frame_rate_hz: 1.0 / control_period_s,
             latency_s: 0.0,
-            exposure_s: 0.0,
             dropout_base: 0.0,
             blur_limit_px: f64::INFINITY,
-            ..CameraParams::logitech_c600(field)
+            ..self
+        }
+    }
+
+    /// A camera with no errors: no noise, latency, distortion, tilt, blur or dropouts, a
+    /// frame every control period, and the whole field in view (C600 intrinsics).
+    pub fn perfect(field: &Field, control_period_s: f64) -> Self {
+        CameraParams {
+            frame_rate_hz: 1.0 / control_period_s,
+            exposure_s: 0.0,
+            ..CameraParams::logitech_c600(field).without_errors()
         }
     }
 
@@ -152,30 +165,10 @@ impl CameraParams {
     /// from (the camera's and the recorder's).
     pub fn ideal_c600(position: Point2<f64>, height_m: f64) -> Self {
         CameraParams {
-            enabled: true,
-            position,
-            height_m,
-            width_px: 1600,
-            height_px: 1200,
-            fx_px: 1400.0,
-            fy_px: 1400.0,
-            cx_px: 800.0,
-            cy_px: 600.0,
-            k1: 0.0,
-            k2: 0.0,
-            k3: 0.0,
-            p1: 0.0,
-            p2: 0.0,
-            tilt_roll_rad: 0.0,
-            tilt_pitch_rad: 0.0,
-            pixel_noise_px: 0.0,
             marker_size_m: 0.1,
             frame_rate_hz: 30.0,
-            latency_s: 0.0,
             exposure_s: 1.0 / 60.0,
-            dropout_base: 0.0,
-            blur_limit_px: f64::INFINITY,
-            lights_off: Vec::new(),
+            ..Self::c600_at(position, height_m).without_errors()
         }
     }
 
