@@ -241,6 +241,8 @@ impl Brain {
                 cmd.vx_m_s = u.x;
                 cmd.vy_m_s = u.y;
             }
+            // A Nomad runs the formation laws (`formation`), never this brain.
+            RobotKind::Nomad200 => {}
             RobotKind::Create => {
                 let uni = unicycle(&u, pose.rotation.angle(), self.algorithm.lookahead_m);
                 let w = wheel_speeds(

@@ -36,6 +36,7 @@
 //!     safe_distance_m: 1.0,
 //!     boundary_layer_m: None,
 //!     zone_offset: Default::default(),
+//!     formation: None,
 //! };
 //! // Heading +x, already inside its region (a disc at the origin).
 //! let pose = Isometry2::new(Vector2::new(0.0, 0.0), 0.0);

@@ -207,7 +207,7 @@ fn a_message_of_another_type_or_version_is_refused_by_name() {
     s.finish().unwrap();
     let mut m = read_segment(&path).unwrap().messages.remove(0);
     let e = decode::<swarm::msg::WheelCmd>(&m).unwrap_err();
-    assert!(e.to_string().contains("expected swarm::WheelCmd/1"), "{e}");
+    assert!(e.to_string().contains("expected swarm::WheelCmd/2"), "{e}");
     m.data.push(0);
     let e = decode::<PoseMsg>(&m).unwrap_err();
     assert!(e.to_string().contains("1 bytes left over"), "{e}");

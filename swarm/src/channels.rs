@@ -11,8 +11,8 @@
 //! ([`Bus::stats_publisher`](crate::channel::Bus::stats_publisher)).
 
 use crate::msg::{
-    Ack, Detection, EventHeader, FrameHeader, Goal, Odometry, PoseMsg, RobotTruth, Status, Tick,
-    WheelCmd, WorldStateHeader,
+    Ack, Detection, EventHeader, FrameHeader, Goal, Odometry, PoseMsg, RangeHeader, RobotTruth,
+    Sighting, Status, Tick, WheelCmd, WorldStateHeader,
 };
 use crate::process::Process;
 use crate::process::Role::{self, Agent, Camera, Recorder, Supervisor, World};
@@ -182,6 +182,24 @@ pub const SUPERVISOR_EVENT: Channel<Slice<u8, EventHeader>> =
 /// `robot/{id}/odometry`: the robot's own sensors; its agent looks each step.
 pub const ODOMETRY: PerRobot<Odometry> =
     PerRobot::new("odometry", &[(Agent, Polled), (Recorder, Polled)]);
+
+/// `robot/{id}/range` (robots of a formation law under `sensing = "ring"`): the
+/// sonar and infrared rings, cast by the world with each odometry reading; its
+/// agent looks each step.
+pub const RANGE: PerRobot<Slice<f32, RangeHeader>> =
+    PerRobot::new("range", &[(Agent, Polled), (Recorder, Polled)]);
+
+/// `robot/{id}/sighted` (under `sensing = "perfect"`): every robot within range,
+/// exactly, in the robot's body frame.
+pub const SIGHTED: PerRobot<Slice<Sighting, RangeHeader>> =
+    PerRobot::new("sighted", &[(Agent, Polled), (Recorder, Polled)]);
+
+/// `robot/{id}/perceived` (formation laws): the robots an agent made out of its last
+/// scan, in its body frame at the scan (the header's odometry pose), published when
+/// it decides its goal. The world compares them with the truth for the run's
+/// perception figures; nothing in the swarm steers by them.
+pub const PERCEIVED: PerRobot<Slice<Sighting, RangeHeader>> =
+    PerRobot::new("perceived", &[(World, Polled), (Recorder, Polled)]);
 
 /// `robot/{id}/cmd`: the agent's wheel command; the world sleeps on every robot's.
 pub const CMD: PerRobot<WheelCmd> = PerRobot::new("cmd", &[(World, Woken), (Recorder, Polled)]);

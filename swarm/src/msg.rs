@@ -158,17 +158,42 @@ pub struct Odometry {
     pub odom_heading_rad: f64,
 }
 
-/// Number of beams of the range-sensor ring.
-pub const RANGE_BEAMS: usize = 16;
-
-/// `robot/{id}/range`: the range-sensor ring (sonar / infrared).
+/// `robot/{id}/range` fixed part (user header): one cast of the robot's sensor
+/// rings; the readings follow as `[f32]`, the `sonar` sonar beams first, then the
+/// `infrared` ones, each ring's beam 0 along the turret's heading, counter-clockwise.
+/// A reading is the distance from the robot's rim to the nearest surface inside the
+/// beam's cone (metres); infinity for no echo.
+///
+/// `robot/{id}/sighted` carries the same header (no beams) with `[Sighting]` under
+/// `sensing = "perfect"`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::Range/1")]
+#[type_name("swarm::RangeHeader/1")]
 #[repr(C)]
-pub struct Range {
+pub struct RangeHeader {
     pub header: Header,
-    /// Distance per beam, beam 0 straight ahead, counter-clockwise; infinity for no echo.
-    pub ranges_m: [f32; RANGE_BEAMS],
+    /// The turret's angle from the wheels' heading at the cast (the rings turn with it).
+    pub turret_rad: f64,
+    /// The robot's own odometry pose at the cast, in its odometry frame: what the agent
+    /// needs to put the readings into that frame.
+    pub odom_x_m: f64,
+    pub odom_y_m: f64,
+    pub odom_heading_rad: f64,
+    /// Readings of each ring in the slice.
+    pub sonar: u32,
+    pub infrared: u32,
+}
+
+/// One robot as perfect sensing gives it: exactly, in the sensing robot's body frame
+/// (x along its heading), without occlusion.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::Sighting/1")]
+#[repr(C)]
+pub struct Sighting {
+    /// The robot seen (for the perception figures; the formation laws do not read it).
+    pub id: u32,
+    pub reserved: u32,
+    pub x_m: f64,
+    pub y_m: f64,
 }
 
 wire_enum! {
@@ -180,12 +205,15 @@ wire_enum! {
         Wheels = 1,
         /// Ideal robots: move with velocity (`vx_m_s`, `vy_m_s`).
         Velocity = 2,
+        /// Synchronous drive (the Nomad 200): translate at `speed_m_s` along the
+        /// wheels' heading while steering them at `steer_rad_s`.
+        Synchro = 3,
     }
 }
 
 /// `robot/{id}/cmd`: the agent's command for its robot.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::WheelCmd/1")]
+#[type_name("swarm::WheelCmd/2")]
 #[repr(C)]
 pub struct WheelCmd {
     /// `header.seq` is the step this command answers (lockstep).
@@ -197,6 +225,9 @@ pub struct WheelCmd {
     pub right_m_s: f64,
     pub vx_m_s: f64,
     pub vy_m_s: f64,
+    /// [`CmdKind::Synchro`]: translation speed and steering rate.
+    pub speed_m_s: f64,
+    pub steer_rad_s: f64,
     /// Monotonic time the camera exposure behind this command was taken (0: none yet).
     pub exposure_mono_ns: u64,
 }
@@ -291,6 +322,16 @@ wire_enum! {
         Running = 3,
         /// Leaving.
         Stopping = 4,
+        /// Formation laws: asleep between activations.
+        Asleep = 5,
+        /// Formation laws: awake, still, taking in its rings (sweeping the turret).
+        Sensing = 6,
+        /// Formation laws: moving towards the goal of this activation.
+        Moving = 7,
+        /// Formation laws: moving, with an obstacle pushing it off its way.
+        Avoiding = 8,
+        /// Formation laws: awake, and its goal is where it stands.
+        AtGoal = 9,
     }
 }
 
@@ -440,7 +481,7 @@ macro_rules! stamped {
 stamped!(
     WorldStateHeader,
     Odometry,
-    Range,
+    RangeHeader,
     WheelCmd,
     FrameHeader,
     PoseMsg,
@@ -477,7 +518,7 @@ mod tests {
 
     #[test]
     fn command_kinds_round_trip_and_unknown_ones_are_errors() {
-        round_trips(CmdKind::ALL, &[0, 1, 2]);
+        round_trips(CmdKind::ALL, &[0, 1, 2, 3]);
     }
 
     #[test]
@@ -487,7 +528,7 @@ mod tests {
 
     #[test]
     fn phases_round_trip_and_unknown_ones_are_errors() {
-        round_trips(Phase::ALL, &[1, 2, 3, 4]);
+        round_trips(Phase::ALL, &[1, 2, 3, 4, 5, 6, 7, 8, 9]);
         // A heartbeat before the first phase carries 0.
         assert_eq!(Phase::try_from(0), Err(0));
     }

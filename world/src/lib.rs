@@ -157,6 +157,8 @@ impl Command {
             Ok(CmdKind::Velocity) => Some(Command::Velocity {
                 v: Vector2::new(c.vx_m_s, c.vy_m_s),
             }),
+            // The synchronous drive is not modelled yet (issue 12).
+            Ok(CmdKind::Synchro) => None,
             Err(_unknown) => None,
         }
     }

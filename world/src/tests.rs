@@ -14,6 +14,7 @@ pub(crate) const H: f64 = 1.0 / HZ;
 /// tests switch on what they look at.
 pub(crate) fn create() -> RobotParams {
     RobotParams {
+        steer: Default::default(),
         kind: RobotKind::Create,
         body_radius_m: 0.17,
         wheel_base_m: 0.235,

@@ -4,6 +4,7 @@ use swarm::topology::{RadioParams, RobotKind};
 
 fn create() -> RobotParams {
     RobotParams {
+        steer: Default::default(),
         kind: RobotKind::Create,
         body_radius_m: 0.17,
         wheel_base_m: 0.26,

@@ -12,6 +12,7 @@ fn algorithm(law: Law, alpha: f64, beta: f64) -> Algorithm {
         boundary_layer_m: None,
         // As the thesis prints law (3.1); the tests of the other reading set it.
         zone_offset: ZoneOffset::AsPrinted,
+        formation: None,
     }
 }
 

@@ -5,7 +5,7 @@
 
 use super::model::{
     Backoff, CameraParams, Field, GiveUp, Intensity, Policy, RadioParams, Restart, RobotKind,
-    RobotParams, Supervision,
+    RobotParams, SteerParams, Supervision,
 };
 use nalgebra::Point2;
 
@@ -48,6 +48,41 @@ impl RobotParams {
                 jitter_s: 0.005,
                 loss: 0.01,
             },
+            steer: SteerParams::default(),
+        }
+    }
+
+    /// A Nomad 200 (seed 000's robot).
+    pub fn nomad200() -> Self {
+        let inch = 0.0254;
+        RobotParams {
+            kind: RobotKind::Nomad200,
+            // Seed 000: "a Nomad 200 robot is cylindric in shape", radius 9.0 in.
+            body_radius_m: 9.0 * inch,
+            // Nomadic Technologies' published figures: translation up to about 20 in/s
+            // (some list 24), the wheels steering at about 60 deg/s. The accelerations
+            // are assumptions for a 60 kg base.
+            max_wheel_speed_m_s: 20.0 * inch,
+            max_wheel_accel_m_s2: 30.0 * inch,
+            steer: SteerParams {
+                max_rate_rad_s: 60f64.to_radians(),
+                max_accel_rad_s2: 120f64.to_radians(),
+            },
+            // An assumption: its onboard loop takes a command every 50 ms.
+            command_period_s: 0.05,
+            // An assumption: 1% of the distance (the Nomad integrates its own
+            // translation and steering encoders into its pose).
+            encoder_noise: 0.01,
+            wheel_slip: 0.0,
+            bump_ignore_s: 0.0,
+            // The program runs on the robot: no link between it and its wheels.
+            radio: RadioParams {
+                delay_s: 0.0,
+                jitter_s: 0.0,
+                loss: 0.0,
+            },
+            // Unused by a synchronous drive.
+            ..RobotParams::create()
         }
     }
 
@@ -78,6 +113,7 @@ impl RobotParams {
     pub fn defaults(kind: RobotKind, command_period_s: f64) -> Self {
         match kind {
             RobotKind::Create => RobotParams::create(),
+            RobotKind::Nomad200 => RobotParams::nomad200(),
             RobotKind::Ideal => RobotParams::ideal(command_period_s),
         }
     }

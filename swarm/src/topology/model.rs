@@ -88,12 +88,26 @@ pub enum RobotKind {
     Ideal,
     /// An iRobot Create: differential drive, a round body, limited wheels, encoders.
     Create,
+    /// A Nomad 200 (seed 000): synchronous drive (it translates along its wheels'
+    /// heading and steers them; it cannot move sideways), a round body, a turret with
+    /// rings of sonar and infrared range sensors.
+    Nomad200,
 }
 
 names!(RobotKind {
     Create => "create",
+    Nomad200 => "nomad200",
     Ideal => "ideal",
 });
+
+/// A synchronous drive's steering and turret (the Nomad 200); zero for other kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct SteerParams {
+    /// The wheels steer at most this fast.
+    pub max_rate_rad_s: f64,
+    /// Their steering rate changes at most this fast (0: no limit).
+    pub max_accel_rad_s2: f64,
+}
 
 /// The Bluetooth command link between the lab computer and a robot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -133,6 +147,9 @@ pub struct RobotParams {
     pub bump_ignore_s: f64,
     /// The command link.
     pub radio: RadioParams,
+    /// Synchronous drive only: the steering limits (`max_wheel_speed` and
+    /// `max_wheel_accel` are then the translation's).
+    pub steer: SteerParams,
 }
 
 /// The overhead camera and its marker detector.
@@ -187,6 +204,13 @@ pub enum Law {
     ZoneOffset,
     /// (3.2) `u = -alpha sgn(sum dV_ij/dx_i) + beta (P(x_i) - x_i)`
     Avoidance,
+    /// Seed 000, 2.1: Sugihara and Suzuki's line, towards the foot of the
+    /// perpendicular on the line through the closest and the furthest robot.
+    LineExisting,
+    /// Seed 000, 2.2: the modified line (room check, midpoint, `p_d`).
+    LineModified,
+    /// Seed 000, 2.3: towards the least-squares line of every robot seen and itself.
+    LineLeastSquares,
 }
 
 names!(Law {
@@ -194,7 +218,125 @@ names!(Law {
     Scaled => "scaled",
     ZoneOffset => "zone-offset",
     Avoidance => "avoidance",
+    LineExisting => "line-existing",
+    LineModified => "line-modified",
+    LineLeastSquares => "line-least-squares",
 });
+
+impl Law {
+    /// Whether it is one of seed 000's formation laws (randomly activated robots that
+    /// sense each other with range sensors), not one of the rendezvous thesis's.
+    pub fn is_formation(self) -> bool {
+        matches!(
+            self,
+            Law::LineExisting | Law::LineModified | Law::LineLeastSquares
+        )
+    }
+}
+
+/// How a formation robot keeps off the others while it moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Avoid {
+    /// Seed 000's potential field: every obstacle nearer than `d_o` pushes, the goal
+    /// pulls.
+    PotentialField,
+    /// Seed 000's first attempt: swerve to the left of an obstacle ahead.
+    LeftSwerve,
+    /// None at all (seed 000's very first run: collisions).
+    None,
+}
+
+names!(Avoid {
+    PotentialField => "potential-field",
+    LeftSwerve => "left-swerve",
+    None => "none",
+});
+
+/// The parameters of seed 000's formation laws.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Formation {
+    /// `v`: the largest distance a robot moves in one activation.
+    pub step_m: f64,
+    /// `d_o`: the cut-off of the repulsion, from the robot's centre to an obstacle's
+    /// surface.
+    pub cutoff_m: f64,
+    /// How it keeps off the others while it moves.
+    pub avoid: Avoid,
+    /// A goal nearer than this is reached.
+    pub goal_tolerance_m: f64,
+    /// Figures of merit: the line is formed when its RMS distance to the fitted line
+    /// is under `formed_rms_m` and no robot moved more than `still_m` for `still_s`.
+    pub formed_rms_m: f64,
+    pub still_m: f64,
+    pub still_s: f64,
+}
+
+/// One ring of range sensors on the turret.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RingParams {
+    /// Evenly spaced beams, beam 0 along the turret's heading (0: no such ring).
+    pub beams: u32,
+    /// Half the beam's cone.
+    pub half_angle_rad: f64,
+    /// Nearer than this (from the rim), no echo: the blind zone.
+    pub min_m: f64,
+    /// Farther than this, no echo.
+    pub max_m: f64,
+    /// Standard deviation of a reading, as a fraction of the distance.
+    pub noise: f64,
+    /// Probability that an echo is lost (a specular reflection sent it away).
+    pub miss: f64,
+}
+
+/// What formation robots perceive of each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensingKind {
+    /// The rings: the nearest surface in each beam, noisy, a nearer robot hiding a
+    /// farther one.
+    Ring,
+    /// Every robot within `perfect_range_m`, exactly, without occlusion (the ideal
+    /// robots of Sugihara and Suzuki).
+    Perfect,
+}
+
+names!(SensingKind {
+    Ring => "ring",
+    Perfect => "perfect",
+});
+
+/// `[sensing]`: the rings and the turret (formation laws only).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sensing {
+    pub kind: SensingKind,
+    pub sonar: RingParams,
+    pub infrared: RingParams,
+    /// The turret sweeps the rings back and forth over this angle (0: fixed), at
+    /// `turret_rate_rad_s`, so that a robot still for one sweep has scanned the gaps
+    /// between its beams.
+    pub sweep_rad: f64,
+    pub turret_rate_rad_s: f64,
+    /// Perfect sensing's range.
+    pub perfect_range_m: f64,
+}
+
+impl Sensing {
+    /// How long one sweep over `sweep_rad` takes (0 for a fixed ring).
+    pub fn sweep_s(&self) -> f64 {
+        if self.sweep_rad > 0.0 && self.turret_rate_rad_s > 0.0 {
+            self.sweep_rad / self.turret_rate_rad_s
+        } else {
+            0.0
+        }
+    }
+}
+
+/// `[activation]`: how long a formation robot stays awake and asleep, each drawn
+/// uniformly in `[min, max]` from the robot's own stream of the run's seed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Activation {
+    pub awake_s: (f64, f64),
+    pub asleep_s: (f64, f64),
+}
 
 /// The algorithm every agent runs, and its parameters.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -214,6 +356,8 @@ pub struct Algorithm {
     pub boundary_layer_m: Option<f64>,
     /// Law 3.1: how the neighbour's position is read.
     pub zone_offset: ZoneOffset,
+    /// Formation laws only: their parameters.
+    pub formation: Option<Formation>,
 }
 
 /// How law (3.1) reads the neighbour's position.
@@ -314,6 +458,10 @@ pub struct Topology {
     pub ipc: Ipc,
     /// What the recorder writes (`[record]`).
     pub record: Record,
+    /// Formation laws only: the sensor rings (`[sensing]`) and the random activation
+    /// (`[activation]`).
+    pub sensing: Option<Sensing>,
+    pub activation: Option<Activation>,
     /// Things that are legal but probably not what was meant.
     #[serde(skip)]
     pub warnings: Vec<String>,

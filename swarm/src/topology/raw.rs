@@ -146,6 +146,8 @@ pub(crate) struct RawModel {
     pub wheel_slip: Option<S<f64>>,
     pub bump_ignore: Option<S<f64>>,
     pub radio: Option<S<RawRadio>>,
+    pub max_steer_rate_deg_s: Option<S<f64>>,
+    pub max_steer_accel_deg_s2: Option<S<f64>>,
 }
 
 /// `[camera]`
@@ -183,6 +185,80 @@ pub(crate) struct RawAlgorithm {
     pub safe_distance: Option<S<f64>>,
     pub boundary_layer: Option<S<f64>>,
     pub zone_offset: Option<S<String>>,
+    pub step: Option<S<f64>>,
+    pub cutoff: Option<S<f64>>,
+    pub avoid: Option<S<String>>,
+    pub goal_tolerance: Option<S<f64>>,
+    pub formed_rms: Option<S<f64>>,
+    pub still: Option<S<f64>>,
+    pub still_for: Option<S<f64>>,
+}
+
+/// `sonar = { ... }` and `infrared = { ... }` of `[sensing]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRing {
+    pub beams: Option<S<i64>>,
+    pub cone_deg: Option<S<f64>>,
+    pub min: Option<S<f64>>,
+    pub max: Option<S<f64>>,
+    pub noise: Option<S<f64>>,
+    pub miss: Option<S<f64>>,
+}
+
+/// `[sensing]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawSensing {
+    pub kind: Option<S<String>>,
+    pub sonar: Option<S<RawRing>>,
+    pub infrared: Option<S<RawRing>>,
+    pub sweep_deg: Option<S<f64>>,
+    pub turret_rate_deg_s: Option<S<f64>>,
+    pub range: Option<S<f64>>,
+}
+
+/// `[activation]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawActivation {
+    pub awake: Option<S<Pair<f64>>>,
+    pub asleep: Option<S<Pair<f64>>>,
+}
+
+/// `[random_start]`: where `start = "random"` robots are put.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRandomStart {
+    pub region: Option<S<RawRegion>>,
+    pub clearance: Option<S<f64>>,
+}
+
+/// A robot's `start`: `[x, y]`, or `"random"`.
+#[derive(Debug, Clone)]
+pub(crate) enum RawStart {
+    At(Pair<f64>),
+    Word(String),
+}
+
+impl<'de> Deserialize<'de> for RawStart {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawStart;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("[x, y] or \"random\"")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawStart, E> {
+                Ok(RawStart::Word(v.to_string()))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<RawStart, A::Error> {
+                Pair::<f64>::deserialize(de::value::SeqAccessDeserializer::new(seq))
+                    .map(RawStart::At)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `region = { circle = { ... } }` and the other shapes.
@@ -213,7 +289,7 @@ pub(crate) enum RawRegion {
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawRobot {
     pub id: Option<S<i64>>,
-    pub start: Option<S<Pair<f64>>>,
+    pub start: Option<S<RawStart>>,
     pub heading_deg: Option<S<f64>>,
     pub region: Option<S<RawRegion>>,
     pub offset: Option<S<Pair<f64>>>,

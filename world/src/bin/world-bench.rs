@@ -24,6 +24,7 @@ const SPACING_M: f64 = 0.35;
 
 fn params() -> RobotParams {
     RobotParams {
+        steer: Default::default(),
         kind: RobotKind::Create,
         body_radius_m: 0.17,
         wheel_base_m: 0.235,

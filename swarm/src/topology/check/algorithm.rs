@@ -23,6 +23,12 @@ impl Checker<'_> {
                 None
             }
         };
+        if let Some(l) = law.filter(|l| l.is_formation()) {
+            return self.formation_algorithm(a, l, base);
+        }
+        if let Some(l) = law {
+            self.formation_keys_unused(r, l);
+        }
         let alpha = match &r.alpha {
             Some(v) => self.num(v, "algorithm.alpha", Dim::Speed, Rule::Positive),
             None => {
@@ -167,6 +173,7 @@ impl Checker<'_> {
             safe_distance_m,
             boundary_layer_m: boundary?,
             zone_offset: zone_offset?,
+            formation: None,
         })
     }
 

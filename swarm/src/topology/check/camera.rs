@@ -77,7 +77,7 @@ impl Checker<'_> {
         let Some(raw) = raw else {
             return Some(match kind {
                 RobotKind::Ideal => CameraParams::perfect(field, timing.control_period_s),
-                RobotKind::Create => CameraParams::logitech_c600(field),
+                RobotKind::Create | RobotKind::Nomad200 => CameraParams::logitech_c600(field),
             });
         };
         let r = raw.get_ref();

@@ -16,6 +16,7 @@
 mod algorithm;
 mod camera;
 mod field;
+mod formation;
 mod graph;
 mod ipc;
 mod messages;
@@ -60,6 +61,9 @@ const TOP_KEYS: &[&str] = &[
     "supervision",
     "ipc",
     "record",
+    "sensing",
+    "activation",
+    "random_start",
 ];
 
 type Span = Range<usize>;
@@ -106,6 +110,9 @@ struct Sections<'i> {
     supervision: Option<Tree<'i>>,
     ipc: Option<Tree<'i>>,
     record: Option<Tree<'i>>,
+    sensing: Option<Tree<'i>>,
+    activation: Option<Tree<'i>>,
+    random_start: Option<Tree<'i>>,
 }
 
 impl<'a> Checker<'a> {
@@ -231,6 +238,9 @@ impl<'a> Checker<'a> {
                 "supervision" => &mut s.supervision,
                 "ipc" => &mut s.ipc,
                 "record" => &mut s.record,
+                "sensing" => &mut s.sensing,
+                "activation" => &mut s.activation,
+                "random_start" => &mut s.random_start,
                 other => {
                     let msg = unknown_key_message(other, "at the top level", TOP_KEYS);
                     self.err(&k.span(), msg);
@@ -382,7 +392,57 @@ impl<'a> Checker<'a> {
             self.algorithm(a, base.as_ref().unwrap_or(&stand_in))
         });
 
-        let robots = self.robots(s.robot.as_ref(), base.as_ref());
+        // Seed 000's tables, for its formation laws.
+        let law = algorithm.as_ref().map(|a| a.law).or_else(|| {
+            let l = algorithm_raw.as_ref()?.get_ref().law.as_ref()?;
+            Law::NAMES
+                .iter()
+                .find(|(n, _)| *n == l.get_ref())
+                .map(|(_, l)| *l)
+        });
+        let formation = law.is_some_and(Law::is_formation);
+        let random = match &s.random_start {
+            Some(t) => self
+                .de::<RawRandomStart>(t, "", "random_start")
+                .and_then(|r| self.random_start(&r)),
+            None => None,
+        };
+        let (sensing, activation) = if formation {
+            let kind_span = model
+                .as_ref()
+                .and_then(|m| m.get_ref().kind.as_ref().map(|k| k.span()));
+            let kind_ok = match (kind, law) {
+                (Some(k), Some(l)) => {
+                    let span = kind_span.clone().unwrap_or(0..0);
+                    self.formation_kind(l, k, &span)
+                }
+                _ => true,
+            };
+            let sensing = match &s.sensing {
+                Some(t) => self.de::<RawSensing>(t, "", "sensing").map(Some),
+                None => Some(None),
+            }
+            .and_then(|raw| self.sensing(raw.as_ref(), kind.unwrap_or(RobotKind::Nomad200), kind_span));
+            let activation = match &s.activation {
+                Some(t) => self.de::<RawActivation>(t, "", "activation").map(Some),
+                None => Some(None),
+            }
+            .and_then(|raw| self.activation(raw.as_ref()));
+            (sensing.filter(|_| kind_ok).map(Some), activation.map(Some))
+        } else {
+            for (t, key) in [(&s.sensing, "[sensing]"), (&s.activation, "[activation]")] {
+                if let (Some(t), Some(l)) = (t, law) {
+                    self.warn(&t.span(), format!("{key} is used only by the formation laws (line-...), not by the {} law", l.name()));
+                }
+            }
+            (Some(None), Some(None))
+        };
+        let starts = robots::Starts {
+            formation,
+            seed: seed.unwrap_or(0),
+            random: random.clone(),
+        };
+        let robots = self.robots(s.robot.as_ref(), base.as_ref(), &starts);
         if let (Some(robots), Some(f)) = (&robots, &field) {
             self.robots_in_field(robots, f);
         }
@@ -407,13 +467,27 @@ impl<'a> Checker<'a> {
 
         // Without every robot read, the graph is still checked, but not its robot ids
         // (which would only repeat the robots' errors).
-        let graph = self
-            .require(
+        // Robots of a formation law do not communicate: no graph.
+        let graph = if formation {
+            if let Some(t) = &s.graph {
+                self.warn(&t.span(), "[graph] is used only by the rendezvous laws: robots of a formation law do not communicate");
+            }
+            Some(Graph { edges: Vec::new() })
+        } else {
+            self.require(
                 &s.graph,
                 "[graph] table: `shape = \"...\"` or `edges = [[from, to], ...]`",
             )
             .and_then(|t| self.de::<RawGraph>(t, "", "graph"))
-            .and_then(|g| self.graph(&g, robots.as_deref()));
+            .and_then(|g| self.graph(&g, robots.as_deref()))
+        };
+        // Seed 000's robots have no overhead camera: none unless the file asks.
+        let camera = camera.map(|mut c| {
+            if formation && s.camera.is_none() {
+                c.enabled = false;
+            }
+            c
+        });
 
         // Checked even without every robot read, for the errors of its own tables.
         let layers = self.supervision_tables(s.supervision.as_ref());
@@ -441,6 +515,8 @@ impl<'a> Checker<'a> {
             supervision: supervision?,
             ipc: ipc?,
             record: record?,
+            sensing: sensing?,
+            activation: activation?,
             robots: {
                 let mut r: Vec<RobotSpec> = robots?.into_iter().map(|r| r.spec).collect();
                 r.sort_by_key(|r| r.id);

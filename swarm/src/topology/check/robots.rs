@@ -31,13 +31,29 @@ pub(super) struct Robot {
     /// The robot's own `supervision` keys, and whether they were all good.
     pub(super) policy: Patch,
     pub(super) policy_ok: bool,
+    /// `start = "random"`: drawn once every robot is read.
+    pub(super) random_start: bool,
+    pub(super) heading_given: bool,
 }
+
+/// What the robots' starts and regions obey: formation laws need no region, and
+/// `start = "random"` robots are put in `[random_start]`'s region.
+pub(super) struct Starts {
+    pub(super) formation: bool,
+    pub(super) seed: u64,
+    /// The region, the gap kept between bodies, and where the table is.
+    pub(super) random: Option<(Region, f64, Span)>,
+}
+
+/// Draws before a random start is given up (the region is too crowded).
+const START_DRAWS: usize = 100_000;
 
 impl Checker<'_> {
     pub(super) fn robots(
         &mut self,
         t: Option<&Tree<'_>>,
         base: Option<&RobotParams>,
+        starts: &Starts,
     ) -> Option<Vec<Robot>> {
         let Some(t) = t else {
             self.err(&(0..0), "no robots: add a [[robot]] table for each robot");
@@ -89,13 +105,13 @@ impl Checker<'_> {
                 _ => (Patch::default(), true),
             };
             match (raw, base) {
-                (Some(raw), Some(base)) => match self.robot(&raw, &ctx, base, policy) {
+                (Some(raw), Some(base)) => match self.robot(&raw, &ctx, base, policy, starts) {
                     Some(r) => out.push(r),
                     None => ok = false,
                 },
                 (Some(raw), None) => {
                     // Still check what can be checked without the model.
-                    let _ = self.robot(&raw, &ctx, &RobotParams::ideal(1.0), policy);
+                    let _ = self.robot(&raw, &ctx, &RobotParams::ideal(1.0), policy, starts);
                 }
                 _ => ok = false,
             }
@@ -116,6 +132,9 @@ impl Checker<'_> {
         }
         if !ok {
             return None;
+        }
+        if out.iter().any(|r| r.random_start) {
+            self.random_starts(&mut out, starts)?;
         }
         // Bodies overlapping at the start.
         let mut overlap = false;
@@ -147,6 +166,7 @@ impl Checker<'_> {
         ctx: &str,
         base: &RobotParams,
         policy: (Patch, bool),
+        starts: &Starts,
     ) -> Option<Robot> {
         let r = raw.get_ref();
         let id = match &r.id {
@@ -164,8 +184,27 @@ impl Checker<'_> {
                 None
             }
         };
+        let mut random_start = false;
         let start = match &r.start {
-            Some(p) => self.point(p, &format!("{ctx}start")),
+            Some(p) => match p.get_ref() {
+                RawStart::At(pair) => {
+                    self.point(&S::new(p.span(), pair.clone()), &format!("{ctx}start"))
+                }
+                RawStart::Word(w) if w == "random" => {
+                    random_start = true;
+                    if starts.random.is_none() {
+                        self.err(&p.span(), format!("{ctx}start = \"random\" needs a [random_start] table with the region to draw it in, like region = {{ box = {{ min = [x, y], max = [x, y] }} }}"));
+                        None
+                    } else {
+                        // Drawn once every robot is read.
+                        Some(Point2::origin())
+                    }
+                }
+                RawStart::Word(w) => {
+                    self.err(&p.span(), format!("{ctx}start must be [x, y] or \"random\", got \"{w}\""));
+                    None
+                }
+            },
             None => {
                 self.err(&raw.span(), format!("{ctx}missing `start = [x, y]`"));
                 None
@@ -178,7 +217,18 @@ impl Checker<'_> {
             None => Some(0.0),
         };
         let region = match &r.region {
-            Some(g) => self.region(g, ctx),
+            Some(g) => {
+                if starts.formation {
+                    self.warn(&g.span(), format!("{ctx}region is used only by the rendezvous laws, not by the formation laws"));
+                }
+                self.region(g, ctx)
+            }
+            // A formation robot has no region: a point at its start stands in (the
+            // recorder draws it, nobody reads it).
+            None if starts.formation => Some(Region::Circle {
+                center: Point2::origin(),
+                radius: 0.0,
+            }),
             None => {
                 self.err(&raw.span(), format!("{ctx}missing `region`, like region = {{ circle = {{ center = [x, y], radius = r }} }}"));
                 None
@@ -225,12 +275,78 @@ impl Checker<'_> {
                 .and_then(|m| m.get_ref().command_period.clone()),
             policy: policy.0,
             policy_ok: policy.1,
+            random_start,
+            heading_given: r.heading_deg.is_some(),
         })
+    }
+
+    /// Puts every `start = "random"` robot in the `[random_start]` region, drawn from
+    /// the run's seed (the same starts on every process of the run and in every run of
+    /// that seed), each body `clearance` clear of every other and inside the region;
+    /// a heading not written is drawn too.
+    fn random_starts(&mut self, robots: &mut [Robot], starts: &Starts) -> Option<()> {
+        let (region, clearance, span) = starts.random.as_ref()?;
+        let mut rng = crate::rng::Stream::new(starts.seed, "topology", "random-start");
+        let (lo, hi) = region.bounding_box();
+        let total = robots.len();
+        let mut placed: Vec<(Point2<f64>, f64)> = robots
+            .iter()
+            .filter(|r| !r.random_start)
+            .map(|r| (r.spec.start, r.spec.params.body_radius_m))
+            .collect();
+        for r in robots.iter_mut().filter(|r| r.random_start) {
+            let radius = r.spec.params.body_radius_m;
+            let free = |p: &Point2<f64>, placed: &[(Point2<f64>, f64)]| {
+                placed
+                    .iter()
+                    .all(|(q, rq)| (p - q).norm() >= radius + rq + clearance)
+            };
+            let found = (0..START_DRAWS).find_map(|_| {
+                let p = Point2::new(
+                    lo.x + (hi.x - lo.x) * rng.uniform(),
+                    lo.y + (hi.y - lo.y) * rng.uniform(),
+                );
+                // The whole body in the region: its centre and eight points of its rim
+                // (the regions are convex).
+                let inside = (0..=8).all(|k| {
+                    let a = f64::from(k) * std::f64::consts::FRAC_PI_4;
+                    let rim = if k == 8 { 0.0 } else { radius };
+                    region.contains(&(p + Vector2::new(a.cos(), a.sin()) * rim), 0.0)
+                });
+                (inside && free(&p, &placed)).then_some(p)
+            });
+            let Some(p) = found else {
+                self.err(
+                    span,
+                    format!(
+                        "robot {}: no room for a random start in [random_start]'s region after {START_DRAWS} draws: {} robots of radius {} with clearance {} do not fit; widen the region or lower the clearance",
+                        r.spec.id,
+                        total,
+                        self.show_len(radius),
+                        self.show_len(*clearance)
+                    ),
+                );
+                return None;
+            };
+            placed.push((p, radius));
+            r.spec.start = p;
+            if !r.heading_given {
+                r.spec.start_heading_rad = (2.0 * rng.uniform() - 1.0) * std::f64::consts::PI;
+            }
+        }
+        for r in robots.iter_mut() {
+            if let Region::Circle { center, radius } = &mut r.spec.region {
+                if *radius == 0.0 && starts.formation {
+                    *center = r.spec.start;
+                }
+            }
+        }
+        Some(())
     }
 
     /// The region, its numbers checked here and its shape by `Region::validate` (a box's
     /// problem is shown at its `max`, a polygon's at its vertices).
-    fn region(&mut self, g: &S<RawRegion>, ctx: &str) -> Option<Region> {
+    pub(super) fn region(&mut self, g: &S<RawRegion>, ctx: &str) -> Option<Region> {
         let (region, span) = match g.get_ref() {
             RawRegion::Circle { center, radius } => {
                 let c = self.point(center, &format!("{ctx}circle center"));
