@@ -65,6 +65,9 @@
 pub mod brain;
 pub mod drive;
 pub mod estimate;
+pub mod formation;
 pub mod frames;
 pub mod laws;
+pub mod line;
+pub mod perceive;
 pub use brain::Brain;

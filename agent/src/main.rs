@@ -5,6 +5,8 @@
 //! the poses of its in-neighbours in the graph, the driver's goal and (lockstep) the
 //! clock. Publishes its pose estimate and its wheel commands.
 
+mod formation_loop;
+
 use agent::frames::FrameQueue;
 use agent::Brain;
 use anyhow::{anyhow, Result};
@@ -66,6 +68,9 @@ fn run(args: &AgentArgs) -> Result<()> {
         &process.to_string(),
         Capacity::for_robots(topo.robots.len()),
     )?;
+    if topo.algorithm.law.is_formation() {
+        return formation_loop::run(&bus, &topo, &me, Heartbeat::new(&bus, process)?);
+    }
     let ports = Ports {
         odometry: bus.subscribe(&channels::ODOMETRY.of(id), Role::Agent)?,
         frames: bus.subscribe_slice(&channels::CAMERA_FRAME, Role::Agent)?,

@@ -1,0 +1,642 @@
+//! A formation robot's mind (seed 000): asleep and awake at random, and each time it
+//! wakes, one iteration of its line law: stand still for a sweep of the turret,
+//! make out the robots around from its rings ([`crate::perceive`]), pick a goal
+//! ([`crate::line`]), and move at most `v` towards it, kept off the others by the
+//! avoidance the topology names, until it gets there, has moved `v`, or falls asleep.
+//!
+//! Everything is in the robot's odometry frame (its own: the world gives a Nomad its
+//! dead-reckoned pose from where it started; an ideal point's is the field's). The
+//! wake and sleep times come from the robot's own stream of the run's seed, keyed by
+//! simulated time, so lockstep runs repeat bit for bit.
+
+use crate::line::{self, Plan, Spacing};
+use crate::perceive::{self, RingShape, Sample, Seen};
+use nalgebra::{Isometry2, Point2, Vector2};
+use swarm::msg::{CmdKind, Header, Odometry, Phase, RangeHeader, Sighting, WheelCmd};
+use swarm::rng::Stream;
+use swarm::time::ns_to_s;
+use swarm::topology::{
+    Activation, Avoid, Formation as Params, Law, RingParams, RobotKind, RobotParams, RobotSpec,
+    Sensing, SensingKind, Topology,
+};
+
+/// An ideal point moves at the Nomad's top speed, 20 in/s, so that the two kinds'
+/// times compare.
+const IDEAL_SPEED_M_S: f64 = 20.0 * 0.0254;
+
+/// The push of an obstacle at contact, against the goal's pull of 1.
+const PUSH_AT_CONTACT: f64 = 1.5;
+
+/// Heading error (rad) beyond which a synchronous drive steers before it translates.
+const TURN_FIRST_RAD: f64 = 1.0;
+
+/// What the robot is doing.
+#[derive(Debug, Clone, PartialEq)]
+enum State {
+    Asleep {
+        until_s: f64,
+    },
+    Sensing {
+        until_s: f64,
+        awake_until_s: f64,
+    },
+    Moving {
+        goal: Point2<f64>,
+        then: Option<Point2<f64>>,
+        travelled_m: f64,
+        awake_until_s: f64,
+    },
+    AtGoal {
+        awake_until_s: f64,
+    },
+}
+
+/// What the agent publishes of a decision (`robot/{id}/perceived`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Perceived {
+    /// The header: the odometry pose at the scan, no beams.
+    pub header: RangeHeader,
+    /// The robots made out, in the body frame.
+    pub robots: Vec<Sighting>,
+}
+
+/// One formation robot's mind.
+pub struct FormationBrain {
+    id: u32,
+    law: Law,
+    params: Params,
+    sensing: Sensing,
+    activation: Activation,
+    robot: RobotParams,
+    period_s: f64,
+    rng: Stream,
+    state: State,
+    pose: Option<Isometry2<f64>>,
+    /// The last odometry position, for the distance travelled.
+    last_position: Option<Point2<f64>>,
+    /// This activation's sweep.
+    sonar: Vec<Sample>,
+    infrared: Vec<Sample>,
+    sighted: Vec<Point2<f64>>,
+    /// The newest cast, for avoidance while moving: obstacle points and their
+    /// distance from the centre.
+    obstacles: Vec<(Point2<f64>, f64)>,
+    avoiding: bool,
+    /// Times it woke.
+    pub activations: u64,
+    /// Clusters its scans did not take for robots.
+    pub rejected: u64,
+}
+
+impl FormationBrain {
+    /// The mind of robot `me` under `topo` (a formation law's: `None` otherwise).
+    pub fn new(topo: &Topology, me: &RobotSpec) -> Option<FormationBrain> {
+        let params = topo.algorithm.formation?;
+        let first_sleep = {
+            let mut rng = Stream::new(topo.seed, "agent", &format!("activation/{}", me.id));
+            let (lo, hi) = topo.activation?.asleep_s;
+            let s = lo + (hi - lo) * rng.uniform();
+            (rng, s)
+        };
+        Some(FormationBrain {
+            id: me.id,
+            law: topo.algorithm.law,
+            params,
+            sensing: topo.sensing?,
+            activation: topo.activation?,
+            robot: me.params.clone(),
+            period_s: topo.timing.control_period_s,
+            rng: first_sleep.0,
+            state: State::Asleep {
+                until_s: first_sleep.1,
+            },
+            pose: None,
+            last_position: None,
+            sonar: Vec::new(),
+            infrared: Vec::new(),
+            sighted: Vec::new(),
+            obstacles: Vec::new(),
+            avoiding: false,
+            activations: 0,
+            rejected: 0,
+        })
+    }
+
+    /// The phase the robot is in.
+    pub fn phase(&self) -> Phase {
+        match &self.state {
+            State::Asleep { .. } => Phase::Asleep,
+            State::Sensing { .. } => Phase::Sensing,
+            State::Moving { .. } if self.avoiding => Phase::Avoiding,
+            State::Moving { .. } => Phase::Moving,
+            State::AtGoal { .. } => Phase::AtGoal,
+        }
+    }
+
+    /// The newest odometry pose (its own frame).
+    pub fn on_odometry(&mut self, o: &Odometry) {
+        let (x, y, h) = (o.odom_x_m, o.odom_y_m, o.odom_heading_rad);
+        if !(x.is_finite() && y.is_finite() && h.is_finite()) {
+            return;
+        }
+        let pose = Isometry2::new(Vector2::new(x, y), h);
+        if let (State::Moving { travelled_m, .. }, Some(last)) =
+            (&mut self.state, self.last_position)
+        {
+            *travelled_m += (Point2::from(pose.translation.vector) - last).norm();
+        }
+        self.last_position = Some(Point2::from(pose.translation.vector));
+        self.pose = Some(pose);
+    }
+
+    fn radius(&self) -> f64 {
+        self.robot.body_radius_m
+    }
+
+    /// One cast of the rings.
+    pub fn on_range(&mut self, h: &RangeHeader, readings: &[f32]) {
+        let (x, y, th) = (h.odom_x_m, h.odom_y_m, h.odom_heading_rad);
+        if !(x.is_finite() && y.is_finite() && th.is_finite() && h.turret_rad.is_finite()) {
+            return;
+        }
+        let pose = Isometry2::new(Vector2::new(x, y), th);
+        let ns = (h.sonar as usize).min(readings.len());
+        let ni = (h.infrared as usize).min(readings.len() - ns);
+        let (sonar, infrared) = (&readings[..ns], &readings[ns..ns + ni]);
+        let mut cast = Vec::new();
+        perceive::samples_of(&pose, h.turret_rad, sonar, &mut cast);
+        let sonar_cast = cast.len();
+        perceive::samples_of(&pose, h.turret_rad, infrared, &mut cast);
+        if matches!(self.state, State::Sensing { .. }) {
+            self.sonar.extend_from_slice(&cast[..sonar_cast]);
+            self.infrared.extend_from_slice(&cast[sonar_cast..]);
+        }
+        let centre = Point2::from(pose.translation.vector);
+        let r = self.radius();
+        self.obstacles.clear();
+        for s in cast.iter().filter(|s| s.range.is_finite()) {
+            let u = Vector2::new(s.bearing.cos(), s.bearing.sin());
+            self.obstacles
+                .push((centre + u * (r + s.range), r + s.range));
+        }
+    }
+
+    /// Perfect sensing's sightings.
+    pub fn on_sighted(&mut self, h: &RangeHeader, robots: &[Sighting]) {
+        let pose = Isometry2::new(Vector2::new(h.odom_x_m, h.odom_y_m), h.odom_heading_rad);
+        if !pose.translation.vector.iter().all(|v| v.is_finite()) {
+            return;
+        }
+        let centre = Point2::from(pose.translation.vector);
+        let points: Vec<Point2<f64>> = robots
+            .iter()
+            .filter(|s| s.x_m.is_finite() && s.y_m.is_finite())
+            .map(|s| pose * Point2::new(s.x_m, s.y_m))
+            .collect();
+        let r = self.radius();
+        self.obstacles.clear();
+        for p in &points {
+            let d = (p - centre).norm();
+            if d > 0.0 {
+                let surface = (d - r).max(0.0);
+                self.obstacles
+                    .push((centre + (p - centre) * (surface / d), surface));
+            }
+        }
+        if matches!(self.state, State::Sensing { .. }) {
+            self.sighted = points;
+        }
+    }
+
+    fn draw(&mut self, (lo, hi): (f64, f64)) -> f64 {
+        lo + (hi - lo) * self.rng.uniform()
+    }
+
+    /// The command of the step at `now_ns`, and what it perceived if it decided a goal
+    /// in this step. A robot not `running` (held by the driver) stands and sleeps.
+    pub fn step(&mut self, seq: u64, now_ns: u64, running: bool) -> (WheelCmd, Option<Perceived>) {
+        let now = ns_to_s(now_ns);
+        let stop = WheelCmd::new(Header::new(seq, now_ns, self.id), CmdKind::Stop);
+        let (Some(pose), true) = (self.pose, running) else {
+            return (stop, None);
+        };
+        let me = Point2::from(pose.translation.vector);
+        let mut perceived = None;
+        // A state may end and the next begin within one step.
+        for _ in 0..3 {
+            match self.state.clone() {
+                State::Asleep { until_s } if now >= until_s => {
+                    self.activations += 1;
+                    let awake = self.draw(self.activation.awake_s);
+                    // At least a step of readings, however short the sweep.
+                    let sweep = self.sensing.sweep_s().max(self.period_s);
+                    self.sonar.clear();
+                    self.infrared.clear();
+                    self.sighted.clear();
+                    self.state = State::Sensing {
+                        until_s: now + sweep,
+                        awake_until_s: now + awake,
+                    };
+                    return (stop, None);
+                }
+                State::Sensing {
+                    until_s,
+                    awake_until_s,
+                } if now >= until_s => {
+                    let seen = self.made_out(me);
+                    perceived = Some(self.perceived(seq, now_ns, &pose, &seen));
+                    self.state = match self.decide(me, &seen) {
+                        Plan::Stay => State::AtGoal { awake_until_s },
+                        Plan::Go(g) => self.moving(me, g, None, awake_until_s),
+                        Plan::Via { first, then } => {
+                            self.moving(me, first, Some(then), awake_until_s)
+                        }
+                    };
+                }
+                State::Moving { awake_until_s, .. } | State::AtGoal { awake_until_s }
+                    if now >= awake_until_s =>
+                {
+                    self.sleep(now);
+                }
+                State::Moving {
+                    goal,
+                    then,
+                    travelled_m,
+                    awake_until_s,
+                } => {
+                    let close = (goal - me).norm();
+                    let reached = close <= self.params.goal_tolerance_m
+                        || (then.is_some() && close <= 0.25 * self.params.cutoff_m);
+                    if reached {
+                        self.state = match then {
+                            // At the intermediate point: on to p_d, within the same v.
+                            Some(p_d) => State::Moving {
+                                goal: p_d,
+                                then: None,
+                                travelled_m,
+                                awake_until_s,
+                            },
+                            None => State::AtGoal { awake_until_s },
+                        };
+                        continue;
+                    }
+                    if travelled_m >= self.params.step_m {
+                        self.state = State::AtGoal { awake_until_s };
+                        continue;
+                    }
+                    let budget = self.params.step_m - travelled_m;
+                    return (
+                        self.drive(seq, now_ns, &pose, goal, close.min(budget)),
+                        perceived,
+                    );
+                }
+                _ => break,
+            }
+        }
+        (stop, perceived)
+    }
+
+    fn sleep(&mut self, now: f64) {
+        let asleep = self.draw(self.activation.asleep_s);
+        self.avoiding = false;
+        self.state = State::Asleep {
+            until_s: now + asleep,
+        };
+    }
+
+    fn moving(
+        &mut self,
+        me: Point2<f64>,
+        goal: Point2<f64>,
+        then: Option<Point2<f64>>,
+        awake_until_s: f64,
+    ) -> State {
+        let goal = if then.is_some() {
+            goal
+        } else {
+            line::clip(me, goal, self.params.step_m)
+        };
+        if then.is_none() && (goal - me).norm() <= self.params.goal_tolerance_m {
+            return State::AtGoal { awake_until_s };
+        }
+        State::Moving {
+            goal,
+            then,
+            travelled_m: 0.0,
+            awake_until_s,
+        }
+    }
+
+    /// The robots this activation's sweep made out.
+    fn made_out(&mut self, me: Point2<f64>) -> Seen {
+        if self.sensing.kind == SensingKind::Perfect {
+            return Seen {
+                robots: self.sighted.clone(),
+                rejected: 0,
+            };
+        }
+        let r = self.radius();
+        let shape = |p: &RingParams| RingShape {
+            beams: p.beams,
+            half_angle_rad: p.half_angle_rad,
+            noise: p.noise,
+        };
+        let sonar = perceive::robots(&self.sonar, shape(&self.sensing.sonar), me, r);
+        let infrared = perceive::robots(&self.infrared, shape(&self.sensing.infrared), me, r);
+        let seen = perceive::merge(sonar, infrared, r);
+        self.rejected += seen.rejected as u64;
+        seen
+    }
+
+    fn decide(&self, me: Point2<f64>, seen: &Seen) -> Plan {
+        let spacing = Spacing {
+            cutoff_m: self.params.cutoff_m,
+            radius_m: self.radius(),
+        };
+        match self.law {
+            Law::LineExisting => line::existing(me, &seen.robots),
+            Law::LineModified => line::modified(me, &seen.robots, spacing),
+            Law::LineLeastSquares => line::least_squares(me, &seen.robots),
+            // Not a formation law: the topology check keeps it from here.
+            _ => Plan::Stay,
+        }
+    }
+
+    fn perceived(&self, seq: u64, now_ns: u64, pose: &Isometry2<f64>, seen: &Seen) -> Perceived {
+        let inv = pose.inverse();
+        Perceived {
+            header: RangeHeader {
+                header: Header::new(seq, now_ns, self.id),
+                turret_rad: 0.0,
+                odom_x_m: pose.translation.vector.x,
+                odom_y_m: pose.translation.vector.y,
+                odom_heading_rad: pose.rotation.angle(),
+                sonar: 0,
+                infrared: 0,
+            },
+            robots: seen
+                .robots
+                .iter()
+                .map(|p| {
+                    let b = inv * p;
+                    Sighting {
+                        id: 0,
+                        reserved: 0,
+                        x_m: b.x,
+                        y_m: b.y,
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// The direction to go in: the goal's pull and the obstacles' push.
+    fn heading_to(&mut self, me: Point2<f64>, goal: Point2<f64>) -> Vector2<f64> {
+        let to_goal = goal - me;
+        let pull = if to_goal.norm() > 0.0 {
+            to_goal.normalize()
+        } else {
+            Vector2::zeros()
+        };
+        let r = self.radius();
+        let d_o = self.params.cutoff_m;
+        let near = self.obstacles.iter().filter(|(_, rho)| *rho < d_o);
+        match self.params.avoid {
+            Avoid::None => {
+                self.avoiding = false;
+                pull
+            }
+            Avoid::PotentialField => {
+                // The push's direction from every near reading, weighted by how near;
+                // its size from the nearest, so that many beams on one robot do not
+                // push harder than one.
+                let (mut dir, mut strongest) = (Vector2::zeros(), 0.0f64);
+                for (p, rho) in near {
+                    let closeness = ((d_o - rho) / (d_o - r).max(1e-9)).clamp(0.0, 1.0);
+                    let away = me - p;
+                    if away.norm() > 0.0 {
+                        dir += away.normalize() * closeness;
+                    }
+                    strongest = strongest.max(closeness);
+                }
+                self.avoiding = strongest > 0.0;
+                let push = if dir.norm() > 0.0 {
+                    dir.normalize() * (PUSH_AT_CONTACT * strongest * strongest)
+                } else {
+                    Vector2::zeros()
+                };
+                pull + push
+            }
+            Avoid::LeftSwerve => {
+                // An obstacle within d_o ahead (within 45 degrees of the way to the
+                // goal): swerve to its left.
+                let ahead = near.into_iter().any(|(p, _)| {
+                    let d = p - me;
+                    d.norm() > 0.0 && d.normalize().dot(&pull) > std::f64::consts::FRAC_1_SQRT_2
+                });
+                self.avoiding = ahead;
+                if ahead {
+                    Vector2::new(-pull.y, pull.x)
+                } else {
+                    pull
+                }
+            }
+        }
+    }
+
+    /// The command that takes the robot towards `goal`, at most `left` more.
+    fn drive(
+        &mut self,
+        seq: u64,
+        now_ns: u64,
+        pose: &Isometry2<f64>,
+        goal: Point2<f64>,
+        left: f64,
+    ) -> WheelCmd {
+        let me = Point2::from(pose.translation.vector);
+        let want = self.heading_to(me, goal);
+        let strength = want.norm().min(1.0);
+        let mut cmd = WheelCmd::new(Header::new(seq, now_ns, self.id), CmdKind::Stop);
+        if strength <= 1e-9 {
+            return cmd;
+        }
+        let dir = want / want.norm();
+        match self.robot.kind {
+            RobotKind::Ideal => {
+                // Never past what is left this period.
+                let speed = (IDEAL_SPEED_M_S * strength).min(left / self.period_s);
+                cmd.set_kind(CmdKind::Velocity);
+                cmd.vx_m_s = dir.x * speed;
+                cmd.vy_m_s = dir.y * speed;
+            }
+            _ => {
+                let heading = pose.rotation.angle();
+                let err = (dir.y.atan2(dir.x) - heading + std::f64::consts::PI)
+                    .rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                let max_steer = self.robot.steer.max_rate_rad_s;
+                // Steer to cancel the error in a few periods.
+                let steer = (err / (3.0 * self.period_s)).clamp(-max_steer, max_steer);
+                let vmax = self.robot.max_wheel_speed_m_s;
+                let accel = self.robot.max_wheel_accel_m_s2;
+                // Slow enough to stop within what is left.
+                let stoppable = if accel.is_finite() && accel > 0.0 {
+                    (2.0 * accel * left).sqrt()
+                } else {
+                    f64::INFINITY
+                };
+                let speed = if err.abs() > TURN_FIRST_RAD {
+                    0.0
+                } else {
+                    (vmax * strength * err.cos())
+                        .min(stoppable)
+                        .min(left / self.period_s)
+                        .max(0.0)
+                };
+                cmd.set_kind(CmdKind::Synchro);
+                cmd.speed_m_s = speed;
+                cmd.steer_rad_s = steer;
+            }
+        }
+        cmd
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn topo(law: &str, kind: &str) -> Topology {
+        let sensing = if kind == "ideal" {
+            "\n[sensing]\nkind = \"perfect\"\n"
+        } else {
+            ""
+        };
+        let text = format!(
+            r#"
+name = "t"
+seed = 3
+units = "in"
+[time]
+mode = "lockstep"
+duration = 60
+control_period = 0.05
+[field]
+size = [240, 240]
+[robot_model]
+kind = "{kind}"
+[algorithm]
+law = "{law}"
+step = 12
+cutoff = 18
+{sensing}
+[[robot]]
+id = 1
+start = [100, 100]
+[[robot]]
+id = 2
+start = [150, 100]
+"#
+        );
+        swarm::topology::parse(&text, "t.toml").expect("a topology")
+    }
+
+    fn odometry(x: f64, y: f64, h: f64) -> Odometry {
+        Odometry {
+            odom_x_m: x,
+            odom_y_m: y,
+            odom_heading_rad: h,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn it_sleeps_then_senses_still_then_moves_and_counts_its_activations() {
+        let t = topo("line-modified", "ideal");
+        let mut b = FormationBrain::new(&t, &t.robots[0]).expect("a formation law");
+        b.on_odometry(&odometry(0.0, 0.0, 0.0));
+        assert_eq!(b.phase(), Phase::Asleep);
+        let mut phases = Vec::new();
+        let mut perceived = 0;
+        for k in 0..400u64 {
+            let now = k * 50_000_000;
+            // Perfect sensing: the other robot 1 m ahead, in the body frame.
+            let h = RangeHeader::default();
+            b.on_sighted(
+                &h,
+                &[Sighting {
+                    id: 2,
+                    reserved: 0,
+                    x_m: 1.0,
+                    y_m: 0.0,
+                }],
+            );
+            let (cmd, p) = b.step(k, now, true);
+            perceived += usize::from(p.is_some());
+            if b.phase() == Phase::Sensing {
+                assert_eq!(cmd.kind(), Ok(CmdKind::Stop), "still while it senses");
+            }
+            if phases.last() != Some(&b.phase()) {
+                phases.push(b.phase());
+            }
+        }
+        assert!(b.activations >= 2, "{phases:?}");
+        assert_eq!(perceived as u64, b.activations);
+        assert!(phases.contains(&Phase::Moving), "{phases:?}");
+        // Held by the driver: a stop, whatever the state.
+        let (cmd, _) = b.step(401, 401 * 50_000_000, false);
+        assert_eq!(cmd.kind(), Ok(CmdKind::Stop));
+    }
+
+    #[test]
+    fn the_same_seed_wakes_at_the_same_instants_and_another_seed_does_not() {
+        let t = topo("line-existing", "nomad200");
+        let run = |t: &Topology| {
+            let mut b = FormationBrain::new(t, &t.robots[0]).unwrap();
+            b.on_odometry(&odometry(0.0, 0.0, 0.0));
+            (0..600u64)
+                .map(|k| {
+                    b.step(k, k * 50_000_000, true);
+                    b.phase()
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(run(&t), run(&t));
+        let mut other = t.clone();
+        other.seed = 4;
+        assert_ne!(run(&t), run(&other));
+    }
+
+    #[test]
+    fn a_nomad_steers_before_it_translates_and_never_exceeds_its_limits() {
+        let t = topo("line-existing", "nomad200");
+        let mut b = FormationBrain::new(&t, &t.robots[0]).unwrap();
+        let pose = Isometry2::new(Vector2::new(0.0, 0.0), 0.0);
+        b.pose = Some(pose);
+        // A goal straight behind: turn in place first.
+        let cmd = b.drive(0, 0, &pose, Point2::new(-0.3, 0.0), 0.3);
+        assert_eq!(cmd.kind(), Ok(CmdKind::Synchro));
+        assert_eq!(cmd.speed_m_s, 0.0);
+        assert!(cmd.steer_rad_s.abs() <= t.robots[0].params.steer.max_rate_rad_s + 1e-12);
+        // Ahead: translate, at most its top speed.
+        let cmd = b.drive(0, 0, &pose, Point2::new(3.0, 0.0), 0.3);
+        assert!(cmd.speed_m_s > 0.0 && cmd.speed_m_s <= t.robots[0].params.max_wheel_speed_m_s);
+    }
+
+    #[test]
+    fn the_potential_field_pushes_off_a_near_obstacle_and_the_swerve_goes_left() {
+        let t = topo("line-existing", "nomad200");
+        let mut b = FormationBrain::new(&t, &t.robots[0]).unwrap();
+        let me = Point2::new(0.0, 0.0);
+        // An obstacle surface 0.3 m ahead (inside d_o = 18 in), the goal beyond it.
+        b.obstacles = vec![(Point2::new(0.3, 0.0), 0.3)];
+        let goal = Point2::new(2.0, 0.0);
+        let f = b.heading_to(me, goal);
+        assert!(b.avoiding && f.x < 1.0, "{f}");
+        b.params.avoid = Avoid::LeftSwerve;
+        let f = b.heading_to(me, goal);
+        assert!(f.y > 0.9 && f.x.abs() < 1e-9, "{f}");
+        b.params.avoid = Avoid::None;
+        assert_eq!(b.heading_to(me, goal), Vector2::new(1.0, 0.0));
+    }
+}

@@ -1,0 +1,180 @@
+//! The agent process of a formation law (seed 000): it hears only its own robot (its
+//! odometry and its rings, or perfect sensing's sightings), the driver's goal and
+//! (lockstep) the clock; it sends its commands, and what it made out of each scan
+//! for the world's perception figures. No camera, no neighbours, no pose to anyone.
+
+use agent::formation::{FormationBrain, Perceived};
+use anyhow::Result;
+use std::cell::RefCell;
+use std::time::{Duration, Instant};
+use swarm::channel::{Bus, Heartbeat, Pub, SlicePub, SliceSub, Sub, Wake};
+use swarm::channels;
+use swarm::msg::{self, Goal, Odometry, RangeHeader, Sighting, Tick, WheelCmd};
+use swarm::process::{Process, Role};
+use swarm::time::Pacer;
+use swarm::topology::{Mode, RobotSpec, SensingKind, Topology};
+use swarm::wake::Waker;
+
+struct Ports {
+    odometry: Sub<Odometry>,
+    range: Option<SliceSub<f32, RangeHeader>>,
+    sighted: Option<SliceSub<Sighting, RangeHeader>>,
+    tick: Sub<Tick>,
+    goal: Sub<Goal>,
+    cmd: Pub<WheelCmd>,
+    perceived: SlicePub<Sighting, RangeHeader>,
+    status: RefCell<Heartbeat>,
+}
+
+/// Runs robot `me`'s formation agent until the run ends.
+pub fn run(bus: &Bus, topo: &Topology, me: &RobotSpec, status: Heartbeat) -> Result<()> {
+    let id = me.id;
+    let Some(mut brain) = FormationBrain::new(topo, me) else {
+        anyhow::bail!("{} is not a formation law's topology", topo.name);
+    };
+    let perfect = topo.sensing.map(|s| s.kind) == Some(SensingKind::Perfect);
+    let ports = Ports {
+        odometry: bus.subscribe(&channels::ODOMETRY.of(id), Role::Agent)?,
+        range: (!perfect)
+            .then(|| bus.subscribe_slice(&channels::RANGE.of(id), Role::Agent))
+            .transpose()?,
+        sighted: perfect
+            .then(|| bus.subscribe_slice(&channels::SIGHTED.of(id), Role::Agent))
+            .transpose()?,
+        tick: bus.subscribe(&channels::CLOCK_TICK, Role::Agent)?,
+        goal: bus.subscribe(&channels::DRIVER_GOAL, Role::Agent)?,
+        cmd: bus.publish(&channels::CMD.of(id))?,
+        perceived: bus.publish_slice(&channels::PERCEIVED.of(id), topo.robots.len().max(1))?,
+        status: RefCell::new(status),
+    };
+    ports.status.borrow_mut().phase(msg::Phase::Ready)?;
+    let result = match topo.timing.mode {
+        Mode::Lockstep => lockstep(bus, &ports, topo, &mut brain),
+        Mode::Realtime => realtime(bus, &ports, topo, &mut brain),
+    };
+    eprintln!(
+        "{}: {} activations, {} clusters not taken for robots",
+        Process::Agent(id),
+        brain.activations,
+        brain.rejected
+    );
+    let _ = ports.status.borrow_mut().phase(msg::Phase::Stopping);
+    result
+}
+
+/// Takes in the robot's sensors.
+fn sense(ports: &Ports, brain: &mut FormationBrain) -> Result<()> {
+    ports.odometry.for_each(|o| brain.on_odometry(&o))?;
+    if let Some(r) = &ports.range {
+        r.for_each(|h, d| brain.on_range(h, d))?;
+    }
+    if let Some(s) = &ports.sighted {
+        s.for_each(|h, d| brain.on_sighted(h, d))?;
+    }
+    Ok(())
+}
+
+/// Decides and sends the step's command (and the scan's sightings, if it decided).
+fn act(
+    ports: &Ports,
+    brain: &mut FormationBrain,
+    seq: u64,
+    now_ns: u64,
+    running: bool,
+) -> Result<WheelCmd> {
+    let (cmd, perceived) = brain.step(seq, now_ns, running);
+    ports.cmd.send(cmd)?;
+    if let Some(Perceived { header, robots }) = perceived {
+        ports
+            .perceived
+            .send_with(header, robots.len(), |i| robots[i])?;
+    }
+    let mut status = ports.status.borrow_mut();
+    status.published()?;
+    let want = if running {
+        brain.phase()
+    } else {
+        msg::Phase::Ready
+    };
+    if status.current() != Some(want) {
+        status.phase(want)?;
+    }
+    Ok(cmd)
+}
+
+fn running(ports: &Ports, was: bool) -> Result<bool> {
+    Ok(match ports.goal.latest()? {
+        Some(g) => g.kind() == Ok(msg::GoalKind::Run),
+        None => was,
+    })
+}
+
+fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrain) -> Result<()> {
+    let tick_ws = bus.waitset()?;
+    let _tg = ports.tick.attach(&tick_ws)?;
+    let waker = Waker::new(bus, topo.ipc.wake);
+    let mut next_step: Option<u64> = None;
+    let mut is_running = false;
+    // A restarted world announces its first step again, and gets the same answer.
+    let mut answered: Option<(Tick, WheelCmd)> = None;
+    loop {
+        let mut tick = None;
+        ports.tick.for_each(|t| tick = Some(t))?;
+        if let (Some(t), Some((done, cmd))) = (tick, answered) {
+            if t.header.seq == done.header.seq
+                && t.header.publish_mono_ns != done.header.publish_mono_ns
+            {
+                ports.cmd.send(cmd)?;
+                answered = Some((t, cmd));
+                continue;
+            }
+        }
+        let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
+            let began = Instant::now();
+            let ticked = || ports.tick.has_samples();
+            if waker.wait(&tick_ws, began + Duration::from_secs(1), ticked)? == Wake::Terminate {
+                return Ok(());
+            }
+            if began.elapsed() >= Duration::from_millis(1) {
+                ports.status.borrow_mut().beat()?;
+            }
+            continue;
+        };
+        if t.last != 0 {
+            return Ok(());
+        }
+        let k = t.header.seq;
+        sense(ports, brain)?;
+        is_running = running(ports, is_running)?;
+        answered = Some((t, act(ports, brain, k, t.header.sim_time_ns, is_running)?));
+        next_step = Some(k + 1);
+    }
+}
+
+fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrain) -> Result<()> {
+    let wall = Duration::from_secs_f64(topo.timing.control_period_s / topo.timing.rate.max(1e-9));
+    let mut pacer = Pacer::new(wall, Instant::now());
+    let mut cycle: u64 = 0;
+    let mut is_running = false;
+    let mut clock_ns = 0u64;
+    loop {
+        ports.odometry.for_each(|o| {
+            clock_ns = clock_ns.max(o.header.sim_time_ns);
+            brain.on_odometry(&o);
+        })?;
+        if let Some(r) = &ports.range {
+            r.for_each(|h, d| brain.on_range(h, d))?;
+        }
+        if let Some(s) = &ports.sighted {
+            s.for_each(|h, d| brain.on_sighted(h, d))?;
+        }
+        is_running = running(ports, is_running)?;
+        act(ports, brain, cycle, clock_ns, is_running)?;
+        cycle += 1;
+        let next = pacer.next(Instant::now()).at;
+        let now = Instant::now();
+        if !(next <= now || bus.sleep(next - now)) || bus.terminating() {
+            return Ok(());
+        }
+    }
+}
