@@ -217,7 +217,7 @@ impl Checker<'_> {
         ] {
             let Some(v) = v else { continue };
             if p.kind != RobotKind::Nomad200 {
-                self.err(&v.span(), format!("{ctx}{prefix}{key} is a synchronous drive's (kind = \"nomad200\"), not a {}'s", p.kind.name()));
+                self.err(&v.span(), format!("{ctx}{prefix}{key} is a synchronous drive's (kind = \"nomad200\"), not for kind \"{}\"", p.kind.name()));
                 ok = false;
                 continue;
             }
