@@ -640,3 +640,97 @@ start = [150, 100]
         assert_eq!(b.heading_to(me, goal), Vector2::new(1.0, 0.0));
     }
 }
+
+/// The brains of a whole team on ideal points moved exactly as commanded, each fed
+/// perfect sensing: the laws' behaviour without the world's physics.
+#[cfg(test)]
+mod team {
+    use super::*;
+
+    fn run(law: &str, steps: u64) -> Vec<Point2<f64>> {
+        let text = format!(
+            r#"
+name = "t"
+seed = 5
+units = "in"
+[time]
+mode = "lockstep"
+duration = 600
+control_period = 0.05
+[field]
+size = [240, 240]
+[robot_model]
+kind = "ideal"
+[algorithm]
+law = "{law}"
+step = 12
+cutoff = 18
+avoid = "none"
+[sensing]
+kind = "perfect"
+[random_start]
+region = {{ box = {{ min = [60, 60], max = [180, 180] }} }}
+clearance = 6
+{}
+"#,
+            (1..=6)
+                .map(|i| format!("[[robot]]\nid = {i}\nstart = \"random\"\n"))
+                .collect::<String>()
+        );
+        let topo = swarm::topology::parse(&text, "t.toml").expect("a topology");
+        let mut brains: Vec<FormationBrain> = topo
+            .robots
+            .iter()
+            .map(|r| FormationBrain::new(&topo, r).unwrap())
+            .collect();
+        let mut at: Vec<Point2<f64>> = topo.robots.iter().map(|r| r.start).collect();
+        let dt = topo.timing.control_period_s;
+        for k in 0..steps {
+            let now = (k as f64 * dt * 1e9) as u64;
+            let mut moves = Vec::new();
+            for (i, b) in brains.iter_mut().enumerate() {
+                b.on_odometry(&Odometry {
+                    odom_x_m: at[i].x,
+                    odom_y_m: at[i].y,
+                    ..Default::default()
+                });
+                let h = RangeHeader {
+                    odom_x_m: at[i].x,
+                    odom_y_m: at[i].y,
+                    ..Default::default()
+                };
+                let seen: Vec<Sighting> = (0..at.len())
+                    .filter(|&j| j != i)
+                    .map(|j| Sighting {
+                        id: j as u32,
+                        reserved: 0,
+                        x_m: at[j].x - at[i].x,
+                        y_m: at[j].y - at[i].y,
+                    })
+                    .collect();
+                b.on_sighted(&h, &seen);
+                let (cmd, _) = b.step(k, now, true);
+                moves.push(Vector2::new(cmd.vx_m_s, cmd.vy_m_s) * dt);
+            }
+            for (p, m) in at.iter_mut().zip(moves) {
+                *p += m;
+            }
+        }
+        at
+    }
+
+    fn rms_to_fit(points: &[Point2<f64>]) -> f64 {
+        let (n, r) = line::fit_line(points).unwrap();
+        (points.iter().map(|p| (n.dot(&p.coords) - r).powi(2)).sum::<f64>() / points.len() as f64)
+            .sqrt()
+    }
+
+    #[test]
+    fn ideal_points_form_a_line_under_each_law() {
+        for law in ["line-existing", "line-modified", "line-least-squares"] {
+            let end = run(law, 12_000);
+            let rms = rms_to_fit(&end);
+            assert!(rms < 0.0254, "{law}: {rms} m from a line: {end:?}");
+        }
+    }
+}
