@@ -132,30 +132,7 @@ pub fn modified(me: Point2<f64>, others: &[Point2<f64>], s: Spacing) -> Plan {
     Plan::Via { first, then: p_d }
 }
 
-/// The least-squares line `x cos(theta) + y sin(theta) = r` through `points`: the
-/// unit normal `(cos theta, sin theta)` and `r`. `None` for fewer than two distinct
-/// points.
-pub fn fit_line(points: &[Point2<f64>]) -> Option<(Vector2<f64>, f64)> {
-    let n = points.len();
-    if n < 2 {
-        return None;
-    }
-    let c = points.iter().fold(Vector2::zeros(), |s, p| s + p.coords) / n as f64;
-    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-    for p in points {
-        let d = p.coords - c;
-        sxx += d.x * d.x;
-        sxy += d.x * d.y;
-        syy += d.y * d.y;
-    }
-    if (sxx + syy).is_nan() || sxx + syy <= 1e-18 {
-        return None;
-    }
-    // The direction of least spread: the normal minimises sum (n . d)^2.
-    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy) + std::f64::consts::FRAC_PI_2;
-    let normal = Vector2::new(theta.cos(), theta.sin());
-    Some((normal, normal.dot(&c)))
-}
+pub use swarm::lines::fit_line;
 
 /// 2.3: towards the foot of the perpendicular on the least-squares line through
 /// every robot seen and itself; no room check.

@@ -149,10 +149,16 @@ pub fn render(run: &RunData, at: &[f64]) -> Result<Pictures, PlotError> {
         drawn: Vec::new(),
         skipped: Vec::new(),
     };
+    // A formation has a line to judge, not an optimum to reach.
+    let goal = if scene.formation {
+        series::line(&scene)
+    } else {
+        series::distance(&scene)
+    };
     let outcomes = [
         field::paths(&scene),
         field::panels(&scene, at),
-        series::distance(&scene),
+        goal,
         series::separation(&scene),
         series::error(&scene),
     ];

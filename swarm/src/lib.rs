@@ -19,6 +19,7 @@ pub mod channels;
 pub mod geometry;
 pub mod latency;
 pub mod lens;
+pub mod lines;
 pub mod msg;
 pub mod process;
 pub mod report;

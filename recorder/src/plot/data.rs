@@ -71,6 +71,8 @@ pub(super) struct Scene<'a> {
     /// Whether some robot's information reaches all the others; without it the team
     /// has no common meeting point and the optimum is only a reference.
     pub spanning_tree: bool,
+    /// A formation law's run (seed 000): no regions, no optimum, no graph.
+    pub formation: bool,
 }
 
 impl<'a> Scene<'a> {
@@ -103,11 +105,12 @@ impl<'a> Scene<'a> {
         let ids: Vec<u32> = robots.iter().map(|r| r.id).collect();
         let regions: Vec<Region> = robots.iter().map(|r| r.region.clone()).collect();
         let finite = |p: Point2<f64>| p.iter().all(|c| c.is_finite()).then_some(p);
-        let optimum = (!regions.is_empty())
+        let formation = run.topology.algorithm.law.is_formation();
+        let optimum = (!regions.is_empty() && !formation)
             .then(|| team_optimum(&regions, None))
             .and_then(finite);
         let graph = &run.topology.graph;
-        let weighted = if graph.unbalanced(&ids).is_empty() {
+        let weighted = if formation || graph.unbalanced(&ids).is_empty() {
             None
         } else {
             graph
@@ -118,10 +121,11 @@ impl<'a> Scene<'a> {
         Ok(Scene {
             run,
             states,
-            spanning_tree: graph.has_spanning_tree(&ids),
+            spanning_tree: formation || graph.has_spanning_tree(&ids),
             robots,
             optimum,
             weighted,
+            formation,
         })
     }
 
@@ -208,6 +212,17 @@ impl<'a> Scene<'a> {
                     .iter()
                     .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords);
                 (!ps.is_empty()).then(|| (s.t_s, (sum / n - target.coords).norm()))
+            })
+            .collect()
+    }
+
+    /// Over time, the team's RMS distance to the line fitted through it.
+    pub fn straightness(&self) -> Vec<(f64, f64)> {
+        self.states
+            .iter()
+            .filter_map(|s| {
+                let ps = self.positions(s);
+                swarm::lines::line_figures(&ps).map(|f| (s.t_s, f.straightness_m))
             })
             .collect()
     }

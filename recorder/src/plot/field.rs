@@ -65,7 +65,8 @@ fn draw_floor(
     });
     polyline(area, name, view, &walls, INK.stroke_width(3))?;
     let n = scene.robots.len();
-    for r in &scene.robots {
+    // A formation robot has no region.
+    for r in scene.robots.iter().filter(|_| !scene.formation) {
         let c = robot_colour(r.index, n);
         let line = outline(&r.region);
         shape(area, name, view, &line, c.mix(0.12), c.stroke_width(2))?;
@@ -92,10 +93,10 @@ fn draw_optima(
 
 /// The legend entries of what `draw_floor` draws.
 fn optimum_entries(scene: &Scene) -> Vec<(Swatch, String)> {
-    let mut entries = vec![
-        (Swatch::Line(INK, 3), "field walls".to_string()),
-        (Swatch::Region(INK), "robot's region".to_string()),
-    ];
+    let mut entries = vec![(Swatch::Line(INK, 3), "field walls".to_string())];
+    if !scene.formation {
+        entries.push((Swatch::Region(INK), "robot's region".to_string()));
+    }
     if scene.optimum.is_some() {
         entries.push((Swatch::Mark(Mark::Cross, BLACK), "team optimum".into()));
     }

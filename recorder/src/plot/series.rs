@@ -1,5 +1,6 @@
-//! Quantities over simulated time: `distance.png` (to the optimum), `separation.png`
-//! (the closest approach of two robots) and `error.png` (each robot's estimate).
+//! Quantities over simulated time: `distance.png` (to the optimum), `line.png` (a
+//! formation's straightness), `separation.png` (the closest approach of two robots)
+//! and `error.png` (each robot's estimate).
 
 use super::canvas::{fail, mesh, picture, robot_colour, titled};
 use super::data::Scene;
@@ -11,6 +12,7 @@ use plotters::prelude::*;
 const DISTANCE: &str = "distance.png";
 const SEPARATION: &str = "separation.png";
 const ERROR: &str = "error.png";
+const LINE: &str = "line.png";
 
 const SIZE: (u32, u32) = (1100, 640);
 const CONTACT: RGBColor = RGBColor(200, 30, 30);
@@ -94,6 +96,38 @@ pub(super) fn distance(scene: &Scene) -> Outcome {
             curves,
             levels: Vec::new(),
             legend,
+        },
+    )
+}
+
+/// `line.png` (formation laws): the team's RMS distance to the line fitted through
+/// it (the summary's `straightness_m`), with the threshold of `formed`.
+pub(super) fn line(scene: &Scene) -> Outcome {
+    let Some(f) = scene.run.topology.algorithm.formation else {
+        return skipped(LINE, "not a line formation");
+    };
+    let points = scene.straightness();
+    if points.is_empty() {
+        return skipped(LINE, "no world state has two robots apart");
+    }
+    time_chart(
+        scene,
+        TimeChart {
+            name: LINE,
+            title: format!("{}: distance to the fitted line", scene.run.topology.name),
+            note: Some("RMS perpendicular distance of the true positions to their least-squares line".into()),
+            y_desc: "RMS distance to the line (m)",
+            curves: vec![Curve {
+                points,
+                colour: BLACK,
+                width: 2,
+                dashed: false,
+            }],
+            levels: vec![(f.formed_rms_m, CONTACT)],
+            legend: vec![
+                (Swatch::Line(BLACK, 2), "straightness".to_string()),
+                (Swatch::Dashed(CONTACT), format!("formed under {:.3} m", f.formed_rms_m)),
+            ],
         },
     )
 }
