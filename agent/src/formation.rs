@@ -228,8 +228,10 @@ impl FormationBrain {
                 State::Asleep { until_s } if now >= until_s => {
                     self.activations += 1;
                     let awake = self.draw(self.activation.awake_s);
-                    // At least a step of readings, however short the sweep.
-                    let sweep = self.sensing.sweep_s().max(self.period_s);
+                    // The turret goes over its sweep and back: a window of a whole
+                    // period fills every gap between beams wherever it starts. At
+                    // least a step of readings, however short the sweep.
+                    let sweep = (2.0 * self.sensing.sweep_s()).max(self.period_s);
                     self.sonar.clear();
                     self.infrared.clear();
                     self.sighted.clear();
@@ -721,7 +723,11 @@ clearance = 6
 
     fn rms_to_fit(points: &[Point2<f64>]) -> f64 {
         let (n, r) = line::fit_line(points).unwrap();
-        (points.iter().map(|p| (n.dot(&p.coords) - r).powi(2)).sum::<f64>() / points.len() as f64)
+        (points
+            .iter()
+            .map(|p| (n.dot(&p.coords) - r).powi(2))
+            .sum::<f64>()
+            / points.len() as f64)
             .sqrt()
     }
 

@@ -90,7 +90,10 @@ mod tests {
             let u = Vector2::new(angle.to_radians().cos(), angle.to_radians().sin());
             let pts: Vec<_> = (0..6).map(|k| p(1.0, 2.0) + u * (k as f64 * 0.7)).collect();
             let f = line_figures(&pts).unwrap();
-            assert!(f.straightness_m < 1e-12 && f.spacing_cv < 1e-9, "{angle}: {f:?}");
+            assert!(
+                f.straightness_m < 1e-12 && f.spacing_cv < 1e-9,
+                "{angle}: {f:?}"
+            );
             let d = (f.angle_deg - angle).abs();
             assert!(d < 1e-9 || (d - 180.0).abs() < 1e-9, "{angle}: {f:?}");
         }

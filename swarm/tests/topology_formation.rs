@@ -99,7 +99,9 @@ fn expect_at(text: &str, needle: &str, fragments: &[&str]) {
         "no diagnostic at {}:{} with {fragments:?}; got:\n{e}",
         at.0, at.1
     );
-    assert!(e.to_string().contains(&format!("test.toml:{}:{}:", at.0, at.1)));
+    assert!(e
+        .to_string()
+        .contains(&format!("test.toml:{}:{}:", at.0, at.1)));
 }
 
 const IN: f64 = 0.0254;
@@ -153,14 +155,16 @@ fn random_starts_repeat_for_a_seed_stay_in_their_region_and_apart() {
 
 #[test]
 fn ideal_points_sense_perfectly_and_a_ring_on_them_is_refused() {
-    let t = ok(&with("kind = \"nomad200\"", "kind = \"ideal\"").replace(
-        "[sensing]\n",
-        "[sensing]\nkind = \"perfect\"\n",
-    ));
+    let t = ok(&with("kind = \"nomad200\"", "kind = \"ideal\"")
+        .replace("[sensing]\n", "[sensing]\nkind = \"perfect\"\n"));
     assert_eq!(t.sensing.unwrap().kind, SensingKind::Perfect);
     let text = with("kind = \"nomad200\"", "kind = \"ideal\"")
         .replace("[sensing]\n", "[sensing]\nkind = \"ring\"\n");
-    expect_at(&text, "kind = @\"ring\"", &["ideal point robots have no body"]);
+    expect_at(
+        &text,
+        "kind = @\"ring\"",
+        &["ideal point robots have no body"],
+    );
 }
 
 #[test]
@@ -211,7 +215,10 @@ fn each_bad_formation_value_is_reported_where_it_is_written() {
         &["must be more than the body radius"],
     );
     expect_at(
-        &with("law = \"line-modified\"", "law = \"line-modified\"\navoid = \"swerve\""),
+        &with(
+            "law = \"line-modified\"",
+            "law = \"line-modified\"\navoid = \"swerve\"",
+        ),
         "avoid = @\"swerve\"",
         &["unknown avoidance \"swerve\"", "left-swerve"],
     );
@@ -241,22 +248,39 @@ fn each_bad_formation_value_is_reported_where_it_is_written() {
         "[random_start]\nregion = { box = { min = [60, 60], max = [180, 180] } }\nclearance = 6\n",
         "",
     );
-    expect_at(&text, "start = @\"random\"", &["needs a [random_start] table"]);
+    expect_at(
+        &text,
+        "start = @\"random\"",
+        &["needs a [random_start] table"],
+    );
     // Steering is a synchronous drive's.
     let text = GOOD
-        .replace("kind = \"nomad200\"", "kind = \"ideal\"\nmax_steer_rate_deg_s = 30")
+        .replace(
+            "kind = \"nomad200\"",
+            "kind = \"ideal\"\nmax_steer_rate_deg_s = 30",
+        )
         .replace("[sensing]\n", "[sensing]\nkind = \"perfect\"\n");
-    expect_at(&text, "max_steer_rate_deg_s = @30", &["synchronous drive's", "not for kind \"ideal\""]);
+    expect_at(
+        &text,
+        "max_steer_rate_deg_s = @30",
+        &["synchronous drive's", "not for kind \"ideal\""],
+    );
 }
 
 #[test]
 fn rendezvous_files_warn_of_formation_tables_and_formation_files_of_rendezvous_keys() {
     let t = ok(&with("cutoff = 18", "cutoff = 18\nalpha = 3"));
     assert!(
-        t.warnings.iter().any(|w| w.contains("algorithm.alpha is a rendezvous law's")),
+        t.warnings
+            .iter()
+            .any(|w| w.contains("algorithm.alpha is a rendezvous law's")),
         "{:?}",
         t.warnings
     );
     let t = ok(&format!("{GOOD}\n[graph]\nshape = \"ring\"\n"));
-    assert!(t.warnings.iter().any(|w| w.contains("do not communicate")), "{:?}", t.warnings);
+    assert!(
+        t.warnings.iter().any(|w| w.contains("do not communicate")),
+        "{:?}",
+        t.warnings
+    );
 }

@@ -115,7 +115,10 @@ pub(super) fn line(scene: &Scene) -> Outcome {
         TimeChart {
             name: LINE,
             title: format!("{}: distance to the fitted line", scene.run.topology.name),
-            note: Some("RMS perpendicular distance of the true positions to their least-squares line".into()),
+            note: Some(
+                "RMS perpendicular distance of the true positions to their least-squares line"
+                    .into(),
+            ),
             y_desc: "RMS distance to the line (m)",
             curves: vec![Curve {
                 points,
@@ -126,7 +129,10 @@ pub(super) fn line(scene: &Scene) -> Outcome {
             levels: vec![(f.formed_rms_m, CONTACT)],
             legend: vec![
                 (Swatch::Line(BLACK, 2), "straightness".to_string()),
-                (Swatch::Dashed(CONTACT), format!("formed under {:.3} m", f.formed_rms_m)),
+                (
+                    Swatch::Dashed(CONTACT),
+                    format!("formed under {:.3} m", f.formed_rms_m),
+                ),
             ],
         },
     )
