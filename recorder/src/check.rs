@@ -22,6 +22,7 @@ use swarm::channels;
 use swarm::msg::{Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
 use swarm::process::{Process, Role};
 use swarm::run::RunSpec;
+use swarm::topology::settings::with_settings;
 use swarm::topology::{Mode, Topology};
 
 /// What the recording holds for one agent, step by step.
@@ -92,41 +93,6 @@ pub fn agent_of(name: &str, topo: &Topology) -> Result<u32, CheckError> {
             agents.join(", ")
         ))),
     }
-}
-
-/// The topology text with `key=value` settings (`algorithm.beta=0.2`) written in.
-pub fn with_settings(text: &str, sets: &[String]) -> Result<String, CheckError> {
-    if sets.is_empty() {
-        return Ok(text.to_string());
-    }
-    let mut doc: toml::Table =
-        toml::from_str(text).map_err(|e| bad(format!("the recorded topology: {e}")))?;
-    for set in sets {
-        let (key, value) = set.split_once('=').ok_or_else(|| {
-            bad(format!(
-                "--set {set:?}: expected KEY=VALUE, like algorithm.beta=0.2"
-            ))
-        })?;
-        // A TOML value (0.2, "spin", [1, 2]); anything else is taken as a string.
-        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| toml::Value::String(value.to_string()));
-        let path: Vec<&str> = key.trim().split('.').collect();
-        let (last, tables) = path
-            .split_last()
-            .ok_or_else(|| bad("--set: an empty key"))?;
-        let mut table = &mut doc;
-        for t in tables {
-            table = table
-                .entry(t.to_string())
-                .or_insert_with(|| toml::Value::Table(Default::default()))
-                .as_table_mut()
-                .ok_or_else(|| bad(format!("--set {set:?}: {t} is not a table")))?;
-        }
-        table.insert(last.to_string(), value);
-    }
-    toml::to_string(&doc).map_err(|e| bad(format!("--set: {e}")))
 }
 
 fn feed(rec: &Recording, topo: &Topology, id: u32) -> Result<Feed, RecordError> {
@@ -239,7 +205,7 @@ pub fn check(
     let text = rec
         .topology_text()
         .ok_or_else(|| RecordError::NoTopology(rec.path.clone()))?;
-    let changed = with_settings(&text, sets)?;
+    let changed = with_settings(&text, sets).map_err(|e| bad(e.to_string()))?;
     let topo = swarm::topology::load_str(&changed, "the topology with --set")
         .map_err(|e| bad(format!("{e}")))?;
     let f = feed(&rec, &original, id)?;

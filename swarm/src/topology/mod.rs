@@ -159,6 +159,7 @@ mod ipc_tests;
 mod limits;
 mod model;
 mod raw;
+pub mod settings;
 
 pub use check::{MAX_DIAGNOSTICS, MAX_ROBOTS, MAX_ROBOT_ID, MAX_SPIN_BUDGET_S};
 pub use defaults::{
