@@ -3,6 +3,7 @@
 
 mod children;
 mod control;
+mod formation;
 mod logs;
 mod policy;
 mod profile;
@@ -14,6 +15,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use control::Request;
 use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Point2;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -586,13 +588,20 @@ fn supervise(
                 spec.run_dir.display()
             );
             let opt = summary::optimum(topo);
+            let formation = topo.algorithm.law.is_formation();
             sup.follow(|t, poses| {
-                let (_, err, _, _) = summary::merit(opt, poses);
                 bar.set_position((t * 1000.0) as u64);
-                bar.set_message(format!(
-                    "{t:7.2}/{:.0} s  team to optimum {err:.3} m",
-                    topo.timing.duration_s
-                ));
+                let figure = if formation {
+                    let points: Vec<Point2<f64>> =
+                        poses.iter().map(|p| Point2::new(p.x_m, p.y_m)).collect();
+                    let rms = formation::line::fit_line(&points)
+                        .map(|l| formation::line::straightness_m(&points, &l));
+                    format!("line rms {}", or_dash(rms, 3, " m"))
+                } else {
+                    let (_, err, _, _) = summary::merit(opt, poses);
+                    format!("team to optimum {err:.3} m")
+                };
+                bar.set_message(format!("{t:7.2}/{:.0} s  {figure}", topo.timing.duration_s));
             })
         }
         Ok(false) => Ok(Ended::Interrupted),
@@ -609,6 +618,7 @@ fn supervise(
         wall_start,
         world_fallback: sup.last_world_state().map(WorldReport::from_state),
         camera_fallback: sup.last_camera_report(),
+        formation: sup.formation(),
     };
     // The recorder closes the recording with the summary in it (MCAP metadata
     // `summary`): the summary as the swarm's end left it, the recorder running.
@@ -696,6 +706,8 @@ struct Ending<'a> {
     world_fallback: Option<WorldReport>,
     /// The camera's totals from its last frame, for a camera that left no report.
     camera_fallback: Option<CameraReport>,
+    /// Formation laws: the sampled true positions and the activations seen.
+    formation: Option<(formation::Tracker, Vec<formation::Activations>)>,
 }
 
 impl Ending<'_> {
@@ -741,6 +753,15 @@ impl Ending<'_> {
             outcome.restarts,
             outcome.given_up,
         );
+        if let Some((tracker, activations)) = &self.formation {
+            let mut tracker = tracker.clone();
+            let last = world
+                .robots
+                .iter()
+                .map(|r| (r.id, Point2::new(r.x_m, r.y_m)));
+            tracker.finish(world.sim_time_s, last.collect());
+            s.formation = Some(tracker.summary(world.contacts, activations.clone()));
+        }
         if topo.record.enabled {
             let file = spec.run_dir.join(swarm::report::RECORDING_FILE);
             s.recording = Some(
@@ -1107,6 +1128,33 @@ fn print_recording(r: &summary::Recording, run_dir: &Path) {
     }
 }
 
+/// A number with `digits` decimals and its unit, or `-` for none.
+fn or_dash(v: Option<f64>, digits: usize, unit: &str) -> String {
+    v.map_or("-".into(), |v| format!("{v:.digits$}{unit}"))
+}
+
+fn print_formation(f: &formation::FormationSummary) {
+    let state = match (f.formed, f.time_to_form_s, f.deadlock) {
+        (true, Some(t), _) => format!("formed at {t:.1} s"),
+        (true, None, _) => "formed".into(),
+        (false, _, true) => "not formed: deadlock (every robot still)".into(),
+        (false, _, false) => "not formed".into(),
+    };
+    println!(
+        "  line: {state}; straightness {}, spacing CV {}, angle {}",
+        or_dash(f.straightness_m, 4, " m"),
+        or_dash(f.spacing_cv, 3, ""),
+        or_dash(f.line_angle_deg, 1, " deg"),
+    );
+    let total: u64 = f.activations.iter().map(|a| a.count).sum();
+    println!(
+        "  activations seen {total} ({} robots; a lower bound), {} samples of the true positions, largest gap {:.3} s",
+        f.activations.len(),
+        f.samples,
+        f.largest_sample_gap_s
+    );
+}
+
 fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
     let mode = s.mode.name();
     println!(
@@ -1117,10 +1165,14 @@ fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
         s.wall_time_s,
         s.sim_time_s / s.wall_time_s.max(1e-9)
     );
-    println!(
-        "  optimum ({:.4}, {:.4}) m, team mean ({:.4}, {:.4}) m: error {:.4} m, worst robot {:.4} m, spread {:.4} m",
-        s.optimum[0], s.optimum[1], s.final_mean[0], s.final_mean[1], s.mean_error_m, s.max_robot_error_m, s.disagreement_m
-    );
+    if let Some(f) = &s.formation {
+        print_formation(f);
+    } else {
+        println!(
+            "  optimum ({:.4}, {:.4}) m, team mean ({:.4}, {:.4}) m: error {:.4} m, worst robot {:.4} m, spread {:.4} m",
+            s.optimum[0], s.optimum[1], s.final_mean[0], s.final_mean[1], s.mean_error_m, s.max_robot_error_m, s.disagreement_m
+        );
+    }
     if let Some(w) = s.weighted_optimum {
         println!(
             "  (the graph is unbalanced: the consensus-weighted optimum is ({:.4}, {:.4}) m)",

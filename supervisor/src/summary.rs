@@ -105,6 +105,9 @@ pub struct Summary {
     pub recording: Option<Recording>,
     /// The pictures drawn from the recording at the end (`--no-plot`: none).
     pub pictures: Vec<String>,
+    /// Formation laws only: the line's figures of merit (`crate::formation`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub formation: Option<crate::formation::FormationSummary>,
 }
 
 /// The recording of a run, over all its segments.
@@ -236,6 +239,7 @@ pub fn build(
         given_up,
         recording: None,
         pictures: Vec::new(),
+        formation: None,
     }
 }
 

@@ -26,6 +26,7 @@ mod lives;
 use crate::children::{describe, is_paused, signal_group, PidFd};
 use crate::control::verbs::{self, Supervised};
 use crate::control::Server;
+use crate::formation::Tracker;
 use crate::logs::{clock_stamp, Log};
 use crate::policy::{self, Asked, Death, Decision, Restarts, RunPhase};
 use crate::profile::Book;
@@ -142,6 +143,10 @@ struct Proc {
     msgs_per_s: Option<f64>,
     /// When the live process's status was last heard.
     heard_at: Option<Instant>,
+    /// The phase of the newest status read, and the transitions into `sensing` seen
+    /// (a formation robot's activations, a lower bound: see `formation::Activations`).
+    phase: Option<msg::Phase>,
+    sensings: u64,
 }
 
 /// How the run ended.
@@ -198,6 +203,8 @@ pub struct Supervisor<'a> {
     stats_sub: SliceSub<u8, Header>,
     book: Book,
     own_stats_at: Instant,
+    /// Formation laws: the true positions sampled for the figures of merit.
+    formation: Option<Tracker>,
 }
 
 impl<'a> Supervisor<'a> {
@@ -236,6 +243,8 @@ impl<'a> Supervisor<'a> {
                 rate_mark: None,
                 msgs_per_s: None,
                 heard_at: None,
+                phase: None,
+                sensings: 0,
             });
             Ok(())
         };
@@ -280,6 +289,11 @@ impl<'a> Supervisor<'a> {
             stats_sub: bus.stats_subscriber()?,
             book: Book::default(),
             own_stats_at: Instant::now(),
+            formation: topo
+                .algorithm
+                .formation
+                .filter(|_| topo.algorithm.law.is_formation())
+                .map(|f| Tracker::new(&f)),
         })
     }
 
@@ -679,15 +693,58 @@ fn shown_state(p: &Proc, now: Instant) -> (String, Option<f64>) {
 fn state_name(p: &Proc) -> String {
     match p.state {
         State::Starting => "starting",
-        State::Running => match p.status.map(|s| s.phase()) {
-            Some(Ok(msg::Phase::Localising)) => "localising",
-            Some(Ok(msg::Phase::Stopping)) => "stopping",
-            _ => "running",
-        },
+        State::Running => running_phase(p.status.map(|s| s.phase())),
         State::Backoff { .. } => "backoff",
         State::Stopped => "stopped",
         State::GivenUp => "given-up",
         State::Exited => "exited",
     }
     .to_string()
+}
+
+/// What a running process shows of the phase its status announced: the formation
+/// robots' activation phases, or a rendezvous agent localising or leaving; `running`
+/// otherwise (running its law, not heard yet, or an unknown phase).
+fn running_phase(phase: Option<Result<msg::Phase, u32>>) -> &'static str {
+    use msg::Phase;
+    match phase {
+        Some(Ok(Phase::Localising)) => "localising",
+        Some(Ok(Phase::Stopping)) => "stopping",
+        Some(Ok(Phase::Asleep)) => "asleep",
+        Some(Ok(Phase::Sensing)) => "sensing",
+        Some(Ok(Phase::Moving)) => "moving",
+        Some(Ok(Phase::Avoiding)) => "avoiding",
+        Some(Ok(Phase::AtGoal)) => "at goal",
+        Some(Ok(Phase::Ready | Phase::Running) | Err(_)) | None => "running",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::running_phase;
+    use swarm::msg::Phase;
+
+    #[test]
+    fn status_shows_the_formation_phases_by_name() {
+        let shown: Vec<&str> = Phase::ALL
+            .iter()
+            .map(|&p| running_phase(Some(Ok(p))))
+            .collect();
+        assert_eq!(
+            shown,
+            [
+                "running",
+                "localising",
+                "running",
+                "stopping",
+                "asleep",
+                "sensing",
+                "moving",
+                "avoiding",
+                "at goal"
+            ]
+        );
+        assert_eq!(running_phase(Some(Err(42))), "running");
+        assert_eq!(running_phase(None), "running");
+    }
 }

@@ -3,6 +3,7 @@
 
 use super::{state_name, Outcome, State, Supervisor, GRACE, TICK};
 use crate::children::signal_group;
+use crate::formation::{Activations, Tracker};
 use crate::profile::Report;
 use crate::summary::{CameraReport, ExitStatus, FinalPose};
 use anyhow::Result;
@@ -38,6 +39,25 @@ impl Supervisor<'_> {
             s.header.header.sim_time_s(),
             s.robots.iter().map(FinalPose::of).collect(),
         ))
+    }
+
+    /// Formation laws: the true positions sampled so far, and each robot's
+    /// activations as its status showed them.
+    pub fn formation(&self) -> Option<(Tracker, Vec<Activations>)> {
+        let tracker = self.formation.clone()?;
+        let activations = self
+            .procs
+            .iter()
+            .filter_map(|p| match p.process {
+                Process::Agent(id) => Some(Activations {
+                    id,
+                    count: p.sensings,
+                    source: "status",
+                }),
+                _ => None,
+            })
+            .collect();
+        Some((tracker, activations))
     }
 
     /// Ends every process but the recorder: SIGTERM to each (a child's whole group),

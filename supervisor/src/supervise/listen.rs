@@ -7,7 +7,7 @@ use crate::children::PidFd;
 use crate::watch::{self, Heard};
 use anyhow::Result;
 use std::time::{Duration, Instant};
-use swarm::msg::Status;
+use swarm::msg::{Phase, Status};
 use swarm::resume::WorldResume;
 
 impl Supervisor<'_> {
@@ -46,9 +46,19 @@ impl Supervisor<'_> {
         for i in 0..self.procs.len() {
             let mut heard = None;
             let p = &mut self.procs[i];
+            let (dead, phase, sensings) = (&p.dead_pids, &mut p.phase, &mut p.sensings);
             p.status_sub.for_each(|s| {
-                if !p.dead_pids.contains(&s.pid) {
+                if !dead.contains(&s.pid) {
                     heard = Some(s);
+                    // Every status in the queue, not only the newest: each entry into
+                    // sensing is an activation.
+                    let now = s.phase().ok();
+                    if now == Some(Phase::Sensing) && *phase != now {
+                        *sensings += 1;
+                    }
+                    if now.is_some() {
+                        *phase = now;
+                    }
                 }
             })?;
             let Some(s) = heard else { continue };
@@ -109,6 +119,12 @@ impl Supervisor<'_> {
             if s.header.last != 0 {
                 self.ending = true;
             }
+            if let Some(f) = &mut self.formation {
+                let t = s.header.header.sim_time_s();
+                if f.wants(t) {
+                    f.add(t, positions(&s));
+                }
+            }
             self.last_state = Some(s);
         }
         let mut frame = None;
@@ -118,4 +134,12 @@ impl Supervisor<'_> {
         }
         Ok(())
     }
+}
+
+/// The robots' true positions in a world state.
+pub(super) fn positions(s: &WorldResume) -> Vec<crate::formation::Position> {
+    s.robots
+        .iter()
+        .map(|r| (r.id, nalgebra::Point2::new(r.x_m, r.y_m)))
+        .collect()
 }
