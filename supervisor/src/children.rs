@@ -142,23 +142,40 @@ pub struct Spawned {
 pub fn spawn(name: &str, program: &Path, args: &[std::ffi::OsString]) -> std::io::Result<Spawned> {
     let (read, write) = pipe()?;
     let write_err = write.try_clone()?;
-    let parent = std::process::id() as libc::pid_t;
     let mut cmd = Command::new(program);
     cmd.args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::from(write))
         .stderr(Stdio::from(write_err))
         .env("SWARM_PROCESS", name);
+    own_group_and_parent(&mut cmd);
+    let child = cmd.spawn().map_err(|e| {
+        std::io::Error::new(e.kind(), format!("starting {}: {e}", program.display()))
+    })?;
+    // `cmd` still holds the pipe's write ends: drop them, or the read end never sees EOF.
+    drop(cmd);
+    let pidfd = PidFd::open(child.id())?;
+    Ok(Spawned {
+        child,
+        pidfd,
+        output: read,
+    })
+}
+
+/// What every child of a supervisor (a swarm's process, a batch's run) is started
+/// with: its own process group, so that a terminal's Ctrl-C reaches the parent alone,
+/// which then stops its children in order; SIGTERM and SIGINT blocked until the
+/// child installs its handler (`swarm::channel::handle_termination_signals`), so that
+/// one asked to stop while it starts leaves cleanly instead of dying of the default
+/// action (the mask survives exec); and SIGTERM when the parent dies.
+pub fn own_group_and_parent(cmd: &mut Command) {
+    let parent = std::process::id() as libc::pid_t;
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
         cmd.pre_exec(move || {
             if libc::setpgid(0, 0) != 0 {
                 return Err(std::io::Error::last_os_error());
             }
-            // SIGTERM and SIGINT wait, blocked, until the process has its handler
-            // (`swarm::channel::handle_termination_signals`): one asked to stop while
-            // it starts then leaves cleanly instead of dying of the default action.
-            // The mask survives exec.
             let mut set: libc::sigset_t = std::mem::zeroed();
             libc::sigemptyset(&mut set);
             libc::sigaddset(&mut set, libc::SIGTERM);
@@ -176,24 +193,13 @@ pub fn spawn(name: &str, program: &Path, args: &[std::ffi::OsString]) -> std::io
             {
                 return Err(std::io::Error::last_os_error());
             }
-            // The supervisor may have died before the signal was armed.
+            // The parent may have died before the signal was armed.
             if libc::getppid() != parent {
                 libc::_exit(1);
             }
             Ok(())
         });
     }
-    let child = cmd.spawn().map_err(|e| {
-        std::io::Error::new(e.kind(), format!("starting {}: {e}", program.display()))
-    })?;
-    // `cmd` still holds the pipe's write ends: drop them, or the read end never sees EOF.
-    drop(cmd);
-    let pidfd = PidFd::open(child.id())?;
-    Ok(Spawned {
-        child,
-        pidfd,
-        output: read,
-    })
 }
 
 /// A pipe whose read end is non-blocking and neither end leaks into other children.

@@ -21,7 +21,7 @@
 pub mod line;
 
 use nalgebra::Point2;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use swarm::topology::Formation;
 
@@ -196,7 +196,7 @@ fn moved_at_most(then: &[Position], now: &[Position]) -> f64 {
 }
 
 /// How many times a robot woke, as far as the run knows.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Activations {
     pub id: u32,
     pub count: u64,
@@ -204,13 +204,13 @@ pub struct Activations {
     /// status channel (every activation begins with one). A lower bound: phases that
     /// change faster than the supervisor polls (every 10 ms), or more often than its
     /// subscriber's queue holds between two looks, are not all seen.
-    pub source: &'static str,
+    pub source: String,
 }
 
 /// `summary.json`'s `formation`: seed 000's figures of merit, in metres, seconds and
 /// degrees, from the robots' true positions. See the module's doc for what sampling
 /// gives.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FormationSummary {
     /// RMS perpendicular distance of the robots to their total-least-squares line.
     pub straightness_m: Option<f64>,

@@ -1,6 +1,7 @@
 //! The supervisor: starts a swarm from one topology file, watches it, stops it and
 //! reports what happened.
 
+mod batch;
 mod children;
 mod control;
 mod formation;
@@ -79,6 +80,33 @@ enum Cmd {
         /// them later).
         #[arg(long)]
         no_plot: bool,
+    },
+    /// Run a topology file once per seed (each a whole `supervisor run`, as many at
+    /// once as --jobs) and write a row of figures per run: batch.csv and batch.json in
+    /// the batch directory, then a table (formed k/N, median time to form, deadlocks,
+    /// contacts, failures). Ctrl-C stops every run cleanly and keeps the rows done.
+    Batch {
+        /// The topology file.
+        file: PathBuf,
+        /// The seeds, one run each: `1-20`, `3`, `1,4,7`, `1-5,9`.
+        #[arg(long, value_name = "LIST")]
+        seeds: String,
+        /// Runs at once (default: the number of cores).
+        #[arg(long, short)]
+        jobs: Option<usize>,
+        /// A change to the topology of every run, `KEY=VALUE` (`algorithm.step=10`);
+        /// repeat for more.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Simulated seconds of each run (default: the file's).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Batch directory (default: runs/<name>-batch-<time>/).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// No recorder in the runs (as `[record] enabled = false`).
+        #[arg(long)]
+        no_record: bool,
     },
     /// Check a topology file and print what it describes.
     Check {
@@ -260,6 +288,23 @@ fn main() -> ExitCode {
             };
             run(&file, overrides, run_dir, quiet, !no_plot)
         }
+        Cmd::Batch {
+            file,
+            seeds,
+            jobs,
+            sets,
+            duration,
+            out,
+            no_record,
+        } => batch::batch(batch::Args {
+            file,
+            seeds,
+            jobs,
+            sets,
+            duration_s: duration,
+            out,
+            no_record,
+        }),
         Cmd::Check { file } => check(&file),
         Cmd::Status { run, json } => status(&run, json),
         Cmd::Kill { name, signal, run } => children::parse_signal(&signal)
@@ -428,6 +473,11 @@ fn bin_dir(packages: &[&str]) -> Result<PathBuf> {
 }
 
 fn default_run_dir(topo: &Topology) -> PathBuf {
+    stamped_dir(&topo.name)
+}
+
+/// `runs/<name>-<UTC date>-<time>-<pid>`.
+fn stamped_dir(name: &str) -> PathBuf {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
@@ -436,8 +486,7 @@ fn default_run_dir(topo: &Topology) -> PathBuf {
     let (days, rem) = (secs / 86_400, secs % 86_400);
     let (y, m, d) = swarm::time::civil_from_days(days as i64);
     PathBuf::from("runs").join(format!(
-        "{}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{}",
-        topo.name,
+        "{name}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{}",
         rem / 3600,
         rem % 3600 / 60,
         rem % 60,
@@ -452,6 +501,9 @@ fn run(
     quiet: bool,
     plot: bool,
 ) -> Result<ExitCode> {
+    // First: a SIGINT or SIGTERM from now on ends the run cleanly. A parent that
+    // starts runs (`supervisor batch`) starts them with both blocked until here.
+    swarm::channel::handle_termination_signals();
     let mut topo = load(file)?;
     overrides.apply(&mut topo);
     let problems = swarm::topology::check_timing(&topo.timing);

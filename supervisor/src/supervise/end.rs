@@ -52,7 +52,7 @@ impl Supervisor<'_> {
                 Process::Agent(id) => Some(Activations {
                     id,
                     count: p.sensings,
-                    source: "status",
+                    source: "status".into(),
                 }),
                 _ => None,
             })
