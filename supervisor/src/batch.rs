@@ -266,6 +266,8 @@ pub fn batch(args: Args) -> Result<ExitCode> {
                 continue;
             };
             let r = running.swap_remove(i);
+            let failed = rows.iter().filter(|r| r.status == Status::Failed).count();
+            bar.set_message(format!("{} running, {failed} failed", running.len()));
             let row = &mut rows[r.index];
             let ended = Ended {
                 exit,

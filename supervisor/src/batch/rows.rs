@@ -415,7 +415,11 @@ pub fn table(rows: &[Row], t: &Totals, formation: bool) -> String {
             r.error.as_deref().unwrap_or("-")
         ));
     }
-    let contacts = or_dash(t.median_contacts, 1, "");
+    // Contacts are whole: a median is a half at most.
+    let contacts = match t.median_contacts {
+        Some(c) if c.fract() == 0.0 => format!("{c:.0}"),
+        c => or_dash(c, 1, ""),
+    };
     let mut last = if formation {
         format!(
             "  formed {}/{}, median time to form {}, deadlocks {}, median contacts {contacts}, failures {}",
@@ -667,7 +671,7 @@ mod tests {
         assert_eq!(t.median_contacts, Some(3.0));
         let text = table(&rows, &t, true);
         assert!(
-            text.contains("formed 3/6, median time to form 20.0 s, deadlocks 1, median contacts 3.0, failures 1"),
+            text.contains("formed 3/6, median time to form 20.0 s, deadlocks 1, median contacts 3, failures 1"),
             "{text}"
         );
         assert!(text.contains("seed 5 failed: no summary"), "{text}");
