@@ -126,13 +126,13 @@ pub fn batch(args: Args) -> Result<ExitCode> {
     // Every run's topology, checked before any starts: a bad --set or --duration is
     // the batch's error, not twenty failed rows.
     let mut runs = Vec::with_capacity(seeds.len());
+    let mut first = None;
     for &seed in &seeds {
-        runs.push((
-            seed,
-            topology_for(&text, &origin, &args.sets, seed, &overrides)?,
-        ));
+        let (changed, topo) = topology_for(&text, &origin, &args.sets, seed, &overrides)?;
+        first.get_or_insert(topo);
+        runs.push((seed, changed));
     }
-    let topo = &runs[0].1 .1;
+    let topo = first.ok_or_else(|| anyhow!("--seeds {:?} names no seed", args.seeds))?;
     for w in &topo.warnings {
         eprintln!("{w}");
     }
@@ -154,7 +154,7 @@ pub fn batch(args: Args) -> Result<ExitCode> {
         .canonicalize()
         .with_context(|| format!("resolving batch directory {}", dir.display()))?;
     let mut rows = Vec::with_capacity(runs.len());
-    for (seed, (changed, _)) in &runs {
+    for (seed, changed) in &runs {
         let file = dir.join("topologies").join(format!("seed-{seed}.toml"));
         swarm::report::write_atomic(&file, changed.as_bytes())?;
         let run_dir = dir.join(format!("seed-{seed}"));
