@@ -1,8 +1,10 @@
 //! The supervisor: starts a swarm from one topology file, watches it, stops it and
 //! reports what happened.
 
+mod batch;
 mod children;
 mod control;
+mod formation;
 mod logs;
 mod policy;
 mod profile;
@@ -14,6 +16,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use control::Request;
 use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Point2;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -77,6 +80,33 @@ enum Cmd {
         /// them later).
         #[arg(long)]
         no_plot: bool,
+    },
+    /// Run a topology file once per seed (each a whole `supervisor run`, as many at
+    /// once as --jobs) and write a row of figures per run: batch.csv and batch.json in
+    /// the batch directory, then a table (formed k/N, median time to form, deadlocks,
+    /// contacts, failures). Ctrl-C stops every run cleanly and keeps the rows done.
+    Batch {
+        /// The topology file.
+        file: PathBuf,
+        /// The seeds, one run each: `1-20`, `3`, `1,4,7`, `1-5,9`.
+        #[arg(long, value_name = "LIST")]
+        seeds: String,
+        /// Runs at once (default: the number of cores).
+        #[arg(long, short)]
+        jobs: Option<usize>,
+        /// A change to the topology of every run, `KEY=VALUE` (`algorithm.step=10`);
+        /// repeat for more.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Simulated seconds of each run (default: the file's).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Batch directory (default: runs/<name>-batch-<time>/).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// No recorder in the runs (as `[record] enabled = false`).
+        #[arg(long)]
+        no_record: bool,
     },
     /// Check a topology file and print what it describes.
     Check {
@@ -258,6 +288,23 @@ fn main() -> ExitCode {
             };
             run(&file, overrides, run_dir, quiet, !no_plot)
         }
+        Cmd::Batch {
+            file,
+            seeds,
+            jobs,
+            sets,
+            duration,
+            out,
+            no_record,
+        } => batch::batch(batch::Args {
+            file,
+            seeds,
+            jobs,
+            sets,
+            duration_s: duration,
+            out,
+            no_record,
+        }),
         Cmd::Check { file } => check(&file),
         Cmd::Status { run, json } => status(&run, json),
         Cmd::Kill { name, signal, run } => children::parse_signal(&signal)
@@ -426,6 +473,11 @@ fn bin_dir(packages: &[&str]) -> Result<PathBuf> {
 }
 
 fn default_run_dir(topo: &Topology) -> PathBuf {
+    stamped_dir(&topo.name)
+}
+
+/// `runs/<name>-<UTC date>-<time>-<pid>`.
+fn stamped_dir(name: &str) -> PathBuf {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
@@ -434,8 +486,7 @@ fn default_run_dir(topo: &Topology) -> PathBuf {
     let (days, rem) = (secs / 86_400, secs % 86_400);
     let (y, m, d) = swarm::time::civil_from_days(days as i64);
     PathBuf::from("runs").join(format!(
-        "{}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{}",
-        topo.name,
+        "{name}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{}",
         rem / 3600,
         rem % 3600 / 60,
         rem % 60,
@@ -450,6 +501,9 @@ fn run(
     quiet: bool,
     plot: bool,
 ) -> Result<ExitCode> {
+    // First: a SIGINT or SIGTERM from now on ends the run cleanly. A parent that
+    // starts runs (`supervisor batch`) starts them with both blocked until here.
+    swarm::channel::handle_termination_signals();
     let mut topo = load(file)?;
     overrides.apply(&mut topo);
     let problems = swarm::topology::check_timing(&topo.timing);
@@ -586,13 +640,20 @@ fn supervise(
                 spec.run_dir.display()
             );
             let opt = summary::optimum(topo);
+            let formation = topo.algorithm.law.is_formation();
             sup.follow(|t, poses| {
-                let (_, err, _, _) = summary::merit(opt, poses);
                 bar.set_position((t * 1000.0) as u64);
-                bar.set_message(format!(
-                    "{t:7.2}/{:.0} s  team to optimum {err:.3} m",
-                    topo.timing.duration_s
-                ));
+                let figure = if formation {
+                    let points: Vec<Point2<f64>> =
+                        poses.iter().map(|p| Point2::new(p.x_m, p.y_m)).collect();
+                    let rms = formation::line::fit_line(&points)
+                        .map(|l| formation::line::straightness_m(&points, &l));
+                    format!("line rms {}", or_dash(rms, 3, " m"))
+                } else {
+                    let (_, err, _, _) = summary::merit(opt, poses);
+                    format!("team to optimum {err:.3} m")
+                };
+                bar.set_message(format!("{t:7.2}/{:.0} s  {figure}", topo.timing.duration_s));
             })
         }
         Ok(false) => Ok(Ended::Interrupted),
@@ -609,6 +670,7 @@ fn supervise(
         wall_start,
         world_fallback: sup.last_world_state().map(WorldReport::from_state),
         camera_fallback: sup.last_camera_report(),
+        formation: sup.formation(),
     };
     // The recorder closes the recording with the summary in it (MCAP metadata
     // `summary`): the summary as the swarm's end left it, the recorder running.
@@ -696,6 +758,8 @@ struct Ending<'a> {
     world_fallback: Option<WorldReport>,
     /// The camera's totals from its last frame, for a camera that left no report.
     camera_fallback: Option<CameraReport>,
+    /// Formation laws: the sampled true positions and the activations seen.
+    formation: Option<(formation::Tracker, Vec<formation::Activations>)>,
 }
 
 impl Ending<'_> {
@@ -741,6 +805,15 @@ impl Ending<'_> {
             outcome.restarts,
             outcome.given_up,
         );
+        if let Some((tracker, activations)) = &self.formation {
+            let mut tracker = tracker.clone();
+            let last = world
+                .robots
+                .iter()
+                .map(|r| (r.id, Point2::new(r.x_m, r.y_m)));
+            tracker.finish(world.sim_time_s, last.collect());
+            s.formation = Some(tracker.summary(world.contacts, activations.clone()));
+        }
         if topo.record.enabled {
             let file = spec.run_dir.join(swarm::report::RECORDING_FILE);
             s.recording = Some(
@@ -1107,6 +1180,33 @@ fn print_recording(r: &summary::Recording, run_dir: &Path) {
     }
 }
 
+/// A number with `digits` decimals and its unit, or `-` for none.
+fn or_dash(v: Option<f64>, digits: usize, unit: &str) -> String {
+    v.map_or("-".into(), |v| format!("{v:.digits$}{unit}"))
+}
+
+fn print_formation(f: &formation::FormationSummary) {
+    let state = match (f.formed, f.time_to_form_s, f.deadlock) {
+        (true, Some(t), _) => format!("formed at {t:.1} s"),
+        (true, None, _) => "formed".into(),
+        (false, _, true) => "not formed: deadlock (every robot still)".into(),
+        (false, _, false) => "not formed".into(),
+    };
+    println!(
+        "  line: {state}; straightness {}, spacing CV {}, angle {}",
+        or_dash(f.straightness_m, 4, " m"),
+        or_dash(f.spacing_cv, 3, ""),
+        or_dash(f.line_angle_deg, 1, " deg"),
+    );
+    let total: u64 = f.activations.iter().map(|a| a.count).sum();
+    println!(
+        "  activations seen {total} ({} robots; a lower bound), {} samples of the true positions, largest gap {:.3} s",
+        f.activations.len(),
+        f.samples,
+        f.largest_sample_gap_s
+    );
+}
+
 fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
     let mode = s.mode.name();
     println!(
@@ -1117,10 +1217,14 @@ fn print_summary(s: &summary::Summary, path: &Path, written: bool) {
         s.wall_time_s,
         s.sim_time_s / s.wall_time_s.max(1e-9)
     );
-    println!(
-        "  optimum ({:.4}, {:.4}) m, team mean ({:.4}, {:.4}) m: error {:.4} m, worst robot {:.4} m, spread {:.4} m",
-        s.optimum[0], s.optimum[1], s.final_mean[0], s.final_mean[1], s.mean_error_m, s.max_robot_error_m, s.disagreement_m
-    );
+    if let Some(f) = &s.formation {
+        print_formation(f);
+    } else {
+        println!(
+            "  optimum ({:.4}, {:.4}) m, team mean ({:.4}, {:.4}) m: error {:.4} m, worst robot {:.4} m, spread {:.4} m",
+            s.optimum[0], s.optimum[1], s.final_mean[0], s.final_mean[1], s.mean_error_m, s.max_robot_error_m, s.disagreement_m
+        );
+    }
     if let Some(w) = s.weighted_optimum {
         println!(
             "  (the graph is unbalanced: the consensus-weighted optimum is ({:.4}, {:.4}) m)",
