@@ -722,13 +722,7 @@ clearance = 6
     }
 
     fn rms_to_fit(points: &[Point2<f64>]) -> f64 {
-        let (n, r) = line::fit_line(points).unwrap();
-        (points
-            .iter()
-            .map(|p| (n.dot(&p.coords) - r).powi(2))
-            .sum::<f64>()
-            / points.len() as f64)
-            .sqrt()
+        swarm::lines::line_figures(points).unwrap().straightness_m
     }
 
     #[test]

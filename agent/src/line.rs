@@ -132,10 +132,9 @@ pub fn modified(me: Point2<f64>, others: &[Point2<f64>], s: Spacing) -> Plan {
     Plan::Via { first, then: p_d }
 }
 
-pub use swarm::lines::fit_line;
-
 /// 2.3: towards the foot of the perpendicular on the least-squares line through
-/// every robot seen and itself; no room check.
+/// every robot seen and itself; no room check. Stay when the points have no
+/// direction (all at one spot).
 pub fn least_squares(me: Point2<f64>, others: &[Point2<f64>]) -> Plan {
     let mut all: Vec<Point2<f64>> = others
         .iter()
@@ -146,9 +145,9 @@ pub fn least_squares(me: Point2<f64>, others: &[Point2<f64>]) -> Plan {
         return Plan::Stay;
     }
     all.push(me);
-    match fit_line(&all) {
-        Some((n, r)) => Plan::Go(me - n * (n.dot(&me.coords) - r)),
-        None => Plan::Stay,
+    match swarm::lines::fit_line(&all) {
+        Some(l) if l.oriented => Plan::Go(l.foot(me)),
+        _ => Plan::Stay,
     }
 }
 
@@ -166,6 +165,7 @@ pub fn clip(me: Point2<f64>, goal: Point2<f64>, v: f64) -> Point2<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarm::lines::fit_line;
 
     fn p(x: f64, y: f64) -> Point2<f64> {
         Point2::new(x, y)
@@ -288,7 +288,9 @@ mod tests {
     #[test]
     fn the_least_squares_line_fits_vertical_and_slanted_lines() {
         // Vertical: x = 5, where y = ax + b has no slope.
-        let (n, r) = fit_line(&[p(5.0, 0.0), p(5.0, 10.0), p(5.0, 20.0)]).unwrap();
+        let (n, r) = fit_line(&[p(5.0, 0.0), p(5.0, 10.0), p(5.0, 20.0)])
+            .unwrap()
+            .normal_form();
         assert!((n.x.abs() - 1.0).abs() < 1e-12 && (r / n.x - 5.0).abs() < 1e-12);
         let me = p(8.0, 3.0);
         let others = [p(5.0, 0.0), p(5.0, 10.0), p(5.0, 20.0)];
@@ -298,7 +300,7 @@ mod tests {
         // Self is in the fit: the goal is the foot on the line through all four.
         let mut all = others.to_vec();
         all.push(me);
-        let (n, r) = fit_line(&all).unwrap();
+        let (n, r) = fit_line(&all).unwrap().normal_form();
         assert!((n.dot(&g.coords) - r).abs() < 1e-9, "on the line: {g}");
         let step = g - me;
         assert!(
@@ -307,9 +309,11 @@ mod tests {
         );
         assert!(g.x > 5.0 && g.x < 8.0, "{g}");
         // y = x through noisy points: the normal is (1, -1)/sqrt 2 (or its opposite).
-        let (n, _) = fit_line(&[p(0.0, 0.0), p(1.0, 1.1), p(2.0, 1.9), p(3.0, 3.0)]).unwrap();
+        let (n, _) = fit_line(&[p(0.0, 0.0), p(1.0, 1.1), p(2.0, 1.9), p(3.0, 3.0)])
+            .unwrap()
+            .normal_form();
         assert!((n.x + n.y).abs() < 0.05, "{n}");
-        assert_eq!(fit_line(&[p(1.0, 1.0), p(1.0, 1.0)]), None);
+        assert!(!fit_line(&[p(1.0, 1.0), p(1.0, 1.0)]).unwrap().oriented);
         assert_eq!(least_squares(p(0.0, 0.0), &[]), Plan::Stay);
     }
 

@@ -18,7 +18,7 @@
 //! samples and keeps the window of the last `still_s`; [`Tracker::summary`] gives the
 //! figures at the end.
 
-pub mod line;
+pub use swarm::lines as line;
 
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};

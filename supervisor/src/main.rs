@@ -384,27 +384,27 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(file: &Path) -> Result<Topology> {
-    let topo = swarm::topology::load(file).map_err(|e| anyhow!("{e}"))?;
-    for w in &topo.warnings {
-        eprintln!("{w}");
-    }
-    Ok(topo)
-}
-
 /// The whole report on stdout, in order: the result line, then each warning on a line
 /// of its own.
 fn check(file: &Path) -> Result<ExitCode> {
     let topo = swarm::topology::load(file).map_err(|e| anyhow!("{e}"))?;
-    let opt = summary::optimum(&topo);
     let mode = topo.timing.mode.name();
+    // A formation has no optimum: what it is told to form, and with what robots.
+    let goal = match (topo.algorithm.formation, topo.sensing) {
+        (Some(f), Some(s)) => format!(
+            "law {}, v {:.4} m, d_o {:.4} m, {} sensing, avoidance {}",
+            topo.algorithm.law, f.step_m, f.cutoff_m, s.kind, f.avoid
+        ),
+        _ => {
+            let opt = summary::optimum(&topo);
+            format!("optimum at ({:.4}, {:.4}) m", opt.x, opt.y)
+        }
+    };
     let mut report = format!(
-        "{}: {}, {mode}, {} s, optimum at ({:.4}, {:.4}) m\n",
+        "{}: {}, {mode}, {} s, {goal}\n",
         topo.name,
         robots_text(topo.robots.len()),
         topo.timing.duration_s,
-        opt.x,
-        opt.y
     );
     if let Some(w) = summary::weighted_optimum(&topo) {
         report.push_str(&format!(
@@ -504,7 +504,21 @@ fn run(
     // First: a SIGINT or SIGTERM from now on ends the run cleanly. A parent that
     // starts runs (`supervisor batch`) starts them with both blocked until here.
     swarm::channel::handle_termination_signals();
-    let mut topo = load(file)?;
+    // `--seed` is written into the run's copy of the file, so that what the file
+    // draws from its seed (`start = "random"`) is drawn from this one by every
+    // process of the run, and by a replay of its recording.
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let text = match overrides.seed {
+        Some(seed) => swarm::topology::settings::with_settings(&text, &[format!("seed={seed}")])
+            .map_err(|e| anyhow!("{}: {e}", file.display()))?,
+        None => text,
+    };
+    let mut topo = swarm::topology::load_str(&text, &file.display().to_string())
+        .map_err(|e| anyhow!("{e}"))?;
+    for w in &topo.warnings {
+        eprintln!("{w}");
+    }
     overrides.apply(&mut topo);
     let problems = swarm::topology::check_timing(&topo.timing);
     if !problems.is_empty() {
@@ -535,8 +549,7 @@ fn run(
     };
     clear_previous_results(&run_dir)?;
     let copy = run_dir.join(swarm::run::TOPOLOGY_FILE);
-    let text = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
-    swarm::report::write_atomic(&copy, &text)
+    swarm::report::write_atomic(&copy, text.as_bytes())
         .with_context(|| format!("copying {} into the run directory", file.display()))?;
     let spec = RunSpec::create(&run_dir, overrides)?;
     let _cleanup = Cleanup(&spec);

@@ -222,7 +222,10 @@ impl<'a> Scene<'a> {
             .iter()
             .filter_map(|s| {
                 let ps = self.positions(s);
-                swarm::lines::line_figures(&ps).map(|f| (s.t_s, f.straightness_m))
+                (ps.len() >= 2)
+                    .then(|| swarm::lines::line_figures(&ps))
+                    .flatten()
+                    .map(|f| (s.t_s, f.straightness_m))
             })
             .collect()
     }
