@@ -29,7 +29,7 @@ use swarm::msg::{self, Ack, Header, Tick};
 use swarm::process::{Process, RecorderArgs};
 use swarm::report::{RecordingReport, SegmentReport, RECORDING_FILE};
 use swarm::run::RunSpec;
-use swarm::topology::{Mode, Topology};
+use swarm::topology::{Mode, SensingKind, Topology};
 
 fn main() -> ExitCode {
     swarm::channel::handle_termination_signals();
@@ -107,6 +107,18 @@ fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
             MsgTap::new(bus, &channels::POSE.of(r.id))?.viewed(ViewWriter::pose),
         ));
         all.push(MsgTap::open(bus, &channels::CMD.of(r.id))?);
+        // Formation laws: the rings or the perfect sensor, and what the agent made
+        // of them.
+        match topo.sensing.map(|s| s.kind) {
+            Some(SensingKind::Ring) => all.push(SliceTap::open(bus, &channels::RANGE.of(r.id))?),
+            Some(SensingKind::Perfect) => {
+                all.push(SliceTap::open(bus, &channels::SIGHTED.of(r.id))?)
+            }
+            None => {}
+        }
+        if topo.sensing.is_some() {
+            all.push(SliceTap::open(bus, &channels::PERCEIVED.of(r.id))?);
+        }
         processes.push(Process::Agent(r.id));
     }
     for p in processes {

@@ -123,7 +123,7 @@ pub struct WorldStateHeader {
 
 /// One robot's true state, as only the world, the camera and the supervisor may see it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::RobotTruth/2")]
+#[type_name("swarm::RobotTruth/3")]
 #[repr(C)]
 pub struct RobotTruth {
     pub id: u32,
@@ -139,6 +139,57 @@ pub struct RobotTruth {
     /// restarted world goes on counting where the dead one stopped.
     pub left_counts: u32,
     pub right_counts: u32,
+    /// The pose the robot's own odometry gives (as `robot/{id}/odometry` carries it:
+    /// a Nomad's dead reckoning in its start frame), so that a restarted world goes
+    /// on from it.
+    #[serde(default)]
+    pub odom_x_m: f64,
+    #[serde(default)]
+    pub odom_y_m: f64,
+    #[serde(default)]
+    pub odom_heading_rad: f64,
+    /// The run's perception figures of this robot so far (formation laws), carried
+    /// to a restarted world as the other totals are.
+    #[serde(default)]
+    pub perception: PerceptionTotals,
+}
+
+/// How well one robot's agent made out the others (`robot/{id}/perceived` against
+/// the truth), totals over the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::PerceptionTotals/1")]
+#[repr(C)]
+pub struct PerceptionTotals {
+    /// Perceptions taken in (one per decision).
+    pub scans: u64,
+    /// Robots reported, and of them those matched to a true robot within the gate.
+    pub sightings: u64,
+    pub matched: u64,
+    /// True robots within sensing range that no sighting matched.
+    pub missed: u64,
+    /// Sightings that matched no robot.
+    pub ghosts: u64,
+    /// Over the matched sightings: the sum, the sum of squares and the largest of the
+    /// distance from the sensed centre to the true one.
+    pub error_sum_m: f64,
+    pub error_sq_sum_m2: f64,
+    pub error_max_m: f64,
+}
+
+impl PerceptionTotals {
+    /// Both together: sums added, the larger maximum.
+    pub fn merged(&self, o: &PerceptionTotals) -> PerceptionTotals {
+        PerceptionTotals {
+            scans: self.scans.saturating_add(o.scans),
+            sightings: self.sightings.saturating_add(o.sightings),
+            matched: self.matched.saturating_add(o.matched),
+            missed: self.missed.saturating_add(o.missed),
+            ghosts: self.ghosts.saturating_add(o.ghosts),
+            error_sum_m: self.error_sum_m + o.error_sum_m,
+            error_sq_sum_m2: self.error_sq_sum_m2 + o.error_sq_sum_m2,
+            error_max_m: self.error_max_m.max(o.error_max_m),
+        }
+    }
 }
 
 /// `robot/{id}/odometry`: what the robot's own sensors report.

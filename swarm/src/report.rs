@@ -36,6 +36,68 @@ pub struct WorldReport {
     #[serde(default)]
     pub restarts: u32,
     pub robots: Vec<FinalPose>,
+    /// Formation laws: how well the agents made out each other (`robot/{id}/perceived`
+    /// against the truth), over the run and per robot; absent without `[sensing]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perception: Option<PerceptionReport>,
+}
+
+/// The perception figures of `world.json`: the swarm's, then each robot's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PerceptionReport {
+    pub overall: PerceptionFigures,
+    pub robots: Vec<RobotPerception>,
+}
+
+/// One robot's perception figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotPerception {
+    pub id: u32,
+    #[serde(flatten)]
+    pub figures: PerceptionFigures,
+}
+
+/// Perception totals ([`crate::msg::PerceptionTotals`]) and what follows from them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PerceptionFigures {
+    #[serde(flatten)]
+    pub totals: crate::msg::PerceptionTotals,
+    /// Mean and root mean square of the matched sightings' errors (none matched: none).
+    pub mean_error_m: Option<f64>,
+    pub rms_error_m: Option<f64>,
+}
+
+impl PerceptionFigures {
+    /// The figures of these totals.
+    pub fn of(totals: &crate::msg::PerceptionTotals) -> PerceptionFigures {
+        let n = totals.matched as f64;
+        PerceptionFigures {
+            totals: *totals,
+            mean_error_m: (totals.matched > 0).then(|| totals.error_sum_m / n),
+            rms_error_m: (totals.matched > 0).then(|| (totals.error_sq_sum_m2 / n).sqrt()),
+        }
+    }
+}
+
+impl PerceptionReport {
+    /// The report of every robot's totals in a world state's records.
+    pub fn of(robots: &[crate::msg::RobotTruth]) -> PerceptionReport {
+        let overall = robots
+            .iter()
+            .fold(crate::msg::PerceptionTotals::default(), |a, r| {
+                a.merged(&r.perception)
+            });
+        PerceptionReport {
+            overall: PerceptionFigures::of(&overall),
+            robots: robots
+                .iter()
+                .map(|r| RobotPerception {
+                    id: r.id,
+                    figures: PerceptionFigures::of(&r.perception),
+                })
+                .collect(),
+        }
+    }
 }
 
 /// `recording.json`: what the recorder has written so far, segment by segment. Each
@@ -120,6 +182,12 @@ impl WorldReport {
             terminated_early: false,
             restarts: s.header.restarts,
             robots: s.robots.iter().map(FinalPose::of).collect(),
+            // The state does not say whether the run senses: figures once any scan came.
+            perception: s
+                .robots
+                .iter()
+                .any(|r| r.perception.scans > 0)
+                .then(|| PerceptionReport::of(&s.robots)),
         }
     }
 }
@@ -216,6 +284,37 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> io::Result<T> {
 mod tests {
     use super::*;
 
+    #[test]
+    fn perception_figures_sum_the_robots_and_read_back() {
+        use crate::msg::{PerceptionTotals, RobotTruth};
+        let t = |id, matched, sum, sq, max| RobotTruth {
+            id,
+            perception: PerceptionTotals {
+                scans: 2,
+                sightings: matched + 1,
+                matched,
+                missed: 1,
+                ghosts: 1,
+                error_sum_m: sum,
+                error_sq_sum_m2: sq,
+                error_max_m: max,
+            },
+            ..Default::default()
+        };
+        let p = PerceptionReport::of(&[t(1, 2, 0.2, 0.02, 0.1), t(2, 0, 0.0, 0.0, 0.0)]);
+        let o = p.overall;
+        assert_eq!(
+            (o.totals.scans, o.totals.matched, o.totals.ghosts),
+            (4, 2, 2)
+        );
+        assert_eq!(o.mean_error_m, Some(0.1));
+        assert!((o.rms_error_m.unwrap() - 0.1).abs() < 1e-15);
+        assert_eq!(p.robots[1].figures.mean_error_m, None);
+        let text = serde_json::to_string(&p).unwrap();
+        assert!(text.contains("\"ghosts\":1"), "{text}");
+        assert_eq!(serde_json::from_str::<PerceptionReport>(&text).unwrap(), p);
+    }
+
     fn dir(test: &str) -> PathBuf {
         let d = std::env::temp_dir().join(format!("swarm-report-{test}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
@@ -242,6 +341,7 @@ mod tests {
                 y_m: 2.0,
                 heading_rad: 0.5,
             }],
+            perception: None,
         };
         let path = d.join(WORLD_FILE);
         write_json(&path, &r).unwrap();

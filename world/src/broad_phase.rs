@@ -182,9 +182,8 @@ impl Grid {
     /// Calls `f(slot)` for every sorted slot whose cell overlaps the square of
     /// half-width `reach` around `(x, y)`: every robot whose centre is within
     /// `reach`, and some farther (the caller measures). Each row of cells is one run
-    /// of slots. For range sensing: the bodies a ring of beams may meet (its test
-    /// only until the world casts rings, issue 12).
-    #[cfg(test)]
+    /// of slots. For range sensing: the bodies a ring of beams may meet
+    /// ([`crate::sensing`]).
     pub(crate) fn for_each_within(&self, x: f64, y: f64, reach: f64, mut f: impl FnMut(usize)) {
         let (cx0, cy0) = self.column_row(x - reach, y - reach);
         let (cx1, cy1) = self.column_row(x + reach, y + reach);

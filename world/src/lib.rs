@@ -95,9 +95,11 @@ pub mod encoder;
 pub mod events;
 pub mod narrow_phase;
 pub mod outcome;
+pub mod perception;
 pub mod radio;
 pub mod range;
 pub mod resume;
+pub mod sensing;
 pub mod solver;
 
 use nalgebra::{Isometry2, UnitComplex, Vector2};
@@ -133,6 +135,16 @@ pub enum Command {
         /// The velocity.
         v: Vector2<f64>,
     },
+    /// Synchronous drive (the Nomad 200): translate at `speed_m_s` along the
+    /// wheels' heading while steering them at `steer_rad_s`, each saturated and
+    /// rate-limited apart. A Create or an ideal robot drives the unicycle it asks
+    /// for: wheels `speed -+ steer * wheel_base / 2`.
+    Synchro {
+        /// Translation speed along the heading (signed).
+        speed_m_s: f64,
+        /// Steering rate of the wheels (and so of the heading).
+        steer_rad_s: f64,
+    },
     /// Wheels to zero (a Create under its acceleration limit).
     Stop,
 }
@@ -142,9 +154,16 @@ impl Command {
     /// kind this world does not know, a number that is not finite).
     pub fn from_wire(c: &swarm::msg::WheelCmd) -> Option<Command> {
         use swarm::msg::CmdKind;
-        let finite = [c.left_m_s, c.right_m_s, c.vx_m_s, c.vy_m_s]
-            .iter()
-            .all(|v| v.is_finite());
+        let finite = [
+            c.left_m_s,
+            c.right_m_s,
+            c.vx_m_s,
+            c.vy_m_s,
+            c.speed_m_s,
+            c.steer_rad_s,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
         if !finite {
             return None;
         }
@@ -157,8 +176,10 @@ impl Command {
             Ok(CmdKind::Velocity) => Some(Command::Velocity {
                 v: Vector2::new(c.vx_m_s, c.vy_m_s),
             }),
-            // The synchronous drive is not modelled yet (issue 12).
-            Ok(CmdKind::Synchro) => None,
+            Ok(CmdKind::Synchro) => Some(Command::Synchro {
+                speed_m_s: c.speed_m_s,
+                steer_rad_s: c.steer_rad_s,
+            }),
             Err(_unknown) => None,
         }
     }
@@ -176,6 +197,13 @@ impl Command {
             Command::Velocity { v } => Command::Velocity {
                 v: Vector2::new(f(v.x), f(v.y)),
             },
+            Command::Synchro {
+                speed_m_s,
+                steer_rad_s,
+            } => Command::Synchro {
+                speed_m_s: f(speed_m_s),
+                steer_rad_s: f(steer_rad_s),
+            },
             Command::Stop => Command::Stop,
         }
     }
@@ -191,9 +219,10 @@ pub struct SensorReading {
     pub right_counts: u16,
     /// Set while the robot touches another robot or a wall.
     pub bumper: bool,
-    /// The pose an exact odometer started at the start pose would give. For an
-    /// ideal robot this is its true pose; for a Create it is the identity (the
-    /// agent integrates the noisy counts itself).
+    /// The robot's own odometry pose. For an ideal robot its true pose; for a
+    /// Create the identity (the agent integrates the noisy counts itself); for a
+    /// Nomad its onboard dead reckoning, in its own start frame (origin where it
+    /// started, x along its starting heading). A Nomad's counts are 0.
     pub odom: Isometry2<f64>,
 }
 
@@ -257,6 +286,14 @@ pub struct StepStats {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Model {
     ideal: bool,
+    /// A synchronous drive (the Nomad 200). Its wheel arrays hold its translation
+    /// speed (`wheel_l`, target `target_l`) and its steering rate (`wheel_r`,
+    /// target `target_r`); `rolled_l` the distance its encoder counted this period.
+    synchro: bool,
+    /// Synchronous drive: the steering rate's limit, and its largest change in one
+    /// substep (infinite: no acceleration limit).
+    max_steer_rate_rad_s: f64,
+    max_steer_delta_rad_s: f64,
     /// Body radius (0 for an ideal robot): the drive's wall clamp reads it
     /// here, not from a per-robot array.
     radius_m: f64,
@@ -284,6 +321,8 @@ fn non_negative(x: f64) -> f64 {
 /// The floor and everything on it. See the crate documentation.
 #[derive(Debug, Clone)]
 pub struct World {
+    /// The run's seed (the sensors' streams are keyed when sensing is set).
+    seed: u64,
     hz: f64,
     h: f64,
     steps: u64,
@@ -317,6 +356,17 @@ pub struct World {
     rolled_r: Vec<f64>,
     slip_l: Vec<f64>,
     slip_r: Vec<f64>,
+    /// Synchronous drives' onboard odometry: the dead-reckoned position in the
+    /// world frame (its heading is the true one: nothing but the steering turns
+    /// the wheels), and the world pose of the odometry frame's origin (the start
+    /// pose); the odometry pose is `origin^-1 * (dead reckoned, heading)`.
+    dead_x: Vec<f64>,
+    dead_y: Vec<f64>,
+    odom_origin: Vec<Isometry2<f64>>,
+    /// The rings and the perfect sensors (formation laws), and the agents'
+    /// perception figures.
+    sensors: Option<Box<sensing::Sensors>>,
+    perception: perception::Perception,
     /// Per model: the index of its next command-period boundary (all its
     /// Creates share them: they start together and count time, not steps),
     /// and whether this substep is on one.
@@ -387,8 +437,17 @@ impl World {
                 let p = &r.params;
                 let accel = p.max_wheel_accel_m_s2;
                 let ideal = p.kind == RobotKind::Ideal;
+                let synchro = p.kind == RobotKind::Nomad200;
+                let steer_accel = p.steer.max_accel_rad_s2;
                 Model {
                     ideal,
+                    synchro,
+                    max_steer_rate_rad_s: non_negative(p.steer.max_rate_rad_s),
+                    max_steer_delta_rad_s: if steer_accel.is_finite() && steer_accel > 0.0 {
+                        steer_accel * h
+                    } else {
+                        f64::INFINITY
+                    },
                     radius_m: if ideal {
                         0.0
                     } else {
@@ -436,7 +495,16 @@ impl World {
         let stream =
             |use_: &str, id: u32| Stream::new(seed, "world", &stream_name(use_, id, restart));
         let zeros = vec![0.0; n];
+        let odom_origin = (0..n)
+            .map(|i| {
+                Isometry2::from_parts(
+                    Vector2::new(x[i], y[i]).into(),
+                    UnitComplex::from_cos_sin_unchecked(heading[i].0, heading[i].1),
+                )
+            })
+            .collect();
         World {
+            seed,
             hz,
             h,
             steps: 0,
@@ -447,6 +515,8 @@ impl World {
             radius,
             px: x.clone(),
             py: y.clone(),
+            dead_x: x.clone(),
+            dead_y: y.clone(),
             x,
             y,
             c: heading.iter().map(|h| h.0).collect(),
@@ -462,6 +532,9 @@ impl World {
             rolled_r: zeros.clone(),
             slip_l: zeros.clone(),
             slip_r: zeros,
+            odom_origin,
+            sensors: None,
+            perception: perception::Perception::new(n),
             next_boundary: vec![0; models.len()],
             on_boundary: vec![false; models.len()],
             ignore_until_s: vec![f64::NEG_INFINITY; n],
@@ -522,8 +595,22 @@ impl World {
             return;
         }
         let cmd = cmd.sanitised();
-        if self.model(index).ideal {
-            self.ideal_cmd[index] = cmd;
+        let m = *self.model(index);
+        if m.ideal {
+            // Held as the wheels it amounts to, which the drive knows.
+            self.ideal_cmd[index] = match cmd {
+                Command::Synchro {
+                    speed_m_s,
+                    steer_rad_s,
+                } => {
+                    let (left_m_s, right_m_s) = unicycle_wheels(&m, speed_m_s, steer_rad_s);
+                    Command::Wheels {
+                        left_m_s,
+                        right_m_s,
+                    }
+                }
+                other => other,
+            };
         } else {
             let now = self.time_s();
             self.radios[index].send(now, cmd);
@@ -579,6 +666,13 @@ impl World {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return;
         }
+        if self.sensors.is_some() {
+            // The truth as it was published (the process publishes between
+            // advances), for the agents' perceptions of it that come in later.
+            let t_ns = swarm::time::s_to_ns(self.time_s());
+            self.perception
+                .remember(t_ns, &self.x, &self.y, &self.c, &self.s);
+        }
         self.owed_steps += dt_s * self.hz;
         let whole = (self.owed_steps + 1e-9).floor();
         self.owed_steps -= whole;
@@ -615,9 +709,16 @@ impl World {
         Some(SensorReading {
             left_counts: encoder::reading(self.counts_l[index]),
             right_counts: encoder::reading(self.counts_r[index]),
+            // (A Nomad's counts stay 0: it reports its pose.)
             bumper: self.bumper[index],
             odom: if self.model(index).ideal {
                 self.pose(index)
+            } else if self.model(index).synchro {
+                let dead = Isometry2::from_parts(
+                    Vector2::new(self.dead_x[index], self.dead_y[index]).into(),
+                    UnitComplex::from_cos_sin_unchecked(self.c[index], self.s[index]),
+                );
+                self.odom_origin[index].inv_mul(&dead)
             } else {
                 Isometry2::identity()
             },
@@ -664,7 +765,8 @@ impl World {
         let velocity = match (self.model(i).ideal, self.ideal_cmd[i]) {
             (true, Command::Velocity { v }) => v,
             (true, Command::Wheels { .. }) => heading * self.ideal_speed(i),
-            (true, Command::Stop) => Vector2::zeros(),
+            // (Synchro is held as wheels, see `command`.)
+            (true, Command::Stop | Command::Synchro { .. }) => Vector2::zeros(),
             (false, _) => Vector2::new(self.x[i] - self.px[i], self.y[i] - self.py[i]) * self.hz,
         };
         RobotState {
@@ -681,6 +783,9 @@ impl World {
     fn omega(&self, i: usize) -> f64 {
         // An ideal robot driven by velocity had its wheels zeroed: 0.
         let m = self.model(i);
+        if m.synchro {
+            return self.wheel_r[i];
+        }
         let (_, _, ground_l, ground_r) = self.wheel_travel(i, m);
         (ground_r - ground_l) * m.inv_wheel_base_per_m * self.hz
     }
@@ -692,6 +797,7 @@ impl World {
     /// One substep through the whole pipeline.
     fn substep(&mut self) {
         let t = self.time_s();
+
         self.intake(t);
         self.drive();
         // Broad and narrow phase only when the contact list may have gone stale.
@@ -753,10 +859,17 @@ impl World {
             }
             let m = self.models[k];
             let enc = &mut self.encoder_rng[i];
-            self.counts_l[i] +=
-                encoder::noise_m(enc, m.encoder_noise, self.rolled_l[i]) * m.counts_per_m;
-            self.counts_r[i] +=
-                encoder::noise_m(enc, m.encoder_noise, self.rolled_r[i]) * m.counts_per_m;
+            if m.synchro {
+                // The translation encoder's error over the period, along the heading.
+                let d = encoder::noise_m(enc, m.encoder_noise, self.rolled_l[i]);
+                self.dead_x[i] += d * self.c[i];
+                self.dead_y[i] += d * self.s[i];
+            } else {
+                self.counts_l[i] +=
+                    encoder::noise_m(enc, m.encoder_noise, self.rolled_l[i]) * m.counts_per_m;
+                self.counts_r[i] +=
+                    encoder::noise_m(enc, m.encoder_noise, self.rolled_r[i]) * m.counts_per_m;
+            }
             self.rolled_l[i] = 0.0;
             self.rolled_r[i] = 0.0;
             let slip = &mut self.slip_rng[i];
@@ -772,19 +885,7 @@ impl World {
             if t < self.ignore_until_s[i] {
                 continue;
             }
-            let (l, r) = match cmd {
-                Command::Wheels {
-                    left_m_s,
-                    right_m_s,
-                } => (left_m_s, right_m_s),
-                Command::Velocity { v } => {
-                    let ahead = v.x * self.c[i] + v.y * self.s[i];
-                    (ahead, ahead)
-                }
-                Command::Stop => (0.0, 0.0),
-            };
-            self.target_l[i] = drive::saturate(l, m.max_wheel_speed_m_s);
-            self.target_r[i] = drive::saturate(r, m.max_wheel_speed_m_s);
+            (self.target_l[i], self.target_r[i]) = targets(&m, cmd, self.c[i], self.s[i]);
         }
     }
 
@@ -830,10 +931,34 @@ impl World {
         let (rolled_l, rolled_r) = (&mut self.rolled_l[..n], &mut self.rolled_r[..n]);
         let (anchor_x, anchor_y) = (&self.anchor_x[..n], &self.anchor_y[..n]);
         let (model_of, ideal_cmd) = (&self.model_of[..n], &self.ideal_cmd[..n]);
+        let (dead_x, dead_y) = (&mut self.dead_x[..n], &mut self.dead_y[..n]);
         let mut drift2 = 0.0f64;
         for i in 0..n {
             let m = &self.models[model_of[i] as usize];
             let (x0, y0) = (px[i], py[i]);
+            if m.synchro {
+                // Translation and steering, each under its own limits; the body
+                // rolls the arc of constant speed and steering rate, always along
+                // its heading.
+                let v = drive::approach(wheel_l[i], target_l[i], m.max_wheel_delta_m_s);
+                let w = drive::approach(wheel_r[i], target_r[i], m.max_steer_delta_rad_s);
+                (wheel_l[i], wheel_r[i]) = (v, w);
+                let (rolled, turn) = (v * h, w * h);
+                rolled_l[i] += rolled.abs();
+                // The odometer integrates what the encoder counted along the same
+                // arc; the body what the wheels gripped.
+                let (dx, dy, _, _) =
+                    drive::arc_step(dead_x[i], dead_y[i], c[i], s[i], rolled, turn);
+                (dead_x[i], dead_y[i]) = (dx, dy);
+                let (nx, ny, nc, ns) =
+                    drive::arc_step(x0, y0, c[i], s[i], rolled * (1.0 - slip_l[i]), turn);
+                (c[i], s[i]) = (nc, ns);
+                let (nx, ny) = self.walls.clamp(nx, ny, m.radius_m);
+                (x[i], y[i]) = (nx, ny);
+                let (ex, ey) = (nx - anchor_x[i], ny - anchor_y[i]);
+                drift2 = drift2.max(ex * ex + ey * ey);
+                continue;
+            }
             if m.ideal {
                 match ideal_cmd[i] {
                     Command::Velocity { v } => {
@@ -852,7 +977,8 @@ impl World {
                         wheel_l[i] = left_m_s;
                         wheel_r[i] = right_m_s;
                     }
-                    Command::Stop => {
+                    // (Synchro is held as wheels, see `command`.)
+                    Command::Stop | Command::Synchro { .. } => {
                         wheel_l[i] = 0.0;
                         wheel_r[i] = 0.0;
                     }
@@ -954,6 +1080,64 @@ impl World {
         }
         self.min_separation2 = best2;
     }
+}
+
+/// What a command on a boundary sets robot model `m`'s targets to, heading `(c,
+/// s)`: a Create's wheel speeds, a synchronous drive's translation speed and
+/// steering rate, each saturated to its limit.
+///
+/// A synchronous drive takes a Create's commands as the motion they ask for:
+/// `Wheels` as the unicycle `v = (l + r) / 2`, `omega = (r - l) / wheel_base`
+/// (no wheel base: no steering), `Velocity` as a Create does, its component
+/// along the heading without steering.
+fn targets(m: &Model, cmd: Command, c: f64, s: f64) -> (f64, f64) {
+    let (l, r) = match cmd {
+        Command::Wheels {
+            left_m_s,
+            right_m_s,
+        } => (left_m_s, right_m_s),
+        Command::Velocity { v } => {
+            let ahead = v.x * c + v.y * s;
+            (ahead, ahead)
+        }
+        Command::Synchro {
+            speed_m_s,
+            steer_rad_s,
+        } if !m.synchro => unicycle_wheels(m, speed_m_s, steer_rad_s),
+        Command::Synchro {
+            speed_m_s,
+            steer_rad_s,
+        } => {
+            return (
+                drive::saturate(speed_m_s, m.max_wheel_speed_m_s),
+                drive::saturate(steer_rad_s, m.max_steer_rate_rad_s),
+            )
+        }
+        Command::Stop => (0.0, 0.0),
+    };
+    if m.synchro {
+        let v = 0.5 * (l + r);
+        let w = (r - l) * m.inv_wheel_base_per_m;
+        return (
+            drive::saturate(v, m.max_wheel_speed_m_s),
+            drive::saturate(w, m.max_steer_rate_rad_s),
+        );
+    }
+    (
+        drive::saturate(l, m.max_wheel_speed_m_s),
+        drive::saturate(r, m.max_wheel_speed_m_s),
+    )
+}
+
+/// The wheel speeds of a differential drive that translates at `speed` while
+/// turning at `steer` (no wheel base: it cannot turn).
+fn unicycle_wheels(m: &Model, speed: f64, steer: f64) -> (f64, f64) {
+    let half = if m.inv_wheel_base_per_m > 0.0 {
+        0.5 * steer / m.inv_wheel_base_per_m
+    } else {
+        0.0
+    };
+    (speed - half, speed + half)
 }
 
 /// The name of robot `id`'s random stream for `use_` in restart `restart`:
@@ -1065,7 +1249,24 @@ mod wire_tests {
             Command::from_wire(&WheelCmd::new(Header::default(), msg::CmdKind::Stop)),
             Some(Command::Stop)
         );
-        for kind in [3, 7, u32::MAX] {
+        let synchro = WheelCmd {
+            speed_m_s: 0.3,
+            steer_rad_s: -0.2,
+            ..WheelCmd::new(Header::default(), msg::CmdKind::Synchro)
+        };
+        assert_eq!(
+            Command::from_wire(&synchro),
+            Some(Command::Synchro {
+                speed_m_s: 0.3,
+                steer_rad_s: -0.2
+            })
+        );
+        let nan = WheelCmd {
+            steer_rad_s: f64::NAN,
+            ..synchro
+        };
+        assert_eq!(Command::from_wire(&nan), None);
+        for kind in [4, 7, u32::MAX] {
             assert_eq!(
                 Command::from_wire(&WheelCmd { kind, ..wheels }),
                 None,

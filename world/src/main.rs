@@ -1,7 +1,10 @@
 //! The world process: the floor, the robots' bodies, motors and encoders.
 //!
 //! Takes wheel commands on `robot/{id}/cmd`, publishes `world/state` (the truth) and
-//! each robot's `robot/{id}/odometry`. In lockstep it is the clock: it announces step
+//! each robot's `robot/{id}/odometry`; under `[sensing]` (formation laws) with each
+//! odometry reading the robot's rings (`robot/{id}/range`) or perfect sensor
+//! (`robot/{id}/sighted`), and it takes the agents' `robot/{id}/perceived` in
+//! (polled, each step) for the perception figures of `world.json`. In lockstep it is the clock: it announces step
 //! k on `clock/tick` and waits for every live agent's command for step k (and the
 //! camera's ack) before integrating; an agent that stays silent past the bounded wait
 //! is marked absent and its robot stops.
@@ -19,15 +22,17 @@ use clap::Parser;
 use std::cell::RefCell;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, Sub, Wake};
+use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, SliceSub, Sub, Wake};
 use swarm::channels;
 use swarm::latency::{self, Kind, Probe};
-use swarm::msg::{self, Ack, Goal, Header, Odometry, RobotTruth, Tick, WheelCmd};
+use swarm::msg::{
+    self, Ack, Goal, Header, Odometry, RangeHeader, RobotTruth, Sighting, Tick, WheelCmd,
+};
 use swarm::process::{Process, Role, WorldArgs};
 use swarm::resume::WorldResume;
 use swarm::run::RunSpec;
 use swarm::time::{ns_to_s, s_to_ns, Pacer};
-use swarm::topology::{Mode, Topology};
+use swarm::topology::{Mode, SensingKind, Topology};
 use swarm::wake::Waker;
 use world::outcome::{Outcome, Start};
 use world::{Command, World};
@@ -40,6 +45,13 @@ fn main() -> ExitCode {
 struct Ports {
     state: SlicePub<RobotTruth, msg::WorldStateHeader>,
     odometry: Vec<Pub<Odometry>>,
+    /// Under `[sensing]`: per robot, its rings' or its perfect sensor's readings
+    /// (one of the two is empty), and its agent's perceptions.
+    range: Vec<SlicePub<f32, RangeHeader>>,
+    sighted: Vec<SlicePub<Sighting, RangeHeader>>,
+    perceived: Vec<SliceSub<Sighting, RangeHeader>>,
+    /// The readings of one robot, reused.
+    readings: RefCell<(Vec<f32>, Vec<Sighting>)>,
     cmds: Vec<Sub<WheelCmd>>,
     tick: Pub<Tick>,
     ack: Sub<Ack>,
@@ -72,6 +84,7 @@ fn run(args: &WorldArgs) -> Result<()> {
             resumed(&topo, from).with_context(|| format!("resuming from {}", path.display()))?
         }
     };
+    world.set_sensing(topo.sensing);
     // One world per run, whoever starts it.
     let _lock = swarm::run::lock_or_exit(&spec.run_dir, &Process::World.to_string())?;
     swarm::latency::set_enabled(topo.ipc.measure);
@@ -81,6 +94,10 @@ fn run(args: &WorldArgs) -> Result<()> {
         Capacity::for_robots(topo.robots.len()),
     )?;
     let n = topo.robots.len();
+    let kind = topo.sensing.map(|s| s.kind);
+    let beams = topo
+        .sensing
+        .map_or(0, |s| (s.sonar.beams + s.infrared.beams) as usize);
     let ports = Ports {
         state: bus.publish_slice(&channels::WORLD_STATE, n)?,
         odometry: topo
@@ -88,6 +105,31 @@ fn run(args: &WorldArgs) -> Result<()> {
             .iter()
             .map(|r| bus.publish(&channels::ODOMETRY.of(r.id)))
             .collect::<Result<_, _>>()?,
+        range: match kind {
+            Some(SensingKind::Ring) => topo
+                .robots
+                .iter()
+                .map(|r| bus.publish_slice(&channels::RANGE.of(r.id), beams.max(1)))
+                .collect::<Result<_, _>>()?,
+            _ => Vec::new(),
+        },
+        sighted: match kind {
+            Some(SensingKind::Perfect) => topo
+                .robots
+                .iter()
+                .map(|r| bus.publish_slice(&channels::SIGHTED.of(r.id), n.max(1)))
+                .collect::<Result<_, _>>()?,
+            _ => Vec::new(),
+        },
+        perceived: match kind {
+            Some(_) => topo
+                .robots
+                .iter()
+                .map(|r| bus.subscribe_slice(&channels::PERCEIVED.of(r.id), Role::World))
+                .collect::<Result<_, _>>()?,
+            None => Vec::new(),
+        },
+        readings: RefCell::new((Vec::with_capacity(beams), Vec::with_capacity(n))),
         cmds: topo
             .robots
             .iter()
@@ -189,7 +231,7 @@ fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
 
 fn publish(
     ports: &Ports,
-    world: &World,
+    world: &mut World,
     step: u64,
     last: bool,
     wake_camera: bool,
@@ -207,7 +249,29 @@ fn publish(
         };
         p.send(o.to_wire(Header::new(step, t_ns, truth[i].id)))?;
     }
+    let mut readings = ports.readings.borrow_mut();
+    let (ranges, sightings) = &mut *readings;
+    for (i, p) in ports.range.iter().enumerate() {
+        if let Some(scan) = world.range(i, ranges) {
+            let h = scan.to_wire(Header::new(step, t_ns, truth[i].id));
+            p.send_with(h, ranges.len(), |k| ranges[k])?;
+        }
+    }
+    for (i, p) in ports.sighted.iter().enumerate() {
+        if let Some(scan) = world.sighted(i, sightings) {
+            let h = scan.to_wire(Header::new(step, t_ns, truth[i].id));
+            p.send_with(h, sightings.len(), |k| sightings[k])?;
+        }
+    }
     ports.status.borrow_mut().published()?;
+    Ok(())
+}
+
+/// Takes in every agent's perceptions that came since the last look.
+fn take_perceived(ports: &Ports, world: &mut World) -> Result<()> {
+    for (i, sub) in ports.perceived.iter().enumerate() {
+        sub.for_each(|h, sightings| world.perceived(i, h, sightings))?;
+    }
     Ok(())
 }
 
@@ -263,6 +327,12 @@ fn hand_over(ports: &Ports) -> Result<()> {
     ports.tick.notify()?;
     for o in &ports.odometry {
         o.update_connections()?;
+    }
+    for r in &ports.range {
+        r.update_connections()?;
+    }
+    for s in &ports.sighted {
+        s.update_connections()?;
     }
     ports.status.borrow_mut().beat()?;
     Ok(())
@@ -432,6 +502,7 @@ fn lockstep(
                 return Ok(outcome);
             }
         }
+        take_perceived(ports, world)?;
         let now = swarm::time::monotonic_ns();
         for (i, p) in pending.iter().enumerate() {
             match p {
@@ -492,6 +563,7 @@ fn realtime(
             outcome.terminated_early = true;
             break;
         }
+        take_perceived(ports, world)?;
         let now = swarm::time::monotonic_ns();
         for (i, c) in newest.iter_mut().enumerate() {
             if let Some(c) = c.take() {

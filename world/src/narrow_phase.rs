@@ -57,6 +57,18 @@ impl Walls {
         }
     }
 
+    /// The box's corners for the range beams: a missing wall (infinite) far
+    /// enough that no beam reaches it, and finite, so that the segments along
+    /// it are too.
+    pub(crate) fn bounds(&self) -> (nalgebra::Point2<f64>, nalgebra::Point2<f64>) {
+        const FAR_M: f64 = 1e12;
+        let f = |v: f64| v.clamp(-FAR_M, FAR_M);
+        (
+            nalgebra::Point2::new(f(self.min_x), f(self.min_y)),
+            nalgebra::Point2::new(f(self.max_x), f(self.max_y)),
+        )
+    }
+
     /// `v` clamped so that a disc of radius `r` stays between `lo` and `hi`; a
     /// field narrower than the disc puts it in the middle.
     #[inline]

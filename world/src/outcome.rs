@@ -6,7 +6,7 @@
 
 use crate::World;
 use swarm::msg::{Header, WorldStateHeader, SENDER_WORLD};
-use swarm::report::{FinalPose, WorldReport};
+use swarm::report::{FinalPose, PerceptionReport, WorldReport};
 use swarm::resume::WorldResume;
 use swarm::time::{ns_to_s, s_to_ns};
 
@@ -84,6 +84,7 @@ impl Outcome {
 
     /// `world.json`: the final truth and totals, for the supervisor's summary.
     pub fn report(&self, world: &World) -> WorldReport {
+        let truth: Vec<_> = (0..world.len()).filter_map(|i| world.truth(i)).collect();
         WorldReport {
             sim_time_s: ns_to_s(s_to_ns(world.time_s())),
             steps: self.steps,
@@ -94,10 +95,11 @@ impl Outcome {
             bad_commands: self.bad_commands,
             terminated_early: self.terminated_early,
             restarts: world.restarts(),
-            robots: (0..world.len())
-                .filter_map(|i| world.truth(i))
-                .map(|r| FinalPose::of(&r))
-                .collect(),
+            robots: truth.iter().map(FinalPose::of).collect(),
+            perception: world
+                .sensing()
+                .is_some()
+                .then(|| PerceptionReport::of(&truth)),
         }
     }
 }

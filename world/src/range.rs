@@ -194,6 +194,91 @@ impl Ring {
         }
     }
 
+    /// [`Self::cast`], the same readings to the bit, testing each body only
+    /// against the beams it can reach and each wall only if it is within range:
+    /// the world's cast. Every point of beam `k`'s cone lies at a bearing (from
+    /// the robot's centre) within its half-angle of the beam's own, since it is
+    /// the rim point plus a vector inside the cone; a disc at distance `D`
+    /// spans bearings within `asin(r / D)` of its centre's. A beam whose
+    /// bearings miss that span cannot meet the disc. `beams` is scratch space.
+    #[allow(clippy::too_many_arguments)]
+    pub fn cast_pruned(
+        &self,
+        centre: Point2<f64>,
+        heading_rad: f64,
+        rim_m: f64,
+        bodies: &[(Point2<f64>, f64)],
+        walls: (Point2<f64>, Point2<f64>),
+        beams: &mut Vec<Beam>,
+        out: &mut Vec<Option<f64>>,
+    ) {
+        use std::f64::consts::{FRAC_PI_2, TAU};
+        out.clear();
+        beams.clear();
+        if self.beams == 0 {
+            return;
+        }
+        beams.extend((0..self.beams).map(|k| self.beam(centre, heading_rad, rim_m, k)));
+        out.resize(self.beams, None);
+        let spacing = TAU / self.beams as f64;
+        let first = heading_rad + self.first_rad;
+        let mut take = |k: usize, d: Option<f64>| {
+            if let Some(d) = d {
+                out[k] = Some(out[k].map_or(d, |b: f64| b.min(d)));
+            }
+        };
+        for &(c, r) in bodies {
+            let rel = c - centre;
+            let dist = rel.norm();
+            if dist <= r || !dist.is_finite() {
+                for (k, beam) in beams.iter().enumerate() {
+                    take(k, beam.to_disc(c, r));
+                }
+                continue;
+            }
+            // A little slack for rounding: a beam too many costs a test, one too
+            // few a wrong reading.
+            let span = self.half_angle_rad + (r / dist).min(1.0).asin() + 1e-9;
+            let half = span / spacing;
+            if 2.0 * half + 1.0 >= self.beams as f64 || self.half_angle_rad >= FRAC_PI_2 {
+                for (k, beam) in beams.iter().enumerate() {
+                    take(k, beam.to_disc(c, r));
+                }
+                continue;
+            }
+            let at = (rel.y.atan2(rel.x) - first).rem_euclid(TAU) / spacing;
+            let (lo, hi) = ((at - half).ceil() as i64, (at + half).floor() as i64);
+            for k in lo..=hi {
+                let k = k.rem_euclid(self.beams as i64) as usize;
+                take(k, beams[k].to_disc(c, r));
+            }
+        }
+        // The walls whose line is within the rim and the range of the centre.
+        let reach = rim_m + self.max_m;
+        let (min, max) = walls;
+        let corners = [
+            min,
+            Point2::new(max.x, min.y),
+            max,
+            Point2::new(min.x, max.y),
+        ];
+        let near = [
+            centre.y - min.y <= reach,
+            max.x - centre.x <= reach,
+            max.y - centre.y <= reach,
+            centre.x - min.x <= reach,
+        ];
+        for side in 0..4 {
+            if !near[side] {
+                continue;
+            }
+            let (a, b) = (corners[side], corners[(side + 1) % 4]);
+            for (k, beam) in beams.iter().enumerate() {
+                take(k, beam.to_segment(a, b));
+            }
+        }
+    }
+
     /// How far from a robot's centre a body can be and still answer: what a
     /// broad-phase query must reach, for bodies of radius at most `body_m`.
     pub fn reach(&self, rim_m: f64, body_m: f64) -> f64 {

@@ -18,6 +18,10 @@
 //!   middle of that count (the fraction was not published: at most half a
 //!   count off, unbiased), so the readings are exactly those published and
 //!   an agent dead-reckoning from count deltas sees no jump;
+//! * **a Nomad's odometry**: its odometry pose as published (its dead
+//!   reckoning goes on from there, in the same frame), its translation speed
+//!   and steering rate (as `v` and `omega`);
+//! * **perception figures**: each robot's totals;
 //! * **counters**: contacts so far, the closest approach and the largest
 //!   overlap (a negative or non-finite closest approach as none yet, a
 //!   negative or non-finite overlap as 0);
@@ -198,6 +202,10 @@ impl World {
             omega_rad_s: r.omega_rad_s,
             left_counts: u32::from(o.left_counts),
             right_counts: u32::from(o.right_counts),
+            odom_x_m: o.odom.translation.vector.x,
+            odom_y_m: o.odom.translation.vector.y,
+            odom_heading_rad: o.odom.rotation.angle(),
+            perception: self.perception.totals[index],
         })
     }
 
@@ -239,6 +247,34 @@ impl World {
             0.0
         };
         let (ground_l, ground_r) = (t.v_m_s - half, t.v_m_s + half);
+        self.perception.totals[i] = t.perception;
+        if m.synchro {
+            let slip = m.wheel_slip;
+            let v = if slip < 1.0 {
+                t.v_m_s / (1.0 - slip)
+            } else {
+                t.v_m_s
+            };
+            let v = drive::saturate(v, m.max_wheel_speed_m_s);
+            let w = drive::saturate(t.omega_rad_s, m.max_steer_rate_rad_s);
+            (self.wheel_l[i], self.wheel_r[i]) = (v, w);
+            (self.target_l[i], self.target_r[i]) = (v, w);
+            (self.slip_l[i], self.slip_r[i]) = (slip, slip);
+            let back = t.v_m_s * self.h;
+            (self.px[i], self.py[i]) = (t.x_m - back * c, t.y_m - back * s);
+            // The odometry frame placed so that the dead reckoning, started at
+            // the true position, reads the published odometry pose.
+            let odom = nalgebra::Isometry2::new(
+                nalgebra::Vector2::new(t.odom_x_m, t.odom_y_m),
+                t.odom_heading_rad,
+            );
+            let dead =
+                nalgebra::Isometry2::new(nalgebra::Vector2::new(t.x_m, t.y_m), t.heading_rad);
+            self.odom_origin[i] = dead * odom.inverse();
+            (self.dead_x[i], self.dead_y[i]) = (t.x_m, t.y_m);
+            (self.counts_l[i], self.counts_r[i]) = (0.0, 0.0);
+            return;
+        }
         if m.ideal {
             self.ideal_cmd[i] = Command::Wheels {
                 left_m_s: ground_l,
@@ -302,6 +338,12 @@ fn check(t: &RobotTruth) -> Result<(), ResumeError> {
         ("heading_rad", t.heading_rad),
         ("v_m_s", t.v_m_s),
         ("omega_rad_s", t.omega_rad_s),
+        ("odom_x_m", t.odom_x_m),
+        ("odom_y_m", t.odom_y_m),
+        ("odom_heading_rad", t.odom_heading_rad),
+        ("perception.error_sum_m", t.perception.error_sum_m),
+        ("perception.error_sq_sum_m2", t.perception.error_sq_sum_m2),
+        ("perception.error_max_m", t.perception.error_max_m),
     ];
     if let Some((field, _)) = fields.iter().find(|(_, v)| !v.is_finite()) {
         return Err(ResumeError::NotFinite { id: t.id, field });

@@ -870,3 +870,5 @@ fn a_sensor_reading_goes_on_the_wire_under_its_header() {
     assert_eq!((o.odom_x_m, o.odom_y_m), (1.5, -2.0));
     assert!((o.odom_heading_rad + 0.5).abs() < 1e-12);
 }
+
+mod synchro;

@@ -20,8 +20,8 @@ use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Capacity, Heartbeat, Pub, SlicePub};
 use swarm::channels;
 use swarm::msg::{
-    self, Ack, Detection, FrameHeader, Odometry, PoseMsg, RobotTruth, Status, Tick, WheelCmd,
-    WorldStateHeader,
+    self, Ack, Detection, FrameHeader, Odometry, PoseMsg, RangeHeader, RobotTruth, Sighting,
+    Status, Tick, WheelCmd, WorldStateHeader,
 };
 use swarm::process::{Process, RecorderArgs, Role};
 use swarm::run::RunSpec;
@@ -41,10 +41,15 @@ enum Out {
     Cmd(Pub<WheelCmd>),
     Pose(Pub<PoseMsg>),
     Status(Pub<Status>),
+    /// Formation laws: the rings, the perfect sensor, and the agents' perceptions.
+    Range(SlicePub<f32, RangeHeader>),
+    Sighted(SlicePub<Sighting, RangeHeader>),
+    Perceived(SlicePub<Sighting, RangeHeader>),
 }
 
-/// The publisher of `topic` on `bus`; `None` for what is not published again.
-fn open(bus: &Bus, topic: &str, robots: usize) -> Result<Option<Out>> {
+/// The publisher of `topic` on `bus`, for slices of up to `robots` robots or
+/// `beams` range readings; `None` for what is not published again.
+fn open(bus: &Bus, topic: &str, robots: usize, beams: usize) -> Result<Option<Out>> {
     let robot = |leaf: &str| -> Option<u32> {
         topic
             .strip_prefix("robot/")?
@@ -67,6 +72,13 @@ fn open(bus: &Bus, topic: &str, robots: usize) -> Result<Option<Out>> {
                 Out::Cmd(bus.publish(&channels::CMD.of(id))?)
             } else if let Some(id) = robot("/pose") {
                 Out::Pose(bus.publish(&channels::POSE.of(id))?)
+            } else if let Some(id) = robot("/range") {
+                Out::Range(bus.publish_slice(&channels::RANGE.of(id), beams.max(1))?)
+            } else if let Some(id) = robot("/sighted") {
+                Out::Sighted(bus.publish_slice(&channels::SIGHTED.of(id), robots.max(1))?)
+            } else if let Some(id) = robot("/perceived") {
+                // Room for an agent that made out more robots than there are.
+                Out::Perceived(bus.publish_slice(&channels::PERCEIVED.of(id), 4 * robots.max(1))?)
             } else if let Some(id) = robot("/status") {
                 Out::Status(bus.publish(&channels::status(Process::Agent(id)))?)
             } else {
@@ -96,6 +108,14 @@ fn send(out: &Out, m: &Recorded, last: Option<bool>) -> Result<()> {
         Out::Cmd(p) => p.send(decode(m)?)?,
         Out::Pose(p) => p.send(decode(m)?)?,
         Out::Status(p) => p.send(decode(m)?)?,
+        Out::Range(p) => {
+            let s = decode_slice::<f32, RangeHeader>(m)?;
+            p.send_with(s.header, s.records.len(), |i| s.records[i])?;
+        }
+        Out::Sighted(p) | Out::Perceived(p) => {
+            let s = decode_slice::<Sighting, RangeHeader>(m)?;
+            p.send_with(s.header, s.records.len(), |i| s.records[i])?;
+        }
     }
     Ok(())
 }
@@ -131,10 +151,13 @@ fn run(args: &RecorderArgs) -> Result<()> {
 
     swarm::latency::set_enabled(topo.ipc.measure);
     let bus = Bus::open(&spec, &name, Capacity::for_robots(topo.robots.len()))?;
+    let beams = topo
+        .sensing
+        .map_or(0, |s| (s.sonar.beams + s.infrared.beams) as usize);
     let mut outs: HashMap<&str, Option<Out>> = HashMap::new();
     for m in &chosen {
         if !outs.contains_key(m.topic.as_str()) {
-            outs.insert(&m.topic, open(&bus, &m.topic, topo.robots.len())?);
+            outs.insert(&m.topic, open(&bus, &m.topic, topo.robots.len(), beams)?);
         }
     }
     let goal = bus.subscribe(&channels::DRIVER_GOAL, Role::Agent)?;
