@@ -70,6 +70,7 @@
 //!     wheel_slip: 0.0,
 //!     bump_ignore_s: 0.0,
 //!     radio: RadioParams { delay_s: 0.0, jitter_s: 0.0, loss: 0.0 },
+//!     steer: Default::default(),
 //! };
 //! let robot = RobotSpec {
 //!     id: 1,
@@ -656,6 +657,9 @@ impl World {
             (1.0, 0.0)
         };
         self.rebuild = true;
+        if let Some(s) = self.sensors.as_deref_mut() {
+            s.moved();
+        }
     }
 
     /// Integrates `dt_s` of time in whole substeps; the fraction of a substep

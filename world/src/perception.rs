@@ -147,8 +147,20 @@ impl World {
         self.perception.totals[index] = t;
     }
 
+    /// Remembers the present truth as a published state's (what `advance`
+    /// does before it integrates).
+    #[cfg(test)]
+    pub(crate) fn remember_now_for_tests(&mut self) {
+        let t_ns = swarm::time::s_to_ns(self.time_s());
+        self.perception
+            .remember(t_ns, &self.x, &self.y, &self.c, &self.s);
+    }
+
     /// Robot `index`'s perception totals so far, or `None` past the end.
     pub fn perception(&self, index: usize) -> Option<PerceptionTotals> {
         self.perception.totals.get(index).copied()
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -88,6 +88,13 @@ pub(crate) struct Sensors {
     raw: Vec<Option<f64>>,
 }
 
+impl Sensors {
+    /// Robots were put elsewhere without time passing: the grid is stale.
+    pub(crate) fn moved(&mut self) {
+        self.grid_at = None;
+    }
+}
+
 /// A ring as [`crate::range`] casts it, its beam 0 at `turret_rad`.
 fn ring(p: &RingParams, turret_rad: f64) -> Ring {
     Ring {
@@ -304,3 +311,6 @@ fn reading(d: Option<f64>, p: &RingParams, rng: &mut Stream) -> f32 {
     };
     d as f32
 }
+
+#[cfg(test)]
+mod tests;
