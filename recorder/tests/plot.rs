@@ -405,7 +405,8 @@ fn bad_input_is_an_error_that_says_what_and_never_a_panic() {
     assert_eq!(pictures.drawn.len(), 5);
 
     // A team too large to list in a legend.
-    let mut data = run(topologies().remove(1).1);
+    let load_32 = topologies().into_iter().find(|(name, _)| name == "load-32");
+    let mut data = run(load_32.expect("topologies/load-32.toml").1);
     assert_eq!(data.topology.robots.len(), 32, "load-32");
     let more: Vec<_> = data
         .topology

@@ -14,6 +14,9 @@
 use nalgebra::{Point2, Vector2};
 
 /// One beam: where it starts, where it points, how wide and how far it sees.
+/// Made by [`Beam::new`], which also works out its cone's cosine and edges once
+/// (a ring's cast tests each beam against many bodies and walls): change a beam
+/// by making another.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Beam {
     /// The sensor, on the robot's rim.
@@ -24,17 +27,26 @@ pub struct Beam {
     pub half_angle_rad: f64,
     /// Nothing farther answers.
     pub max_m: f64,
+    cos_half: f64,
+    edges: [Vector2<f64>; 2],
 }
 
 impl Beam {
     /// A beam from `origin` along `bearing_rad` (world frame).
     pub fn new(origin: Point2<f64>, bearing_rad: f64, half_angle_rad: f64, max_m: f64) -> Beam {
         let (s, c) = bearing_rad.sin_cos();
+        let a = Vector2::new(c, s);
+        let (sh, ch) = half_angle_rad.sin_cos();
         Beam {
             origin,
-            axis: Vector2::new(c, s),
+            axis: a,
             half_angle_rad,
             max_m,
+            cos_half: ch,
+            edges: [
+                Vector2::new(a.x * ch - a.y * sh, a.x * sh + a.y * ch),
+                Vector2::new(a.x * ch + a.y * sh, -a.x * sh + a.y * ch),
+            ],
         }
     }
 
@@ -42,17 +54,12 @@ impl Beam {
     pub fn contains(&self, p: Point2<f64>) -> bool {
         let rel = p - self.origin;
         let n = rel.norm();
-        n == 0.0 || rel.dot(&self.axis) >= n * self.half_angle_rad.cos() - 1e-12 * n
+        n == 0.0 || rel.dot(&self.axis) >= n * self.cos_half - 1e-12 * n
     }
 
     /// The cone's two edges, as unit vectors.
     fn edges(&self) -> [Vector2<f64>; 2] {
-        let (s, c) = self.half_angle_rad.sin_cos();
-        let a = self.axis;
-        [
-            Vector2::new(a.x * c - a.y * s, a.x * s + a.y * c),
-            Vector2::new(a.x * c + a.y * s, -a.x * s + a.y * c),
-        ]
+        self.edges
     }
 
     fn within(&self, d: f64) -> Option<f64> {
@@ -140,6 +147,14 @@ impl Beam {
     }
 }
 
+/// [`Ring::cast_pruned`]'s scratch space, kept between casts.
+#[derive(Debug, Clone, Default)]
+pub struct CastScratch {
+    beams: Vec<Beam>,
+    /// The bodies' centre distances and indices, nearest first.
+    order: Vec<(f64, u32)>,
+}
+
 /// A ring of beams around a robot's rim, evenly spaced: beam `k` points at
 /// `first_rad + k 2 pi / beams` from the robot's heading (the Nomad 200's 16 sonars,
 /// 22.5 degrees apart, or its 16 infrared sensors).
@@ -194,13 +209,19 @@ impl Ring {
         }
     }
 
-    /// [`Self::cast`], the same readings to the bit, testing each body only
-    /// against the beams it can reach and each wall only if it is within range:
-    /// the world's cast. Every point of beam `k`'s cone lies at a bearing (from
-    /// the robot's centre) within its half-angle of the beam's own, since it is
-    /// the rim point plus a vector inside the cone; a disc at distance `D`
-    /// spans bearings within `asin(r / D)` of its centre's. A beam whose
-    /// bearings miss that span cannot meet the disc. `beams` is scratch space.
+    /// [`Self::cast`], the same readings to the bit, for less: the world's cast.
+    ///
+    /// * Each wall is tested only if its line is within the rim and the range
+    ///   of the centre.
+    /// * Each body is tested only against the beams it can reach: every point
+    ///   of beam `k`'s cone lies at a bearing (from the robot's centre) within
+    ///   its half-angle of the beam's own, being the rim point plus a vector
+    ///   inside the cone; a disc at distance `D` spans the bearings within
+    ///   `asin(r / D)` of its centre's.
+    /// * Bodies are taken nearest first, and none is tested against a beam
+    ///   that already has a reading nearer than the body can be (`D - rim -
+    ///   r`); once every beam has, the rest are not looked at. In a crowd the
+    ///   nearest few hide everything behind them.
     #[allow(clippy::too_many_arguments)]
     pub fn cast_pruned(
         &self,
@@ -209,51 +230,24 @@ impl Ring {
         rim_m: f64,
         bodies: &[(Point2<f64>, f64)],
         walls: (Point2<f64>, Point2<f64>),
-        beams: &mut Vec<Beam>,
+        scratch: &mut CastScratch,
         out: &mut Vec<Option<f64>>,
     ) {
         use std::f64::consts::{FRAC_PI_2, TAU};
         out.clear();
+        let beams = &mut scratch.beams;
         beams.clear();
         if self.beams == 0 {
             return;
         }
         beams.extend((0..self.beams).map(|k| self.beam(centre, heading_rad, rim_m, k)));
         out.resize(self.beams, None);
-        let spacing = TAU / self.beams as f64;
-        let first = heading_rad + self.first_rad;
-        let mut take = |k: usize, d: Option<f64>| {
+        let take = |out: &mut Vec<Option<f64>>, k: usize, d: Option<f64>| {
             if let Some(d) = d {
                 out[k] = Some(out[k].map_or(d, |b: f64| b.min(d)));
             }
         };
-        for &(c, r) in bodies {
-            let rel = c - centre;
-            let dist = rel.norm();
-            if dist <= r || !dist.is_finite() {
-                for (k, beam) in beams.iter().enumerate() {
-                    take(k, beam.to_disc(c, r));
-                }
-                continue;
-            }
-            // A little slack for rounding: a beam too many costs a test, one too
-            // few a wrong reading.
-            let span = self.half_angle_rad + (r / dist).min(1.0).asin() + 1e-9;
-            let half = span / spacing;
-            if 2.0 * half + 1.0 >= self.beams as f64 || self.half_angle_rad >= FRAC_PI_2 {
-                for (k, beam) in beams.iter().enumerate() {
-                    take(k, beam.to_disc(c, r));
-                }
-                continue;
-            }
-            let at = (rel.y.atan2(rel.x) - first).rem_euclid(TAU) / spacing;
-            let (lo, hi) = ((at - half).ceil() as i64, (at + half).floor() as i64);
-            for k in lo..=hi {
-                let k = k.rem_euclid(self.beams as i64) as usize;
-                take(k, beams[k].to_disc(c, r));
-            }
-        }
-        // The walls whose line is within the rim and the range of the centre.
+        // The walls first: near one, they close many beams at once.
         let reach = rim_m + self.max_m;
         let (min, max) = walls;
         let corners = [
@@ -269,12 +263,67 @@ impl Ring {
             centre.x - min.x <= reach,
         ];
         for side in 0..4 {
-            if !near[side] {
+            if near[side] {
+                let (a, b) = (corners[side], corners[(side + 1) % 4]);
+                for (k, beam) in beams.iter().enumerate() {
+                    take(out, k, beam.to_segment(a, b));
+                }
+            }
+        }
+        // A beam is open while a body at `bound` could still answer it nearer
+        // than what it has (slack for rounding: a test too many is harmless).
+        const SLACK_M: f64 = 1e-9;
+        let open = |out: &[Option<f64>], k: usize, bound: f64| {
+            bound - SLACK_M <= out[k].unwrap_or(self.max_m)
+        };
+        let order = &mut scratch.order;
+        order.clear();
+        order.extend(bodies.iter().enumerate().map(|(j, &(c, _))| {
+            let dist = (c - centre).norm();
+            (dist, j as u32)
+        }));
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let spacing = TAU / self.beams as f64;
+        let first = heading_rad + self.first_rad;
+        let all_beams = self.half_angle_rad >= FRAC_PI_2;
+        let widest_body = bodies.iter().map(|b| b.1).fold(0.0, f64::max);
+        for &(dist, j) in order.iter() {
+            // Every body from here on is at least `dist - rim - widest` off:
+            // once no beam is open to that, none can answer nearer.
+            let floor = dist - rim_m - widest_body;
+            let widest_open = out
+                .iter()
+                .map(|d| d.unwrap_or(self.max_m))
+                .fold(0.0, f64::max);
+            if floor - SLACK_M > widest_open {
+                break;
+            }
+            let (c, r) = bodies[j as usize];
+            let bound = dist - rim_m - r;
+            if dist <= r || !dist.is_finite() || all_beams {
+                for (k, beam) in beams.iter().enumerate() {
+                    take(out, k, beam.to_disc(c, r));
+                }
                 continue;
             }
-            let (a, b) = (corners[side], corners[(side + 1) % 4]);
-            for (k, beam) in beams.iter().enumerate() {
-                take(k, beam.to_segment(a, b));
+            let span = self.half_angle_rad + (r / dist).min(1.0).asin() + 1e-9;
+            let half = span / spacing;
+            if 2.0 * half + 1.0 >= self.beams as f64 {
+                for (k, beam) in beams.iter().enumerate() {
+                    if open(out, k, bound) {
+                        take(out, k, beam.to_disc(c, r));
+                    }
+                }
+                continue;
+            }
+            let rel = c - centre;
+            let at = (rel.y.atan2(rel.x) - first).rem_euclid(TAU) / spacing;
+            let (lo, hi) = ((at - half).ceil() as i64, (at + half).floor() as i64);
+            for k in lo..=hi {
+                let k = k.rem_euclid(self.beams as i64) as usize;
+                if open(out, k, bound) {
+                    take(out, k, beams[k].to_disc(c, r));
+                }
             }
         }
     }
@@ -464,6 +513,45 @@ mod tests {
             "{:?}",
             out[8]
         );
+    }
+
+    #[test]
+    fn the_pruned_cast_reads_what_the_full_one_does_to_the_bit() {
+        let mut rng = swarm::rng::Stream::new(5, "world", "pruned-test");
+        let (min, max) = (Point2::new(0.0, 0.0), Point2::new(12.0, 9.0));
+        let mut scratch = CastScratch::default();
+        let (mut full, mut pruned) = (Vec::new(), Vec::new());
+        let mut seen = 0;
+        for case in 0..400 {
+            let ring = Ring {
+                beams: [1, 3, 16, 24][case % 4],
+                first_rad: 7.0 * rng.uniform(),
+                half_angle_rad: (1.0 + 60.0 * rng.uniform()).to_radians(),
+                max_m: [0.6, 3.0, 6.5][case % 3],
+            };
+            let me = Point2::new(0.5 + 11.0 * rng.uniform(), 0.5 + 8.0 * rng.uniform());
+            // Bodies of every size, some touching or over the robot.
+            let bodies: Vec<_> = (0..(case % 60))
+                .map(|_| {
+                    let c = Point2::new(12.0 * rng.uniform(), 9.0 * rng.uniform());
+                    (c, 0.6 * rng.uniform().powi(2))
+                })
+                .collect();
+            let heading = 7.0 * rng.uniform() - 3.5;
+            ring.cast(me, heading, 0.23, &bodies, (min, max), &mut full);
+            ring.cast_pruned(
+                me,
+                heading,
+                0.23,
+                &bodies,
+                (min, max),
+                &mut scratch,
+                &mut pruned,
+            );
+            assert_eq!(full, pruned, "case {case}");
+            seen += full.iter().flatten().count();
+        }
+        assert!(seen > 1000, "the beams met something: {seen}");
     }
 
     #[test]

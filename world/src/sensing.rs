@@ -31,7 +31,7 @@
 //! 000's rings").
 
 use crate::broad_phase::Grid;
-use crate::range::{Beam, Ring};
+use crate::range::{CastScratch, Ring};
 use crate::{encoder, grid_extent, stream_name, World};
 use nalgebra::{Isometry2, Point2};
 use swarm::msg::{Header, RangeHeader, Sighting};
@@ -84,7 +84,7 @@ pub(crate) struct Sensors {
     near: Vec<(Point2<f64>, f64)>,
     near_ir: Vec<(Point2<f64>, f64)>,
     near_index: Vec<u32>,
-    beams: Vec<Beam>,
+    scratch: CastScratch,
     raw: Vec<Option<f64>>,
 }
 
@@ -150,7 +150,7 @@ impl World {
                 near: Vec::new(),
                 near_ir: Vec::new(),
                 near_index: Vec::new(),
-                beams: Vec::new(),
+                scratch: CastScratch::default(),
                 raw: Vec::new(),
             })
         });
@@ -209,7 +209,7 @@ impl World {
                 rim,
                 bodies,
                 walls,
-                &mut s.beams,
+                &mut s.scratch,
                 &mut s.raw,
             );
             let rng = &mut s.rng[index];
