@@ -36,6 +36,17 @@
 //! exactly as commanded: no limits, no body, no radio, no noise; they take part
 //! only in the closest approach.
 //!
+//! A **Nomad 200** (seed 000) has a synchronous drive: it translates along its
+//! wheels' heading (the state's heading) and steers that heading, never
+//! sideways, each motion under its own speed and acceleration limits
+//! ([`Command::Synchro`]; the wheel arrays hold its speed and steering rate).
+//! It takes commands on its command-period boundaries as a Create does, is a
+//! disc in every contact, and integrates its own encoders onboard: its
+//! odometry is a pose in its own start frame, with translation noise
+//! ([`SensorReading::odom`]). Under `[sensing]` (formation laws) the world also
+//! casts every robot's rings or its perfect sensor when asked ([`sensing`]),
+//! and scores the agents' perceptions against the truth ([`perception`]).
+//!
 //! Cost (`cargo run --release -p world --bin world-bench`, one core of a busy
 //! 2-core Xeon VM): 10 000 Creates packed and pushing into a jam, a substep
 //! 0.65 to 0.68 ms median, 0.72 to 0.80 ms mean, 1.4 ms at the 99th
@@ -44,7 +55,7 @@
 //! drive a fifth and the events a sixth.
 //!
 //! All randomness comes from [`swarm::rng::Stream`]s keyed by the seed and the
-//! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`), one per robot
+//! robot's id (`"radio/<id>"`, `"encoder/<id>"`, `"slip/<id>"`, `"range/<id>"`), one per robot
 //! per use, so two worlds built alike give bit-for-bit the same run.
 //!
 //! A world that replaces a dead one is built by [`World::resume`] from the

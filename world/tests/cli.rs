@@ -117,3 +117,23 @@ fn a_resume_file_of_another_topology_is_a_clear_error() {
         "{stderr}"
     );
 }
+
+#[test]
+fn ring_bench_times_a_small_swarm_and_refuses_what_it_does_not_know() {
+    let out = Command::new(env!("CARGO_BIN_EXE_ring-bench"))
+        .args(["--frobnicate"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("usage: ring-bench"));
+    let out = Command::new(env!("CARGO_BIN_EXE_ring-bench"))
+        .args(["3", "--steps", "2"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("3 nomads") && text.contains("rings"),
+        "{text}"
+    );
+}
