@@ -133,7 +133,8 @@ const TIME_EPS_S: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Command {
     /// Wheel surface speeds. A Create saturates each to `+- max_wheel_speed`; an
-    /// ideal robot moves as the unicycle `v = (l + r) / 2`, `omega = (r - l) / wheel_base`.
+    /// ideal robot moves as the unicycle `v = (l + r) / 2`, `omega = (r - l) / wheel_base`,
+    /// and a Nomad translates and steers at that `v` and `omega` (under its limits).
     Wheels {
         /// Left wheel speed.
         left_m_s: f64,
@@ -142,7 +143,8 @@ pub enum Command {
     },
     /// A velocity in the world frame. An ideal robot moves exactly so (`x' = u`)
     /// and keeps its heading. A Create cannot: it drives straight at the
-    /// component of `v` along its heading when it takes the command.
+    /// component of `v` along its heading when it takes the command; so does a
+    /// Nomad (without steering).
     Velocity {
         /// The velocity.
         v: Vector2<f64>,
