@@ -26,10 +26,7 @@ impl Checker<'_> {
             ("lookahead", r.lookahead.as_ref().map(|v| v.span())),
             ("vision_radius", r.vision_radius.as_ref().map(|v| v.span())),
             ("safe_distance", r.safe_distance.as_ref().map(|v| v.span())),
-            (
-                "boundary_layer",
-                r.boundary_layer.as_ref().map(|v| v.span()),
-            ),
+            ("boundary_layer", r.boundary_layer.as_ref().map(|v| v.span())),
             ("zone_offset", r.zone_offset.as_ref().map(|v| v.span())),
         ] {
             if let Some(span) = v {
@@ -47,20 +44,12 @@ impl Checker<'_> {
             None => {
                 c.err(
                     &a.span(),
-                    format!(
-                        "algorithm: missing `{key}`, {what}, required by the {} law",
-                        law.name()
-                    ),
+                    format!("algorithm: missing `{key}`, {what}, required by the {} law", law.name()),
                 );
                 None
             }
         };
-        let step = need(
-            self,
-            &r.step,
-            "step",
-            "v: the largest distance a robot moves in one activation",
-        );
+        let step = need(self, &r.step, "step", "v: the largest distance a robot moves in one activation");
         let cutoff = need(self, &r.cutoff, "cutoff", "d_o: the cut-off distance of the repulsion, from a robot's centre to an obstacle's surface");
         let avoid = match &r.avoid {
             Some(v) => self.keyword(v, "avoidance", Avoid::NAMES),
@@ -118,10 +107,7 @@ impl Checker<'_> {
             ("step", r.step.as_ref().map(|v| v.span())),
             ("cutoff", r.cutoff.as_ref().map(|v| v.span())),
             ("avoid", r.avoid.as_ref().map(|v| v.span())),
-            (
-                "goal_tolerance",
-                r.goal_tolerance.as_ref().map(|v| v.span()),
-            ),
+            ("goal_tolerance", r.goal_tolerance.as_ref().map(|v| v.span())),
             ("formed_rms", r.formed_rms.as_ref().map(|v| v.span())),
             ("still", r.still.as_ref().map(|v| v.span())),
             ("still_for", r.still_for.as_ref().map(|v| v.span())),
@@ -176,12 +162,7 @@ impl Checker<'_> {
                 ok &= self.ring(ring, rr, name);
             }
         }
-        let sweep = self.opt_num(
-            &r.sweep_deg,
-            "sensing.sweep_deg",
-            Dim::Deg,
-            Rule::NonNegative,
-        );
+        let sweep = self.opt_num(&r.sweep_deg, "sensing.sweep_deg", Dim::Deg, Rule::NonNegative);
         let rate = self.opt_num(
             &r.turret_rate_deg_s,
             "sensing.turret_rate_deg_s",
@@ -205,10 +186,7 @@ impl Checker<'_> {
             _ => ok = false,
         }
         if let (Some(v), SensingKind::Ring) = (&r.range, s.kind) {
-            self.warn(
-                &v.span(),
-                "sensing.range is perfect sensing's; the rings reach as far as their own `max`",
-            );
+            self.warn(&v.span(), "sensing.range is perfect sensing's; the rings reach as far as their own `max`");
         }
         let _ = kind_span;
         ok.then_some(s)
@@ -235,8 +213,7 @@ impl Checker<'_> {
         let max = self.opt_num(&r.max, &key("max"), Dim::Length, Rule::Positive);
         let noise = self.opt_num(&r.noise, &key("noise"), Dim::Plain(""), Rule::Fraction);
         let miss = self.opt_num(&r.miss, &key("miss"), Dim::Plain(""), Rule::Fraction);
-        let (Some(cone), Some(min), Some(max), Some(noise), Some(miss)) =
-            (cone, min, max, noise, miss)
+        let (Some(cone), Some(min), Some(max), Some(noise), Some(miss)) = (cone, min, max, noise, miss)
         else {
             return false;
         };
@@ -255,11 +232,7 @@ impl Checker<'_> {
             ring.max_m = x;
         }
         if ring.max_m <= ring.min_m {
-            let span = r
-                .max
-                .as_ref()
-                .or(r.min.as_ref())
-                .map_or(raw.span(), |v| v.span());
+            let span = r.max.as_ref().or(r.min.as_ref()).map_or(raw.span(), |v| v.span());
             self.err(
                 &span,
                 format!(
@@ -297,10 +270,7 @@ impl Checker<'_> {
             (&r.asleep, "asleep", &mut a.asleep_s),
         ] {
             let Some(v) = v else { continue };
-            let names = [
-                format!("activation.{key} min"),
-                format!("activation.{key} max"),
-            ];
+            let names = [format!("activation.{key} min"), format!("activation.{key} max")];
             let rule = if key == "awake" {
                 Rule::Positive
             } else {
@@ -335,12 +305,7 @@ impl Checker<'_> {
             }
         };
         let clearance = self
-            .opt_num(
-                &r.clearance,
-                "random_start.clearance",
-                Dim::Length,
-                Rule::NonNegative,
-            )?
+            .opt_num(&r.clearance, "random_start.clearance", Dim::Length, Rule::NonNegative)?
             .unwrap_or(0.0);
         Some((region?, clearance, raw.span()))
     }

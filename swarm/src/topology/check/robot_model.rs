@@ -204,16 +204,8 @@ impl Checker<'_> {
             );
         }
         for (v, key, out) in [
-            (
-                &r.max_steer_rate_deg_s,
-                "max_steer_rate_deg_s",
-                &mut p.steer.max_rate_rad_s,
-            ),
-            (
-                &r.max_steer_accel_deg_s2,
-                "max_steer_accel_deg_s2",
-                &mut p.steer.max_accel_rad_s2,
-            ),
+            (&r.max_steer_rate_deg_s, "max_steer_rate_deg_s", &mut p.steer.max_rate_rad_s),
+            (&r.max_steer_accel_deg_s2, "max_steer_accel_deg_s2", &mut p.steer.max_accel_rad_s2),
         ] {
             let Some(v) = v else { continue };
             if p.kind != RobotKind::Nomad200 {
@@ -221,12 +213,7 @@ impl Checker<'_> {
                 ok = false;
                 continue;
             }
-            match self.num(
-                v,
-                &format!("{ctx}{prefix}{key}"),
-                Dim::Plain("deg/s"),
-                Rule::Positive,
-            ) {
+            match self.num(v, &format!("{ctx}{prefix}{key}"), Dim::Plain("deg/s"), Rule::Positive) {
                 Some(x) => *out = x.to_radians(),
                 None => ok = false,
             }

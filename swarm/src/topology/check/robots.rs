@@ -201,10 +201,7 @@ impl Checker<'_> {
                     }
                 }
                 RawStart::Word(w) => {
-                    self.err(
-                        &p.span(),
-                        format!("{ctx}start must be [x, y] or \"random\", got \"{w}\""),
-                    );
+                    self.err(&p.span(), format!("{ctx}start must be [x, y] or \"random\", got \"{w}\""));
                     None
                 }
             },
