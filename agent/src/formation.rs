@@ -27,6 +27,9 @@ const IDEAL_SPEED_M_S: f64 = 20.0 * 0.0254;
 /// The push of an obstacle at contact, against the goal's pull of 1.
 const PUSH_AT_CONTACT: f64 = 1.5;
 
+/// How close (rim to surface) a formation robot drives up to what is ahead of it.
+const CLEARANCE_M: f64 = 0.0254;
+
 /// Heading error (rad) beyond which a synchronous drive steers before it translates.
 const TURN_FIRST_RAD: f64 = 1.0;
 
@@ -481,11 +484,28 @@ impl FormationBrain {
                 let steer = (err / (3.0 * self.period_s)).clamp(-max_steer, max_steer);
                 let vmax = self.robot.max_wheel_speed_m_s;
                 let accel = self.robot.max_wheel_accel_m_s2;
-                // Slow enough to stop within what is left.
+                // Slow enough to stop within what is left, and short of the nearest
+                // body or wall ahead (within 60 degrees of the heading), a command
+                // period's travel and an inch of margin before it: the push alone
+                // lets a robot at full speed reach another.
+                let ahead = Vector2::new(heading.cos(), heading.sin());
+                let gap = self
+                    .obstacles
+                    .iter()
+                    .filter(|(p, _)| {
+                        let d = p - me;
+                        d.norm() > 0.0 && d.normalize().dot(&ahead) > 0.5
+                    })
+                    .map(|(_, rho)| rho - self.radius())
+                    .fold(f64::INFINITY, f64::min);
+                let room = (gap - CLEARANCE_M).max(0.0).min(left);
                 let stoppable = if accel.is_finite() && accel > 0.0 {
-                    (2.0 * accel * left).sqrt()
+                    let v = (2.0 * accel * room).sqrt();
+                    // The command holds a period before the next: cover at most the
+                    // room in it.
+                    v.min(room / self.period_s)
                 } else {
-                    f64::INFINITY
+                    room / self.period_s
                 };
                 let speed = if err.abs() > TURN_FIRST_RAD {
                     0.0

@@ -83,12 +83,14 @@ fn act(
     running: bool,
 ) -> Result<WheelCmd> {
     let (cmd, perceived) = brain.step(seq, now_ns, running);
-    ports.cmd.send(cmd)?;
+    // The sightings before the command: a lockstep world has them in when its
+    // barrier lets the step go, so it compares them with the same state every run.
     if let Some(Perceived { header, robots }) = perceived {
         ports
             .perceived
             .send_with(header, robots.len(), |i| robots[i])?;
     }
+    ports.cmd.send(cmd)?;
     let mut status = ports.status.borrow_mut();
     status.published()?;
     let want = if running {

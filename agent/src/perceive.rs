@@ -64,6 +64,11 @@ pub fn robots(samples: &[Sample], ring: RingShape, centre: Point2<f64>, radius: 
         return seen;
     }
     let gap = TAU / f64::from(ring.beams.max(1));
+    // The scan's resolution: the widest step between neighbouring bearings.
+    let resolution = (0..s.len())
+        .map(|i| (s[(i + 1) % s.len()].bearing - s[i].bearing).rem_euclid(TAU))
+        .fold(0.0f64, f64::max)
+        .min(gap);
     // Two neighbouring readings belong to one surface if they are close in bearing
     // and in range; a disc's readings change smoothly from beam to beam.
     let joined = |a: &Sample, b: &Sample, db: f64| {
@@ -82,15 +87,21 @@ pub fn robots(samples: &[Sample], ring: RingShape, centre: Point2<f64>, radius: 
         return seen;
     };
     let mut cluster: Vec<Sample> = Vec::new();
+    // The reading just before the cluster (in bearing), and after it.
+    let mut before = f64::INFINITY;
     for k in 0..n {
         let i = (start + k) % n;
         let x = s[i];
         if let Some(last) = cluster.last() {
             let db = (x.bearing - last.bearing).rem_euclid(TAU);
             if !joined(last, &x, db) {
-                judge(&cluster, ring, centre, radius, &mut seen);
+                let sides = (before, x.range);
+                judge(&cluster, sides, ring, resolution, centre, radius, &mut seen);
+                before = last.range;
                 cluster.clear();
             }
+        } else if !x.range.is_finite() {
+            before = x.range;
         }
         if x.range.is_finite() {
             // Bearings unwrapped along the cluster.
@@ -104,45 +115,105 @@ pub fn robots(samples: &[Sample], ring: RingShape, centre: Point2<f64>, radius: 
             });
         }
     }
-    judge(&cluster, ring, centre, radius, &mut seen);
+    let after = s[start].range;
+    judge(
+        &cluster,
+        (before, after),
+        ring,
+        resolution,
+        centre,
+        radius,
+        &mut seen,
+    );
     seen
 }
 
-/// A robot from one cluster, or a rejection.
-fn judge(cluster: &[Sample], ring: RingShape, centre: Point2<f64>, radius: f64, seen: &mut Seen) {
-    let Some((imin, min)) = cluster
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.range.total_cmp(&b.1.range))
-    else {
-        return;
-    };
-    let r_min = min.range;
-    // Readings within noise of the smallest are the flat run.
-    let slack = (3.0 * ring.noise * r_min).max(0.0127);
-    let flat = |x: &Sample| x.range <= r_min + slack;
-    let mut lo = imin;
-    while lo > 0 && flat(&cluster[lo - 1]) {
-        lo -= 1;
+/// The robots in one cluster of neighbouring readings, or its rejection.
+///
+/// A disc looks flat over exactly the cone's width (every axis within half a cone
+/// of its centre finds its nearest point), and beyond, on each side, its readings
+/// climb for at most its angular half-size seen from there, then stop. So a cluster
+/// is cut into segments, each a flat run around a local minimum and the flanks that
+/// climb away from it, smallest first (two robots side by side at one range are two
+/// flat runs). A segment is a robot if its flat run is at least half a cone wide and
+/// neither flank climbs farther than a disc's: a wall is flat over the cone too but
+/// climbs much farther, and a piece of a wall seen slantwise (its readings climb too
+/// fast to join the rest) is a reading or two with no flat run. In a crowd a nearer
+/// robot hides a flank: the flat run then ends next to a nearer reading, and its
+/// other edge, half a cone from the centre's bearing, places it. Slack: the scan's
+/// resolution, and three standard deviations of the noise.
+fn judge(
+    cluster: &[Sample],
+    (before, after): (f64, f64),
+    ring: RingShape,
+    resolution: f64,
+    centre: Point2<f64>,
+    radius: f64,
+    seen: &mut Seen,
+) {
+    let m = cluster.len();
+    let mut taken = vec![false; m];
+    let step = resolution;
+    let cone = 2.0 * ring.half_angle_rad;
+    let h = ring.half_angle_rad;
+    let slack_at = |r: f64| (3.0 * ring.noise * r).max(0.0127);
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| cluster[a].range.total_cmp(&cluster[b].range));
+    for &seed in &order {
+        if taken[seed] {
+            continue;
+        }
+        let r_min = cluster[seed].range;
+        let slack = slack_at(r_min);
+        let free = |k: usize, taken: &[bool]| !taken[k];
+        // The flat run.
+        let (mut lo, mut hi) = (seed, seed);
+        while lo > 0 && free(lo - 1, &taken) && cluster[lo - 1].range <= r_min + slack {
+            lo -= 1;
+        }
+        while hi + 1 < m && free(hi + 1, &taken) && cluster[hi + 1].range <= r_min + slack {
+            hi += 1;
+        }
+        // The flanks: readings climbing away from it (within the noise).
+        let (mut a, mut b) = (lo, hi);
+        while a > 0 && free(a - 1, &taken) && cluster[a - 1].range + slack >= cluster[a].range {
+            a -= 1;
+        }
+        while b + 1 < m && free(b + 1, &taken) && cluster[b + 1].range + slack >= cluster[b].range {
+            b += 1;
+        }
+        for t in &mut taken[a..=b] {
+            *t = true;
+        }
+        // What lies just outside the segment: a nearer reading hides that flank.
+        let outside_low = if a == 0 { before } else { cluster[a - 1].range };
+        let outside_high = if b + 1 == m {
+            after
+        } else {
+            cluster[b + 1].range
+        };
+        let hidden_low = lo == a && outside_low < r_min;
+        let hidden_high = hi == b && outside_high < r_min;
+        let d_centre = 2.0 * radius + r_min;
+        let half = (radius / d_centre).clamp(0.0, 1.0).asin();
+        let flank = half + 2.0 * step;
+        let flat_width = cluster[hi].bearing - cluster[lo].bearing;
+        let long_flank = cluster[lo].bearing - cluster[a].bearing > flank
+            || cluster[b].bearing - cluster[hi].bearing > flank;
+        if long_flank || flat_width < 0.5 * cone - step {
+            seen.rejected += 1;
+            continue;
+        }
+        let bearing = if flat_width >= cone - 2.0 * step || hidden_low == hidden_high {
+            0.5 * (cluster[lo].bearing + cluster[hi].bearing)
+        } else if hidden_low {
+            cluster[hi].bearing - h
+        } else {
+            cluster[lo].bearing + h
+        };
+        seen.robots
+            .push(centre + Vector2::new(bearing.cos(), bearing.sin()) * d_centre);
     }
-    let mut hi = imin;
-    while hi + 1 < cluster.len() && flat(&cluster[hi + 1]) {
-        hi += 1;
-    }
-    let bearing = 0.5 * (cluster[lo].bearing + cluster[hi].bearing);
-    // The widest a disc can look from the rim: its angular half-size seen from
-    // nearest, plus the cone on each side, plus a sample spacing of slack.
-    let d_centre = 2.0 * radius + r_min;
-    let half = (radius / d_centre).clamp(0.0, 1.0).asin();
-    let spacing = TAU / f64::from(ring.beams.max(1));
-    let widest = 2.0 * (half + ring.half_angle_rad) + spacing;
-    let width = cluster[cluster.len() - 1].bearing - cluster[0].bearing;
-    if width > widest {
-        seen.rejected += 1;
-        return;
-    }
-    seen.robots
-        .push(centre + Vector2::new(bearing.cos(), bearing.sin()) * d_centre);
 }
 
 /// Joins what two rings made out: `b`'s robots not within `radius` of one of `a`'s.
@@ -308,6 +379,59 @@ mod tests {
         let seen = robots(&sweep(me, &[disc], SONAR, 5), SONAR, me, R);
         assert_eq!(seen.robots.len(), 1, "{seen:?}");
         assert!((seen.robots[0] - disc).norm() < 0.03);
+    }
+
+    #[test]
+    fn two_robots_side_by_side_at_one_range_are_two_robots() {
+        let me = Point2::new(0.0, 0.0);
+        // 1 m away, 0.5 m apart (their bodies 4 cm apart): one cluster, two flat runs.
+        let discs = [Point2::new(1.0, 0.25), Point2::new(1.0, -0.25)];
+        let seen = robots(&sweep(me, &discs, SONAR, 5), SONAR, me, R);
+        assert_eq!(seen.robots.len(), 2, "{seen:?}");
+        for d in discs {
+            let err = seen
+                .robots
+                .iter()
+                .map(|p| (p - d).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(err < 0.08, "{d}: {err} in {seen:?}");
+        }
+    }
+
+    #[test]
+    fn a_robot_half_hidden_by_a_nearer_one_is_placed_by_its_free_edge() {
+        let me = Point2::new(0.0, 0.0);
+        // The far one's right flank behind the near one.
+        let discs = [Point2::new(0.86, -0.51), Point2::new(2.0, 0.0)];
+        let seen = robots(&sweep(me, &discs, SONAR, 5), SONAR, me, R);
+        let err = seen
+            .robots
+            .iter()
+            .map(|p| (p - discs[1]).norm())
+            .fold(f64::INFINITY, f64::min);
+        // One edge places it: to within the sweep's step (4.5 deg) at its 2 m.
+        let step = (22.5f64 / 5.0).to_radians();
+        assert!(err < 2.0 * step.tan(), "{err} in {seen:?}");
+    }
+
+    #[test]
+    fn a_slantwise_piece_of_wall_is_not_taken_for_a_robot() {
+        // A swept scan (80 bearings) with no echo but six readings climbing 0.3 m a
+        // sample: a wall seen at a slant, each reading its own cluster.
+        let me = Point2::new(0.0, 0.0);
+        let step = TAU / 80.0;
+        let s: Vec<Sample> = (0..80)
+            .map(|i| Sample {
+                bearing: step * f64::from(i),
+                range: if (10..16).contains(&i) {
+                    1.0 + 0.3 * f64::from(i - 10)
+                } else {
+                    f64::INFINITY
+                },
+            })
+            .collect();
+        let seen = robots(&s, SONAR, me, R);
+        assert!(seen.robots.is_empty(), "{seen:?}");
     }
 
     #[test]

@@ -179,6 +179,7 @@ impl Tracker {
             sampled_to_s: newest.map(|s| s.t),
             samples: self.samples,
             largest_sample_gap_s: self.largest_gap_s,
+            perception: None,
         }
     }
 }
@@ -237,6 +238,9 @@ pub struct FormationSummary {
     pub samples: u64,
     /// The largest simulated time between two samples: how fine the times above are.
     pub largest_sample_gap_s: f64,
+    /// What the robots made out of their scans against the truth (the world's
+    /// figures: sightings, errors, robots missed, ghosts), the swarm's and each robot's.
+    pub perception: Option<swarm::report::PerceptionReport>,
 }
 
 #[cfg(test)]

@@ -825,7 +825,9 @@ impl Ending<'_> {
                 .iter()
                 .map(|r| (r.id, Point2::new(r.x_m, r.y_m)));
             tracker.finish(world.sim_time_s, last.collect());
-            s.formation = Some(tracker.summary(world.contacts, activations.clone()));
+            let mut f = tracker.summary(world.contacts, activations.clone());
+            f.perception = world.perception.clone();
+            s.formation = Some(f);
         }
         if topo.record.enabled {
             let file = spec.run_dir.join(swarm::report::RECORDING_FILE);

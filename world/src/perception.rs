@@ -102,11 +102,15 @@ impl World {
         let t_ns = header.header.sim_time_ns;
         // The state published at that time, else the nearest remembered; the
         // present one if none is.
+        // The present state counts too: a lockstep agent's sightings of step k come
+        // in before the world advances past it (and remembers it).
+        let now_ns = swarm::time::s_to_ns(self.time_s());
         let kept = self
             .perception
             .remembered
             .iter()
-            .min_by_key(|r| r.t_ns.abs_diff(t_ns));
+            .min_by_key(|r| r.t_ns.abs_diff(t_ns))
+            .filter(|r| r.t_ns.abs_diff(t_ns) < now_ns.abs_diff(t_ns));
         let (x, y, c, s): (&[f64], &[f64], &[f64], &[f64]) = match kept {
             Some(r) if r.x.len() == n => (&r.x, &r.y, &r.c, &r.s),
             _ => (&self.x, &self.y, &self.c, &self.s),

@@ -484,6 +484,7 @@ mod tests {
             sampled_to_s: Some(60.0),
             samples: 100,
             largest_sample_gap_s: 0.5,
+            perception: None,
         }
     }
 
@@ -530,6 +531,7 @@ mod tests {
             terminated_early: false,
             restarts: 0,
             robots: Vec::new(),
+            perception: None,
         };
         let mut s = crate::summary::build(
             &topo,
