@@ -64,11 +64,14 @@ pub fn robots(samples: &[Sample], ring: RingShape, centre: Point2<f64>, radius: 
         return seen;
     }
     let gap = TAU / f64::from(ring.beams.max(1));
-    // The scan's resolution: the widest step between neighbouring bearings.
-    let resolution = (0..s.len())
+    // The scan's resolution: the typical step between neighbouring distinct
+    // bearings (a sweep there and back reads each bearing twice).
+    let mut steps: Vec<f64> = (0..s.len())
         .map(|i| (s[(i + 1) % s.len()].bearing - s[i].bearing).rem_euclid(TAU))
-        .fold(0.0f64, f64::max)
-        .min(gap);
+        .filter(|d| *d > 1e-6)
+        .collect();
+    steps.sort_by(f64::total_cmp);
+    let resolution = steps.get(steps.len() / 2).copied().unwrap_or(gap).min(gap);
     // Two neighbouring readings belong to one surface if they are close in bearing
     // and in range; a disc's readings change smoothly from beam to beam.
     let joined = |a: &Sample, b: &Sample, db: f64| {
@@ -133,14 +136,14 @@ pub fn robots(samples: &[Sample], ring: RingShape, centre: Point2<f64>, radius: 
 /// A disc looks flat over exactly the cone's width (every axis within half a cone
 /// of its centre finds its nearest point), and beyond, on each side, its readings
 /// climb for at most its angular half-size seen from there, then stop. So a cluster
-/// is cut into segments, each a flat run around a local minimum and the flanks that
-/// climb away from it, smallest first (two robots side by side at one range are two
-/// flat runs). A segment is a robot if its flat run is at least half a cone wide and
-/// neither flank climbs farther than a disc's: a wall is flat over the cone too but
-/// climbs much farther, and a piece of a wall seen slantwise (its readings climb too
-/// fast to join the rest) is a reading or two with no flat run. In a crowd a nearer
-/// robot hides a flank: the flat run then ends next to a nearer reading, and its
-/// other edge, half a cone from the centre's bearing, places it. Slack: the scan's
+/// is cut into flat runs (readings within the noise of each other), and a run is a
+/// robot if it is at least half a cone wide, no nearer than the runs beside it, and
+/// the readings climbing away from it on either side stop within a disc's half-size
+/// (or meet another robot's flat run): a wall is flat over the cone too but climbs
+/// much farther, and a piece of a wall seen slantwise (its readings climb too fast
+/// to join the rest) is a reading or two with no flat run. In a crowd a nearer robot
+/// hides a flank: the flat run then ends next to a nearer reading, and its other
+/// edge, half a cone from the centre's bearing, places it. Slack: the scan's
 /// resolution, and three standard deviations of the noise.
 fn judge(
     cluster: &[Sample],
@@ -152,55 +155,90 @@ fn judge(
     seen: &mut Seen,
 ) {
     let m = cluster.len();
-    let mut taken = vec![false; m];
+    if m == 0 {
+        return;
+    }
     let step = resolution;
     let cone = 2.0 * ring.half_angle_rad;
     let h = ring.half_angle_rad;
     let slack_at = |r: f64| (3.0 * ring.noise * r).max(0.0127);
+    // Flat runs: from the smallest reading not in a run yet, every neighbour within
+    // the noise of it; [start, end] inclusive and the smallest reading, in order of
+    // bearing.
+    let mut in_run = vec![false; m];
     let mut order: Vec<usize> = (0..m).collect();
     order.sort_by(|&a, &b| cluster[a].range.total_cmp(&cluster[b].range));
+    let mut runs: Vec<(usize, usize, f64)> = Vec::new();
     for &seed in &order {
-        if taken[seed] {
+        if in_run[seed] {
             continue;
         }
         let r_min = cluster[seed].range;
-        let slack = slack_at(r_min);
-        let free = |k: usize, taken: &[bool]| !taken[k];
-        // The flat run.
+        let top = r_min + slack_at(r_min);
         let (mut lo, mut hi) = (seed, seed);
-        while lo > 0 && free(lo - 1, &taken) && cluster[lo - 1].range <= r_min + slack {
+        while lo > 0 && !in_run[lo - 1] && cluster[lo - 1].range <= top {
             lo -= 1;
         }
-        while hi + 1 < m && free(hi + 1, &taken) && cluster[hi + 1].range <= r_min + slack {
+        while hi + 1 < m && !in_run[hi + 1] && cluster[hi + 1].range <= top {
             hi += 1;
         }
-        // The flanks: readings climbing away from it (within the noise).
-        let (mut a, mut b) = (lo, hi);
-        while a > 0 && free(a - 1, &taken) && cluster[a - 1].range + slack >= cluster[a].range {
-            a -= 1;
-        }
-        while b + 1 < m && free(b + 1, &taken) && cluster[b + 1].range + slack >= cluster[b].range {
-            b += 1;
-        }
-        for t in &mut taken[a..=b] {
+        for t in &mut in_run[lo..=hi] {
             *t = true;
         }
-        // What lies just outside the segment: a nearer reading hides that flank.
-        let outside_low = if a == 0 { before } else { cluster[a - 1].range };
-        let outside_high = if b + 1 == m {
+        runs.push((lo, hi, r_min));
+    }
+    runs.sort_by_key(|r| r.0);
+    let wide = |&(a, b, _): &(usize, usize, f64)| {
+        cluster[b].bearing - cluster[a].bearing >= 0.5 * cone - step
+    };
+    for (k, run) in runs.iter().enumerate() {
+        let &(lo, hi, r_min) = run;
+        if !wide(run) {
+            continue;
+        }
+        // Beside a nearer wide run of its own cluster, it is that one's flank.
+        let flank_of = |j: usize| wide(&runs[j]) && runs[j].2 < r_min;
+        if (k > 0 && flank_of(k - 1)) || (k + 1 < runs.len() && flank_of(k + 1)) {
+            continue;
+        }
+        let left = if k == 0 { before } else { runs[k - 1].2 };
+        let right = if k + 1 == runs.len() {
             after
         } else {
-            cluster[b + 1].range
+            runs[k + 1].2
         };
-        let hidden_low = lo == a && outside_low < r_min;
-        let hidden_high = hi == b && outside_high < r_min;
+        let hidden_low = left < r_min;
+        let hidden_high = right < r_min;
         let d_centre = 2.0 * radius + r_min;
         let half = (radius / d_centre).clamp(0.0, 1.0).asin();
         let flank = half + 2.0 * step;
+        // How far the readings climb away from the run on each side.
+        let climb = |dir: isize| -> f64 {
+            let (mut idx, mut last) = (if dir < 0 { lo } else { hi }, r_min);
+            let edge = cluster[idx].bearing;
+            let mut far = edge;
+            loop {
+                let next = idx as isize + dir;
+                if next < 0 || next as usize >= m {
+                    break;
+                }
+                let n = next as usize;
+                // Into a nearer robot's flat run: this flank ends there. (A wall's
+                // next stretch is farther: the climb goes on through it.)
+                let r = cluster[n].range;
+                let nearer_run = runs
+                    .iter()
+                    .any(|q| wide(q) && q.0 <= n && n <= q.1 && q.2 < last);
+                if nearer_run || r < last - slack_at(last) {
+                    break;
+                }
+                (idx, last, far) = (n, r.max(last), cluster[n].bearing);
+            }
+            (far - edge).abs()
+        };
         let flat_width = cluster[hi].bearing - cluster[lo].bearing;
-        let long_flank = cluster[lo].bearing - cluster[a].bearing > flank
-            || cluster[b].bearing - cluster[hi].bearing > flank;
-        if long_flank || flat_width < 0.5 * cone - step {
+        let walled = (!hidden_low && climb(-1) > flank) || (!hidden_high && climb(1) > flank);
+        if walled || flat_width > cone + 4.0 * step {
             seen.rejected += 1;
             continue;
         }
@@ -213,6 +251,9 @@ fn judge(
         };
         seen.robots
             .push(centre + Vector2::new(bearing.cos(), bearing.sin()) * d_centre);
+    }
+    if !runs.iter().any(wide) {
+        seen.rejected += 1;
     }
 }
 

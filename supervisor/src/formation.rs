@@ -39,6 +39,7 @@ struct Sample {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Verdict {
     still: bool,
+    straight: bool,
     formed: bool,
 }
 
@@ -61,6 +62,9 @@ pub struct Tracker {
     formed_since: Option<f64>,
     samples: u64,
     largest_gap_s: f64,
+    /// Every sample's time and whether the team was straight then (under
+    /// `formed_rms`), for the share of the run's second half it was.
+    straight: Vec<(f64, bool)>,
 }
 
 impl Tracker {
@@ -74,6 +78,7 @@ impl Tracker {
             formed_since: None,
             samples: 0,
             largest_gap_s: 0.0,
+            straight: Vec::new(),
         }
     }
 
@@ -116,6 +121,10 @@ impl Tracker {
             self.window.pop_front();
         }
         let verdict = self.judge();
+        if self.straight.last().is_some_and(|(last, _)| t < *last) {
+            self.straight.clear();
+        }
+        self.straight.push((t, verdict.straight));
         if verdict.formed {
             self.formed_since.get_or_insert(t);
         } else {
@@ -150,6 +159,7 @@ impl Tracker {
             .is_some_and(|l| line::straightness_m(&points, &l) < self.formed_rms_m);
         Verdict {
             still,
+            straight,
             formed: still && straight,
         }
     }
@@ -165,7 +175,20 @@ impl Tracker {
         let fit = line::fit_line(&points);
         let verdict = self.verdict.unwrap_or(Verdict {
             still: false,
+            straight: false,
             formed: false,
+        });
+        // The second half of the run as sampled: after the line has had time to form.
+        let straight_share = newest.and_then(|n| {
+            let half = 0.5 * n.t;
+            let late: Vec<bool> = self
+                .straight
+                .iter()
+                .filter(|(t, _)| *t >= half)
+                .map(|(_, s)| *s)
+                .collect();
+            (!late.is_empty())
+                .then(|| late.iter().filter(|s| **s).count() as f64 / late.len() as f64)
         });
         FormationSummary {
             straightness_m: fit.map(|l| line::straightness_m(&points, &l)),
@@ -179,6 +202,7 @@ impl Tracker {
             sampled_to_s: newest.map(|s| s.t),
             samples: self.samples,
             largest_sample_gap_s: self.largest_gap_s,
+            straight_share,
             perception: None,
         }
     }
@@ -238,6 +262,11 @@ pub struct FormationSummary {
     pub samples: u64,
     /// The largest simulated time between two samples: how fine the times above are.
     pub largest_sample_gap_s: f64,
+    /// The share of the samples in the run's second half whose straightness was under
+    /// `formed_rms`: a line that holds its shape while its robots still shuffle
+    /// within what their sonars tell them is straight most of the time, not
+    /// `formed` (still).
+    pub straight_share: Option<f64>,
     /// What the robots made out of their scans against the truth (the world's
     /// figures: sightings, errors, robots missed, ghosts), the swarm's and each robot's.
     pub perception: Option<swarm::report::PerceptionReport>,
@@ -288,6 +317,33 @@ mod tests {
         assert_eq!(f.contacts, 3);
         assert_eq!((f.samples, f.largest_sample_gap_s), (61, 1.0));
         assert_eq!(f.sampled_to_s, Some(60.0));
+    }
+
+    #[test]
+    fn a_line_that_holds_while_its_robots_shuffle_is_straight_not_formed() {
+        let mut t = Tracker::new(&criteria());
+        // Straight from 10 s of 60 (robot 2 within 4 cm of the line, under 5 cm of
+        // RMS), every robot shuffling 6 cm (more than `still`) along it; off the line
+        // at 40 s and 41 s.
+        for k in 0..=60 {
+            let s = k as f64;
+            let off = if s < 10.0 || s == 40.0 || s == 41.0 {
+                1.0
+            } else {
+                0.04 * (k % 2) as f64
+            };
+            let shuffle = 0.06 * (k % 2) as f64;
+            let robots = team(0.0, off)
+                .into_iter()
+                .map(|(id, p)| (id, p + nalgebra::Vector2::new(shuffle, 0.0)))
+                .collect();
+            t.add(s, robots);
+        }
+        let f = t.summary(0, Vec::new());
+        assert!(!f.formed && !f.deadlock, "{f:?}");
+        // The second half (30 s on): 31 samples, two of them off the line.
+        let share = f.straight_share.unwrap();
+        assert!((share - 29.0 / 31.0).abs() < 1e-12, "{share}");
     }
 
     #[test]

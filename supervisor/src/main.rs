@@ -1208,11 +1208,25 @@ fn print_formation(f: &formation::FormationSummary) {
         (false, _, false) => "not formed".into(),
     };
     println!(
-        "  line: {state}; straightness {}, spacing CV {}, angle {}",
+        "  line: {state}; straightness {}, spacing CV {}, angle {}, straight {} of the second half",
         or_dash(f.straightness_m, 4, " m"),
         or_dash(f.spacing_cv, 3, ""),
         or_dash(f.line_angle_deg, 1, " deg"),
+        or_dash(f.straight_share.map(|s| 100.0 * s), 0, "%"),
     );
+    if let Some(p) = &f.perception {
+        let o = &p.overall;
+        println!(
+            "  perception: {} scans, {} robots made out ({} matched, error mean {}, max {}), {} in range not made out, {} ghosts",
+            o.totals.scans,
+            o.totals.sightings,
+            o.totals.matched,
+            or_dash(o.mean_error_m, 3, " m"),
+            or_dash(Some(o.totals.error_max_m), 3, " m"),
+            o.totals.missed,
+            o.totals.ghosts
+        );
+    }
     let total: u64 = f.activations.iter().map(|a| a.count).sum();
     println!(
         "  activations seen {total} ({} robots; a lower bound), {} samples of the true positions, largest gap {:.3} s",

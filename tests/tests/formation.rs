@@ -50,27 +50,34 @@ fn the_existing_line_forms_on_ideal_points() {
     assert!(f(p, "error_max_m") <= 0.0254 + 1e-9, "{p:#}");
 }
 
-/// Nomads with rings: the world's perception figures say what the agents made of
-/// their scans, and no robot drives into another while the modified line runs.
+/// Seed 000's modified line on six Nomads with sonar and infrared rings: the robots
+/// end on a line, evenly spaced, without touching, as the paper's Figure 4 shows.
+/// These are the world's figures of the last state (the same in every lockstep run
+/// of seed 1), not the supervisor's samples: the robots keep shuffling within what
+/// their sonars tell them (so not `formed`, which asks them still), and the line
+/// holds through it.
 #[test]
-fn nomads_sense_each_other_through_their_rings_and_keep_apart() {
+fn a_modified_line_forms_on_nomads_with_no_contact() {
     let done = run_patient(
-        "line-nomads",
+        "line-modified",
         "line-modified.toml",
-        &["--duration", "120"],
+        &["--duration", "300"],
         LIMIT,
     );
     let s = done.assert_ended(0, &[]);
     let fm = formation(&s);
+    assert_eq!(s["contacts"], 0, "{s:#}");
+    assert!(f(fm, "straightness_m") < 2.0 * 0.0254, "{s:#}");
+    assert!(f(fm, "spacing_cv") < 0.1, "evenly spread: {s:#}");
+    // What the agents made out of their rings, against the truth.
     let p = &fm["perception"]["overall"];
     assert!(f(p, "scans") >= 6.0, "every robot scanned: {p:#}");
-    let (sightings, matched) = (f(p, "sightings"), f(p, "matched"));
-    assert!(
-        matched >= 0.8 * sightings,
-        "most sightings are robots: {p:#}"
+    assert_eq!(
+        p["ghosts"], 0,
+        "the field's walls are beyond the sonars: {p:#}"
     );
-    // Placed to within a few inches (100 in away, a 16-beam ring alone places a
-    // robot only within about 20 in).
+    // Placed to within a few inches (a 16-beam ring alone places a robot 100 in
+    // away only within about 20 in).
     assert!(f(p, "mean_error_m") < 0.1, "{p:#}");
     assert!(
         fm["activations"]

@@ -21,7 +21,13 @@ const PANELS: &str = "panels.png";
 /// position (estimates are left out: a wild one would shrink everything else).
 fn floor_view(scene: &Scene) -> View {
     let field = scene.run.topology.field;
-    let mut points = vec![field.min, field.max];
+    // A formation's field is wider than its sonars reach, so that no wall echoes
+    // (seed 000's field is "obstacle-free"): its pictures show where the robots went.
+    let mut points = if scene.formation {
+        Vec::new()
+    } else {
+        vec![field.min, field.max]
+    };
     for r in &scene.robots {
         let (lo, hi) = r.region.bounding_box();
         points.extend([lo, hi]);

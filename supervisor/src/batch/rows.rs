@@ -484,6 +484,7 @@ mod tests {
             sampled_to_s: Some(60.0),
             samples: 100,
             largest_sample_gap_s: 0.5,
+            straight_share: Some(0.9),
             perception: None,
         }
     }

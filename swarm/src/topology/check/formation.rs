@@ -70,12 +70,17 @@ impl Checker<'_> {
             c.opt_num(v, &format!("algorithm.{key}"), dim, Rule::Positive)
                 .map(|x| x.unwrap_or(default))
         };
-        // Defaults: an inch to reach a goal, two inches of RMS for a line, an inch in
-        // twenty seconds for still. Our choices: the paper judges its lines by eye.
+        // Defaults: an inch to reach a goal, two inches of RMS for a line, and still
+        // when no robot moved more than that same tolerance in twenty seconds (a
+        // robot that shuffles within what its sonars can tell does not change the
+        // line). Our choices: the paper judges its lines by eye.
         let inch = 0.0254;
         let tolerance = opt(self, &r.goal_tolerance, "goal_tolerance", Dim::Length, inch);
         let formed = opt(self, &r.formed_rms, "formed_rms", Dim::Length, 2.0 * inch);
-        let still = opt(self, &r.still, "still", Dim::Length, inch);
+        let still = match formed {
+            Some(f) => opt(self, &r.still, "still", Dim::Length, f),
+            None => None,
+        };
         let still_for = opt(self, &r.still_for, "still_for", Dim::Time, 20.0);
         let (step, cutoff) = (step?, cutoff?);
         if cutoff <= base.body_radius_m {
