@@ -115,16 +115,18 @@ fn lockstep_formation_runs_repeat_bit_for_bit() {
 }
 
 #[test]
-fn a_killed_agent_is_restarted_and_the_line_still_forms() {
+fn a_killed_agent_is_restarted_and_the_line_still_stands() {
     let dir = run_dir("line-kill");
     let file = e2e::patient_topology(&dir, "line-modified.toml", "");
     // Patient: the world waits for the replacement however long it takes, so the
     // kill lands within the run however fast it goes.
     let sup = start_file(&dir, &file, &["--duration", "600"]);
     e2e::wait_running(&sup);
-    // Killed while the swarm is on its way: a few simulated seconds in.
-    wait_status(&dir, Duration::from_secs(300), "some simulated time", |s| {
-        s["sim_time_s"].as_f64().is_some_and(|t| t >= 5.0)
+    // Seed 1's line stands from about 120 s (`a_modified_line_forms_on_nomads_...`):
+    // killed in the middle of the run, robot 3 comes back asleep, knowing nothing,
+    // wakes, finds its neighbours and takes its place again.
+    wait_status(&dir, Duration::from_secs(300), "the line formed", |s| {
+        s["sim_time_s"].as_f64().is_some_and(|t| t >= 200.0)
     });
     let before = pid_of(&status(&dir), "agent-3");
     kill(before, libc::SIGKILL);
@@ -141,8 +143,13 @@ fn a_killed_agent_is_restarted_and_the_line_still_forms() {
             .any(|r| r["process"] == "agent-3" && r["reason"] == "killed by SIGKILL"),
         "{s:#}"
     );
-    // The run went on to its end with the replacement: its robot woke again.
+    // The run went on to its end with the replacement, and the line with it: evenly
+    // spread at the end, and straight (under `formed_rms`) most of the second half.
+    // (At one instant a line of shuffling robots may be a little over: the kill
+    // makes this run another than seed 1's undisturbed one.)
     let fm = formation(&s);
+    assert!(f(fm, "spacing_cv") < 0.1, "{s:#}");
+    assert!(f(fm, "straight_share") >= 0.5, "{s:#}");
     let a3 = fm["activations"]
         .as_array()
         .unwrap()

@@ -34,7 +34,16 @@ fn floor_view(scene: &Scene) -> View {
     }
     points.extend(scene.optimum);
     points.extend(scene.weighted);
-    points.extend(scene.robots.iter().flat_map(|r| scene.truth_path(r.id)));
+    // The bodies, not only their centres.
+    for r in &scene.robots {
+        let d = nalgebra::Vector2::new(r.body_radius_m, r.body_radius_m);
+        points.extend(
+            scene
+                .truth_path(r.id)
+                .into_iter()
+                .flat_map(|p| [p - d, p + d]),
+        );
+    }
     View::around(points, 0.03)
 }
 
