@@ -6,9 +6,12 @@ use nalgebra::{Point2, Vector2};
 use proptest::prelude::*;
 use swarm::geometry::Region;
 use swarm::topology::{
-    load, parse, CameraParams, Law, Mode, RobotKind, RobotParams, Topology, TopologyError, Unit,
+    load, parse, CameraParams, Law, Mode, RobotKind, RobotParams, TopologyError, Unit,
     MAX_DURATION_S, MAX_LENGTH_M,
 };
+
+mod common;
+use common::{bad, ok, pos};
 
 /// A complete, valid file in millimetres that the bad files below are made from.
 const GOOD: &str = r#"name = "base"
@@ -64,38 +67,6 @@ fn with(old: &str, new: &str) -> String {
 fn with_in(text: &str, old: &str, new: &str) -> String {
     assert_eq!(text.matches(old).count(), 1, "`{old}` must occur once");
     text.replacen(old, new, 1)
-}
-
-fn ok(text: &str) -> Topology {
-    match parse(text, "test.toml") {
-        Ok(t) => t,
-        Err(e) => panic!("expected a good file, got:\n{e}"),
-    }
-}
-
-fn bad(text: &str) -> TopologyError {
-    match parse(text, "test.toml") {
-        Ok(_) => panic!("expected an error for:\n{text}"),
-        Err(e) => e,
-    }
-}
-
-/// 1-based line and column (in characters) of the first occurrence of `needle`,
-/// found by plain search so that it checks the loader's spans independently. An `@` in
-/// the needle marks the point meant inside it: `"b = @0"` is the `0` of `b = 0`.
-fn pos(text: &str, needle: &str) -> (usize, usize) {
-    let (pre, post) = needle.split_once('@').unwrap_or(("", needle));
-    let at = text
-        .find(&format!("{pre}{post}"))
-        .unwrap_or_else(|| panic!("`{needle}` not in text"))
-        + pre.len();
-    let before = &text[..at];
-    let line = before.matches('\n').count() + 1;
-    let col = before[before.rfind('\n').map_or(0, |i| i + 1)..]
-        .chars()
-        .count()
-        + 1;
-    (line, col)
 }
 
 /// Asserts that the error has a diagnostic at `at` whose message contains every

@@ -2,7 +2,10 @@
 //! figures and the rings' defaults in SI; random starts repeat per seed and differ
 //! between seeds; every bad value is reported at its line and column.
 
-use swarm::topology::{parse, Avoid, Law, RobotKind, SensingKind, Topology, TopologyError};
+use swarm::topology::{Avoid, Law, RobotKind, SensingKind};
+
+mod common;
+use common::{bad, ok, pos};
 
 /// A formation file in inches that the bad files below are made from.
 const GOOD: &str = r#"name = "line"
@@ -54,36 +57,6 @@ start = [30, 30]
 fn with(old: &str, new: &str) -> String {
     assert_eq!(GOOD.matches(old).count(), 1, "`{old}` must occur once");
     GOOD.replacen(old, new, 1)
-}
-
-fn ok(text: &str) -> Topology {
-    match parse(text, "test.toml") {
-        Ok(t) => t,
-        Err(e) => panic!("expected a good file, got:\n{e}"),
-    }
-}
-
-fn bad(text: &str) -> TopologyError {
-    match parse(text, "test.toml") {
-        Ok(_) => panic!("expected an error for:\n{text}"),
-        Err(e) => e,
-    }
-}
-
-/// 1-based line and column of `needle` in `text` (`@` marks the point inside it).
-fn pos(text: &str, needle: &str) -> (usize, usize) {
-    let (pre, post) = needle.split_once('@').unwrap_or(("", needle));
-    let at = text
-        .find(&format!("{pre}{post}"))
-        .unwrap_or_else(|| panic!("`{needle}` not in text"))
-        + pre.len();
-    let before = &text[..at];
-    let line = before.matches('\n').count() + 1;
-    let col = before[before.rfind('\n').map_or(0, |i| i + 1)..]
-        .chars()
-        .count()
-        + 1;
-    (line, col)
 }
 
 /// The error has a diagnostic at `needle`'s position whose message has every fragment.

@@ -1848,7 +1848,28 @@ fn sane(t: &Topology, file: &str) -> Result<(), String> {
         return fail(format!("camera {c:?}"));
     }
     let a = &t.algorithm;
-    if !(finite(a.alpha_m_s)
+    if a.law.is_formation() {
+        // Seed 000's laws: their own parameters, the rendezvous ones unused.
+        let f = a.formation;
+        let ok = f.is_some_and(|f| {
+            [
+                f.step_m,
+                f.cutoff_m,
+                f.goal_tolerance_m,
+                f.formed_rms_m,
+                f.still_m,
+                f.still_s,
+            ]
+            .iter()
+            .all(|x| finite(*x) && *x > 0.0)
+        }) && t.sensing.is_some()
+            && t.activation.is_some_and(|v| {
+                v.awake_s.0 > 0.0 && v.awake_s.0 <= v.awake_s.1 && v.asleep_s.0 <= v.asleep_s.1
+            });
+        if !ok {
+            return fail(format!("formation algorithm {a:?}, {:?}", t.activation));
+        }
+    } else if !(finite(a.alpha_m_s)
         && a.alpha_m_s > 0.0
         && a.beta_per_s > 0.0
         && a.beta_per_s <= 1.0

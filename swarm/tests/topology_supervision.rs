@@ -5,9 +5,12 @@
 
 use proptest::prelude::*;
 use swarm::topology::{
-    default_supervision, parse, Backoff, GiveUp, Intensity, Policy, Restart, Topology,
-    TopologyError, DEFAULT_POLICY, DEFAULT_WORLD_POLICY,
+    default_supervision, parse, Backoff, GiveUp, Intensity, Policy, Restart, TopologyError,
+    DEFAULT_POLICY, DEFAULT_WORLD_POLICY,
 };
+
+mod common;
+use common::{bad, ok, pos};
 
 /// A valid file without `[supervision]`; robot 2 has a marker line to add keys after.
 const GOOD: &str = r#"name = "sup"
@@ -57,37 +60,6 @@ fn with_section(body: &str) -> String {
 fn with_robot_2(text: &str, table: &str) -> String {
     assert_eq!(text.matches("# robot 2").count(), 1);
     text.replacen("# robot 2", &format!("supervision = {table}"), 1)
-}
-
-fn ok(text: &str) -> Topology {
-    match parse(text, "test.toml") {
-        Ok(t) => t,
-        Err(e) => panic!("expected a good file, got:\n{e}\nfor:\n{text}"),
-    }
-}
-
-fn bad(text: &str) -> TopologyError {
-    match parse(text, "test.toml") {
-        Ok(_) => panic!("expected an error for:\n{text}"),
-        Err(e) => e,
-    }
-}
-
-/// 1-based line and column of the first occurrence of `needle` (an `@` in it marks
-/// the point meant: `"first = @-1"` is the `-` of `first = -1`), found by plain search.
-fn pos(text: &str, needle: &str) -> (usize, usize) {
-    let (pre, post) = needle.split_once('@').unwrap_or(("", needle));
-    let at = text
-        .find(&format!("{pre}{post}"))
-        .unwrap_or_else(|| panic!("`{needle}` not in text"))
-        + pre.len();
-    let before = &text[..at];
-    let line = before.matches('\n').count() + 1;
-    let col = before[before.rfind('\n').map_or(0, |i| i + 1)..]
-        .chars()
-        .count()
-        + 1;
-    (line, col)
 }
 
 /// The error has a diagnostic at `at` whose message contains every fragment.

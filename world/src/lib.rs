@@ -102,6 +102,7 @@
 #![warn(missing_docs)]
 
 pub mod broad_phase;
+pub mod cpu;
 pub mod drive;
 pub mod encoder;
 pub mod events;

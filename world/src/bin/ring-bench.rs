@@ -64,36 +64,6 @@ fn swarm_of(n: usize) -> (Field, Vec<RobotSpec>) {
     (field, robots)
 }
 
-/// This thread's CPU time (Linux; elsewhere the wall clock).
-#[cfg(target_os = "linux")]
-fn thread_cpu_s() -> f64 {
-    #[repr(C)]
-    struct Timespec {
-        tv_sec: i64,
-        tv_nsec: i64,
-    }
-    extern "C" {
-        // In the C library std already links; declared here to spare a dependency.
-        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-    }
-    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
-    let mut ts = Timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec (64-bit Linux layout).
-    unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
-#[cfg(not(target_os = "linux"))]
-fn thread_cpu_s() -> f64 {
-    use std::sync::OnceLock;
-    use std::time::Instant;
-    static START: OnceLock<Instant> = OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_secs_f64()
-}
-
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -124,7 +94,7 @@ impl Run {
     /// One control period and its sensing; timed unless warming up.
     fn step(&mut self, commands: &[Command], timed: bool, ranges: &mut Vec<f32>) {
         let mut sightings = Vec::new();
-        let t0 = thread_cpu_s();
+        let t0 = world::cpu::thread_cpu_s();
         for (i, c) in commands.iter().enumerate() {
             self.world.command(i, *c);
         }
@@ -132,7 +102,7 @@ impl Run {
         let kind = self.world.sensing().map(|s| s.kind);
         let mut casts = 0.0;
         for i in 0..self.world.len() {
-            let c0 = thread_cpu_s();
+            let c0 = world::cpu::thread_cpu_s();
             let got = match kind {
                 Some(SensingKind::Ring) => self.world.range(i, ranges).map(|_| ranges.len()),
                 Some(SensingKind::Perfect) => self
@@ -141,7 +111,7 @@ impl Run {
                     .map(|_| sightings.len()),
                 None => None,
             };
-            let dt = (thread_cpu_s() - c0) * 1e6;
+            let dt = (world::cpu::thread_cpu_s() - c0) * 1e6;
             if timed && got.is_some() {
                 if i == 0 {
                     self.first_cast_us.push(dt);
@@ -152,7 +122,7 @@ impl Run {
             }
         }
         if timed {
-            self.step_us.push((thread_cpu_s() - t0) * 1e6);
+            self.step_us.push((world::cpu::thread_cpu_s() - t0) * 1e6);
             if self.world.len() > 1 && kind.is_some() {
                 self.other_casts_us
                     .push(casts / (self.world.len() - 1) as f64);

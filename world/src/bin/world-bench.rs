@@ -80,35 +80,6 @@ fn crowd(n: usize) -> (Field, Vec<RobotSpec>) {
     (field, robots)
 }
 
-/// This thread's CPU time (Linux; elsewhere the wall clock).
-#[cfg(target_os = "linux")]
-fn thread_cpu_s() -> f64 {
-    #[repr(C)]
-    struct Timespec {
-        tv_sec: i64,
-        tv_nsec: i64,
-    }
-    extern "C" {
-        // In the C library std already links; declared here to spare a dependency.
-        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-    }
-    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
-    let mut ts = Timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec (64-bit Linux layout).
-    unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
-#[cfg(not(target_os = "linux"))]
-fn thread_cpu_s() -> f64 {
-    use std::sync::OnceLock;
-    static START: OnceLock<Instant> = OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_secs_f64()
-}
-
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     let k = ((sorted.len() - 1) as f64 * p).round() as usize;
     sorted[k]
@@ -150,9 +121,9 @@ fn bench(n: usize, steps: usize, shuffle: bool) {
     let (mut visits, mut checks) = (0, 0);
     let mut max_passes = 0;
     for _ in 0..steps {
-        let (t0, c0) = (Instant::now(), thread_cpu_s());
+        let (t0, c0) = (Instant::now(), world::cpu::thread_cpu_s());
         world.advance(1.0 / HZ);
-        cpu_us.push((thread_cpu_s() - c0) * 1e6);
+        cpu_us.push((world::cpu::thread_cpu_s() - c0) * 1e6);
         times_us.push(t0.elapsed().as_secs_f64() * 1e6);
         let s = world.last_step();
         rebuilt_cpu.push((s.rebuilt, *cpu_us.last().unwrap_or(&0.0)));

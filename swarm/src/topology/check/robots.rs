@@ -34,6 +34,8 @@ pub(super) struct Robot {
     /// `start = "random"`: drawn once every robot is read.
     pub(super) random_start: bool,
     pub(super) heading_given: bool,
+    /// No `region` written (a formation law's robot): its start disc stands in.
+    pub(super) stand_in_region: bool,
 }
 
 /// What the robots' starts and regions obey: formation laws need no region, and
@@ -226,11 +228,13 @@ impl Checker<'_> {
                 }
                 self.region(g, ctx)
             }
-            // A formation robot has no region: a point at its start stands in (the
-            // recorder draws it, nobody reads it).
+            // A formation robot has no region: the disc it starts on stands in (a
+            // valid region, which nothing of a formation run reads).
             None if starts.formation => Some(Region::Circle {
-                center: Point2::origin(),
-                radius: 0.0,
+                center: start.unwrap_or_else(Point2::origin),
+                radius: base
+                    .body_radius_m
+                    .max(crate::topology::limits::MIN_LENGTH_M),
             }),
             None => {
                 self.err(&raw.span(), format!("{ctx}missing `region`, like region = {{ circle = {{ center = [x, y], radius = r }} }}"));
@@ -280,6 +284,7 @@ impl Checker<'_> {
             policy_ok: policy.1,
             random_start,
             heading_given: r.heading_deg.is_some(),
+            stand_in_region: r.region.is_none(),
         })
     }
 
@@ -337,11 +342,12 @@ impl Checker<'_> {
                 r.spec.start_heading_rad = (2.0 * rng.uniform() - 1.0) * std::f64::consts::PI;
             }
         }
-        for r in robots.iter_mut() {
-            if let Region::Circle { center, radius } = &mut r.spec.region {
-                if *radius == 0.0 && starts.formation {
-                    *center = r.spec.start;
-                }
+        for r in robots
+            .iter_mut()
+            .filter(|r| r.random_start && r.stand_in_region)
+        {
+            if let Region::Circle { center, .. } = &mut r.spec.region {
+                *center = r.spec.start;
             }
         }
         Some(())
