@@ -299,6 +299,15 @@ fn the_vendored_schemas_are_the_published_ones_byte_for_byte() {
 #[test]
 fn the_camera_of_the_real_topologies_sees_their_field() {
     for (file, t) in topologies() {
+        // Seed 000's robots have no camera (the line scenarios leave it off): no view.
+        if !t.camera.enabled {
+            assert!(
+                t.algorithm.law.is_formation(),
+                "{file}: a rendezvous run without its camera"
+            );
+            assert_eq!(foxglove::camera_footprint(&t.camera), None, "{file}");
+            continue;
+        }
         let Some(view) = foxglove::camera_footprint(&t.camera) else {
             panic!("{file}: no camera view");
         };

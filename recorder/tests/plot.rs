@@ -204,12 +204,18 @@ fn every_topology_gives_five_pictures_drawn_on_and_written_as_the_png_they_are()
             pictures.skipped
         );
         let names: Vec<&str> = pictures.drawn.iter().map(|p| p.name).collect();
+        // A formation has a line to judge where a rendezvous has its optimum.
+        let goal = if data.topology.algorithm.law.is_formation() {
+            "line.png"
+        } else {
+            "distance.png"
+        };
         assert_eq!(
             names,
             [
                 "paths.png",
                 "panels.png",
-                "distance.png",
+                goal,
                 "separation.png",
                 "error.png"
             ],

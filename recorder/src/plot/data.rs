@@ -230,6 +230,19 @@ impl<'a> Scene<'a> {
             .collect()
     }
 
+    /// Over time, robot `id`'s distance to the line fitted through the team.
+    pub fn line_distance(&self, id: u32) -> Vec<(f64, f64)> {
+        self.states
+            .iter()
+            .filter_map(|s| {
+                let p = s.position(id)?;
+                let line = swarm::lines::fit_line(&self.positions(s)).filter(|l| l.oriented)?;
+                let (n, r) = line.normal_form();
+                Some((s.t_s, (n.dot(&p.coords) - r).abs()))
+            })
+            .collect()
+    }
+
     /// Over time, robot `id`'s distance to `target`.
     pub fn robot_distance(&self, id: u32, target: Point2<f64>) -> Vec<(f64, f64)> {
         self.states

@@ -110,30 +110,46 @@ pub(super) fn line(scene: &Scene) -> Outcome {
     if points.is_empty() {
         return skipped(LINE, "no world state has two robots apart");
     }
+    let n = scene.robots.len();
+    let mut curves: Vec<Curve> = scene
+        .robots
+        .iter()
+        .map(|r| Curve {
+            points: scene.line_distance(r.id),
+            colour: robot_colour(r.index, n),
+            width: 1,
+            dashed: false,
+        })
+        .collect();
+    // The team's last: on top.
+    curves.push(Curve {
+        points,
+        colour: BLACK,
+        width: 3,
+        dashed: false,
+    });
+    let mut legend = vec![
+        (Swatch::Line(BLACK, 3), "team (RMS)".to_string()),
+        (
+            Swatch::Dashed(CONTACT),
+            format!("formed under {:.3} m", f.formed_rms_m),
+        ),
+    ];
+    let listed: Vec<(usize, u32)> = scene.robots.iter().map(|r| (r.index, r.id)).collect();
+    legend.extend(robot_entries(&listed, n));
     time_chart(
         scene,
         TimeChart {
             name: LINE,
             title: format!("{}: distance to the fitted line", scene.run.topology.name),
             note: Some(
-                "RMS perpendicular distance of the true positions to their least-squares line"
+                "each robot's, and the team's RMS, perpendicular distance to the least-squares line through the true positions"
                     .into(),
             ),
-            y_desc: "RMS distance to the line (m)",
-            curves: vec![Curve {
-                points,
-                colour: BLACK,
-                width: 2,
-                dashed: false,
-            }],
+            y_desc: "distance to the line (m)",
+            curves,
             levels: vec![(f.formed_rms_m, CONTACT)],
-            legend: vec![
-                (Swatch::Line(BLACK, 2), "straightness".to_string()),
-                (
-                    Swatch::Dashed(CONTACT),
-                    format!("formed under {:.3} m", f.formed_rms_m),
-                ),
-            ],
+            legend,
         },
     )
 }
