@@ -92,6 +92,7 @@ fn act(
     }
     ports.cmd.send(cmd)?;
     let mut status = ports.status.borrow_mut();
+    status.set_progress(brain.activations);
     status.published()?;
     let want = if running {
         brain.phase()

@@ -225,10 +225,12 @@ fn moved_at_most(then: &[Position], now: &[Position]) -> f64 {
 pub struct Activations {
     pub id: u32,
     pub count: u64,
-    /// `status`: transitions into the `sensing` phase the supervisor saw on the robot's
-    /// status channel (every activation begins with one). A lower bound: phases that
-    /// change faster than the supervisor polls (every 10 ms), or more often than its
-    /// subscriber's queue holds between two looks, are not all seen.
+    /// `agent`: the agent's own count, carried in every status it sends
+    /// (`Status::progress`), each life's newest summed over its lives (a life killed
+    /// loses what it did after its last status, a quarter of a second at most).
+    /// `status`, for an agent that reports none: transitions into the `sensing` phase
+    /// the supervisor saw on its status channel, a lower bound (phases that change
+    /// faster than it polls, or more often than its queue holds, are not all seen).
     pub source: String,
 }
 

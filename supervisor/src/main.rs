@@ -1229,7 +1229,7 @@ fn print_formation(f: &formation::FormationSummary) {
     }
     let total: u64 = f.activations.iter().map(|a| a.count).sum();
     println!(
-        "  activations seen {total} ({} robots; a lower bound), {} samples of the true positions, largest gap {:.3} s",
+        "  activations {total} ({} robots), {} samples of the true positions, largest gap {:.3} s",
         f.activations.len(),
         f.samples,
         f.largest_sample_gap_s

@@ -147,6 +147,9 @@ struct Proc {
     /// (a formation robot's activations, a lower bound: see `formation::Activations`).
     phase: Option<msg::Phase>,
     sensings: u64,
+    /// Each life's (pid's) newest [`msg::Status::progress`]: a formation agent's
+    /// own count of its activations.
+    progress: std::collections::BTreeMap<u32, u64>,
 }
 
 /// How the run ended.
@@ -245,6 +248,7 @@ impl<'a> Supervisor<'a> {
                 heard_at: None,
                 phase: None,
                 sensings: 0,
+                progress: Default::default(),
             });
             Ok(())
         };

@@ -991,6 +991,7 @@ pub struct Heartbeat {
     first_publish_mono_ns: u64,
     /// `None` until the first phase is announced (0 on the wire).
     phase: Option<crate::msg::Phase>,
+    progress: u64,
     seq: u64,
     next: Instant,
 }
@@ -1011,9 +1012,16 @@ impl Heartbeat {
             started_mono_ns: bus.started_mono_ns(),
             first_publish_mono_ns: 0,
             phase: None,
+            progress: 0,
             seq: 0,
             next: Instant::now(),
         })
+    }
+
+    /// The count of the process's own work its next statuses carry
+    /// ([`crate::msg::Status::progress`]).
+    pub fn set_progress(&mut self, progress: u64) {
+        self.progress = progress;
     }
 
     /// The phase last announced.
@@ -1067,6 +1075,7 @@ impl Heartbeat {
             started_mono_ns: self.started_mono_ns,
             first_publish_mono_ns: self.first_publish_mono_ns,
             sent: sent(),
+            progress: self.progress,
         })
     }
 }

@@ -393,7 +393,7 @@ wire_enum! {
 /// is alive (also a process it did not start), how busy it is, and how long a
 /// replacement took to speak.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::Status/2")]
+#[type_name("swarm::Status/3")]
 #[repr(C)]
 pub struct Status {
     pub header: Header,
@@ -408,6 +408,9 @@ pub struct Status {
     pub first_publish_mono_ns: u64,
     /// Messages this process has sent so far, on every channel.
     pub sent: u64,
+    /// A count the process keeps of its own work, carried in every status so that
+    /// a lost one loses nothing: a formation agent's activations (0 for the others).
+    pub progress: u64,
 }
 
 impl Status {

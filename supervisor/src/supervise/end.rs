@@ -49,11 +49,24 @@ impl Supervisor<'_> {
             .procs
             .iter()
             .filter_map(|p| match p.process {
-                Process::Agent(id) => Some(Activations {
-                    id,
-                    count: p.sensings,
-                    source: "status".into(),
-                }),
+                // The agents' own counts, each life's newest, summed over its lives;
+                // else the entries into `sensing` seen (a lower bound).
+                Process::Agent(id) => {
+                    let counted: u64 = p.progress.values().sum();
+                    Some(if counted > 0 {
+                        Activations {
+                            id,
+                            count: counted,
+                            source: "agent".into(),
+                        }
+                    } else {
+                        Activations {
+                            id,
+                            count: p.sensings,
+                            source: "status".into(),
+                        }
+                    })
+                }
                 _ => None,
             })
             .collect();

@@ -47,7 +47,14 @@ impl Supervisor<'_> {
             let mut heard = None;
             let p = &mut self.procs[i];
             let (dead, phase, sensings) = (&p.dead_pids, &mut p.phase, &mut p.sensings);
+            let progress = &mut p.progress;
             p.status_sub.for_each(|s| {
+                // A life's count only grows: its newest is the most it did (a dead
+                // life's last word is kept too).
+                if s.progress > 0 {
+                    let c = progress.entry(s.pid).or_insert(0);
+                    *c = (*c).max(s.progress);
+                }
                 if !dead.contains(&s.pid) {
                     heard = Some(s);
                     // Every status in the queue, not only the newest: each entry into
