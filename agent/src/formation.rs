@@ -125,6 +125,11 @@ impl FormationBrain {
         })
     }
 
+    /// The robot's id.
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
     /// The phase the robot is in.
     pub fn phase(&self) -> Phase {
         match &self.state {

@@ -121,17 +121,10 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrai
     // A restarted world announces its first step again, and gets the same answer.
     let mut answered: Option<(Tick, WheelCmd)> = None;
     loop {
-        let mut tick = None;
-        ports.tick.for_each(|t| tick = Some(t))?;
-        if let (Some(t), Some((done, cmd))) = (tick, answered) {
-            if t.header.seq == done.header.seq
-                && t.header.publish_mono_ns != done.header.publish_mono_ns
-            {
-                ports.cmd.send(cmd)?;
-                answered = Some((t, cmd));
-                continue;
-            }
-        }
+        let Some(tick) = crate::newest_tick(&ports.tick, &ports.cmd, &mut answered, brain.id())?
+        else {
+            continue;
+        };
         let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
             let began = Instant::now();
             let ticked = || ports.tick.has_samples();

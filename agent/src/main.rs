@@ -135,6 +135,33 @@ fn act(
     Ok(cmd)
 }
 
+/// The newest tick announced, or `None` when it is one already answered that a
+/// restarted world announces again: it gets the same answer, sent here.
+pub(crate) fn newest_tick(
+    ticks: &Sub<Tick>,
+    cmd: &Pub<WheelCmd>,
+    answered: &mut Option<(Tick, WheelCmd)>,
+    id: u32,
+) -> Result<Option<Option<Tick>>> {
+    let mut tick = None;
+    ticks.for_each(|t| tick = Some(t))?;
+    if let (Some(t), Some((done, sent))) = (tick, *answered) {
+        if t.header.seq == done.header.seq
+            && t.header.publish_mono_ns != done.header.publish_mono_ns
+        {
+            eprintln!(
+                "{}: step {} announced again (the world restarted): same answer",
+                Process::Agent(id),
+                t.header.seq
+            );
+            cmd.send(sent)?;
+            *answered = Some((t, sent));
+            return Ok(None);
+        }
+    }
+    Ok(Some(tick))
+}
+
 /// A lockstep wait this long means the swarm is stalled (on a dead process, say):
 /// steps take tens of microseconds. Waits are long (short WaitSet timeouts measured
 /// 15 to 20% slower lockstep); the world wakes the agents every millisecond of a stall.
@@ -186,22 +213,9 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
     let mut answered: Option<(Tick, WheelCmd)> = None;
     loop {
         // The newest tick; an agent that joins late starts from it.
-        let mut tick = None;
-        ports.tick.for_each(|t| tick = Some(t))?;
-        if let (Some(t), Some((done, cmd))) = (tick, answered) {
-            if t.header.seq == done.header.seq
-                && t.header.publish_mono_ns != done.header.publish_mono_ns
-            {
-                eprintln!(
-                    "{}: step {} announced again (the world restarted): same answer",
-                    Process::Agent(brain.id()),
-                    t.header.seq
-                );
-                ports.cmd.send(cmd)?;
-                answered = Some((t, cmd));
-                continue;
-            }
-        }
+        let Some(tick) = newest_tick(&ports.tick, &ports.cmd, &mut answered, brain.id())? else {
+            continue;
+        };
         let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
             // Short waits: while the world is stalled (on a dead agent, say), hand our
             // newest pose to neighbours that restarted meanwhile, and keep beating.
