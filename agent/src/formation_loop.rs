@@ -126,13 +126,9 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrai
             continue;
         };
         let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
-            let began = Instant::now();
-            let ticked = || ports.tick.has_samples();
-            if waker.wait(&tick_ws, began + Duration::from_secs(1), ticked)? == Wake::Terminate {
+            let beat = || Ok(ports.status.borrow_mut().beat()?);
+            if crate::wait_for_tick(&waker, &tick_ws, &ports.tick, beat)? == Wake::Terminate {
                 return Ok(());
-            }
-            if began.elapsed() >= Duration::from_millis(1) {
-                ports.status.borrow_mut().beat()?;
             }
             continue;
         };

@@ -162,6 +162,22 @@ pub(crate) fn newest_tick(
     Ok(Some(tick))
 }
 
+/// Waits (at most a second) for the next tick; `stalled` runs after a wait of
+/// [`STALLED`] or more.
+pub(crate) fn wait_for_tick(
+    waker: &Waker,
+    ws: &WaitSet,
+    ticks: &Sub<Tick>,
+    stalled: impl FnOnce() -> Result<()>,
+) -> Result<Wake> {
+    let began = Instant::now();
+    let woke = waker.wait(ws, began + Duration::from_secs(1), || ticks.has_samples())?;
+    if woke != Wake::Terminate && began.elapsed() >= STALLED {
+        stalled()?;
+    }
+    Ok(woke)
+}
+
 /// A lockstep wait this long means the swarm is stalled (on a dead process, say):
 /// steps take tens of microseconds. Waits are long (short WaitSet timeouts measured
 /// 15 to 20% slower lockstep); the world wakes the agents every millisecond of a stall.
@@ -217,15 +233,10 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
             continue;
         };
         let Some(t) = tick.filter(|t| next_step.is_none_or(|k| t.header.seq >= k)) else {
-            // Short waits: while the world is stalled (on a dead agent, say), hand our
-            // newest pose to neighbours that restarted meanwhile, and keep beating.
-            let began = Instant::now();
-            let ticked = || ports.tick.has_samples();
-            if waker.wait(&tick_ws, began + Duration::from_secs(1), ticked)? == Wake::Terminate {
+            // While the world is stalled (on a dead agent, say), hand our newest pose to
+            // neighbours that restarted meanwhile, and keep beating.
+            if wait_for_tick(&waker, &tick_ws, &ports.tick, || idle(ports))? == Wake::Terminate {
                 return Ok(());
-            }
-            if began.elapsed() >= STALLED {
-                idle(ports)?;
             }
             continue;
         };

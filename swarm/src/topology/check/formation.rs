@@ -148,7 +148,6 @@ impl Checker<'_> {
         &mut self,
         raw: Option<&S<RawSensing>>,
         kind: RobotKind,
-        kind_span: Option<Span>,
     ) -> Option<Sensing> {
         let mut s = Sensing::nomad200();
         let Some(raw) = raw else {
@@ -215,7 +214,6 @@ impl Checker<'_> {
                 "sensing.range is perfect sensing's; the rings reach as far as their own `max`",
             );
         }
-        let _ = kind_span;
         ok.then_some(s)
     }
 

@@ -422,9 +422,7 @@ impl<'a> Checker<'a> {
                 Some(t) => self.de::<RawSensing>(t, "", "sensing").map(Some),
                 None => Some(None),
             }
-            .and_then(|raw| {
-                self.sensing(raw.as_ref(), kind.unwrap_or(RobotKind::Nomad200), kind_span)
-            });
+            .and_then(|raw| self.sensing(raw.as_ref(), kind.unwrap_or(RobotKind::Nomad200)));
             let activation = match &s.activation {
                 Some(t) => self.de::<RawActivation>(t, "", "activation").map(Some),
                 None => Some(None),
