@@ -281,8 +281,28 @@ impl Recording {
         // too: what was flushed before stays readable.
         self.segment = None;
         self.release_reserve();
+        self.count_what_is_on_disk();
         self.report.segments[self.mine].error = Some(why);
         self.write_report();
+    }
+
+    /// After a failed write: the counts of what a reader finds in the file. The last
+    /// successful flush's are not always those: a write that fails after a whole
+    /// chunk went out (in the message index that follows it) leaves that chunk
+    /// readable.
+    fn count_what_is_on_disk(&mut self) {
+        let Ok(read) = recorder::read::read_segment(&self.file) else {
+            return;
+        };
+        let mut counts: BTreeMap<&str, u64> = BTreeMap::new();
+        for m in &read.messages {
+            *counts.entry(m.topic.as_str()).or_default() += 1;
+        }
+        let entry = &mut self.report.segments[self.mine];
+        for (topic, c) in entry.channels.iter_mut() {
+            c.messages = counts.get(topic.as_str()).copied().unwrap_or(0);
+        }
+        entry.messages = entry.channels.values().map(|c| c.messages).sum();
     }
 
     /// Closes the chunk when it is full or a `FLUSH_EVERY` old; rewrites the report
