@@ -125,6 +125,28 @@ impl FormationBrain {
         })
     }
 
+    /// The driver's command: from now on, `law` (a formation law; the circle laws
+    /// with `radius_m`, or the radius it had), from wherever the robot is. A move
+    /// under the old law ends where it is; the robot's wake and sleep go on.
+    pub fn take(&mut self, law: Law, radius_m: Option<f64>) {
+        if !law.is_formation() {
+            return;
+        }
+        self.law = law;
+        if radius_m.is_some() {
+            self.params.radius_m = radius_m;
+        }
+        if let State::Moving { awake_until_s, .. } = self.state {
+            self.state = State::AtGoal { awake_until_s };
+        }
+        self.avoiding = false;
+    }
+
+    /// The law it runs now.
+    pub fn law(&self) -> Law {
+        self.law
+    }
+
     /// The robot's id.
     pub fn id(&self) -> u32 {
         self.id

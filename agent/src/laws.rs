@@ -59,7 +59,13 @@ pub fn control(inputs: &LawInputs<'_>) -> Vector2<f64> {
         Law::ZoneOffset => zone_offset(inputs),
         Law::Avoidance => avoidance(inputs),
         // Seed 000's laws give a goal point, not a velocity: `formation` runs them.
-        Law::LineExisting | Law::LineModified | Law::LineLeastSquares => Vector2::zeros(),
+        Law::LineExisting
+        | Law::LineModified
+        | Law::LineLeastSquares
+        | Law::CircleExisting
+        | Law::CircleModified
+        | Law::CircleMerge
+        | Law::CircleLimitedRange => Vector2::zeros(),
     }
 }
 

@@ -287,6 +287,8 @@ mod tests {
             formed_rms_m: 0.05,
             still_m: 0.02,
             still_s: 10.0,
+            radius_m: None,
+            merge: swarm::topology::Merge::defaults(),
         }
     }
 

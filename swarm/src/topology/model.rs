@@ -211,6 +211,18 @@ pub enum Law {
     LineModified,
     /// Seed 000, 2.3: towards the least-squares line of every robot seen and itself.
     LineLeastSquares,
+    /// Seed 000, 3.1: Sugihara and Suzuki's circle, to distance `r` from the midpoint
+    /// of the furthest and the closest robot.
+    CircleExisting,
+    /// Seed 000, 3.2: as the existing circle, from the centroid of the furthest and
+    /// the two closest robots.
+    CircleModified,
+    /// Seed 000, 3.3: merge into one cluster, sleep, move `r` into empty space, then
+    /// balance the distances to the two neighbours (circles wider than the sonars see).
+    CircleMerge,
+    /// Seed 000, 3.4: to a wall, round three corners of the field, to its centre,
+    /// sleep, then the latter half of merge-then-circle.
+    CircleLimitedRange,
 }
 
 names!(Law {
@@ -221,16 +233,38 @@ names!(Law {
     LineExisting => "line-existing",
     LineModified => "line-modified",
     LineLeastSquares => "line-least-squares",
+    CircleExisting => "circle-existing",
+    CircleModified => "circle-modified",
+    CircleMerge => "circle-merge",
+    CircleLimitedRange => "circle-limited-range",
 });
 
 impl Law {
     /// Whether it is one of seed 000's formation laws (randomly activated robots that
     /// sense each other with range sensors), not one of the rendezvous thesis's.
     pub fn is_formation(self) -> bool {
+        self.is_line() || self.is_circle()
+    }
+
+    /// One of seed 000's line laws.
+    pub fn is_line(self) -> bool {
         matches!(
             self,
             Law::LineExisting | Law::LineModified | Law::LineLeastSquares
         )
+    }
+
+    /// One of seed 000's circle laws (they need a radius).
+    pub fn is_circle(self) -> bool {
+        matches!(
+            self,
+            Law::CircleExisting | Law::CircleModified | Law::CircleMerge | Law::CircleLimitedRange
+        )
+    }
+
+    /// A law of merge-then-circle's family (they need `[algorithm]`'s merge keys).
+    pub fn merges(self) -> bool {
+        matches!(self, Law::CircleMerge | Law::CircleLimitedRange)
     }
 }
 
@@ -269,6 +303,42 @@ pub struct Formation {
     pub formed_rms_m: f64,
     pub still_m: f64,
     pub still_s: f64,
+    /// `r`: the circle laws' desired radius (`None` for the line laws).
+    pub radius_m: Option<f64>,
+    /// Merge-then-circle's and the limited range's own parameters.
+    pub merge: Merge,
+}
+
+/// Merge-then-circle's parameters (seed 000, 3.3 and 3.4). The paper gives the slow
+/// speed; `N` and `T` it found "empirically" and does not give.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Merge {
+    /// Slower than this for `slow_iterations` activations: merged (the paper's 1 in/s).
+    pub slow_speed_m_s: f64,
+    /// `N`.
+    pub slow_iterations: u32,
+    /// `T`: each sleep of the circle half.
+    pub sleep_s: f64,
+    /// The limited range: the distance kept from a wall while following it.
+    pub wall_distance_m: f64,
+    /// The limited range: the sleep at the field's centre until all have arrived (the
+    /// paper's worst-case bound).
+    pub gather_sleep_s: f64,
+}
+
+impl Merge {
+    /// Our defaults where the paper gives none: three slow activations, a minute's
+    /// sleep, two feet from the walls, ten minutes at the centre.
+    pub fn defaults() -> Merge {
+        let inch = 0.0254;
+        Merge {
+            slow_speed_m_s: inch,
+            slow_iterations: 3,
+            sleep_s: 60.0,
+            wall_distance_m: 24.0 * inch,
+            gather_sleep_s: 600.0,
+        }
+    }
 }
 
 /// One ring of range sensors on the turret.

@@ -192,6 +192,12 @@ pub(crate) struct RawAlgorithm {
     pub formed_rms: Option<S<f64>>,
     pub still: Option<S<f64>>,
     pub still_for: Option<S<f64>>,
+    pub radius: Option<S<f64>>,
+    pub slow_speed: Option<S<f64>>,
+    pub slow_iterations: Option<S<i64>>,
+    pub merge_sleep: Option<S<f64>>,
+    pub wall_distance: Option<S<f64>>,
+    pub gather_sleep: Option<S<f64>>,
 }
 
 /// `sonar = { ... }` and `infrared = { ... }` of `[sensing]`.

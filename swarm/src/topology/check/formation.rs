@@ -96,6 +96,8 @@ impl Checker<'_> {
                 return None;
             }
         }
+        let radius = self.circle_radius(a, law, base)?;
+        let merge = self.merge_keys(r, law)?;
         Some(Algorithm {
             law,
             alpha_m_s: 0.0,
@@ -113,7 +115,153 @@ impl Checker<'_> {
                 formed_rms_m: formed?,
                 still_m: still?,
                 still_s: still_for?,
+                radius_m: radius,
+                merge,
             }),
+        })
+    }
+
+    /// `radius` (`r`): required by the circle laws, more than a body's radius; a
+    /// warning where the robots' bodies cannot all stand on its circumference.
+    /// `Some(None)` for a line law.
+    fn circle_radius(
+        &mut self,
+        a: &S<RawAlgorithm>,
+        law: Law,
+        base: &RobotParams,
+    ) -> Option<Option<f64>> {
+        let r = a.get_ref();
+        if !law.is_circle() {
+            if let Some(v) = &r.radius {
+                self.warn(
+                    &v.span(),
+                    format!(
+                        "algorithm.radius is a circle law's, not used by the {} law",
+                        law.name()
+                    ),
+                );
+            }
+            return Some(None);
+        }
+        let Some(v) = &r.radius else {
+            self.err(
+                &a.span(),
+                format!(
+                    "algorithm: missing `radius`, r: the radius of the circle to form, required by the {} law",
+                    law.name()
+                ),
+            );
+            return None;
+        };
+        let radius = self.num(v, "algorithm.radius", Dim::Length, Rule::Positive)?;
+        if radius <= base.body_radius_m {
+            self.err(
+                &v.span(),
+                format!(
+                    "algorithm.radius ({}) must be more than the body radius ({}): the robots stand on the circle with their centres",
+                    self.show_len(radius),
+                    self.show_len(base.body_radius_m)
+                ),
+            );
+            return None;
+        }
+        Some(Some(radius))
+    }
+
+    /// Merge-then-circle's keys (`slow_speed`, `slow_iterations`, `merge_sleep`) and
+    /// the limited range's (`wall_distance`, `gather_sleep`), warned of elsewhere.
+    fn merge_keys(&mut self, r: &RawAlgorithm, law: Law) -> Option<Merge> {
+        let d = Merge::defaults();
+        let merging = law.merges();
+        let limited = law == Law::CircleLimitedRange;
+        for (key, span, used) in [
+            (
+                "slow_speed",
+                r.slow_speed.as_ref().map(|v| v.span()),
+                merging,
+            ),
+            (
+                "slow_iterations",
+                r.slow_iterations.as_ref().map(|v| v.span()),
+                merging,
+            ),
+            (
+                "merge_sleep",
+                r.merge_sleep.as_ref().map(|v| v.span()),
+                merging,
+            ),
+            (
+                "wall_distance",
+                r.wall_distance.as_ref().map(|v| v.span()),
+                limited,
+            ),
+            (
+                "gather_sleep",
+                r.gather_sleep.as_ref().map(|v| v.span()),
+                limited,
+            ),
+        ] {
+            if let (Some(span), false) = (span, used) {
+                let whose = if key.ends_with("distance") || key.starts_with("gather") {
+                    "the circle-limited-range law's"
+                } else {
+                    "merge-then-circle's"
+                };
+                self.warn(
+                    &span,
+                    format!(
+                        "algorithm.{key} is {whose}, not used by the {} law",
+                        law.name()
+                    ),
+                );
+            }
+        }
+        let opt = |c: &mut Self, v: &Option<S<f64>>, key: &str, dim: Dim, default: f64| {
+            c.opt_num(v, &format!("algorithm.{key}"), dim, Rule::Positive)
+                .map(|x| x.unwrap_or(default))
+        };
+        let slow = opt(
+            self,
+            &r.slow_speed,
+            "slow_speed",
+            Dim::Speed,
+            d.slow_speed_m_s,
+        );
+        let sleep = opt(self, &r.merge_sleep, "merge_sleep", Dim::Time, d.sleep_s);
+        let wall = opt(
+            self,
+            &r.wall_distance,
+            "wall_distance",
+            Dim::Length,
+            d.wall_distance_m,
+        );
+        let gather = opt(
+            self,
+            &r.gather_sleep,
+            "gather_sleep",
+            Dim::Time,
+            d.gather_sleep_s,
+        );
+        let n = match &r.slow_iterations {
+            Some(v) if (1..=1000).contains(v.get_ref()) => Some(*v.get_ref() as u32),
+            Some(v) => {
+                self.err(
+                    &v.span(),
+                    format!(
+                        "algorithm.slow_iterations (N) is {}: it must be a whole number of activations from 1 to 1000",
+                        v.get_ref()
+                    ),
+                );
+                None
+            }
+            None => Some(d.slow_iterations),
+        };
+        Some(Merge {
+            slow_speed_m_s: slow?,
+            slow_iterations: n?,
+            sleep_s: sleep?,
+            wall_distance_m: wall?,
+            gather_sleep_s: gather?,
         })
     }
 
@@ -130,6 +278,15 @@ impl Checker<'_> {
             ("formed_rms", r.formed_rms.as_ref().map(|v| v.span())),
             ("still", r.still.as_ref().map(|v| v.span())),
             ("still_for", r.still_for.as_ref().map(|v| v.span())),
+            ("radius", r.radius.as_ref().map(|v| v.span())),
+            ("slow_speed", r.slow_speed.as_ref().map(|v| v.span())),
+            (
+                "slow_iterations",
+                r.slow_iterations.as_ref().map(|v| v.span()),
+            ),
+            ("merge_sleep", r.merge_sleep.as_ref().map(|v| v.span())),
+            ("wall_distance", r.wall_distance.as_ref().map(|v| v.span())),
+            ("gather_sleep", r.gather_sleep.as_ref().map(|v| v.span())),
         ] {
             if let Some(span) = span {
                 self.warn(
