@@ -392,8 +392,15 @@ fn check(file: &Path) -> Result<ExitCode> {
     // A formation has no optimum: what it is told to form, and with what robots.
     let goal = match (topo.algorithm.formation, topo.sensing) {
         (Some(f), Some(s)) => format!(
-            "law {}, v {:.4} m, d_o {:.4} m, {} sensing, avoidance {}",
-            topo.algorithm.law, f.step_m, f.cutoff_m, s.kind, f.avoid
+            "law {}{}, v {:.4} m, d_o {:.4} m, {} sensing, avoidance {}",
+            topo.algorithm.law,
+            f.radius_m
+                .map(|r| format!(" (r {r:.4} m)"))
+                .unwrap_or_default(),
+            f.step_m,
+            f.cutoff_m,
+            s.kind,
+            f.avoid
         ),
         _ => {
             let opt = summary::optimum(&topo);

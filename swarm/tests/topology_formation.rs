@@ -257,3 +257,84 @@ fn rendezvous_files_warn_of_formation_tables_and_formation_files_of_rendezvous_k
         t.warnings
     );
 }
+
+/// The circle laws: `radius` in SI, merge-then-circle's keys with their defaults.
+#[test]
+fn a_circle_file_gives_its_radius_and_merge_keys_in_si() {
+    let t = ok(&with(
+        "law = \"line-modified\"",
+        "law = \"circle-merge\"\nradius = 120\nmerge_sleep = 90",
+    ));
+    assert_eq!(t.algorithm.law, Law::CircleMerge);
+    let f = t.algorithm.formation.unwrap();
+    assert!((f.radius_m.unwrap() - 120.0 * IN).abs() < 1e-12);
+    assert_eq!(f.merge.sleep_s, 90.0);
+    // The paper's slow speed, 1 in/s, where the file says none.
+    assert!((f.merge.slow_speed_m_s - IN).abs() < 1e-12);
+    assert_eq!(f.merge.slow_iterations, 3);
+    // A line law has no radius.
+    assert_eq!(ok(GOOD).algorithm.formation.unwrap().radius_m, None);
+}
+
+#[test]
+fn a_circle_law_needs_a_radius_more_than_a_body_and_warns_when_bodies_cannot_fit() {
+    let text = with("law = \"line-modified\"", "law = \"circle-modified\"");
+    let e = bad(&text);
+    assert!(e.to_string().contains("missing `radius`"), "{e}");
+    // 5 in, under the Nomad's 9 in radius.
+    let text = with(
+        "law = \"line-modified\"",
+        "law = \"circle-existing\"\nradius = 5",
+    );
+    expect_at(
+        &text,
+        "radius = @5",
+        &["must be more than the body radius", "9 in"],
+    );
+    // 9.5 in is 59.7 in around: three bodies of 18 in fit, eight do not.
+    let t = ok(&with(
+        "law = \"line-modified\"",
+        "law = \"circle-existing\"\nradius = 9.5",
+    ));
+    assert!(
+        !t.warnings.iter().any(|w| w.contains("cannot all stand")),
+        "{:?}",
+        t.warnings
+    );
+    let crowded = with(
+        "law = \"line-modified\"",
+        "law = \"circle-existing\"\nradius = 9.5",
+    )
+    .replace(
+        "[[robot]]\nid = 3\nstart = [30, 30]\n",
+        &(3..=8)
+            .map(|i| format!("[[robot]]\nid = {i}\nstart = \"random\"\n"))
+            .collect::<String>(),
+    );
+    let t = ok(&crowded);
+    assert!(
+        t.warnings.iter().any(|w| w.contains("cannot all stand")),
+        "{:?}",
+        t.warnings
+    );
+    // Merge keys on a law that does not merge: a warning, not an error.
+    let t = ok(&with(
+        "law = \"line-modified\"",
+        "law = \"circle-existing\"\nradius = 28\nmerge_sleep = 30",
+    ));
+    assert!(
+        t.warnings.iter().any(|w| w.contains("merge_sleep")),
+        "{:?}",
+        t.warnings
+    );
+    // And a bad N.
+    let text = with(
+        "law = \"line-modified\"",
+        "law = \"circle-merge\"\nradius = 28\nslow_iterations = 0",
+    );
+    expect_at(
+        &text,
+        "slow_iterations = @0",
+        &["slow_iterations", "from 1 to 1000"],
+    );
+}

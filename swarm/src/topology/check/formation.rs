@@ -168,6 +168,39 @@ impl Checker<'_> {
         Some(Some(radius))
     }
 
+    /// A circle whose circumference is shorter than the robots' bodies side by side
+    /// cannot be formed: a warning at `radius`.
+    pub(super) fn circle_fits(
+        &mut self,
+        robots: &[super::robots::Robot],
+        a: &Algorithm,
+        raw: Option<&S<RawAlgorithm>>,
+    ) {
+        let (Some(r), Some(span)) = (
+            a.formation.and_then(|f| f.radius_m),
+            raw.and_then(|a| a.get_ref().radius.as_ref().map(|v| v.span())),
+        ) else {
+            return;
+        };
+        let bodies: f64 = robots
+            .iter()
+            .map(|r| 2.0 * r.spec.params.body_radius_m)
+            .sum();
+        let circumference = std::f64::consts::TAU * r;
+        if bodies > circumference {
+            self.warn(
+                &span,
+                format!(
+                    "algorithm.radius ({}): a circle of {} around, shorter than the {} robots' bodies side by side ({}); they cannot all stand on it",
+                    self.show_len(r),
+                    self.show_len(circumference),
+                    robots.len(),
+                    self.show_len(bodies)
+                ),
+            );
+        }
+    }
+
     /// Merge-then-circle's keys (`slow_speed`, `slow_iterations`, `merge_sleep`) and
     /// the limited range's (`wall_distance`, `gather_sleep`), warned of elsewhere.
     fn merge_keys(&mut self, r: &RawAlgorithm, law: Law) -> Option<Merge> {

@@ -463,6 +463,7 @@ impl<'a> Checker<'a> {
         }
         if let (Some(robots), Some(a)) = (&robots, &algorithm) {
             self.unused_per_robot(robots, a);
+            self.circle_fits(robots, a, algorithm_raw.as_ref());
         }
 
         // Without every robot read, the graph is still checked, but not its robot ids
