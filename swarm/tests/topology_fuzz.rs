@@ -1,7 +1,8 @@
 //! A fuzzer for the topology loader, run for a fixed wall-clock budget.
 //!
 //! Stable Rust has no `cargo fuzz`, so this is a test: a seeded generator makes inputs
-//! from the scenario files of `topologies/` and from generated valid topologies, and
+//! from the scenario files of `topologies/` and from generated valid topologies (the
+//! rendezvous laws' and seed 000's formation laws'), and
 //! mutates them at three levels: the TOML tree (remove keys, duplicate tables, swap value
 //! types, extreme numbers, unknown keys, units, robot ids, graph edges, degenerate
 //! regions: the output is always valid TOML, so it reaches the checker), the lines of
@@ -119,6 +120,128 @@ fn lit(x: f64, int: bool) -> String {
     } else {
         format!("{x:?}")
     }
+}
+
+/// A random valid topology of one of seed 000's formation laws: Nomad 200s with rings
+/// or ideal points with perfect sensing, started at random or at given points.
+fn valid_formation_topology(rng: &Rng) -> String {
+    let (unit, per) = *rng.pick(&[("m", 1.0), ("mm", 1e-3), ("in", 0.0254)]);
+    let len = |rng: &Rng, m: f64| lit(m / per, rng.chance(0.3));
+    let nomad = rng.chance(0.7);
+    let law = *rng.pick(&[
+        "line-existing",
+        "line-modified",
+        "line-least-squares",
+        "circle-existing",
+        "circle-modified",
+        "circle-merge",
+        "circle-limited-range",
+    ]);
+    let mut s = format!("name = \"f\"\nunits = \"{unit}\"\n");
+    if rng.chance(0.7) {
+        s += &format!("seed = {}\n", rng.next() >> 1);
+    }
+    s += &format!(
+        "\n[time]\nmode = \"{}\"\nduration = {}\n",
+        if rng.chance(0.7) {
+            "lockstep"
+        } else {
+            "realtime"
+        },
+        lit(*rng.pick(&[10.0, 60.0, 600.0]), true)
+    );
+    let side = rng.range(6.0, 30.0);
+    s += &format!(
+        "\n[field]\nsize = [{}, {}]\n",
+        len(rng, side),
+        len(rng, side)
+    );
+    s += &format!(
+        "\n[robot_model]\nkind = \"{}\"\n",
+        if nomad { "nomad200" } else { "ideal" }
+    );
+    if nomad && rng.chance(0.3) {
+        s += &format!(
+            "max_steer_rate_deg_s = {}\n",
+            lit(rng.range(10.0, 120.0), false)
+        );
+    }
+    // The Nomad's 9 in body: d_o and r beyond it.
+    let body = 0.2286;
+    s += &format!(
+        "\n[algorithm]\nlaw = \"{law}\"\nstep = {}\ncutoff = {}\n",
+        len(rng, rng.range(0.05, 0.5)),
+        len(rng, body * rng.range(1.1, 3.0))
+    );
+    if !nomad || rng.chance(0.3) {
+        s += &format!(
+            "avoid = \"{}\"\n",
+            rng.pick(&["potential-field", "left-swerve", "none"])
+        );
+    }
+    if law.starts_with("circle") {
+        s += &format!("radius = {}\n", len(rng, body * rng.range(1.1, 15.0)));
+    }
+    if matches!(law, "circle-merge" | "circle-limited-range") && rng.chance(0.5) {
+        s += &format!(
+            "slow_speed = {}\nslow_iterations = {}\nmerge_sleep = {}\n",
+            len(rng, rng.range(0.005, 0.1)),
+            rng.below(10) + 1,
+            lit(rng.range(1.0, 300.0), false)
+        );
+    }
+    if law == "circle-limited-range" && rng.chance(0.5) {
+        s += &format!(
+            "wall_distance = {}\ngather_sleep = {}\n",
+            len(rng, rng.range(0.3, 1.0)),
+            lit(rng.range(10.0, 3000.0), false)
+        );
+    }
+    if !nomad {
+        s += "\n[sensing]\nkind = \"perfect\"\n";
+        if rng.chance(0.5) {
+            s += &format!("range = {}\n", len(rng, rng.range(1.0, 10.0)));
+        }
+    } else if rng.chance(0.4) {
+        s += &format!(
+            "\n[sensing]\nsonar = {{ beams = {}, max = {} }}\n",
+            rng.below(32) + 1,
+            len(rng, rng.range(1.0, 8.0))
+        );
+    }
+    if rng.chance(0.4) {
+        let a = rng.range(0.5, 5.0);
+        s += &format!(
+            "\n[activation]\nawake = [{}, {}]\nasleep = [{}, {}]\n",
+            lit(a, false),
+            lit(a + rng.range(0.0, 3.0), false),
+            lit(rng.range(0.0, 2.0), false),
+            lit(2.0 + rng.range(0.0, 3.0), false)
+        );
+    }
+    let n = rng.below(8) + 1;
+    let random = rng.chance(0.6);
+    if random {
+        s += &format!(
+            "\n[random_start]\nregion = {{ box = {{ min = [{}, {}], max = [{}, {}] }} }}\nclearance = {}\n",
+            len(rng, 1.0),
+            len(rng, 1.0),
+            len(rng, side - 1.0),
+            len(rng, side - 1.0),
+            len(rng, rng.range(0.0, 0.1))
+        );
+    }
+    for i in 0..n {
+        s += &format!("\n[[robot]]\nid = {}\n", i + 1);
+        if random {
+            s += "start = \"random\"\n";
+        } else {
+            // On a grid a metre apart, inside the field.
+            let (x, y) = (1.0 + (i % 4) as f64, 1.0 + (i / 4) as f64);
+            s += &format!("start = [{}, {}]\n", len(rng, x), len(rng, y));
+        }
+    }
+    s
 }
 
 /// A random valid topology: every choice is inside the checker's ranges, with margins,
@@ -1467,7 +1590,9 @@ struct Case {
 }
 
 fn make_case(rng: &Rng, scenarios: &[(String, String)]) -> Case {
-    let (base, generated) = if rng.chance(0.35) {
+    let (base, generated) = if rng.chance(0.1) {
+        (valid_formation_topology(rng), true)
+    } else if rng.chance(0.3) {
         (valid_topology(rng), true)
     } else {
         (rng.pick(scenarios).1.clone(), false)
@@ -1869,6 +1994,30 @@ fn sane(t: &Topology, file: &str) -> Result<(), String> {
         if !ok {
             return fail(format!("formation algorithm {a:?}, {:?}", t.activation));
         }
+        // A circle law has its radius, more than every body's; merge-then-circle's
+        // keys are always filled in.
+        let f = f.expect("checked above");
+        let radius_ok = match f.radius_m {
+            Some(r) => {
+                a.law.is_circle()
+                    && finite(r)
+                    && t.robots.iter().all(|b| r > b.params.body_radius_m)
+            }
+            None => !a.law.is_circle(),
+        };
+        let m = f.merge;
+        let merge_ok = [
+            m.slow_speed_m_s,
+            m.sleep_s,
+            m.wall_distance_m,
+            m.gather_sleep_s,
+        ]
+        .iter()
+        .all(|x| finite(*x) && *x > 0.0)
+            && (1..=1000).contains(&m.slow_iterations);
+        if !(radius_ok && merge_ok) {
+            return fail(format!("circle parameters {f:?} of {}", a.law.name()));
+        }
     } else if !(finite(a.alpha_m_s)
         && a.alpha_m_s > 0.0
         && a.beta_per_s > 0.0
@@ -2199,4 +2348,23 @@ fn the_topology_loader_survives_fuzzing() {
         "only {:.1}% of the inputs were valid TOML: the fuzzer tests the parser, not the checker",
         100.0 * share
     );
+}
+
+/// The formation generator's output loads and is sane, whatever the seed: otherwise
+/// the fuzzer would mutate files that were refused before any mutation.
+#[test]
+fn generated_formation_topologies_load() {
+    let rng = Rng::new(DEFAULT_SEED);
+    for i in 0..300 {
+        let text = valid_formation_topology(&rng);
+        match parse(&text, FILE) {
+            Ok(t) => {
+                assert!(t.algorithm.law.is_formation(), "{i}: {text}");
+                if let Err(e) = sane(&t, FILE) {
+                    panic!("{i}: {e}\n{text}");
+                }
+            }
+            Err(e) => panic!("{i}: a generated formation topology was refused:\n{e}\n{text}"),
+        }
+    }
 }
