@@ -14,8 +14,10 @@
 //! - `canvas`: the pixel buffer, the font, the equal-aspect chart of the floor,
 //!   the colours, shapes; `view`: the rectangle in view and the clipping to it
 //!   (plotters is handed nothing outside its chart); `legend`: markers and legends.
-//! - `field`: `paths.png` and `panels.png`, the floor seen from above.
-//! - `series`: `distance.png`, `separation.png` and `error.png`.
+//! - `field`: `paths.png` and `panels.png`, the floor seen from above (a circle
+//!   formation's `paths.png` with its fitted and its desired circle).
+//! - `series`: `distance.png` (a formation's `line.png` or `circle.png` instead),
+//!   `separation.png` and `error.png`.
 //!
 //! Everything is in metres and seconds. The text is drawn with the DejaVu Sans the
 //! crate ships (`assets/`), so that a picture looks the same on every machine and
@@ -149,8 +151,10 @@ pub fn render(run: &RunData, at: &[f64]) -> Result<Pictures, PlotError> {
         drawn: Vec::new(),
         skipped: Vec::new(),
     };
-    // A formation has a line to judge, not an optimum to reach.
-    let goal = if scene.formation {
+    // A formation has a line or a circle to judge, not an optimum to reach.
+    let goal = if scene.circle {
+        series::circle(&scene)
+    } else if scene.formation {
         series::line(&scene)
     } else {
         series::distance(&scene)

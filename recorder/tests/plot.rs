@@ -204,8 +204,12 @@ fn every_topology_gives_five_pictures_drawn_on_and_written_as_the_png_they_are()
             pictures.skipped
         );
         let names: Vec<&str> = pictures.drawn.iter().map(|p| p.name).collect();
-        // A formation has a line to judge where a rendezvous has its optimum.
-        let goal = if data.topology.algorithm.law.is_formation() {
+        // A formation has a line or a circle to judge where a rendezvous has its
+        // optimum.
+        let law = data.topology.algorithm.law;
+        let goal = if law.is_circle() {
+            "circle.png"
+        } else if law.is_line() {
             "line.png"
         } else {
             "distance.png"
@@ -453,4 +457,81 @@ fn bad_input_is_an_error_that_says_what_and_never_a_panic() {
         "{skipped:?}"
     );
     assert_eq!(pictures.drawn.len() + skipped.len(), 5);
+}
+
+/// A circle law's run (line-modified's Nomads asked for a circle of 28 in): the
+/// robots spiral in from their starts onto a circle of 20 in (the paper's circles
+/// came out short), one of them 3 in off it. `paths.png` shows the fitted circle
+/// (black) and the desired one (red) about its centre; `circle.png` replaces
+/// `line.png`; there are no estimates, so no `error.png`.
+#[test]
+fn a_circle_formation_draws_its_circles_and_circle_png() {
+    let (_, mut topo) = topologies()
+        .into_iter()
+        .find(|(n, _)| n == "line-modified")
+        .expect("line-modified.toml");
+    let inch = 0.0254;
+    topo.name = "circle-sketch".into();
+    topo.algorithm.law = swarm::topology::Law::CircleExisting;
+    topo.algorithm
+        .formation
+        .as_mut()
+        .expect("a formation")
+        .radius_m = Some(28.0 * inch);
+    let n = topo.robots.len();
+    let centre = Point2::new(360.0 * inch, 360.0 * inch);
+    let mut truth = Vec::new();
+    for k in 0..=300 {
+        let t = k as f64 * 0.5;
+        let s = (t / 100.0).min(1.0);
+        let ease = s * s * (3.0 - 2.0 * s);
+        let state = topo
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let a = 2.0 * PI * i as f64 / n as f64 + 0.4;
+                let radius = (20.0 + if i == 0 { 3.0 } else { 0.0 }) * inch;
+                let goal = centre + radius * Vector2::new(a.cos(), a.sin());
+                let p = r.start + (goal - r.start) * ease;
+                RobotTruth {
+                    id: r.id,
+                    x_m: p.x,
+                    y_m: p.y,
+                    heading_rad: a,
+                    ..Default::default()
+                }
+            })
+            .collect();
+        truth.push((t, state));
+    }
+    let data = RunData {
+        topology: topo,
+        truth,
+        estimates: BTreeMap::new(),
+    };
+    let pictures = render(&data, &[]).expect("drawn");
+    let names: Vec<&str> = pictures.drawn.iter().map(|p| p.name).collect();
+    assert_eq!(
+        names,
+        ["paths.png", "panels.png", "circle.png", "separation.png"]
+    );
+    let why: Vec<&str> = pictures.skipped.iter().map(|s| s.why.as_str()).collect();
+    assert_eq!(why, ["no pose estimates"]);
+    for p in &pictures.drawn {
+        let c = if p.name == "separation.png" {
+            [0, 0, 0]
+        } else {
+            BLUE
+        };
+        assert_drawn(p, c);
+    }
+    // The desired circle's red, on the floor and as the radius's level.
+    let red = [200, 30, 30];
+    for p in [&pictures.drawn[0], &pictures.drawn[2]] {
+        let on = pixels(p).filter(|c| *c == red).count();
+        assert!(on > 200, "{}: red on {on} pixels", p.name);
+    }
+    let out = OutDir::sample("circle-sketch");
+    pictures.write(&out.path).expect("written");
 }

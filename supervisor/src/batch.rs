@@ -25,7 +25,7 @@ pub mod seeds;
 use crate::children::{describe, own_group_and_parent};
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use rows::{Ended, Row, Status, SummaryView, Totals};
+use rows::{Ended, Kind, Row, Status, SummaryView, Totals};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
@@ -136,7 +136,8 @@ pub fn batch(args: Args) -> Result<ExitCode> {
     for w in &topo.warnings {
         eprintln!("{w}");
     }
-    let formation = topo.algorithm.law.is_formation();
+    let kind = Kind::of(topo.algorithm.law);
+    let formation = kind.is_formation();
     let name = topo.name.clone();
     let law = topo.algorithm.law.name().to_string();
     let bins = crate::bin_dir(&crate::PROCESSES)?;
@@ -192,13 +193,10 @@ pub fn batch(args: Args) -> Result<ExitCode> {
             record: !args.no_record,
             wall_time_s: start.elapsed().as_secs_f64(),
             interrupted,
-            totals: rows::totals(rows, formation),
+            totals: rows::totals(rows, kind),
             runs: rows,
         };
-        swarm::report::write_atomic(
-            &dir.join("batch.csv"),
-            rows::csv(rows, formation).as_bytes(),
-        )?;
+        swarm::report::write_atomic(&dir.join("batch.csv"), rows::csv(rows, kind).as_bytes())?;
         swarm::report::write_json(&dir.join("batch.json"), &report)?;
         Ok(())
     };
@@ -318,7 +316,7 @@ pub fn batch(args: Args) -> Result<ExitCode> {
     for stale in swarm::run::clear_stale_runs() {
         eprintln!("cleared shared memory left by a dead run ({stale})");
     }
-    let totals = rows::totals(&rows, formation);
+    let totals = rows::totals(&rows, kind);
     let written = write(&rows, interrupted);
     println!(
         "{name}: {} runs (seeds {}, {law}), {jobs} at a time, {:.1} s wall",
@@ -326,7 +324,7 @@ pub fn batch(args: Args) -> Result<ExitCode> {
         seeds::describe(&seeds),
         start.elapsed().as_secs_f64()
     );
-    print!("{}", rows::table(&rows, &totals, formation));
+    print!("{}", rows::table(&rows, &totals, kind));
     match written {
         Ok(()) => println!(
             "  rows: {}, {}",

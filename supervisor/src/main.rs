@@ -653,15 +653,13 @@ fn supervise(
                 spec.run_dir.display()
             );
             let opt = summary::optimum(topo);
-            let formation = topo.algorithm.law.is_formation();
+            let shape = formation::Shape::of_topology(topo);
             sup.follow(|t, poses| {
                 bar.set_position((t * 1000.0) as u64);
-                let figure = if formation {
+                let figure = if let Some(shape) = shape {
                     let points: Vec<Point2<f64>> =
                         poses.iter().map(|p| Point2::new(p.x_m, p.y_m)).collect();
-                    let rms = formation::line::fit_line(&points)
-                        .map(|l| formation::line::straightness_m(&points, &l));
-                    format!("line rms {}", or_dash(rms, 3, " m"))
+                    shape.progress(&points)
                 } else {
                     let (_, err, _, _) = summary::merit(opt, poses);
                     format!("team to optimum {err:.3} m")
@@ -1201,19 +1199,7 @@ fn or_dash(v: Option<f64>, digits: usize, unit: &str) -> String {
 }
 
 fn print_formation(f: &formation::FormationSummary) {
-    let state = match (f.formed, f.time_to_form_s, f.deadlock) {
-        (true, Some(t), _) => format!("formed at {t:.1} s"),
-        (true, None, _) => "formed".into(),
-        (false, _, true) => "not formed: deadlock (every robot still)".into(),
-        (false, _, false) => "not formed".into(),
-    };
-    println!(
-        "  line: {state}; straightness {}, spacing CV {}, angle {}, straight {} of the second half",
-        or_dash(f.straightness_m, 4, " m"),
-        or_dash(f.spacing_cv, 3, ""),
-        or_dash(f.line_angle_deg, 1, " deg"),
-        or_dash(f.straight_share.map(|s| 100.0 * s), 0, "%"),
-    );
+    println!("  {}", f.shape_text());
     if let Some(p) = &f.perception {
         let o = &p.overall;
         println!(

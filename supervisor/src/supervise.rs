@@ -293,11 +293,7 @@ impl<'a> Supervisor<'a> {
             stats_sub: bus.stats_subscriber()?,
             book: Book::default(),
             own_stats_at: Instant::now(),
-            formation: topo
-                .algorithm
-                .formation
-                .filter(|_| topo.algorithm.law.is_formation())
-                .map(|f| Tracker::new(&f)),
+            formation: Tracker::of(topo),
         })
     }
 

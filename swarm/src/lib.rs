@@ -4,6 +4,8 @@
 //!
 //! - [`topology`]: the topology file, loaded into an SI [`topology::Topology`].
 //! - [`geometry`]: convex regions, projections, the team optimum.
+//! - [`lines`], [`circles`]: the fitted line and circle of a formation, and its
+//!   figures.
 //! - [`msg`]: the payload of every channel; [`channels`]: every channel, declared
 //!   once (name, payload, how each process reads it); [`channel`]: typed iceoryx2
 //!   ports.
@@ -16,6 +18,7 @@
 
 pub mod channel;
 pub mod channels;
+pub mod circles;
 pub mod geometry;
 pub mod latency;
 pub mod lens;

@@ -24,6 +24,9 @@ fn sane_s(t: f64) -> bool {
     t.abs() <= MAX_TIME_S
 }
 
+/// A quantity over simulated time: (s, value) in time order.
+pub(super) type Series = Vec<(f64, f64)>;
+
 /// One `world/state`.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct State<'a> {
@@ -73,6 +76,10 @@ pub(super) struct Scene<'a> {
     pub spanning_tree: bool,
     /// A formation law's run (seed 000): no regions, no optimum, no graph.
     pub formation: bool,
+    /// A circle law's run: the circle is judged, not a line.
+    pub circle: bool,
+    /// A circle law's desired radius `r` (the topology's).
+    pub desired_radius_m: Option<f64>,
 }
 
 impl<'a> Scene<'a> {
@@ -126,6 +133,13 @@ impl<'a> Scene<'a> {
             optimum,
             weighted,
             formation,
+            circle: run.topology.algorithm.law.is_circle(),
+            desired_radius_m: run
+                .topology
+                .algorithm
+                .formation
+                .and_then(|f| f.radius_m)
+                .filter(|r| *r > 0.0 && sane_m(*r)),
         })
     }
 
@@ -239,6 +253,37 @@ impl<'a> Scene<'a> {
                 let line = swarm::lines::fit_line(&self.positions(s)).filter(|l| l.oriented)?;
                 let (n, r) = line.normal_form();
                 Some((s.t_s, (n.dot(&p.coords) - r).abs()))
+            })
+            .collect()
+    }
+
+    /// The geometric least-squares circle through the robots of state `s` (`None`
+    /// for fewer than three, or all on one line).
+    pub fn fitted_circle(&self, s: &State) -> Option<swarm::circles::Circle> {
+        swarm::circles::fit_circle(&self.positions(s)).filter(|c| sane_m(c.radius))
+    }
+
+    /// Over time, the fitted circle's radius and the team's RMS distance to it.
+    pub fn roundness(&self) -> (Series, Series) {
+        let (mut radius, mut rms) = (Vec::new(), Vec::new());
+        for s in &self.states {
+            if let Some(c) = self.fitted_circle(s) {
+                radius.push((s.t_s, c.radius));
+                rms.push((s.t_s, swarm::circles::radial_rms_m(&self.positions(s), &c)));
+            }
+        }
+        (radius, rms)
+    }
+
+    /// Over time, robot `id`'s distance from the centre of the circle fitted through
+    /// the team.
+    pub fn centre_distance(&self, id: u32) -> Vec<(f64, f64)> {
+        self.states
+            .iter()
+            .filter_map(|s| {
+                let p = s.position(id)?;
+                let c = self.fitted_circle(s)?;
+                Some((s.t_s, (p - c.centre).norm()))
             })
             .collect()
     }

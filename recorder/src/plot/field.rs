@@ -1,5 +1,7 @@
-//! The floor seen from above: `paths.png` (the whole run) and `panels.png` (the
-//! team at a few instants, as the thesis's "(a) initial" to "(f) final" figures).
+//! The floor seen from above: `paths.png` (the whole run; a circle formation's with
+//! the circle fitted through the team at the end and the desired one about its
+//! centre) and `panels.png` (the team at a few instants, as the thesis's "(a)
+//! initial" to "(f) final" figures). Their legends list only what is drawn.
 
 use super::canvas::{
     fail, floor_chart, font, outline, picture, polyline, robot_colour, shape, text, titled, Area,
@@ -15,6 +17,8 @@ use plotters::prelude::*;
 use swarm::geometry::Region;
 
 const PATHS: &str = "paths.png";
+/// The desired circle's red (the series' threshold colour).
+const DESIRED: RGBColor = RGBColor(200, 30, 30);
 const PANELS: &str = "panels.png";
 
 /// The floor the pictures show: the field, the regions, the optimum and every true
@@ -34,6 +38,11 @@ fn floor_view(scene: &Scene) -> View {
     }
     points.extend(scene.optimum);
     points.extend(scene.weighted);
+    // A circle formation's fitted and desired circles, whole.
+    for c in circles(scene) {
+        let d = nalgebra::Vector2::new(c.radius, c.radius);
+        points.extend([c.centre - d, c.centre + d]);
+    }
     // The bodies, not only their centres.
     for r in &scene.robots {
         let d = nalgebra::Vector2::new(r.body_radius_m, r.body_radius_m);
@@ -45,6 +54,40 @@ fn floor_view(scene: &Scene) -> View {
         );
     }
     View::around(points, 0.03)
+}
+
+/// A circle formation's circles on the floor at the last state: the one fitted
+/// through the team, and the desired radius about its centre.
+fn circles(scene: &Scene) -> Vec<swarm::circles::Circle> {
+    if !scene.circle {
+        return Vec::new();
+    }
+    let Some(fitted) = scene.fitted_circle(scene.last()) else {
+        return Vec::new();
+    };
+    let mut c = vec![fitted];
+    c.extend(scene.desired_radius_m.map(|radius| swarm::circles::Circle {
+        centre: fitted.centre,
+        radius,
+    }));
+    c
+}
+
+/// The field's walls as drawn.
+fn walls(scene: &Scene) -> Vec<Point2<f64>> {
+    let field = scene.run.topology.field;
+    outline(&Region::Box {
+        min: field.min,
+        max: field.max,
+    })
+}
+
+/// Whether the walls are drawn: some of them are in the floor's view (always for a
+/// rendezvous, whose view holds the field; a formation's is framed on the robots).
+/// Judged on the view before it is widened to the chart's aspect, which every chart
+/// of the floor holds, so that what the legend lists is drawn on each.
+fn walls_shown(scene: &Scene) -> bool {
+    !clip(&walls(scene), &floor_view(scene)).is_empty()
 }
 
 /// A line under the title: the run, and what the optimum means for its graph.
@@ -73,12 +116,9 @@ fn draw_floor(
     scene: &Scene,
 ) -> Result<(), PlotError> {
     let area = chart.plotting_area();
-    let field = scene.run.topology.field;
-    let walls = outline(&Region::Box {
-        min: field.min,
-        max: field.max,
-    });
-    polyline(area, name, view, &walls, INK.stroke_width(3))?;
+    if walls_shown(scene) {
+        polyline(area, name, view, &walls(scene), INK.stroke_width(3))?;
+    }
     let n = scene.robots.len();
     // A formation robot has no region.
     for r in scene.robots.iter().filter(|_| !scene.formation) {
@@ -108,7 +148,10 @@ fn draw_optima(
 
 /// The legend entries of what `draw_floor` draws.
 fn optimum_entries(scene: &Scene) -> Vec<(Swatch, String)> {
-    let mut entries = vec![(Swatch::Line(INK, 3), "field walls".to_string())];
+    let mut entries = Vec::new();
+    if walls_shown(scene) {
+        entries.push((Swatch::Line(INK, 3), "field walls".to_string()));
+    }
     if !scene.formation {
         entries.push((Swatch::Region(INK), "robot's region".to_string()));
     }
@@ -132,17 +175,40 @@ fn metres_per_px(chart: &Chart, view: &View) -> f64 {
     (view.x.1 - view.x.0) / f64::from(w.max(1))
 }
 
-/// `paths.png`: the field, the regions, the optimum, and every robot's true path
-/// (solid) and estimate (dashed, same colour), with its start and end.
-pub(super) fn paths(scene: &Scene) -> Outcome {
+/// `paths.png`'s legend: what it draws.
+fn paths_legend(scene: &Scene, circles: &[swarm::circles::Circle]) -> Vec<(Swatch, String)> {
     let mut legend = robot_entries(scene);
+    legend.push((Swatch::Line(INK, 2), "true path".to_string()));
+    // A formation's robots keep no estimate in a common frame: none is recorded.
+    if scene.has_estimates() {
+        legend.push((Swatch::Dashed(INK), "estimate".to_string()));
+    }
     legend.extend([
-        (Swatch::Line(INK, 2), "true path".to_string()),
-        (Swatch::Dashed(INK), "estimate".to_string()),
         (Swatch::Mark(Mark::Ring, INK), "start".to_string()),
         (Swatch::Mark(Mark::Square, INK), "end".to_string()),
     ]);
+    if let Some(fitted) = circles.first() {
+        legend.push((
+            Swatch::Dashed(BLACK),
+            format!("fitted circle at the end, r = {:.3} m", fitted.radius),
+        ));
+        legend.push((Swatch::Mark(Mark::Plus, BLACK), "its centre".to_string()));
+    }
+    if let Some(desired) = circles.get(1) {
+        legend.push((
+            Swatch::Dashed(DESIRED),
+            format!("desired radius {:.3} m", desired.radius),
+        ));
+    }
     legend.extend(optimum_entries(scene));
+    legend
+}
+
+/// `paths.png`: the field, the regions, the optimum, and every robot's true path
+/// (solid) and estimate (dashed, same colour), with its start and end.
+pub(super) fn paths(scene: &Scene) -> Outcome {
+    let circles = circles(scene);
+    let legend = paths_legend(scene, &circles);
     let title = format!("{}: paths on the floor", scene.run.topology.name);
     Ok(Ok(picture(PATHS, (1200, 900), |root| {
         let body = titled(root, PATHS, &title, Some(&note(scene)))?;
@@ -175,6 +241,23 @@ pub(super) fn paths(scene: &Scene) -> Outcome {
                 if let Some(p) = p.filter(|p| view.contains((p.x, p.y))) {
                     mark(area, PATHS, (p.x, p.y), m, c, size)?;
                 }
+            }
+        }
+        for (k, c) in circles.iter().enumerate() {
+            let colour = if k == 0 { BLACK } else { DESIRED };
+            let line = outline(&Region::Circle {
+                center: c.centre,
+                radius: c.radius,
+            });
+            for piece in clip(&line, &view) {
+                area.draw(&DashedPathElement::new(piece, 9, 6, colour.stroke_width(2)))
+                    .map_err(fail(PATHS))?;
+            }
+        }
+        if let Some(fitted) = circles.first() {
+            let c = (fitted.centre.x, fitted.centre.y);
+            if view.contains(c) {
+                mark(area, PATHS, c, Mark::Plus, BLACK, 5)?;
             }
         }
         // The optimum on top of the paths that end on it.
@@ -282,4 +365,111 @@ fn panel(
         polyline(plot, PANELS, &view, &[p, tip], INK.stroke_width(2))?;
     }
     draw_optima(&chart, PANELS, &view, scene)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::RunData;
+    use swarm::msg::{PoseMsg, RobotTruth};
+
+    fn labels(entries: Vec<(Swatch, String)>) -> Vec<String> {
+        entries.into_iter().map(|(_, l)| l).collect()
+    }
+
+    fn has(labels: &[String], label: &str) -> bool {
+        labels.iter().any(|l| l == label)
+    }
+
+    /// `file`'s robots at `at(i)` in one state, with estimates or not.
+    fn run(file: &str, at: impl Fn(usize) -> Point2<f64>, estimates: bool) -> RunData {
+        let path = format!("{}/../topologies/{file}", env!("CARGO_MANIFEST_DIR"));
+        let topology = swarm::topology::load(path.as_ref()).expect("the topology loads");
+        let state: Vec<RobotTruth> = topology
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, r)| RobotTruth {
+                id: r.id,
+                x_m: at(i).x,
+                y_m: at(i).y,
+                ..Default::default()
+            })
+            .collect();
+        let mut data = RunData {
+            topology,
+            truth: vec![(0.0, state)],
+            estimates: Default::default(),
+        };
+        if estimates {
+            let pose = PoseMsg {
+                valid: 1,
+                ..Default::default()
+            };
+            data.estimates.insert(1, vec![(0.0, pose)]);
+        }
+        data
+    }
+
+    #[test]
+    fn the_legend_lists_walls_and_estimates_only_when_they_are_drawn() {
+        // A rendezvous: the whole field, the estimates.
+        let data = run(
+            "thesis-circles.toml",
+            |i| Point2::new(1.0 + 0.3 * i as f64, 1.0),
+            true,
+        );
+        let scene = Scene::new(&data).unwrap();
+        let got = labels(paths_legend(&scene, &[]));
+        assert!(has(&got, "field walls") && has(&got, "estimate"), "{got:?}");
+        // A line formation in the middle of its field, no estimates: neither.
+        let middle = |i: usize| Point2::new(9.0 + 0.6 * i as f64, 9.0);
+        let data = run("line-modified.toml", middle, false);
+        let scene = Scene::new(&data).unwrap();
+        assert!(!walls_shown(&scene));
+        let got = labels(paths_legend(&scene, &circles(&scene)));
+        assert!(
+            !has(&got, "field walls") && !has(&got, "estimate"),
+            "{got:?}"
+        );
+        assert!(!got.iter().any(|l| l.contains("circle")), "{got:?}");
+        // Robots along a wall: the walls are in view, and listed.
+        let data = run(
+            "line-modified.toml",
+            |i| Point2::new(1.0 + 0.6 * i as f64, 0.2),
+            false,
+        );
+        let scene = Scene::new(&data).unwrap();
+        assert!(has(&labels(paths_legend(&scene, &[])), "field walls"));
+    }
+
+    #[test]
+    fn a_circle_formation_has_its_fitted_and_desired_circles() {
+        let ring = |i: usize| {
+            let a = std::f64::consts::TAU * i as f64 / 6.0;
+            Point2::new(9.0 + 0.5 * a.cos(), 9.0 + 0.5 * a.sin())
+        };
+        let mut data = run("line-modified.toml", ring, false);
+        data.topology.algorithm.law = swarm::topology::Law::CircleExisting;
+        if let Some(f) = data.topology.algorithm.formation.as_mut() {
+            f.radius_m = Some(0.7);
+        }
+        let scene = Scene::new(&data).unwrap();
+        let c = circles(&scene);
+        assert_eq!(c.len(), 2);
+        assert!((c[0].radius - 0.5).abs() < 1e-9 && (c[1].radius - 0.7).abs() < 1e-12);
+        assert!((c[0].centre - Point2::new(9.0, 9.0)).norm() < 1e-9);
+        // The desired circle is in view whole.
+        let v = floor_view(&scene);
+        assert!(
+            v.x.0 < 8.3 && v.x.1 > 9.7 && v.y.0 < 8.3 && v.y.1 > 9.7,
+            "{v:?}"
+        );
+        let got = labels(paths_legend(&scene, &c));
+        assert!(
+            has(&got, "fitted circle at the end, r = 0.500 m")
+                && has(&got, "desired radius 0.700 m"),
+            "{got:?}"
+        );
+    }
 }

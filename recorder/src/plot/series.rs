@@ -1,6 +1,7 @@
 //! Quantities over simulated time: `distance.png` (to the optimum), `line.png` (a
-//! formation's straightness), `separation.png` (the closest approach of two robots)
-//! and `error.png` (each robot's estimate).
+//! line formation's straightness), `circle.png` (a circle formation's radius and
+//! roundness), `separation.png` (the closest approach of two robots) and `error.png`
+//! (each robot's estimate).
 
 use super::canvas::{fail, mesh, picture, robot_colour, titled};
 use super::data::Scene;
@@ -13,9 +14,14 @@ const DISTANCE: &str = "distance.png";
 const SEPARATION: &str = "separation.png";
 const ERROR: &str = "error.png";
 const LINE: &str = "line.png";
+const CIRCLE: &str = "circle.png";
 
 const SIZE: (u32, u32) = (1100, 640);
 const CONTACT: RGBColor = RGBColor(200, 30, 30);
+/// The radial RMS's curve, apart from the robots' colours and the radius's black.
+const RMS: RGBColor = RGBColor(120, 40, 140);
+/// The formed threshold on `circle.png`, apart from the desired radius's red.
+const THRESHOLD: RGBColor = RGBColor(120, 120, 120);
 
 /// One curve.
 struct Curve {
@@ -149,6 +155,75 @@ pub(super) fn line(scene: &Scene) -> Outcome {
             y_desc: "distance to the line (m)",
             curves,
             levels: vec![(f.formed_rms_m, CONTACT)],
+            legend,
+        },
+    )
+}
+
+/// `circle.png` (circle laws): the radius of the circle fitted through the team and
+/// the team's RMS distance to it (the summary's `circle_radius_m` and
+/// `radial_rms_m`), each robot's distance from its centre, the desired radius and
+/// the threshold of `formed`.
+pub(super) fn circle(scene: &Scene) -> Outcome {
+    let Some(f) = scene.run.topology.algorithm.formation else {
+        return skipped(CIRCLE, "not a circle formation");
+    };
+    let (radius, rms) = scene.roundness();
+    if radius.is_empty() {
+        return skipped(CIRCLE, "no world state has three robots off one line");
+    }
+    let n = scene.robots.len();
+    let mut curves: Vec<Curve> = scene
+        .robots
+        .iter()
+        .map(|r| Curve {
+            points: scene.centre_distance(r.id),
+            colour: robot_colour(r.index, n),
+            width: 1,
+            dashed: false,
+        })
+        .collect();
+    // The team's last: on top.
+    curves.push(Curve {
+        points: rms,
+        colour: RMS,
+        width: 2,
+        dashed: false,
+    });
+    curves.push(Curve {
+        points: radius,
+        colour: BLACK,
+        width: 3,
+        dashed: false,
+    });
+    let mut legend = vec![
+        (Swatch::Line(BLACK, 3), "fitted radius".to_string()),
+        (Swatch::Line(RMS, 2), "radial RMS".to_string()),
+    ];
+    let mut levels = Vec::new();
+    if let Some(r) = scene.desired_radius_m {
+        legend.push((Swatch::Dashed(CONTACT), format!("desired radius {r:.3} m")));
+        levels.push((r, CONTACT));
+    }
+    legend.push((
+        Swatch::Dashed(THRESHOLD),
+        format!("formed under {:.3} m RMS", f.formed_rms_m),
+    ));
+    levels.push((f.formed_rms_m, THRESHOLD));
+    let listed: Vec<(usize, u32)> = scene.robots.iter().map(|r| (r.index, r.id)).collect();
+    legend.extend(robot_entries(&listed, n));
+    time_chart(
+        scene,
+        TimeChart {
+            name: CIRCLE,
+            title: format!("{}: the fitted circle", scene.run.topology.name),
+            note: Some(
+                "the geometric least-squares circle through the true positions: its radius, the team's RMS distance to it, each robot's distance from its centre"
+                    .into(),
+            ),
+            y_desc: "distance (m)",
+            curves,
+            levels,
             legend,
         },
     )

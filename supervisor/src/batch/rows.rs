@@ -5,6 +5,33 @@
 use crate::formation::FormationSummary;
 use serde::{Deserialize, Serialize};
 
+/// What a batch's runs are judged by: its law's kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// The thesis's laws: the team against its optimum.
+    Rendezvous,
+    /// Seed 000's line laws: straightness, spacing.
+    Line,
+    /// Seed 000's circle laws: the fitted circle, its radius, roundness, spread.
+    Circle,
+}
+
+impl Kind {
+    pub fn of(law: swarm::topology::Law) -> Kind {
+        if law.is_circle() {
+            Kind::Circle
+        } else if law.is_formation() {
+            Kind::Line
+        } else {
+            Kind::Rendezvous
+        }
+    }
+
+    pub fn is_formation(self) -> bool {
+        self != Kind::Rendezvous
+    }
+}
+
 /// Where a run of the batch is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -213,6 +240,14 @@ pub struct Totals {
     pub median_contacts: Option<f64>,
     /// Rendezvous laws: the median team error.
     pub median_mean_error_m: Option<f64>,
+    /// Circle laws: the median fitted radius and radius ratio, and how many runs
+    /// ended in one group.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub median_circle_radius_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub median_radius_ratio: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub one_group: Option<usize>,
 }
 
 /// The median; the mean of the middle two of an even count; `None` for none.
@@ -232,10 +267,17 @@ pub fn median(mut v: Vec<f64>) -> Option<f64> {
 
 /// Totals over `rows`; the figures come from the runs that are `ok` alone (a failed
 /// or interrupted run's figures are those of a run cut short).
-pub fn totals(rows: &[Row], formation: bool) -> Totals {
+pub fn totals(rows: &[Row], kind: Kind) -> Totals {
+    let formation = kind.is_formation();
     let count = |s: Status| rows.iter().filter(|r| r.status == s).count();
     let ok: Vec<&Row> = rows.iter().filter(|r| r.status == Status::Ok).collect();
     let figures: Vec<&FormationSummary> = ok.iter().filter_map(|r| r.formation.as_ref()).collect();
+    let circle = kind == Kind::Circle;
+    let circles: Vec<&crate::formation::CircleSummary> = figures
+        .iter()
+        .filter(|_| circle)
+        .filter_map(|f| f.circle.as_ref())
+        .collect();
     Totals {
         runs: rows.len(),
         ok: ok.len(),
@@ -255,13 +297,31 @@ pub fn totals(rows: &[Row], formation: bool) -> Totals {
                 .filter_map(|r| r.rendezvous.as_ref()?.mean_error_m)
                 .collect(),
         ),
+        median_circle_radius_m: median(circles.iter().filter_map(|c| c.circle_radius_m).collect()),
+        median_radius_ratio: median(circles.iter().filter_map(|c| c.radius_ratio).collect()),
+        one_group: circle.then(|| circles.iter().filter(|c| c.groups == Some(1)).count()),
     }
 }
 
 /// The CSV's header.
-pub fn csv_header(formation: bool) -> Vec<&'static str> {
+pub fn csv_header(kind: Kind) -> Vec<&'static str> {
     let mut h = vec!["seed", "status", "exit", "wall_time_s", "sim_time_s"];
-    if formation {
+    if kind == Kind::Circle {
+        h.extend([
+            "formed",
+            "time_to_form_s",
+            "circle_radius_m",
+            "radius_ratio",
+            "radial_rms_ratio",
+            "angular_cv",
+            "groups",
+            "width_ratio",
+            "regular_width_ratio",
+            "deadlock",
+            "contacts",
+            "activations",
+        ]);
+    } else if kind == Kind::Line {
         h.extend([
             "formed",
             "time_to_form_s",
@@ -286,8 +346,8 @@ pub fn csv_header(formation: bool) -> Vec<&'static str> {
 }
 
 /// `batch.csv`: a header, then one line per row; empty cells for what a run has not.
-pub fn csv(rows: &[Row], formation: bool) -> String {
-    let mut out = csv_header(formation).join(",");
+pub fn csv(rows: &[Row], kind: Kind) -> String {
+    let mut out = csv_header(kind).join(",");
     out.push('\n');
     let num = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     let int = |v: Option<u64>| v.map_or(String::new(), |v| v.to_string());
@@ -300,17 +360,35 @@ pub fn csv(rows: &[Row], formation: bool) -> String {
             num(r.wall_time_s),
             num(r.sim_time_s),
         ];
-        if formation {
-            let f = r.formation.as_ref();
+        let f = r.formation.as_ref();
+        let activations = int(f.map(|f| f.activations.iter().map(|a| a.count).sum()));
+        if kind == Kind::Circle {
+            let c = f.and_then(|f| f.circle.as_ref());
             cells.extend([
                 flag(f.map(|f| f.formed)),
                 num(f.and_then(|f| f.time_to_form_s)),
-                num(f.and_then(|f| f.straightness_m)),
-                num(f.and_then(|f| f.spacing_cv)),
+                num(c.and_then(|c| c.circle_radius_m)),
+                num(c.and_then(|c| c.radius_ratio)),
+                num(c.and_then(|c| c.radial_rms_ratio)),
+                num(c.and_then(|c| c.angular_cv)),
+                int(c.and_then(|c| c.groups).map(|g| g as u64)),
+                num(c.and_then(|c| c.width_ratio)),
+                num(c.and_then(|c| c.regular_width_ratio)),
                 flag(f.map(|f| f.deadlock)),
-                num(f.and_then(|f| f.line_angle_deg)),
                 int(r.contacts),
-                int(f.map(|f| f.activations.iter().map(|a| a.count).sum())),
+                activations,
+            ]);
+        } else if kind == Kind::Line {
+            let l = f.and_then(|f| f.line.as_ref());
+            cells.extend([
+                flag(f.map(|f| f.formed)),
+                num(f.and_then(|f| f.time_to_form_s)),
+                num(l.and_then(|l| l.straightness_m)),
+                num(l.and_then(|l| l.spacing_cv)),
+                flag(f.map(|f| f.deadlock)),
+                num(l.and_then(|l| l.line_angle_deg)),
+                int(r.contacts),
+                activations,
             ]);
         } else {
             let z = r.rendezvous.as_ref();
@@ -344,8 +422,24 @@ fn or_dash(v: Option<f64>, digits: usize, unit: &str) -> String {
 }
 
 /// The table printed at the end: a line per run, then the totals.
-pub fn table(rows: &[Row], t: &Totals, formation: bool) -> String {
-    let header: Vec<&str> = if formation {
+pub fn table(rows: &[Row], t: &Totals, kind: Kind) -> String {
+    let header: Vec<&str> = if kind == Kind::Circle {
+        vec![
+            "SEED",
+            "STATUS",
+            "FORMED",
+            "TIME TO FORM",
+            "RADIUS",
+            "RATIO",
+            "RMS/R",
+            "ANGLE CV",
+            "GROUPS",
+            "WIDTHS",
+            "DEADLOCK",
+            "CONTACTS",
+            "WALL",
+        ]
+    } else if kind == Kind::Line {
         vec![
             "SEED",
             "STATUS",
@@ -370,13 +464,28 @@ pub fn table(rows: &[Row], t: &Totals, formation: bool) -> String {
     let mut lines: Vec<Vec<String>> = vec![header.iter().map(|h| h.to_string()).collect()];
     for r in rows {
         let mut cells = vec![r.seed.to_string(), r.status.name().to_string()];
-        if formation {
-            let f = r.formation.as_ref();
+        let f = r.formation.as_ref();
+        if kind == Kind::Circle {
+            let c = f.and_then(|f| f.circle.as_ref());
             cells.extend([
                 yes_no(f.map(|f| f.formed)),
                 or_dash(f.and_then(|f| f.time_to_form_s), 1, " s"),
-                or_dash(f.and_then(|f| f.straightness_m), 4, " m"),
-                or_dash(f.and_then(|f| f.spacing_cv), 3, ""),
+                or_dash(c.and_then(|c| c.circle_radius_m), 3, " m"),
+                or_dash(c.and_then(|c| c.radius_ratio), 2, ""),
+                or_dash(c.and_then(|c| c.radial_rms_ratio), 3, ""),
+                or_dash(c.and_then(|c| c.angular_cv), 3, ""),
+                c.and_then(|c| c.groups)
+                    .map_or("-".into(), |g| g.to_string()),
+                or_dash(c.and_then(|c| c.width_ratio), 3, ""),
+                yes_no(f.map(|f| f.deadlock)),
+            ]);
+        } else if kind == Kind::Line {
+            let l = f.and_then(|f| f.line.as_ref());
+            cells.extend([
+                yes_no(f.map(|f| f.formed)),
+                or_dash(f.and_then(|f| f.time_to_form_s), 1, " s"),
+                or_dash(l.and_then(|l| l.straightness_m), 4, " m"),
+                or_dash(l.and_then(|l| l.spacing_cv), 3, ""),
                 yes_no(f.map(|f| f.deadlock)),
             ]);
         } else {
@@ -420,7 +529,20 @@ pub fn table(rows: &[Row], t: &Totals, formation: bool) -> String {
         Some(c) if c.fract() == 0.0 => format!("{c:.0}"),
         c => or_dash(c, 1, ""),
     };
-    let mut last = if formation {
+    let mut last = if kind == Kind::Circle {
+        format!(
+            "  formed {}/{}, median time to form {}, median radius {} (ratio {}), one group {}/{}, deadlocks {}, median contacts {contacts}, failures {}",
+            t.formed.unwrap_or(0),
+            t.runs,
+            or_dash(t.median_time_to_form_s, 1, " s"),
+            or_dash(t.median_circle_radius_m, 3, " m"),
+            or_dash(t.median_radius_ratio, 2, ""),
+            t.one_group.unwrap_or(0),
+            t.runs,
+            t.deadlocks.unwrap_or(0),
+            t.failed
+        )
+    } else if kind == Kind::Line {
         format!(
             "  formed {}/{}, median time to form {}, deadlocks {}, median contacts {contacts}, failures {}",
             t.formed.unwrap_or(0),
@@ -449,7 +571,7 @@ pub fn table(rows: &[Row], t: &Totals, formation: bool) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formation::Activations;
+    use crate::formation::{Activations, CircleSummary, LineSummary};
 
     fn ended(exit: &str, success: bool, stopped: bool) -> Ended {
         Ended {
@@ -462,9 +584,13 @@ mod tests {
 
     fn figures(formed: bool, time: Option<f64>, deadlock: bool) -> FormationSummary {
         FormationSummary {
-            straightness_m: Some(0.01),
-            spacing_cv: Some(0.1),
-            line_angle_deg: Some(30.0),
+            line: Some(LineSummary {
+                straightness_m: Some(0.01),
+                spacing_cv: Some(0.1),
+                line_angle_deg: Some(30.0),
+                straight_share: Some(0.9),
+            }),
+            circle: None,
             formed,
             time_to_form_s: time,
             deadlock,
@@ -484,9 +610,25 @@ mod tests {
             sampled_to_s: Some(60.0),
             samples: 100,
             largest_sample_gap_s: 0.5,
-            straight_share: Some(0.9),
             perception: None,
+            shape_since_s: None,
         }
+    }
+
+    /// A circle run's figures: radius `r` of 0.7 asked, in `groups` groups.
+    fn round(formed: bool, time: Option<f64>, r: f64, groups: usize) -> FormationSummary {
+        let mut f = figures(formed, time, false);
+        let points: Vec<nalgebra::Point2<f64>> = (0..6)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / 6.0;
+                nalgebra::Point2::new(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        let mut c = CircleSummary::of(&points, Some(0.7), Some(10.0));
+        c.groups = Some(groups);
+        f.line = None;
+        f.circle = Some(c);
+        f
     }
 
     fn view(formation: Option<FormationSummary>, contacts: u64) -> SummaryView {
@@ -665,14 +807,14 @@ mod tests {
             failed,
             row(6),
         ];
-        let t = totals(&rows, true);
+        let t = totals(&rows, Kind::Line);
         assert_eq!(
             (t.runs, t.ok, t.failed, t.formed, t.deadlocks),
             (6, 4, 1, Some(3), Some(1))
         );
         assert_eq!(t.median_time_to_form_s, Some(20.0));
         assert_eq!(t.median_contacts, Some(3.0));
-        let text = table(&rows, &t, true);
+        let text = table(&rows, &t, Kind::Line);
         assert!(
             text.contains("formed 3/6, median time to form 20.0 s, deadlocks 1, median contacts 3, failures 1"),
             "{text}"
@@ -704,7 +846,7 @@ mod tests {
             "",
             true,
         );
-        let text = csv(&[ok, bad, row(3)], true);
+        let text = csv(&[ok, bad, row(3)], Kind::Line);
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(
             lines[0],
@@ -720,7 +862,64 @@ mod tests {
         );
         assert_eq!(lines[3], "and more\"");
         assert_eq!(lines[4], "3,pending,,,,,,,,,,,,b/seed-3,");
-        let header = csv_header(false);
+        let header = csv_header(Kind::Rendezvous);
         assert!(header.contains(&"mean_error_m") && !header.contains(&"formed"));
+    }
+
+    #[test]
+    fn a_circle_batch_has_the_circles_columns_and_totals() {
+        let done = |seed, f: FormationSummary| {
+            let mut r = row(seed);
+            r.finish(
+                &ended("exited 0", true, false),
+                Ok(view(Some(f), 0)),
+                "",
+                true,
+            );
+            r
+        };
+        let rows = vec![
+            done(1, round(true, Some(40.0), 0.56, 1)),
+            done(2, round(false, None, 0.63, 2)),
+            done(3, round(true, Some(60.0), 0.49, 1)),
+        ];
+        let t = totals(&rows, Kind::Circle);
+        assert_eq!((t.formed, t.one_group), (Some(2), Some(2)));
+        assert!((t.median_circle_radius_m.unwrap() - 0.56).abs() < 1e-12);
+        assert!((t.median_radius_ratio.unwrap() - 0.8).abs() < 1e-12);
+        let text = table(&rows, &t, Kind::Circle);
+        assert!(
+            text.contains("RADIUS") && !text.contains("STRAIGHTNESS"),
+            "{text}"
+        );
+        assert!(
+            text.contains("formed 2/3, median time to form 50.0 s, median radius 0.560 m (ratio 0.80), one group 2/3, deadlocks 0"),
+            "{text}"
+        );
+        let csv = csv(&rows, Kind::Circle);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(
+            lines[0],
+            "seed,status,exit,wall_time_s,sim_time_s,formed,time_to_form_s,circle_radius_m,radius_ratio,radial_rms_ratio,angular_cv,groups,width_ratio,regular_width_ratio,deadlock,contacts,activations,run_dir,error"
+        );
+        let cells: Vec<&str> = lines[2].split(',').collect();
+        assert_eq!(cells[5..7], ["false", ""]);
+        assert!(
+            (cells[7].parse::<f64>().unwrap() - 0.63).abs() < 1e-12,
+            "{}",
+            lines[2]
+        );
+        assert!(
+            (cells[8].parse::<f64>().unwrap() - 0.9).abs() < 1e-12,
+            "{}",
+            lines[2]
+        );
+        assert_eq!(cells[11], "2");
+        // A line batch's totals carry no circle figures.
+        let json = serde_json::to_value(totals(&rows, Kind::Line)).unwrap();
+        assert!(json.get("one_group").is_none() && json.get("median_circle_radius_m").is_none());
+        assert_eq!(Kind::of(swarm::topology::Law::CircleMerge), Kind::Circle);
+        assert_eq!(Kind::of(swarm::topology::Law::LineModified), Kind::Line);
+        assert!(!Kind::of(swarm::topology::Law::Principal).is_formation());
     }
 }
