@@ -571,7 +571,7 @@ impl FormationSummary {
             .map_or(String::new(), |t| format!(" (asked for from {t:.1} s)"));
         match (&self.line, &self.circle) {
             (_, Some(c)) => format!(
-                "circle{since}: {state}; radius {} ({} of {}), radial RMS {} ({} of it), angular CV {}, {} groups, width ratio {} (evenly on a circle {}), round {} of the second half",
+                "circle{since}: {state}; radius {} ({} of {}), radial RMS {} ({} of it), angular CV {}, groups {}, width ratio {} (evenly on a circle {}), round {} of the second half",
                 or_dash(c.circle_radius_m, 3, " m"),
                 or_dash(c.radius_ratio.map(|r| 100.0 * r), 0, "%"),
                 or_dash(c.desired_radius_m, 3, " m"),

@@ -245,10 +245,13 @@ pub(super) fn paths(scene: &Scene) -> Outcome {
         }
         for (k, c) in circles.iter().enumerate() {
             let colour = if k == 0 { BLACK } else { DESIRED };
-            let line = outline(&Region::Circle {
-                center: c.centre,
-                radius: c.radius,
-            });
+            // Finer than a region's outline: these are drawn framed on the team.
+            let line: Vec<Point2<f64>> = (0..=720)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * f64::from(i) / 720.0;
+                    c.centre + c.radius * Vector2::new(a.cos(), a.sin())
+                })
+                .collect();
             for piece in clip(&line, &view) {
                 area.draw(&DashedPathElement::new(piece, 9, 6, colour.stroke_width(2)))
                     .map_err(fail(PATHS))?;

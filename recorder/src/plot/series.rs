@@ -18,10 +18,9 @@ const CIRCLE: &str = "circle.png";
 
 const SIZE: (u32, u32) = (1100, 640);
 const CONTACT: RGBColor = RGBColor(200, 30, 30);
-/// The radial RMS's curve, apart from the robots' colours and the radius's black.
-const RMS: RGBColor = RGBColor(120, 40, 140);
-/// The formed threshold on `circle.png`, apart from the desired radius's red.
-const THRESHOLD: RGBColor = RGBColor(120, 120, 120);
+/// The formed threshold on `circle.png`, apart from the desired radius's red and the
+/// radial RMS's black.
+const THRESHOLD: RGBColor = RGBColor(150, 150, 150);
 
 /// One curve.
 struct Curve {
@@ -184,11 +183,12 @@ pub(super) fn circle(scene: &Scene) -> Outcome {
         })
         .collect();
     // The team's last: on top.
+    // Dashed black: apart from every robot's colour.
     curves.push(Curve {
         points: rms,
-        colour: RMS,
+        colour: BLACK,
         width: 2,
-        dashed: false,
+        dashed: true,
     });
     curves.push(Curve {
         points: radius,
@@ -198,7 +198,7 @@ pub(super) fn circle(scene: &Scene) -> Outcome {
     });
     let mut legend = vec![
         (Swatch::Line(BLACK, 3), "fitted radius".to_string()),
-        (Swatch::Line(RMS, 2), "radial RMS".to_string()),
+        (Swatch::Dashed(BLACK), "radial RMS".to_string()),
     ];
     let mut levels = Vec::new();
     if let Some(r) = scene.desired_radius_m {
