@@ -105,7 +105,8 @@ pub struct Summary {
     pub recording: Option<Recording>,
     /// The pictures drawn from the recording at the end (`--no-plot`: none).
     pub pictures: Vec<String>,
-    /// Formation laws only: the line's figures of merit (`crate::formation`).
+    /// Formation laws only: the line's or the circle's figures of merit
+    /// (`crate::formation`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub formation: Option<crate::formation::FormationSummary>,
 }

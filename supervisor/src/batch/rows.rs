@@ -434,7 +434,7 @@ pub fn table(rows: &[Row], t: &Totals, kind: Kind) -> String {
             "RMS/R",
             "ANGLE CV",
             "GROUPS",
-            "WIDTHS",
+            "WIDTH RATIO",
             "DEADLOCK",
             "CONTACTS",
             "WALL",
