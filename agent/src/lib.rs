@@ -63,6 +63,7 @@
 #![warn(missing_docs)]
 
 pub mod brain;
+pub mod circle;
 pub mod drive;
 pub mod estimate;
 pub mod formation;
@@ -70,4 +71,5 @@ pub mod frames;
 pub mod laws;
 pub mod line;
 pub mod perceive;
+pub mod walls;
 pub use brain::Brain;

@@ -1,0 +1,411 @@
+//! The limited-range circle's walls (seed 000, 3.4), pure: which ring readings are
+//! walls, where the nearest wall in a direction is, and one activation's move along
+//! the field's edge counter-clockwise (the wall on the robot's right), in the robot's
+//! odometry frame.
+//!
+//! A beam returns the distance from the rim to the nearest surface in its cone. For a
+//! flat wall that is its perpendicular distance for every beam whose cone holds the
+//! perpendicular: the smallest readings of a sector are a flat run centred on the
+//! wall's normal. So a wall is placed from the smallest reading (its distance) and
+//! the middle of the readings near it (its normal); no line is fitted through the
+//! readings placed along the beams' axes, which lie on an arc, not on the wall.
+
+use crate::perceive::Sample;
+use nalgebra::{Point2, Vector2};
+use std::f64::consts::{PI, TAU};
+
+/// A ring reading that is not a robot: its beam's bearing (odometry frame) and the
+/// distance from the robot's centre to the surface it met.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallReading {
+    /// The beam's axis.
+    pub bearing: f64,
+    /// Centre to surface (body radius plus the reading).
+    pub distance: f64,
+}
+
+/// A wall seen: its unit normal, pointing from the wall to the robot, and the
+/// robot's centre's distance from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wall {
+    /// From the wall towards the robot.
+    pub normal: Vector2<f64>,
+    /// Centre to wall.
+    pub distance: f64,
+}
+
+/// The half-width of the sector in which the wall beside the robot is looked for.
+const SIDE_HALF_RAD: f64 = PI / 3.0;
+
+/// The half-width of the sector ahead in which a corner's wall is looked for: narrow
+/// enough that the wall beside, `wall_distance` off, reads farther than
+/// `wall_distance` in it (the 12.5-degree sonar cone's edge at 32.5 degrees meets a
+/// wall beside at 1.9 times its distance).
+const AHEAD_HALF_RAD: f64 = PI / 9.0;
+
+/// The readings of `samples` (taken from `centre` by a robot of `body_radius`) that
+/// no robot of `robots` explains: finite, and their surface point farther than two
+/// body radii from every robot's centre (a reading on a robot's flank, placed on
+/// the beam's axis, lies up to about a radius beyond its surface).
+pub fn wall_readings(
+    samples: &[Sample],
+    centre: Point2<f64>,
+    body_radius: f64,
+    robots: &[Point2<f64>],
+) -> Vec<WallReading> {
+    samples
+        .iter()
+        .filter(|s| s.range.is_finite() && s.bearing.is_finite())
+        .filter_map(|s| {
+            let distance = body_radius + s.range;
+            let at = centre + Vector2::new(s.bearing.cos(), s.bearing.sin()) * distance;
+            let on_robot = robots.iter().any(|r| (r - at).norm() < 2.0 * body_radius);
+            (!on_robot).then_some(WallReading {
+                bearing: s.bearing,
+                distance,
+            })
+        })
+        .collect()
+}
+
+fn off(a: f64, b: f64) -> f64 {
+    ((a - b + PI).rem_euclid(TAU) - PI).abs()
+}
+
+/// The nearest wall within `half` of `direction` (a unit vector): its distance the
+/// smallest reading there, its normal opposite the middle of the readings within a
+/// small tolerance of it (2%, half an inch and the rim's offset off the axis).
+pub fn nearest_wall(readings: &[WallReading], direction: Vector2<f64>, half: f64) -> Option<Wall> {
+    let dir = direction.y.atan2(direction.x);
+    let inside: Vec<&WallReading> = readings
+        .iter()
+        .filter(|w| off(w.bearing, dir) <= half)
+        .collect();
+    let nearest = inside
+        .iter()
+        .map(|w| w.distance)
+        .fold(f64::INFINITY, f64::min);
+    if !nearest.is_finite() {
+        return None;
+    }
+    let tol = 0.02 * nearest + 0.0127;
+    let mut sum = Vector2::zeros();
+    for w in inside.iter().filter(|w| w.distance <= nearest + tol) {
+        sum += Vector2::new(w.bearing.cos(), w.bearing.sin());
+    }
+    if sum.norm() <= 1e-12 {
+        return None;
+    }
+    Some(Wall {
+        normal: -sum.normalize(),
+        distance: nearest,
+    })
+}
+
+/// `v` turned a quarter clockwise.
+pub fn right_of(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(v.y, -v.x)
+}
+
+/// `v` turned a quarter counter-clockwise.
+pub fn left_of(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
+}
+
+/// One activation's move.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Where to go (at most about `v` away).
+    pub goal: Point2<f64>,
+    /// The way along the wall from now on (unit).
+    pub along: Vector2<f64>,
+    /// It stands at a corner: a wall ahead `wall_distance` off (and has turned left).
+    pub corner: bool,
+}
+
+/// Step 1: straight along `heading` (unit) until a wall ahead is `wall_distance` off
+/// (within `tolerance`); there, the wall on its right from now on.
+pub fn to_wall(
+    me: Point2<f64>,
+    heading: Vector2<f64>,
+    readings: &[WallReading],
+    wall_distance: f64,
+    v: f64,
+    tolerance: f64,
+) -> Step {
+    match nearest_wall(readings, heading, AHEAD_HALF_RAD) {
+        Some(w) if w.distance <= wall_distance + tolerance => Step {
+            goal: me,
+            along: right_of(w.normal),
+            corner: true,
+        },
+        Some(w) => Step {
+            goal: me + heading * v.min(w.distance - wall_distance),
+            along: heading,
+            corner: false,
+        },
+        None => Step {
+            goal: me + heading * v,
+            along: heading,
+            corner: false,
+        },
+    }
+}
+
+/// Step 2, one activation: along the wall on its right (re-aimed along the wall it
+/// sees there, and `wall_distance` from it), at most `v` ahead and never nearer
+/// than `wall_distance` to a wall ahead; at a corner (a wall ahead within
+/// `wall_distance` and `tolerance`) it stays and turns left.
+pub fn follow(
+    me: Point2<f64>,
+    along: Vector2<f64>,
+    readings: &[WallReading],
+    wall_distance: f64,
+    v: f64,
+    tolerance: f64,
+) -> Step {
+    let side = nearest_wall(readings, right_of(along), SIDE_HALF_RAD);
+    let along = match side {
+        Some(w) if right_of(w.normal).dot(&along) > 0.0 => right_of(w.normal),
+        _ => along,
+    };
+    let lateral = side.map_or(Vector2::zeros(), |w| {
+        w.normal * (wall_distance - w.distance)
+    });
+    match nearest_wall(readings, along, AHEAD_HALF_RAD) {
+        Some(w) if w.distance <= wall_distance + tolerance => Step {
+            goal: me + lateral,
+            along: left_of(along),
+            corner: true,
+        },
+        ahead => {
+            let room = ahead.map_or(f64::INFINITY, |w| w.distance - wall_distance);
+            Step {
+                goal: me + lateral + along * v.min(room),
+                along,
+                corner: false,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use nalgebra::{Isometry2, Rotation2};
+
+    const IN: f64 = 0.0254;
+    const R: f64 = 9.0 * IN;
+
+    /// A rectangle's walls, each a point on it and its inward normal.
+    pub(crate) fn rect(w: f64, h: f64, frame: &Isometry2<f64>) -> Vec<(Point2<f64>, Vector2<f64>)> {
+        [
+            (Point2::new(0.0, 0.0), Vector2::new(0.0, 1.0)),
+            (Point2::new(w, 0.0), Vector2::new(-1.0, 0.0)),
+            (Point2::new(w, h), Vector2::new(0.0, -1.0)),
+            (Point2::new(0.0, h), Vector2::new(1.0, 0.0)),
+        ]
+        .iter()
+        .map(|(p, n)| (frame * p, frame.rotation * n))
+        .collect()
+    }
+
+    /// The reading of a beam along `bearing` (half-cone `half`) from the rim of a
+    /// robot at `me` in the walls `walls`: per wall, its perpendicular distance when
+    /// the perpendicular is in the cone, else along the cone's nearer edge; the
+    /// nearest wall's, within 255 in.
+    pub(crate) fn reading(
+        me: Point2<f64>,
+        bearing: f64,
+        half: f64,
+        walls: &[(Point2<f64>, Vector2<f64>)],
+    ) -> f64 {
+        let u = Vector2::new(bearing.cos(), bearing.sin());
+        let o = me + u * R;
+        let mut best = f64::INFINITY;
+        for (p, n) in walls {
+            let h = (o - p).dot(n);
+            let to_wall = -n;
+            let a = off(u.y.atan2(u.x), to_wall.y.atan2(to_wall.x));
+            let d = if a <= half {
+                h
+            } else if a - half < PI / 2.0 {
+                h / (a - half).cos()
+            } else {
+                f64::INFINITY
+            };
+            best = best.min(d);
+        }
+        if best <= 255.0 * IN {
+            best
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// A sweep's readings: 16 beams turned over a whole gap, every degree.
+    pub(crate) fn sweep(me: Point2<f64>, walls: &[(Point2<f64>, Vector2<f64>)]) -> Vec<Sample> {
+        (0..360)
+            .map(|k| {
+                let bearing = (k as f64).to_radians();
+                Sample {
+                    bearing,
+                    range: reading(me, bearing, 12.5f64.to_radians(), walls),
+                }
+            })
+            .collect()
+    }
+
+    fn walls_seen(me: Point2<f64>, walls: &[(Point2<f64>, Vector2<f64>)]) -> Vec<WallReading> {
+        wall_readings(&sweep(me, walls), me, R, &[])
+    }
+
+    #[test]
+    fn a_wall_is_placed_by_its_nearest_reading_and_the_middle_of_its_flat_run() {
+        // The field's own frame turned by 30 degrees and shifted: the robot's frame.
+        let frame = Isometry2::new(Vector2::new(1.0, -2.0), 30f64.to_radians());
+        let walls = rect(720.0 * IN, 720.0 * IN, &frame);
+        let me = frame * Point2::new(100.0 * IN, 30.0 * IN);
+        let seen = walls_seen(me, &walls);
+        let down = frame.rotation * Vector2::new(0.0, -1.0);
+        let w = nearest_wall(&seen, down, SIDE_HALF_RAD).expect("the bottom wall");
+        assert!((w.distance - 30.0 * IN).abs() < 1e-9, "{}", w.distance / IN);
+        assert!((w.normal - (-down)).norm() < 1e-6, "{}", w.normal);
+        // Nothing that way within range: none.
+        let far = frame * Point2::new(360.0 * IN, 360.0 * IN);
+        assert!(nearest_wall(&walls_seen(far, &walls), down, SIDE_HALF_RAD).is_none());
+    }
+
+    #[test]
+    fn readings_on_a_robot_are_not_walls() {
+        let me = Point2::new(0.0, 0.0);
+        let other = Point2::new(1.0, 0.0);
+        // A beam along +x meets the other's surface, 2 r_o nearer than its centre.
+        let s = [
+            Sample {
+                bearing: 0.0,
+                range: 1.0 - 2.0 * R,
+            },
+            Sample {
+                bearing: PI / 2.0,
+                range: 0.5,
+            },
+            Sample {
+                bearing: PI,
+                range: f64::INFINITY,
+            },
+        ];
+        let w = wall_readings(&s, me, R, &[other]);
+        assert_eq!(w.len(), 1);
+        assert_eq!(w[0].bearing, PI / 2.0);
+        assert!((w[0].distance - (0.5 + R)).abs() < 1e-12);
+        assert_eq!(wall_readings(&s, me, R, &[]).len(), 2);
+    }
+
+    #[test]
+    fn along_a_wall_it_keeps_its_distance_and_turns_left_at_a_corner() {
+        let frame = Isometry2::identity();
+        let walls = rect(720.0 * IN, 720.0 * IN, &frame);
+        let (wd, v, tol) = (24.0 * IN, 12.0 * IN, 1.0 * IN);
+        // 30 in from the bottom wall, heading east: 6 in back towards it, 12 on.
+        let me = Point2::new(100.0 * IN, 30.0 * IN);
+        let s = follow(
+            me,
+            Vector2::new(1.0, 0.0),
+            &walls_seen(me, &walls),
+            wd,
+            v,
+            tol,
+        );
+        assert!(!s.corner);
+        assert!(
+            (s.goal - Point2::new(112.0 * IN, 24.0 * IN)).norm() < 1e-6,
+            "{}",
+            s.goal / IN
+        );
+        // 30 in short of the east wall: only the 6 in left to its wall distance.
+        let me = Point2::new(690.0 * IN, 24.0 * IN);
+        let s = follow(
+            me,
+            Vector2::new(1.0, 0.0),
+            &walls_seen(me, &walls),
+            wd,
+            v,
+            tol,
+        );
+        assert!(
+            !s.corner && (s.goal.x - 696.0 * IN).abs() < 1e-6,
+            "{}",
+            s.goal / IN
+        );
+        // At it: a corner, now north.
+        let me = Point2::new(696.0 * IN, 24.0 * IN);
+        let s = follow(
+            me,
+            Vector2::new(1.0, 0.0),
+            &walls_seen(me, &walls),
+            wd,
+            v,
+            tol,
+        );
+        assert!(s.corner);
+        assert!(
+            (s.along - Vector2::new(0.0, 1.0)).norm() < 1e-6,
+            "{}",
+            s.along
+        );
+    }
+
+    /// Steps 1 to 3 from a start inside a field the robot's frame sees turned: straight
+    /// to a wall, along the walls past three corners, the midpoint of its first and
+    /// third corner positions is the field's centre.
+    #[test]
+    fn the_first_and_third_corners_put_the_centre_of_a_turned_field() {
+        let frame = Isometry2::new(Vector2::new(-3.0, 1.0), -50f64.to_radians());
+        let (w, h) = (720.0 * IN, 480.0 * IN);
+        let walls = rect(w, h, &frame);
+        let (wd, v, tol) = (24.0 * IN, 12.0 * IN, 1.0 * IN);
+        let mut me = frame * Point2::new(200.0 * IN, 300.0 * IN);
+        // Heading "south-west" in the field.
+        let heading = frame.rotation * Rotation2::new(-2.0) * Vector2::new(1.0, 0.0);
+        let mut along = None;
+        for _ in 0..200 {
+            let s = to_wall(me, heading, &walls_seen(me, &walls), wd, v, tol);
+            me = s.goal;
+            if s.corner {
+                along = Some(s.along);
+                break;
+            }
+        }
+        let mut along = along.expect("reached a wall");
+        let mut corners = Vec::new();
+        for _ in 0..1000 {
+            let s = follow(me, along, &walls_seen(me, &walls), wd, v, tol);
+            assert!(
+                (s.goal - me).norm() <= v + 12.0 * IN,
+                "a step of {}",
+                (s.goal - me).norm()
+            );
+            me = s.goal;
+            along = s.along;
+            if s.corner {
+                corners.push(me);
+                if corners.len() == 3 {
+                    break;
+                }
+            }
+        }
+        assert_eq!(corners.len(), 3, "{corners:?}");
+        let centre = nalgebra::center(&corners[0], &corners[2]);
+        let truth = frame * Point2::new(w / 2.0, h / 2.0);
+        assert!(
+            (centre - truth).norm() < 1.0 * IN,
+            "{} in off",
+            (centre - truth).norm() / IN
+        );
+        // Each corner position is wall_distance from both walls: 2 corners apart is a
+        // diagonal of the field shrunk by twice the wall distance.
+        let diag = ((w - 2.0 * wd).powi(2) + (h - 2.0 * wd).powi(2)).sqrt();
+        assert!(((corners[2] - corners[0]).norm() - diag).abs() < 1.0 * IN);
+    }
+}
