@@ -9,8 +9,10 @@
 //! wake and sleep times come from the robot's own stream of the run's seed, keyed by
 //! simulated time, so lockstep runs repeat bit for bit.
 
+use crate::circle::{self, Space};
 use crate::line::{self, Plan, Spacing};
 use crate::perceive::{self, RingShape, Sample, Seen};
+use crate::walls;
 use nalgebra::{Isometry2, Point2, Vector2};
 use swarm::msg::{CmdKind, Header, Odometry, Phase, RangeHeader, Sighting, WheelCmd};
 use swarm::rng::Stream;
@@ -33,6 +35,74 @@ const CLEARANCE_M: f64 = 0.0254;
 /// Heading error (rad) beyond which a synchronous drive steers before it translates.
 const TURN_FIRST_RAD: f64 = 1.0;
 
+/// The limited range: a wall ahead within `wall_distance` and this is reached (our
+/// choice: two inches, about the sonar's noise at that distance and a goal's
+/// tolerance).
+const WALL_TOLERANCE_M: f64 = 2.0 * 0.0254;
+
+/// Where merge-then-circle and the limited range are, over activations (seed 000,
+/// 3.3 and 3.4). The plain states above are each activation's; this is the law's.
+#[derive(Debug, Clone, PartialEq)]
+enum Stage {
+    /// 3.4 step 1: straight on along the heading it first woke with.
+    ToWall { heading: Option<Vector2<f64>> },
+    /// 3.4 step 2: along the walls, the wall on its right, past `corners` corners;
+    /// `first` its position at the first.
+    OnWall {
+        along: Vector2<f64>,
+        corners: u8,
+        first: Option<Point2<f64>>,
+    },
+    /// 3.4 steps 3 and 4: to the midpoint of its first and third corners; `slow`
+    /// activations in a row slower than the slow speed (blocked by those already
+    /// there) count as arrived.
+    ToCentre { centre: Point2<f64>, slow: u32 },
+    /// 3.4 step 4: asleep at the centre (`gather_sleep`).
+    Gathering,
+    /// 3.3 step 1: to the midpoint of `R_f` and `R_c`; `slow` activations in a row
+    /// slower than the slow speed.
+    Merging { slow: u32 },
+    /// 3.3 step 2: merged, asleep `T`.
+    MergedAsleep,
+    /// 3.3 step 3: `first` the space its first look saw (it then sleeps `T` and
+    /// looks again); `searching` once it found itself surrounded (the looks are
+    /// discarded and it looks each activation until a space appears).
+    Seeking {
+        first: Option<Space>,
+        searching: bool,
+    },
+    /// 3.3 step 3: moving out into the space (`r`, or `r + d_o + r_o` after a
+    /// search); asleep `T` after.
+    MovingOut,
+    /// 3.3 step 4.
+    Balancing,
+}
+
+impl Stage {
+    fn start(law: Law) -> Option<Stage> {
+        match law {
+            Law::CircleMerge => Some(Stage::Merging { slow: 0 }),
+            Law::CircleLimitedRange => Some(Stage::ToWall { heading: None }),
+            _ => None,
+        }
+    }
+
+    fn phase(&self) -> Phase {
+        match self {
+            Stage::ToWall { .. } => Phase::ToWall,
+            Stage::OnWall { corners: 0, .. } => Phase::WallCorner0,
+            Stage::OnWall { corners: 1, .. } => Phase::WallCorner1,
+            Stage::OnWall { .. } => Phase::WallCorner2,
+            Stage::ToCentre { .. } => Phase::ToCentre,
+            Stage::Gathering => Phase::Gathering,
+            Stage::Merging { .. } => Phase::Merging,
+            Stage::MergedAsleep => Phase::MergedAsleep,
+            Stage::Seeking { .. } | Stage::MovingOut => Phase::SeekingSpace,
+            Stage::Balancing => Phase::Balancing,
+        }
+    }
+}
+
 /// What the robot is doing.
 #[derive(Debug, Clone, PartialEq)]
 enum State {
@@ -47,6 +117,8 @@ enum State {
         goal: Point2<f64>,
         then: Option<Point2<f64>>,
         travelled_m: f64,
+        /// How far it may go: `v`, or merge-then-circle's explicit moves out.
+        budget_m: f64,
         awake_until_s: f64,
     },
     AtGoal {
@@ -85,6 +157,16 @@ pub struct FormationBrain {
     /// distance from the centre.
     obstacles: Vec<(Point2<f64>, f64)>,
     avoiding: bool,
+    /// Merge-then-circle's and the limited range's stage (`None` for the others).
+    stage: Option<Stage>,
+    /// Its position where it merged (or gathered): the centre of its circle's move.
+    merged_at: Option<Point2<f64>>,
+    /// Where and when this activation began, for its speed.
+    woke: Option<(Point2<f64>, f64)>,
+    /// The next sleep's length when the stage asks for a long one (`T`).
+    long_sleep: Option<f64>,
+    /// Asleep for a stage's long sleep (its phase is the stage's).
+    long_asleep: bool,
     /// Times it woke.
     pub activations: u64,
     /// Clusters its scans did not take for robots.
@@ -120,6 +202,11 @@ impl FormationBrain {
             sighted: Vec::new(),
             obstacles: Vec::new(),
             avoiding: false,
+            stage: Stage::start(topo.algorithm.law),
+            merged_at: None,
+            woke: None,
+            long_sleep: None,
+            long_asleep: false,
             activations: 0,
             rejected: 0,
         })
@@ -140,6 +227,10 @@ impl FormationBrain {
             self.state = State::AtGoal { awake_until_s };
         }
         self.avoiding = false;
+        // Merge-then-circle and the limited range start over.
+        self.stage = Stage::start(law);
+        self.merged_at = None;
+        self.long_sleep = None;
     }
 
     /// The law it runs now.
@@ -153,7 +244,17 @@ impl FormationBrain {
     }
 
     /// The phase the robot is in.
+    /// Merge-then-circle and the limited range show their stage while moving or at
+    /// their goal and through the stage's long sleeps; every activation still shows
+    /// `Sensing` (the supervisor counts activations by it).
     pub fn phase(&self) -> Phase {
+        match (&self.state, &self.stage) {
+            (State::Sensing { .. }, _) => return Phase::Sensing,
+            (State::Asleep { .. }, Some(stage)) if self.long_asleep => return stage.phase(),
+            (State::Asleep { .. }, _) => return Phase::Asleep,
+            (_, Some(stage)) => return stage.phase(),
+            _ => {}
+        }
         match &self.state {
             State::Asleep { .. } => Phase::Asleep,
             State::Sensing { .. } => Phase::Sensing,
@@ -265,6 +366,8 @@ impl FormationBrain {
                     self.sonar.clear();
                     self.infrared.clear();
                     self.sighted.clear();
+                    self.woke = Some((me, now));
+                    self.long_asleep = false;
                     self.state = State::Sensing {
                         until_s: now + sweep,
                         awake_until_s: now + awake,
@@ -277,8 +380,13 @@ impl FormationBrain {
                 } if now >= until_s => {
                     let seen = self.made_out(me);
                     perceived = Some(self.perceived(seq, now_ns, &pose, &seen));
-                    self.state = match self.decide(me, &seen) {
+                    let (plan, far) = match self.stage {
+                        Some(_) => self.stage_decide(me, pose.rotation.angle(), &seen),
+                        None => (self.decide(me, &seen), false),
+                    };
+                    self.state = match plan {
                         Plan::Stay => State::AtGoal { awake_until_s },
+                        Plan::Go(g) if far => self.moving_out(me, g, now, awake_until_s),
                         Plan::Go(g) => self.moving(me, g, None, awake_until_s),
                         Plan::Via { first, then } => {
                             self.moving(me, first, Some(then), awake_until_s)
@@ -288,12 +396,13 @@ impl FormationBrain {
                 State::Moving { awake_until_s, .. } | State::AtGoal { awake_until_s }
                     if now >= awake_until_s =>
                 {
-                    self.sleep(now);
+                    self.sleep(me, now);
                 }
                 State::Moving {
                     goal,
                     then,
                     travelled_m,
+                    budget_m,
                     awake_until_s,
                 } => {
                     let close = (goal - me).norm();
@@ -306,17 +415,18 @@ impl FormationBrain {
                                 goal: p_d,
                                 then: None,
                                 travelled_m,
+                                budget_m,
                                 awake_until_s,
                             },
                             None => State::AtGoal { awake_until_s },
                         };
                         continue;
                     }
-                    if travelled_m >= self.params.step_m {
+                    if travelled_m >= budget_m {
                         self.state = State::AtGoal { awake_until_s };
                         continue;
                     }
-                    let budget = self.params.step_m - travelled_m;
+                    let budget = budget_m - travelled_m;
                     return (
                         self.drive(seq, now_ns, &pose, goal, close.min(budget)),
                         perceived,
@@ -328,12 +438,220 @@ impl FormationBrain {
         (stop, perceived)
     }
 
-    fn sleep(&mut self, now: f64) {
+    fn sleep(&mut self, me: Point2<f64>, now: f64) {
+        // Drawn whatever the sleep, so that the stream's use does not depend on it.
         let asleep = self.draw(self.activation.asleep_s);
+        self.stage_at_sleep(me, now);
         self.avoiding = false;
+        let long = self.long_sleep.take();
+        self.long_asleep = long.is_some();
         self.state = State::Asleep {
-            until_s: now + asleep,
+            until_s: now + long.unwrap_or(asleep),
         };
+    }
+
+    /// Whether this activation was slow: the distance it moved over its time awake
+    /// below merge-then-circle's slow speed.
+    fn was_slow(&self, me: Point2<f64>, now: f64) -> bool {
+        match self.woke {
+            Some((at, t)) if now > t => {
+                (me - at).norm() / (now - t) < self.params.merge.slow_speed_m_s
+            }
+            _ => false,
+        }
+    }
+
+    /// At the end of an activation: merged (or arrived at the centre) after `N` slow
+    /// activations in a row, out in the space: the stage's next, and its long sleep.
+    fn stage_at_sleep(&mut self, me: Point2<f64>, now: f64) {
+        let m = self.params.merge;
+        let slow = self.was_slow(me, now);
+        let count = |n: u32| if slow { n + 1 } else { 0 };
+        match self.stage.clone() {
+            Some(Stage::Merging { slow: n }) => {
+                let n = count(n);
+                self.stage = Some(if n >= m.slow_iterations {
+                    self.merged_at = Some(me);
+                    self.long_sleep = Some(m.sleep_s);
+                    Stage::MergedAsleep
+                } else {
+                    Stage::Merging { slow: n }
+                });
+            }
+            Some(Stage::ToCentre { centre, slow: n }) => {
+                let n = count(n);
+                let there = (me - centre).norm() <= self.params.goal_tolerance_m;
+                self.stage = Some(if there || n >= m.slow_iterations {
+                    self.merged_at = Some(me);
+                    self.long_sleep = Some(m.gather_sleep_s);
+                    Stage::Gathering
+                } else {
+                    Stage::ToCentre { centre, slow: n }
+                });
+            }
+            Some(Stage::MovingOut) => {
+                self.long_sleep = Some(m.sleep_s);
+                self.stage = Some(Stage::Balancing);
+            }
+            _ => {}
+        }
+    }
+
+    /// One activation of merge-then-circle or the limited range: the plan, and
+    /// whether it is one of the paper's explicit moves out (not limited to `v`).
+    fn stage_decide(&mut self, me: Point2<f64>, heading: f64, seen: &Seen) -> (Plan, bool) {
+        let Some(stage) = self.stage.clone() else {
+            return (Plan::Stay, false);
+        };
+        let m = self.params.merge;
+        let (v, r_o) = (self.params.step_m, self.radius());
+        let walls = || {
+            let samples: Vec<Sample> = self.sonar.iter().chain(&self.infrared).copied().collect();
+            walls::wall_readings(&samples, me, r_o, &seen.robots)
+        };
+        let (next, plan, far) = match stage {
+            Stage::ToWall { heading: h } => {
+                let h = h.unwrap_or_else(|| Vector2::new(heading.cos(), heading.sin()));
+                let s = walls::to_wall(me, h, &walls(), m.wall_distance_m, v, WALL_TOLERANCE_M);
+                if s.corner {
+                    let next = Stage::OnWall {
+                        along: s.along,
+                        corners: 0,
+                        first: None,
+                    };
+                    (next, Plan::Stay, false)
+                } else {
+                    (Stage::ToWall { heading: Some(h) }, Plan::Go(s.goal), false)
+                }
+            }
+            Stage::OnWall {
+                along,
+                corners,
+                first,
+            } => {
+                let s = walls::follow(me, along, &walls(), m.wall_distance_m, v, WALL_TOLERANCE_M);
+                let corners = corners + u8::from(s.corner);
+                let first = if corners == 1 && first.is_none() {
+                    Some(me)
+                } else {
+                    first
+                };
+                match first {
+                    // The third corner: the centre is the midpoint of it and the first.
+                    Some(f) if corners >= 3 => {
+                        let centre = nalgebra::center(&f, &me);
+                        (Stage::ToCentre { centre, slow: 0 }, Plan::Go(centre), false)
+                    }
+                    _ => {
+                        let next = Stage::OnWall {
+                            along: s.along,
+                            corners,
+                            first,
+                        };
+                        let plan = if s.corner {
+                            Plan::Stay
+                        } else {
+                            Plan::Go(s.goal)
+                        };
+                        (next, plan, false)
+                    }
+                }
+            }
+            Stage::ToCentre { centre, slow } => {
+                (Stage::ToCentre { centre, slow }, Plan::Go(centre), false)
+            }
+            Stage::Merging { slow } => (
+                Stage::Merging { slow },
+                circle::merge_goal(me, &seen.robots),
+                false,
+            ),
+            Stage::MergedAsleep | Stage::Gathering => self.seek(me, seen, None, false),
+            Stage::Seeking { first, searching } => self.seek(me, seen, first, searching),
+            // It woke before it got out: on with the balancing.
+            Stage::MovingOut | Stage::Balancing => {
+                let merged = self.merged_at.unwrap_or(me);
+                let plan =
+                    circle::balance(me, merged, &seen.robots, v, self.params.goal_tolerance_m);
+                (Stage::Balancing, plan, false)
+            }
+        };
+        self.stage = Some(next);
+        (plan, far)
+    }
+
+    /// 3.3 step 3, one look: the first (then asleep `T`), the second (the same space:
+    /// out `r` into it), or a search's (out `r + d_o + r_o`). Two looks that saw
+    /// different spaces: the second is taken for a first (the scan does not say).
+    fn seek(
+        &mut self,
+        me: Point2<f64>,
+        seen: &Seen,
+        first: Option<Space>,
+        searching: bool,
+    ) -> (Stage, Plan, bool) {
+        let m = self.params.merge;
+        let (r_o, d_o) = (self.radius(), self.params.cutoff_m);
+        let r = self.params.radius_m.unwrap_or(0.0);
+        let reach = r + d_o + r_o;
+        let space = circle::empty_space(me, &seen.robots, reach, r_o);
+        match (space, first, searching) {
+            (Space::Surrounded, _, _) => (
+                Stage::Seeking {
+                    first: None,
+                    searching: true,
+                },
+                Plan::Stay,
+                false,
+            ),
+            (Space::Empty { bearing, .. }, _, true) => (
+                Stage::MovingOut,
+                Plan::Go(circle::toward(me, bearing, reach)),
+                true,
+            ),
+            (Space::Empty { bearing, .. }, Some(a), false) if circle::same_space(a, space) => (
+                Stage::MovingOut,
+                Plan::Go(circle::toward(me, bearing, r)),
+                true,
+            ),
+            (Space::Empty { .. }, _, false) => {
+                self.long_sleep = Some(m.sleep_s);
+                (
+                    Stage::Seeking {
+                        first: Some(space),
+                        searching: false,
+                    },
+                    Plan::Stay,
+                    false,
+                )
+            }
+        }
+    }
+
+    /// A move out of `dist` (not `v`): awake long enough to make it at a quarter of
+    /// its top speed.
+    fn moving_out(
+        &mut self,
+        me: Point2<f64>,
+        goal: Point2<f64>,
+        now: f64,
+        awake_until_s: f64,
+    ) -> State {
+        let dist = (goal - me).norm();
+        let top = match self.robot.kind {
+            RobotKind::Ideal => IDEAL_SPEED_M_S,
+            _ => self.robot.max_wheel_speed_m_s,
+        };
+        let awake_until_s = awake_until_s.max(now + 4.0 * dist / top.max(1e-3) + 5.0);
+        if dist <= self.params.goal_tolerance_m {
+            return State::AtGoal { awake_until_s };
+        }
+        State::Moving {
+            goal,
+            then: None,
+            travelled_m: 0.0,
+            budget_m: dist,
+            awake_until_s,
+        }
     }
 
     fn moving(
@@ -355,6 +673,7 @@ impl FormationBrain {
             goal,
             then,
             travelled_m: 0.0,
+            budget_m: self.params.step_m,
             awake_until_s,
         }
     }
@@ -389,6 +708,12 @@ impl FormationBrain {
             Law::LineExisting => line::existing(me, &seen.robots),
             Law::LineModified => line::modified(me, &seen.robots, spacing),
             Law::LineLeastSquares => line::least_squares(me, &seen.robots),
+            Law::CircleExisting | Law::CircleModified => match self.params.radius_m {
+                Some(r) if self.law == Law::CircleExisting => circle::existing(me, &seen.robots, r),
+                Some(r) => circle::modified(me, &seen.robots, r),
+                // The topology check requires the radius of a circle law.
+                None => Plan::Stay,
+            },
             // Not a formation law: the topology check keeps it from here.
             _ => Plan::Stay,
         }
@@ -697,10 +1022,22 @@ mod team {
     use super::*;
 
     fn run(law: &str, steps: u64) -> Vec<Point2<f64>> {
+        run_with(law, "", "", 6, steps, 5)
+    }
+
+    /// `extra` more `[algorithm]` keys, `sensing` more `[sensing]` keys, `n` robots.
+    fn run_with(
+        law: &str,
+        extra: &str,
+        sensing: &str,
+        n: u32,
+        steps: u64,
+        seed: u64,
+    ) -> Vec<Point2<f64>> {
         let text = format!(
             r#"
 name = "t"
-seed = 5
+seed = {seed}
 units = "in"
 [time]
 mode = "lockstep"
@@ -715,14 +1052,16 @@ law = "{law}"
 step = 12
 cutoff = 18
 avoid = "none"
+{extra}
 [sensing]
 kind = "perfect"
+{sensing}
 [random_start]
 region = {{ box = {{ min = [60, 60], max = [180, 180] }} }}
 clearance = 6
 {}
 "#,
-            (1..=6)
+            (1..=n)
                 .map(|i| format!("[[robot]]\nid = {i}\nstart = \"random\"\n"))
                 .collect::<String>()
         );
@@ -779,5 +1118,80 @@ clearance = 6
             let rms = rms_to_fit(&end);
             assert!(rms < 0.0254, "{law}: {rms} m from a line: {end:?}");
         }
+    }
+
+    /// The least-squares circle through `points` (Kasa's algebraic fit): centre,
+    /// radius and the RMS of the points' distances from it.
+    fn circle_fit(points: &[Point2<f64>]) -> (Point2<f64>, f64, f64) {
+        // x^2 + y^2 = 2 a x + 2 b y + c, in least squares.
+        let mut m = nalgebra::Matrix3::<f64>::zeros();
+        let mut rhs = nalgebra::Vector3::<f64>::zeros();
+        for p in points {
+            let row = nalgebra::Vector3::new(2.0 * p.x, 2.0 * p.y, 1.0);
+            m += row * row.transpose();
+            rhs += row * (p.x * p.x + p.y * p.y);
+        }
+        let sol = m.lu().solve(&rhs).expect("points not on one line");
+        let c = Point2::new(sol.x, sol.y);
+        let radius = (sol.z + c.coords.norm_squared()).sqrt();
+        let rms = (points
+            .iter()
+            .map(|p| ((p - c).norm() - radius).powi(2))
+            .sum::<f64>()
+            / points.len() as f64)
+            .sqrt();
+        (c, radius, rms)
+    }
+
+    const IN: f64 = 0.0254;
+
+    /// Sections 3.1 and 3.2 on six ideal points, r = 28 in, from four random starts:
+    /// both form a circle near r. (The paper reports, for its physical robots, radii
+    /// short of r, 20 in and 21 in, and a better circle for the modified law; ideal
+    /// points moved exactly do neither: over seeds 1 to 10 the existing law's radius
+    /// is 24.6 to 27.7 in, radial RMS 0.3 to 3.2 in, the modified law's 26.1 to 32.7
+    /// in, RMS 0.9 to 3.4 in: the fixed points are rough circles, not exact ones.)
+    #[test]
+    fn ideal_points_form_a_circle_under_the_existing_and_modified_laws() {
+        let r = 28.0 * IN;
+        for law in ["circle-existing", "circle-modified"] {
+            for seed in 1..=4 {
+                let start = run_with(law, "radius = 28", "", 6, 0, seed);
+                let end = run_with(law, "radius = 28", "", 6, 3000, seed);
+                let (_, r0, rms0) = circle_fit(&start);
+                let (c, radius, rms) = circle_fit(&end);
+                let d: Vec<f64> = end.iter().map(|p| (p - c).norm() / IN).collect();
+                let what = format!(
+                    "{law}, seed {seed}: radius {:.2} in, radial RMS {:.2} in (start: {:.1}, {:.1}), distances {d:.1?}",
+                    radius / IN,
+                    rms / IN,
+                    r0 / IN,
+                    rms0 / IN
+                );
+                eprintln!("{what}");
+                assert!(rms < 0.15 * r, "{what}");
+                assert!(radius > 0.85 * r && radius < 1.2 * r, "{what}");
+            }
+        }
+    }
+
+    /// Section 3.3 on six ideal points for a circle of 120 in, wider than what they
+    /// see (perfect sensing to 100 in): they merge, move out into the empty space and
+    /// even out their neighbours, and end on a circle about where they merged.
+    #[test]
+    fn ideal_points_merge_then_form_a_circle_wider_than_their_range() {
+        let r = 120.0 * IN;
+        let keys = "radius = 120\nmerge_sleep = 30";
+        let end = run_with("circle-merge", keys, "range = 100", 6, 24_000, 5);
+        let (c, radius, rms) = circle_fit(&end);
+        let d: Vec<f64> = end.iter().map(|p| (p - c).norm() / IN).collect();
+        let what = format!(
+            "radius {:.2} in, radial RMS {:.2} in, distances {d:.1?}",
+            radius / IN,
+            rms / IN
+        );
+        eprintln!("{what}");
+        assert!(rms < 0.15 * r, "{what}");
+        assert!(radius > 0.8 * r && radius < 1.2 * r, "{what}");
     }
 }

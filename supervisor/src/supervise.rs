@@ -719,6 +719,16 @@ fn running_phase(phase: Option<Result<msg::Phase, u32>>) -> &'static str {
         Some(Ok(Phase::Moving)) => "moving",
         Some(Ok(Phase::Avoiding)) => "avoiding",
         Some(Ok(Phase::AtGoal)) => "at goal",
+        Some(Ok(Phase::Merging)) => "merging",
+        Some(Ok(Phase::MergedAsleep)) => "merged, asleep",
+        Some(Ok(Phase::SeekingSpace)) => "seeking space",
+        Some(Ok(Phase::Balancing)) => "balancing",
+        Some(Ok(Phase::ToWall)) => "to wall",
+        Some(Ok(Phase::WallCorner0)) => "on wall",
+        Some(Ok(Phase::WallCorner1)) => "on wall, 1 corner",
+        Some(Ok(Phase::WallCorner2)) => "on wall, 2 corners",
+        Some(Ok(Phase::ToCentre)) => "to centre",
+        Some(Ok(Phase::Gathering)) => "gathering",
         Some(Ok(Phase::Ready | Phase::Running) | Err(_)) | None => "running",
     }
 }
@@ -745,7 +755,17 @@ mod tests {
                 "sensing",
                 "moving",
                 "avoiding",
-                "at goal"
+                "at goal",
+                "merging",
+                "merged, asleep",
+                "seeking space",
+                "balancing",
+                "to wall",
+                "on wall",
+                "on wall, 1 corner",
+                "on wall, 2 corners",
+                "to centre",
+                "gathering"
             ]
         );
         assert_eq!(running_phase(Some(Err(42))), "running");

@@ -383,6 +383,30 @@ wire_enum! {
         Avoiding = 8,
         /// Formation laws: awake, and its goal is where it stands.
         AtGoal = 9,
+        /// Merge-then-circle (and the limited range at the centre): awake, merging
+        /// into one cluster (step 1) until slow for `N` activations.
+        Merging = 10,
+        /// Merge-then-circle: merged, asleep `T` so that all have merged (step 2).
+        MergedAsleep = 11,
+        /// Merge-then-circle: looking for an empty space, asleep `T` between its two
+        /// looks, or moving out into the space (step 3).
+        SeekingSpace = 12,
+        /// Merge-then-circle: on the circle, evening out its two neighbours'
+        /// distances each time it wakes (step 4).
+        Balancing = 13,
+        /// The limited range: straight on until a wall (step 1).
+        ToWall = 14,
+        /// The limited range: along the walls counter-clockwise, no corner yet.
+        WallCorner0 = 15,
+        /// The limited range: along the walls past the first corner.
+        WallCorner1 = 16,
+        /// The limited range: along the walls past the second corner.
+        WallCorner2 = 17,
+        /// The limited range: to the field's centre, the midpoint of its first and
+        /// third corners (steps 3 and 4).
+        ToCentre = 18,
+        /// The limited range: asleep at the centre until all have arrived (step 4).
+        Gathering = 19,
     }
 }
 
@@ -582,7 +606,12 @@ mod tests {
 
     #[test]
     fn phases_round_trip_and_unknown_ones_are_errors() {
-        round_trips(Phase::ALL, &[1, 2, 3, 4, 5, 6, 7, 8, 9]);
+        round_trips(
+            Phase::ALL,
+            &[
+                1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+            ],
+        );
         // A heartbeat before the first phase carries 0.
         assert_eq!(Phase::try_from(0), Err(0));
     }
