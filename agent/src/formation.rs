@@ -981,6 +981,99 @@ start = [150, 100]
         assert_ne!(run(&t), run(&other));
     }
 
+    /// Section 3.4's first steps on one Nomad in a 200 by 160 in field its frame sees
+    /// turned, its rings read exactly (a 90-beam ring, every step): straight to a
+    /// wall, along the walls past three corners, to the midpoint of the first and
+    /// third, and asleep there; the phases in that order.
+    #[test]
+    fn a_limited_range_robot_finds_the_field_centre_along_the_walls() {
+        use crate::walls::tests::{reading, rect};
+        let inch = 0.0254;
+        let text = r#"
+name = "t"
+seed = 2
+units = "in"
+[time]
+mode = "lockstep"
+duration = 1200
+control_period = 0.05
+[field]
+size = [200, 160]
+[robot_model]
+kind = "nomad200"
+[algorithm]
+law = "circle-limited-range"
+radius = 28
+step = 12
+cutoff = 18
+gather_sleep = 100
+[[robot]]
+id = 1
+start = [60, 50]
+"#;
+        let t = swarm::topology::parse(text, "t.toml").expect("a topology");
+        let mut b = FormationBrain::new(&t, &t.robots[0]).unwrap();
+        // The odometry frame: the field turned by 20 degrees about its corner, the
+        // robot at its start heading 200 degrees in it (towards the left wall).
+        let frame = Isometry2::new(Vector2::new(0.5, -0.3), 20f64.to_radians());
+        let walls = rect(200.0 * inch, 160.0 * inch, &frame);
+        let mut at = frame * Point2::new(60.0 * inch, 50.0 * inch);
+        let mut heading = 200f64.to_radians();
+        let dt = t.timing.control_period_s;
+        let mut phases = Vec::new();
+        for k in 0..40_000u64 {
+            b.on_odometry(&odometry(at.x, at.y, heading));
+            let ring: Vec<f32> = (0..90)
+                .map(|i| {
+                    let bearing = heading + (4.0 * i as f64).to_radians();
+                    reading(at, bearing, 12.5f64.to_radians(), &walls) as f32
+                })
+                .collect();
+            let h = RangeHeader {
+                odom_x_m: at.x,
+                odom_y_m: at.y,
+                odom_heading_rad: heading,
+                sonar: 90,
+                ..Default::default()
+            };
+            b.on_range(&h, &ring);
+            let (cmd, _) = b.step(k, (k as f64 * dt * 1e9) as u64, true);
+            if cmd.kind() == Ok(CmdKind::Synchro) {
+                heading += cmd.steer_rad_s * dt;
+                at += Vector2::new(heading.cos(), heading.sin()) * cmd.speed_m_s * dt;
+            }
+            let p = b.phase();
+            if ![Phase::Asleep, Phase::Sensing].contains(&p) && phases.last() != Some(&p) {
+                phases.push(p);
+            }
+            if p == Phase::Gathering {
+                break;
+            }
+        }
+        assert_eq!(
+            phases,
+            [
+                Phase::ToWall,
+                Phase::WallCorner0,
+                Phase::WallCorner1,
+                Phase::WallCorner2,
+                Phase::ToCentre,
+                Phase::Gathering
+            ]
+        );
+        let centre = frame * Point2::new(100.0 * inch, 80.0 * inch);
+        assert!(
+            (at - centre).norm() < 2.0 * inch,
+            "{} in from the centre",
+            (at - centre).norm() / inch
+        );
+        assert_eq!(b.merged_at, Some(at));
+        // Its frame: what it worked out is in it, not the field's.
+        let Some(Stage::Gathering) = b.stage else {
+            panic!("{:?}", b.stage)
+        };
+    }
+
     #[test]
     fn a_nomad_steers_before_it_translates_and_never_exceeds_its_limits() {
         let t = topo("line-existing", "nomad200");
