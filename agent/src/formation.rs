@@ -506,8 +506,17 @@ impl FormationBrain {
         let m = self.params.merge;
         let (v, r_o) = (self.params.step_m, self.radius());
         let walls = || {
-            let samples: Vec<Sample> = self.sonar.iter().chain(&self.infrared).copied().collect();
-            walls::wall_readings(&samples, me, r_o, &seen.robots)
+            let (sonar, infrared) = (&self.sensing.sonar, &self.sensing.infrared);
+            let mut w =
+                walls::wall_readings(&self.sonar, me, r_o, sonar.half_angle_rad, &seen.robots);
+            w.extend(walls::wall_readings(
+                &self.infrared,
+                me,
+                r_o,
+                infrared.half_angle_rad,
+                &seen.robots,
+            ));
+            w
         };
         let (next, plan, far) = match stage {
             Stage::ToWall { heading: h } => {

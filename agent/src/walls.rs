@@ -4,11 +4,15 @@
 //! odometry frame.
 //!
 //! A beam returns the distance from the rim to the nearest surface in its cone. For a
-//! flat wall that is its perpendicular distance for every beam whose cone holds the
-//! perpendicular: the smallest readings of a sector are a flat run centred on the
-//! wall's normal. So a wall is placed from the smallest reading (its distance) and
-//! the middle of the readings near it (its normal); no line is fitted through the
-//! readings placed along the beams' axes, which lie on an arc, not on the wall.
+//! flat wall `D` from the robot's centre, whose normal is `delta` off the beam's axis,
+//! that is `D - r_o cos(delta)` while the normal is inside the cone (a flat run
+//! centred on the normal), and beyond, along the cone's edge nearer the normal,
+//! `(D - r_o cos(delta)) / cos(|delta| - half)`. So a wall is fitted: the normal's
+//! bearing (on a one-degree grid) and `D` for which the readings around it, turned
+//! back into `D` by that model, agree best (least absolute deviation from their
+//! median). The nearest reading alone, or the middle of the readings near it, is
+//! thrown off by the noise: the infrared's 5% at a foot is as much as the rise of a
+//! reading 30 degrees off the normal.
 
 use crate::perceive::Sample;
 use nalgebra::{Point2, Vector2};
@@ -22,6 +26,10 @@ pub struct WallReading {
     pub bearing: f64,
     /// Centre to surface (body radius plus the reading).
     pub distance: f64,
+    /// The beam's half-cone.
+    pub half_angle: f64,
+    /// The body radius (the sensor sits on the rim).
+    pub rim: f64,
 }
 
 /// A wall seen: its unit normal, pointing from the wall to the robot, and the
@@ -43,7 +51,8 @@ const SIDE_HALF_RAD: f64 = PI / 3.0;
 /// wall beside at 1.9 times its distance).
 const AHEAD_HALF_RAD: f64 = PI / 9.0;
 
-/// The readings of `samples` (taken from `centre` by a robot of `body_radius`) that
+/// The readings of `samples` (taken from `centre` by a robot of `body_radius`, beams
+/// of half-cone `half_angle`) that
 /// no robot of `robots` explains: finite, and their surface point farther than two
 /// body radii from every robot's centre (a reading on a robot's flank, placed on
 /// the beam's axis, lies up to about a radius beyond its surface).
@@ -51,6 +60,7 @@ pub fn wall_readings(
     samples: &[Sample],
     centre: Point2<f64>,
     body_radius: f64,
+    half_angle: f64,
     robots: &[Point2<f64>],
 ) -> Vec<WallReading> {
     samples
@@ -63,6 +73,8 @@ pub fn wall_readings(
             (!on_robot).then_some(WallReading {
                 bearing: s.bearing,
                 distance,
+                half_angle,
+                rim: body_radius,
             })
         })
         .collect()
@@ -72,33 +84,49 @@ fn off(a: f64, b: f64) -> f64 {
     ((a - b + PI).rem_euclid(TAU) - PI).abs()
 }
 
-/// The nearest wall within `half` of `direction` (a unit vector): its distance the
-/// smallest reading there, its normal opposite the middle of the readings within a
-/// small tolerance of it (2%, half an inch and the rim's offset off the axis).
+/// The readings farther than this from a candidate normal do not enter its fit (the
+/// wall beside a corner's wall would).
+const FIT_HALF_RAD: f64 = PI / 4.0;
+
+/// The wall whose normal lies within `half` of `direction` (a unit vector), fitted
+/// to the readings as the module says; `None` with fewer than three readings about
+/// every candidate. A robot the rings did not make out fits as a wall as well (a
+/// disc a foot off reads much as a wall does over the cones): a robot following
+/// another closely along a wall can take it for a corner.
 pub fn nearest_wall(readings: &[WallReading], direction: Vector2<f64>, half: f64) -> Option<Wall> {
     let dir = direction.y.atan2(direction.x);
-    let inside: Vec<&WallReading> = readings
+    let near: Vec<&WallReading> = readings
         .iter()
-        .filter(|w| off(w.bearing, dir) <= half)
+        .filter(|w| off(w.bearing, dir) <= half + FIT_HALF_RAD)
         .collect();
-    let nearest = inside
-        .iter()
-        .map(|w| w.distance)
-        .fold(f64::INFINITY, f64::min);
-    if !nearest.is_finite() {
-        return None;
+    let steps = (half.to_degrees().ceil() as i64).max(0);
+    let mut best: Option<(f64, f64, f64)> = None;
+    let mut ds = Vec::new();
+    for k in -steps..=steps {
+        let psi = dir + (k as f64).to_radians().clamp(-half, half);
+        ds.clear();
+        for w in &near {
+            let delta = off(w.bearing, psi);
+            if delta > FIT_HALF_RAD {
+                continue;
+            }
+            let range = w.distance - w.rim;
+            ds.push(range * (delta - w.half_angle).max(0.0).cos() + w.rim * delta.cos());
+        }
+        if ds.len() < 3 {
+            continue;
+        }
+        ds.sort_by(f64::total_cmp);
+        let d = ds[ds.len() / 2];
+        let cost = ds.iter().map(|x| (x - d).abs()).sum::<f64>() / ds.len() as f64;
+        if best.is_none_or(|b| cost < b.2) {
+            best = Some((psi, d, cost));
+        }
     }
-    let tol = 0.02 * nearest + 0.0127;
-    let mut sum = Vector2::zeros();
-    for w in inside.iter().filter(|w| w.distance <= nearest + tol) {
-        sum += Vector2::new(w.bearing.cos(), w.bearing.sin());
-    }
-    if sum.norm() <= 1e-12 {
-        return None;
-    }
+    let (psi, distance, _) = best?;
     Some(Wall {
-        normal: -sum.normalize(),
-        distance: nearest,
+        normal: -Vector2::new(psi.cos(), psi.sin()),
+        distance,
     })
 }
 
@@ -257,11 +285,11 @@ pub(crate) mod tests {
     }
 
     fn walls_seen(me: Point2<f64>, walls: &[(Point2<f64>, Vector2<f64>)]) -> Vec<WallReading> {
-        wall_readings(&sweep(me, walls), me, R, &[])
+        wall_readings(&sweep(me, walls), me, R, 12.5f64.to_radians(), &[])
     }
 
     #[test]
-    fn a_wall_is_placed_by_its_nearest_reading_and_the_middle_of_its_flat_run() {
+    fn a_wall_is_fitted_to_its_readings_even_noisy_ones() {
         // The field's own frame turned by 30 degrees and shifted: the robot's frame.
         let frame = Isometry2::new(Vector2::new(1.0, -2.0), 30f64.to_radians());
         let walls = rect(720.0 * IN, 720.0 * IN, &frame);
@@ -271,6 +299,29 @@ pub(crate) mod tests {
         let w = nearest_wall(&seen, down, SIDE_HALF_RAD).expect("the bottom wall");
         assert!((w.distance - 30.0 * IN).abs() < 1e-9, "{}", w.distance / IN);
         assert!((w.normal - (-down)).norm() < 1e-6, "{}", w.normal);
+        // The infrared's 5% noise, 15 in from the rim: the normal within 3 degrees.
+        let me = frame * Point2::new(100.0 * IN, 24.0 * IN);
+        let mut seed = 12345u64;
+        let noisy: Vec<Sample> = sweep(me, &walls)
+            .into_iter()
+            .map(|mut x| {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                x.range *= 1.0 + 0.05 * 3f64.sqrt() * (2.0 * u - 1.0);
+                x
+            })
+            .collect();
+        let seen = wall_readings(&noisy, me, R, 12.5f64.to_radians(), &[]);
+        let w = nearest_wall(&seen, down, SIDE_HALF_RAD).expect("the bottom wall");
+        let err = w.normal.dot(&-down).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(err < 3.0, "{err} degrees off");
+        assert!(
+            (w.distance - 24.0 * IN).abs() < 1.0 * IN,
+            "{}",
+            w.distance / IN
+        );
         // Nothing that way within range: none.
         let far = frame * Point2::new(360.0 * IN, 360.0 * IN);
         assert!(nearest_wall(&walls_seen(far, &walls), down, SIDE_HALF_RAD).is_none());
@@ -295,11 +346,11 @@ pub(crate) mod tests {
                 range: f64::INFINITY,
             },
         ];
-        let w = wall_readings(&s, me, R, &[other]);
+        let w = wall_readings(&s, me, R, 0.2, &[other]);
         assert_eq!(w.len(), 1);
         assert_eq!(w[0].bearing, PI / 2.0);
         assert!((w[0].distance - (0.5 + R)).abs() < 1e-12);
-        assert_eq!(wall_readings(&s, me, R, &[]).len(), 2);
+        assert_eq!(wall_readings(&s, me, R, 0.2, &[]).len(), 2);
     }
 
     #[test]
