@@ -42,8 +42,11 @@ pub struct Wall {
     pub distance: f64,
 }
 
-/// The half-width of the sector in which the wall beside the robot is looked for.
-const SIDE_HALF_RAD: f64 = PI / 3.0;
+/// The half-width of the sector in which the wall beside the robot is looked for:
+/// its normal within 30 degrees of the robot's right. Wider, the wall ahead at a
+/// corner (a quarter turn off) fits as the wall beside at the sector's edge, and the
+/// robot turns round the corner a step at a time without counting it.
+const SIDE_HALF_RAD: f64 = PI / 6.0;
 
 /// The half-width of the sector ahead in which a corner's wall is looked for: narrow
 /// enough that the wall beside, `wall_distance` off, reads farther than
@@ -130,6 +133,33 @@ pub fn nearest_wall(readings: &[WallReading], direction: Vector2<f64>, half: f64
     })
 }
 
+/// Whether a wall ahead goes on to the left, as the next wall at a corner does: the
+/// readings 30 to 70 degrees left of its normal (out of reach of the wall beside)
+/// read, by the cone's model, within a fifth and two inches of its distance. Another
+/// robot ahead along the wall, which the rings did not make out (a robot against a
+/// wall is one cluster with it), fits as a wall ahead as well, but beside it, to the
+/// left, is the open field.
+pub fn extends_left(readings: &[WallReading], wall: &Wall) -> bool {
+    let psi = (-wall.normal).y.atan2(-wall.normal.x);
+    let mut ds: Vec<f64> = readings
+        .iter()
+        .filter_map(|w| {
+            let delta = (w.bearing - psi + PI).rem_euclid(TAU) - PI;
+            (30f64.to_radians()..=70f64.to_radians())
+                .contains(&delta)
+                .then(|| {
+                    let range = w.distance - w.rim;
+                    range * (delta - w.half_angle).max(0.0).cos() + w.rim * delta.cos()
+                })
+        })
+        .collect();
+    if ds.len() < 3 {
+        return false;
+    }
+    ds.sort_by(f64::total_cmp);
+    (ds[ds.len() / 2] - wall.distance).abs() <= 0.2 * wall.distance + 0.0508
+}
+
 /// `v` turned a quarter clockwise.
 pub fn right_of(v: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(v.y, -v.x)
@@ -201,7 +231,7 @@ pub fn follow(
         w.normal * (wall_distance - w.distance)
     });
     match nearest_wall(readings, along, AHEAD_HALF_RAD) {
-        Some(w) if w.distance <= wall_distance + tolerance => Step {
+        Some(w) if w.distance <= wall_distance + tolerance && extends_left(readings, &w) => Step {
             goal: me + lateral,
             along: left_of(along),
             corner: true,
@@ -325,6 +355,67 @@ pub(crate) mod tests {
         // Nothing that way within range: none.
         let far = frame * Point2::new(360.0 * IN, 360.0 * IN);
         assert!(nearest_wall(&walls_seen(far, &walls), down, SIDE_HALF_RAD).is_none());
+    }
+
+    /// The reading of a beam along `bearing` (half-cone `half`) from the rim of a robot
+    /// at `me` towards a disc of radius `R` at `c`: the disc's nearest point when it
+    /// is in the cone, else along the cone's nearer edge while that meets the disc.
+    fn disc_reading(me: Point2<f64>, bearing: f64, half: f64, c: Point2<f64>) -> f64 {
+        let u = Vector2::new(bearing.cos(), bearing.sin());
+        let o = me + u * R;
+        let d = c - o;
+        let a = off(bearing, d.y.atan2(d.x));
+        if a <= half {
+            return d.norm() - R;
+        }
+        let edge = a - half;
+        let (along, miss) = (d.norm() * edge.cos(), d.norm() * edge.sin());
+        if miss < R && along > 0.0 {
+            along - (R * R - miss * miss).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// A robot ahead along the wall, against it (so not made out), is no corner: the
+    /// robot waits behind it; the field's corner is one.
+    #[test]
+    fn a_robot_ahead_along_the_wall_is_no_corner() {
+        let walls = rect(720.0 * IN, 720.0 * IN, &Isometry2::identity());
+        let (wd, v, tol) = (24.0 * IN, 12.0 * IN, 1.0 * IN);
+        let me = Point2::new(300.0 * IN, 24.0 * IN);
+        // Its surface wall_distance ahead.
+        let other = Point2::new(me.x + wd + R, me.y);
+        let half = 12.5f64.to_radians();
+        let samples: Vec<Sample> = (0..360)
+            .map(|k| {
+                let bearing = (k as f64).to_radians();
+                let range =
+                    reading(me, bearing, half, &walls).min(disc_reading(me, bearing, half, other));
+                Sample { bearing, range }
+            })
+            .collect();
+        let seen = wall_readings(&samples, me, R, half, &[]);
+        let w =
+            nearest_wall(&seen, Vector2::new(1.0, 0.0), AHEAD_HALF_RAD).expect("the robot ahead");
+        assert!(
+            w.distance <= wd + tol,
+            "taken for a wall at {} in",
+            w.distance / IN
+        );
+        assert!(!extends_left(&seen, &w));
+        let s = follow(me, Vector2::new(1.0, 0.0), &seen, wd, v, tol);
+        assert!(!s.corner);
+        assert!(
+            (s.goal - me).norm() < 2.0 * IN,
+            "waits: {} in",
+            (s.goal - me).norm() / IN
+        );
+        // The corner itself goes on to the left.
+        let me = Point2::new(696.0 * IN, 24.0 * IN);
+        let seen = walls_seen(me, &walls);
+        let w = nearest_wall(&seen, Vector2::new(1.0, 0.0), AHEAD_HALF_RAD).unwrap();
+        assert!(extends_left(&seen, &w));
     }
 
     #[test]
