@@ -76,6 +76,12 @@ impl Brain {
         }
     }
 
+    /// Takes a new region (the driver's rendezvous command): the law projects onto
+    /// it from the next step.
+    pub fn set_region(&mut self, region: Region) {
+        self.region = region;
+    }
+
     /// The robot's id.
     pub fn id(&self) -> u32 {
         self.id

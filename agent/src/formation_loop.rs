@@ -9,7 +9,8 @@ use std::cell::RefCell;
 use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Heartbeat, Pub, SlicePub, SliceSub, Sub, Wake};
 use swarm::channels;
-use swarm::msg::{self, Goal, Odometry, RangeHeader, Sighting, Tick, WheelCmd};
+use swarm::goal::Command;
+use swarm::msg::{self, GoalKind, Odometry, RangeHeader, Sighting, Tick, WheelCmd};
 use swarm::process::{Process, Role};
 use swarm::time::Pacer;
 use swarm::topology::{Mode, RobotSpec, SensingKind, Topology};
@@ -20,7 +21,7 @@ struct Ports {
     range: Option<SliceSub<f32, RangeHeader>>,
     sighted: Option<SliceSub<Sighting, RangeHeader>>,
     tick: Sub<Tick>,
-    goal: Sub<Goal>,
+    goal: RefCell<crate::Goals>,
     cmd: Pub<WheelCmd>,
     perceived: SlicePub<Sighting, RangeHeader>,
     status: RefCell<Heartbeat>,
@@ -42,7 +43,7 @@ pub fn run(bus: &Bus, topo: &Topology, me: &RobotSpec, status: Heartbeat) -> Res
             .then(|| bus.subscribe_slice(&channels::SIGHTED.of(id), Role::Agent))
             .transpose()?,
         tick: bus.subscribe(&channels::CLOCK_TICK, Role::Agent)?,
-        goal: bus.subscribe(&channels::DRIVER_GOAL, Role::Agent)?,
+        goal: RefCell::new(crate::Goals::open(bus, topo, id)?),
         cmd: bus.publish(&channels::CMD.of(id))?,
         perceived: bus.publish_slice(&channels::PERCEIVED.of(id), topo.robots.len().max(1))?,
         status: RefCell::new(status),
@@ -105,11 +106,59 @@ fn act(
     Ok(cmd)
 }
 
-fn running(ports: &Ports, was: bool) -> Result<bool> {
-    Ok(match ports.goal.latest()? {
-        Some(g) => g.kind() == Ok(msg::GoalKind::Run),
-        None => was,
-    })
+/// Takes the commands due at `now_ns`: hold; run (the topology's own law); a line or
+/// a circle (its law, its radius), from wherever the robot stands. Whether it runs.
+fn take_due(
+    bus: &Bus,
+    ports: &Ports,
+    topo: &Topology,
+    brain: &mut FormationBrain,
+    (step, now_ns): (u64, u64),
+    lockstep: bool,
+    was: bool,
+) -> Result<bool> {
+    let mut running = was;
+    for c in ports.goal.borrow_mut().due(bus, now_ns, lockstep)? {
+        running = take(topo, brain, &c, running);
+        if c.source != msg::GoalSource::Supervisor || c.number > 2 {
+            crate::log_taken(brain.id(), &c, step, now_ns);
+        }
+    }
+    Ok(running)
+}
+
+/// One command: whether the robot runs after it.
+fn take(topo: &Topology, brain: &mut FormationBrain, c: &Command, was: bool) -> bool {
+    let own = topo.algorithm.law;
+    match c.kind {
+        GoalKind::Hold => false,
+        GoalKind::Run => {
+            let radius = topo.algorithm.formation.and_then(|f| f.radius_m);
+            brain.take(own, radius);
+            true
+        }
+        GoalKind::Line | GoalKind::Circle => {
+            let law = c.law_or(own).expect("a line or circle has a law");
+            // No radius given: the topology's own, when the law is its own.
+            let radius = c.radius_m.or_else(|| {
+                (law == own)
+                    .then(|| topo.algorithm.formation.and_then(|f| f.radius_m))
+                    .flatten()
+            });
+            brain.take(law, radius);
+            true
+        }
+        // The checker refuses rendezvous in a formation run, the supervisor a
+        // `drive rendezvous` to one: a robot that gets one anyway goes on as it was.
+        GoalKind::Rendezvous => {
+            eprintln!(
+                "{}: rendezvous command {} ignored: a formation robot has no region",
+                swarm::process::Process::Agent(brain.id()),
+                c.number
+            );
+            was
+        }
+    }
 }
 
 fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrain) -> Result<()> {
@@ -137,7 +186,8 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrai
         }
         let k = t.header.seq;
         sense(ports, brain)?;
-        is_running = running(ports, is_running)?;
+        let now = (k, t.header.sim_time_ns);
+        is_running = take_due(bus, ports, topo, brain, now, true, is_running)?;
         answered = Some((t, act(ports, brain, k, t.header.sim_time_ns, is_running)?));
         next_step = Some(k + 1);
     }
@@ -160,7 +210,7 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrai
         if let Some(s) = &ports.sighted {
             s.for_each(|h, d| brain.on_sighted(h, d))?;
         }
-        is_running = running(ports, is_running)?;
+        is_running = take_due(bus, ports, topo, brain, (cycle, clock_ns), false, is_running)?;
         act(ports, brain, cycle, clock_ns, is_running)?;
         cycle += 1;
         let next = pacer.next(Instant::now()).at;

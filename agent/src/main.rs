@@ -17,7 +17,10 @@ use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
 use swarm::channels;
 use swarm::latency::{Kind, Probe};
-use swarm::msg::{self, Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
+use swarm::goal::{Book, Command};
+use swarm::msg::{
+    self, Detection, FrameHeader, Goal, GoalCommand, GoalKind, Odometry, PoseMsg, Tick, WheelCmd,
+};
 use swarm::process::{AgentArgs, Process, Role};
 use swarm::run::RunSpec;
 use swarm::time::{ns_to_s, Pacer};
@@ -35,7 +38,7 @@ struct Ports {
     frames: SliceSub<Detection, FrameHeader>,
     neighbours: Vec<(u32, Sub<PoseMsg>)>,
     tick: Sub<Tick>,
-    goal: Sub<Goal>,
+    goal: RefCell<Goals>,
     pose: Pub<PoseMsg>,
     cmd: Pub<WheelCmd>,
     status: RefCell<Heartbeat>,
@@ -84,7 +87,7 @@ fn run(args: &AgentArgs) -> Result<()> {
             })
             .collect::<Result<_, _>>()?,
         tick: bus.subscribe(&channels::CLOCK_TICK, Role::Agent)?,
-        goal: bus.subscribe(&channels::DRIVER_GOAL, Role::Agent)?,
+        goal: RefCell::new(Goals::open(&bus, &topo, id)?),
         pose: bus.publish(&channels::POSE.of(id))?,
         cmd: bus.publish(&channels::CMD.of(id))?,
         status: RefCell::new(Heartbeat::new(&bus, process)?),
@@ -98,6 +101,88 @@ fn run(args: &AgentArgs) -> Result<()> {
     };
     let _ = ports.status.borrow_mut().phase(msg::Phase::Stopping);
     result
+}
+
+/// `driver/goal` as an agent reads it: every publisher's list, each command taken
+/// once at its time (`swarm::goal::Book`).
+pub(crate) struct Goals {
+    sub: SliceSub<GoalCommand, Goal>,
+    book: Book,
+    /// The topology has a `[[driver]]` schedule: a lockstep agent waits for it
+    /// before its first step, so that it takes the schedule at the same steps in
+    /// every run (the driver hands its list to late subscribers every 2 ms).
+    wait_for_driver: bool,
+    /// How long it waits for the driver's list at most.
+    timeout: Duration,
+    id: u32,
+}
+
+impl Goals {
+    pub(crate) fn open(bus: &Bus, topo: &Topology, id: u32) -> Result<Goals> {
+        Ok(Goals {
+            sub: bus.subscribe_slice(&channels::DRIVER_GOAL, Role::Agent)?,
+            book: Book::default(),
+            wait_for_driver: !topo.driver.is_empty(),
+            timeout: Duration::from_secs_f64(topo.timing.lockstep_timeout_s),
+            id,
+        })
+    }
+
+    /// The commands to take at `now_ns`, in order; `lockstep`: first waits for the
+    /// driver's list (bounded) if the run has one.
+    pub(crate) fn due(&mut self, bus: &Bus, now_ns: u64, lockstep: bool) -> Result<Vec<Command>> {
+        let book = &mut self.book;
+        self.sub.for_each(|g, recs| book.learn(g, recs))?;
+        if lockstep && self.wait_for_driver && !self.book.heard_driver {
+            let deadline = Instant::now() + self.timeout;
+            while !self.book.heard_driver {
+                if Instant::now() >= deadline {
+                    eprintln!(
+                        "{}: no driver schedule after {:?}: going on without it until it comes",
+                        Process::Agent(self.id),
+                        self.timeout
+                    );
+                    break;
+                }
+                if !bus.sleep(Duration::from_millis(1)) {
+                    break;
+                }
+                let book = &mut self.book;
+                self.sub.for_each(|g, recs| book.learn(g, recs))?;
+            }
+            self.wait_for_driver = false;
+        }
+        Ok(self.book.due(now_ns))
+    }
+}
+
+/// Says in the agent's log which command it took, and when.
+pub(crate) fn log_taken(id: u32, c: &Command, step: u64, now_ns: u64) {
+    eprintln!(
+        "{}: took {:?} command {}: {} (step {step}, t = {:.3} s)",
+        Process::Agent(id),
+        c.source,
+        c.number,
+        c.describe(),
+        ns_to_s(now_ns)
+    );
+}
+
+/// A rendezvous agent takes a command: hold, or run (with its new region, if the
+/// command has one for it); whether it runs now.
+fn take_rendezvous(brain: &mut Brain, c: &Command, step: u64, now_ns: u64) -> bool {
+    let id = brain.id();
+    if let Some((_, r)) = c.regions.iter().find(|(r, _)| *r == id) {
+        brain.set_region(r.clone());
+    }
+    // A line or circle is a formation agent's (the checker refuses them here; a
+    // `supervisor drive line` to a rendezvous run is refused by the supervisor).
+    let running = !matches!(c.kind, GoalKind::Hold);
+    // The supervisor's start (hold, run) is in every run: not worth a line.
+    if c.source != msg::GoalSource::Supervisor || c.number > 2 {
+        log_taken(id, c, step, now_ns);
+    }
+    running
 }
 
 /// Reads the sensors of one cycle, publishes the pose estimate (if any).
@@ -286,8 +371,8 @@ fn lockstep(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
                 idle(ports)?;
             }
         }
-        if let Some(g) = ports.goal.latest()? {
-            running = g.kind() == Ok(msg::GoalKind::Run);
+        for c in ports.goal.borrow_mut().due(bus, now_ns, true)? {
+            running = take_rendezvous(brain, &c, k, now_ns);
         }
         answered = Some((t, act(ports, brain, k, limit, now_ns, running)?));
         next_step = Some(k + 1);
@@ -316,8 +401,8 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut Brain) -> Res
         for (j, s) in &ports.neighbours {
             s.for_each(|p| brain.on_neighbour(*j, &p))?;
         }
-        if let Some(g) = ports.goal.latest()? {
-            running = g.kind() == Ok(msg::GoalKind::Run);
+        for c in ports.goal.borrow_mut().due(bus, now_ns, false)? {
+            running = take_rendezvous(brain, &c, cycle, now_ns);
         }
         act(ports, brain, cycle, u64::MAX, now_ns, running)?;
         phase(ports, brain, running)?;

@@ -11,7 +11,7 @@
 //! ([`Bus::stats_publisher`](crate::channel::Bus::stats_publisher)).
 
 use crate::msg::{
-    Ack, Detection, EventHeader, FrameHeader, Goal, Odometry, PoseMsg, RangeHeader, RobotTruth,
+    Ack, Detection, EventHeader, FrameHeader, Goal, GoalCommand, Odometry, PoseMsg, RangeHeader, RobotTruth,
     Sighting, Status, Tick, WheelCmd, WorldStateHeader,
 };
 use crate::process::Process;
@@ -137,9 +137,11 @@ pub const CAMERA_FRAME: Channel<Slice<Detection, FrameHeader>> = Channel::fixed(
     &[(Agent, Polled), (Supervisor, Sampled), (Recorder, Polled)],
 );
 
-/// `driver/goal`: hold or run. The world sleeps on it until the start; agents look
-/// at it each step.
-pub const DRIVER_GOAL: Channel<Goal> = Channel::fixed(
+/// `driver/goal`: the commands of the supervisor (hold, run, `supervisor drive`) and
+/// of the driver process (the `[[driver]]` schedule), each publisher's whole list in
+/// every message (see [`Goal`]). The world sleeps on it until the supervisor's run;
+/// agents look at it each step and take each command at its time.
+pub const DRIVER_GOAL: Channel<Slice<GoalCommand, Goal>> = Channel::fixed(
     "driver/goal",
     &[(World, Woken), (Agent, Polled), (Recorder, Polled)],
 );
@@ -217,6 +219,7 @@ pub fn status(of: Process) -> Channel<Status> {
         Process::Camera => Channel::fixed("camera/status", READERS),
         Process::Recorder => Channel::fixed("recorder/status", READERS),
         Process::Replay => Channel::fixed("replay/status", READERS),
+        Process::Driver => Channel::fixed("driver/status", READERS),
         Process::Agent(id) => PerRobot::new("status", READERS).of(id),
     }
 }

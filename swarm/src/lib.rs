@@ -17,6 +17,7 @@
 pub mod channel;
 pub mod channels;
 pub mod geometry;
+pub mod goal;
 pub mod latency;
 pub mod lens;
 pub mod lines;

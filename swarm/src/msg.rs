@@ -80,6 +80,8 @@ pub const SENDER_SUPERVISOR: u32 = 0x1_0002;
 pub const SENDER_RECORDER: u32 = 0x1_0003;
 /// Sender id of a replay's own messages (what it replays keeps its senders).
 pub const SENDER_REPLAY: u32 = 0x1_0004;
+/// Sender id of the driver process.
+pub const SENDER_DRIVER: u32 = 0x1_0005;
 
 impl Header {
     /// A header; the channel layer stamps its publish time and count at send.
@@ -440,39 +442,124 @@ pub struct EventHeader {
 pub const MAX_EVENT_BYTES: usize = 512;
 
 wire_enum! {
-    /// What `driver/goal` asks ([`Goal::kind`]).
+    /// What a command on `driver/goal` asks ([`GoalCommand::kind`]).
     pub enum GoalKind {
-        /// Hold still.
+        /// Hold still where the robots are.
         Hold = 0,
-        /// Run the algorithm.
+        /// Run the topology's own algorithm (its law, its regions).
         Run = 1,
+        /// Take a line formation, with the command's line law.
+        Line = 2,
+        /// Take a circle formation, with the command's circle law and radius.
+        Circle = 3,
+        /// Rendezvous (the thesis's laws): run, and take the command's new regions.
+        Rendezvous = 4,
     }
 }
 
-/// `driver/goal`: what the swarm is to do now.
+wire_enum! {
+    /// Who published a `driver/goal` message ([`Goal::source`]).
+    pub enum GoalSource {
+        /// The supervisor: the start (hold, then run) and `supervisor drive`.
+        Supervisor = 1,
+        /// The driver process: the topology's `[[driver]]` schedule.
+        Driver = 2,
+    }
+}
+
+wire_enum! {
+    /// A region's shape on the wire ([`GoalCommand::region`]).
+    pub enum RegionShape {
+        /// No region: the record is the command alone.
+        Absent = 0,
+        /// A disc: centre `p[0], p[1]`, radius `p[2]`.
+        Circle = 1,
+        /// An ellipse: centre `p[0], p[1]`, semi-axes `p[2]` and `p[3]`, the first
+        /// at `p[4]` radians from the x axis.
+        Ellipse = 2,
+        /// An axis-aligned box: lower-left `p[0], p[1]`, upper-right `p[2], p[3]`.
+        Box = 3,
+    }
+}
+
+/// `driver/goal` header: one publisher's whole list of commands so far, the records
+/// ([`GoalCommand`]) after it. Each message carries the whole list, so that the
+/// channel's history (its last message, per publisher) is all that a restarted agent
+/// needs to learn every command again; the agents take each (source, number) once.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("swarm::Goal/1")]
+#[type_name("swarm::Goal/2")]
 #[repr(C)]
 pub struct Goal {
     pub header: Header,
-    /// A [`GoalKind`] on the wire; read it with [`Goal::kind`].
-    pub kind: u32,
+    /// A [`GoalSource`] on the wire; read it with [`Goal::source`].
+    pub source: u32,
     pub reserved: u32,
 }
 
 impl Goal {
-    /// A goal of `kind`.
-    pub fn new(header: Header, kind: GoalKind) -> Self {
+    /// The header of a list from `source`.
+    pub fn new(header: Header, source: GoalSource) -> Self {
         Goal {
             header,
-            kind: kind.into(),
+            source: source.into(),
             reserved: 0,
         }
     }
 
-    /// What the swarm is asked, or the unknown value its publisher wrote.
+    /// Who sent it, or the unknown value its publisher wrote.
+    pub fn source(&self) -> Result<GoalSource, u32> {
+        GoalSource::try_from(self.source)
+    }
+}
+
+/// The whole swarm, in [`GoalCommand::robot`]: the record carries no region.
+pub const GOAL_ALL_ROBOTS: u32 = u32::MAX;
+
+/// One record of `driver/goal`: a command, or one robot's new region of a rendezvous
+/// command (the records of one command share its number and all but the region).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("swarm::GoalCommand/1")]
+#[repr(C)]
+pub struct GoalCommand {
+    /// The command's number within its source, from 1.
+    pub number: u32,
+    /// A [`GoalKind`] on the wire; read it with [`GoalCommand::kind`].
+    pub kind: u32,
+    /// The law, as `Law::wire` writes it (0: the default of the kind).
+    pub law: u32,
+    /// The robot whose region this record carries, or [`GOAL_ALL_ROBOTS`].
+    pub robot: u32,
+    /// The simulated time it takes effect (0: at once).
+    pub at_ns: u64,
+    /// The simulated time of the newest state its publisher knew when it issued it:
+    /// the order of commands "at once" for an agent that learns them late.
+    pub issued_ns: u64,
+    /// A circle's radius (metres); 0 for the law's own (the topology's).
+    pub radius_m: f64,
+    /// A [`RegionShape`] on the wire, and its numbers (metres, radians).
+    pub region: u32,
+    pub reserved: u32,
+    pub p: [f64; 5],
+}
+
+impl GoalCommand {
+    /// What it asks, or the unknown value its publisher wrote.
     pub fn kind(&self) -> Result<GoalKind, u32> {
         GoalKind::try_from(self.kind)
+    }
+
+    /// Its region's shape, or the unknown value its publisher wrote.
+    pub fn region_shape(&self) -> Result<RegionShape, u32> {
+        RegionShape::try_from(self.region)
+    }
+
+    /// When it is due: its time, or (at once) when it was issued.
+    pub fn due_ns(&self) -> u64 {
+        if self.at_ns == 0 {
+            self.issued_ns
+        } else {
+            self.at_ns
+        }
     }
 }
 
@@ -577,7 +664,9 @@ mod tests {
 
     #[test]
     fn goal_kinds_round_trip_and_unknown_ones_are_errors() {
-        round_trips(GoalKind::ALL, &[0, 1]);
+        round_trips(GoalKind::ALL, &[0, 1, 2, 3, 4]);
+        round_trips(GoalSource::ALL, &[1, 2]);
+        round_trips(RegionShape::ALL, &[0, 1, 2, 3]);
     }
 
     #[test]
@@ -599,9 +688,17 @@ mod tests {
         // The default command is a stop, as the zeroed message always was.
         assert_eq!(WheelCmd::default().kind(), Ok(CmdKind::Stop));
 
-        let goal = Goal::new(h, GoalKind::Run);
-        assert_eq!((goal.kind, goal.kind()), (1, Ok(GoalKind::Run)));
-        assert_eq!(Goal { kind: 9, ..goal }.kind(), Err(9));
+        let goal = Goal::new(h, GoalSource::Driver);
+        assert_eq!((goal.source, goal.source()), (2, Ok(GoalSource::Driver)));
+        assert_eq!(Goal { source: 9, ..goal }.source(), Err(9));
+        let c = GoalCommand {
+            kind: GoalKind::Circle.into(),
+            at_ns: 5,
+            issued_ns: 3,
+            ..Default::default()
+        };
+        assert_eq!((c.kind(), c.region_shape(), c.due_ns()), (Ok(GoalKind::Circle), Ok(RegionShape::Absent), 5));
+        assert_eq!(GoalCommand { at_ns: 0, ..c }.due_ns(), 3);
 
         let status = Status {
             phase: Phase::Localising.into(),

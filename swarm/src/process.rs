@@ -7,7 +7,9 @@
 //! reads it with the [`WorldArgs`], [`CameraArgs`] or [`AgentArgs`] parser: both ends
 //! of the contract are here, and a test holds them together.
 
-use crate::msg::{SENDER_CAMERA, SENDER_RECORDER, SENDER_REPLAY, SENDER_SUPERVISOR, SENDER_WORLD};
+use crate::msg::{
+    SENDER_CAMERA, SENDER_DRIVER, SENDER_RECORDER, SENDER_REPLAY, SENDER_SUPERVISOR, SENDER_WORLD,
+};
 use std::ffi::OsString;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -24,6 +26,9 @@ pub enum Process {
     /// Publishes a recording again on a fresh run's channels (`supervisor replay`):
     /// the one process of a replay run.
     Replay,
+    /// The thesis's Driver: publishes the topology's `[[driver]]` schedule on
+    /// `driver/goal` and reads nothing.
+    Driver,
 }
 
 /// A kind of process, as a channel's declaration names its readers
@@ -37,6 +42,8 @@ pub enum Role {
     Recorder,
     /// Reads no channel: it publishes what it replays.
     Replay,
+    /// Reads no channel: it publishes the driver's commands.
+    Driver,
 }
 
 impl fmt::Display for Role {
@@ -48,6 +55,7 @@ impl fmt::Display for Role {
             Role::Supervisor => "the supervisor",
             Role::Recorder => "the recorder",
             Role::Replay => "the replay",
+            Role::Driver => "the driver",
         })
     }
 }
@@ -64,6 +72,7 @@ impl Process {
             Process::Agent(_) => Role::Agent,
             Process::Recorder => Role::Recorder,
             Process::Replay => Role::Replay,
+            Process::Driver => Role::Driver,
         }
     }
 
@@ -77,6 +86,7 @@ impl Process {
             "camera" => Some(Process::Camera),
             "recorder" => Some(Process::Recorder),
             "replay" => Some(Process::Replay),
+            "driver" => Some(Process::Driver),
             _ => {
                 let id = name.strip_prefix(AGENT_PREFIX)?;
                 // `agent-03` or `agent-+3` would name agent 3 twice.
@@ -94,6 +104,7 @@ impl Process {
             Process::Agent(_) => "agent",
             Process::Recorder => "recorder",
             Process::Replay => "replayer",
+            Process::Driver => "driver",
         }
     }
 
@@ -105,6 +116,7 @@ impl Process {
             Process::Agent(id) => id,
             Process::Recorder => SENDER_RECORDER,
             Process::Replay => SENDER_REPLAY,
+            Process::Driver => SENDER_DRIVER,
         }
     }
 
@@ -116,6 +128,7 @@ impl Process {
             Process::Agent(id) => (2, id),
             Process::Recorder => (3, 0),
             Process::Replay => (4, 0),
+            Process::Driver => (5, 0),
         }
     }
 
@@ -127,6 +140,7 @@ impl Process {
             2 => Process::Agent(id),
             3 => Process::Recorder,
             4 => Process::Replay,
+            5 => Process::Driver,
             _ => return None,
         })
     }
@@ -158,6 +172,7 @@ impl fmt::Display for Process {
             Process::Agent(id) => write!(f, "{AGENT_PREFIX}{id}"),
             Process::Recorder => f.write_str("recorder"),
             Process::Replay => f.write_str("replay"),
+            Process::Driver => f.write_str("driver"),
         }
     }
 }
@@ -171,6 +186,7 @@ pub fn sender_name(sender: u32) -> String {
         SENDER_SUPERVISOR => "supervisor".into(),
         SENDER_RECORDER => Process::Recorder.to_string(),
         SENDER_REPLAY => Process::Replay.to_string(),
+        SENDER_DRIVER => Process::Driver.to_string(),
         id => Process::Agent(id).to_string(),
     }
 }
@@ -259,6 +275,7 @@ mod tests {
             Process::Agent(4_000),
             Process::Recorder,
             Process::Replay,
+            Process::Driver,
         ] {
             assert_eq!(Process::parse(&p.to_string()), Some(p));
             let (kind, id) = p.wire();

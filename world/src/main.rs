@@ -26,7 +26,7 @@ use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, SliceSub, Su
 use swarm::channels;
 use swarm::latency::{self, Kind, Probe};
 use swarm::msg::{
-    self, Ack, Goal, Header, Odometry, RangeHeader, RobotTruth, Sighting, Tick, WheelCmd,
+    self, Ack, Goal, GoalCommand, Header, Odometry, RangeHeader, RobotTruth, Sighting, Tick, WheelCmd,
 };
 use swarm::process::{Process, Role, WorldArgs};
 use swarm::resume::WorldResume;
@@ -58,7 +58,7 @@ struct Ports {
     /// Lockstep with a recorder: its acks (everything before tick k is recorded).
     recorder_ack: Option<Sub<Ack>>,
     status: RefCell<Heartbeat>,
-    goal: Sub<Goal>,
+    goal: SliceSub<GoalCommand, Goal>,
     /// End-to-end: an agent's command (and the exposure behind it) to its actuation.
     actuation: Probe,
     control_loop: Probe,
@@ -141,7 +141,7 @@ fn run(args: &WorldArgs) -> Result<()> {
             .then(|| bus.subscribe(&channels::RECORDER_ACK, Role::World))
             .transpose()?,
         status: RefCell::new(Heartbeat::new(&bus, Process::World)?),
-        goal: bus.subscribe(&channels::DRIVER_GOAL, Role::World)?,
+        goal: bus.subscribe_slice(&channels::DRIVER_GOAL, Role::World)?,
         actuation: Probe::new(latency::E2E_COMMAND_TO_ACTUATION, Kind::EndToEnd),
         control_loop: Probe::new(latency::E2E_EXPOSURE_TO_ACTUATION, Kind::EndToEnd),
     };
@@ -218,10 +218,12 @@ fn wait_for_start(bus: &Bus, ports: &Ports) -> Result<bool> {
     let ws = bus.waitset()?;
     let _g = ports.goal.attach(&ws)?;
     loop {
-        if let Some(g) = ports.goal.latest()? {
-            if g.kind() == Ok(msg::GoalKind::Run) {
-                return Ok(true);
-            }
+        let mut start = false;
+        ports
+            .goal
+            .for_each(|g, recs| start |= swarm::goal::is_start(g, recs))?;
+        if start {
+            return Ok(true);
         }
         if wait(&ws, Duration::from_secs(1))? == Wake::Terminate {
             return Ok(false);

@@ -240,6 +240,21 @@ names!(Law {
 });
 
 impl Law {
+    /// The law on the wire (`driver/goal`): its place in [`Law::NAMES`] from 1; 0 is
+    /// no law named.
+    pub fn wire(self) -> u32 {
+        Law::NAMES
+            .iter()
+            .position(|(_, l)| *l == self)
+            .map_or(0, |i| i as u32 + 1)
+    }
+
+    /// The law [`Law::wire`] wrote; `None` for 0 or an unknown value.
+    pub fn from_wire(wire: u32) -> Option<Law> {
+        let i = usize::try_from(wire.checked_sub(1)?).ok()?;
+        Law::NAMES.get(i).map(|(_, l)| *l)
+    }
+
     /// Whether it is one of seed 000's formation laws (randomly activated robots that
     /// sense each other with range sensors), not one of the rendezvous thesis's.
     pub fn is_formation(self) -> bool {
@@ -532,9 +547,49 @@ pub struct Topology {
     /// (`[activation]`).
     pub sensing: Option<Sensing>,
     pub activation: Option<Activation>,
+    /// The driver's schedule (`[[driver]]`), in increasing time; empty: no driver.
+    pub driver: Vec<DriverCommand>,
     /// Things that are legal but probably not what was meant.
     #[serde(skip)]
     pub warnings: Vec<String>,
+}
+
+/// What a `[[driver]]` command asks the swarm to take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Drive {
+    /// Hold still where the robots are.
+    Hold,
+    /// The topology's own algorithm.
+    Run,
+    /// A line, with a line law.
+    Line,
+    /// A circle, with a circle law and its radius.
+    Circle,
+    /// Rendezvous, with new regions for some robots.
+    Rendezvous,
+}
+
+names!(Drive {
+    Line => "line",
+    Circle => "circle",
+    Rendezvous => "rendezvous",
+    Hold => "hold",
+    Run => "run",
+});
+
+/// One command of the driver's schedule, checked against the topology.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DriverCommand {
+    /// Simulated time it takes effect, seconds (after the start).
+    pub at_s: f64,
+    pub formation: Drive,
+    /// Line and circle: the law (the topology's own when it is of the shape, else
+    /// line-modified or circle-modified).
+    pub law: Option<Law>,
+    /// Circle: the radius (metres; `None`: the topology's own circle radius).
+    pub radius_m: Option<f64>,
+    /// Rendezvous: new regions, by robot id.
+    pub regions: Vec<(u32, Region)>,
 }
 
 /// When the supervisor restarts a process that ended by itself.
@@ -628,6 +683,9 @@ impl Supervision {
             Process::Recorder => Some(&self.recorder),
             // A replay that fails is not started again from the beginning.
             Process::Replay => Some(&crate::topology::defaults::REPLAY_POLICY),
+            // The driver only publishes: restarted like the camera, it publishes the
+            // same schedule again (the agents take each command once).
+            Process::Driver => Some(&crate::topology::defaults::DEFAULT_POLICY),
             Process::Agent(id) => self.agents.get(&id),
         }
     }

@@ -335,3 +335,22 @@ pub(crate) struct RawIntensity {
     pub restarts: Option<S<i64>>,
     pub within: Option<S<f64>>,
 }
+
+/// One `[[driver]]` command.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawDriver {
+    pub at: Option<S<f64>>,
+    pub formation: Option<S<String>>,
+    pub law: Option<S<String>>,
+    pub radius: Option<S<f64>>,
+    pub regions: Option<S<Vec<S<RawDriverRegion>>>>,
+}
+
+/// One robot's new region in a `[[driver]]` rendezvous command.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawDriverRegion {
+    pub robot: S<i64>,
+    pub region: S<RawRegion>,
+}

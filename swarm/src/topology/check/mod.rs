@@ -15,6 +15,7 @@
 
 mod algorithm;
 mod camera;
+mod driver;
 mod field;
 mod formation;
 mod graph;
@@ -64,6 +65,7 @@ const TOP_KEYS: &[&str] = &[
     "sensing",
     "activation",
     "random_start",
+    "driver",
 ];
 
 type Span = Range<usize>;
@@ -113,6 +115,7 @@ struct Sections<'i> {
     sensing: Option<Tree<'i>>,
     activation: Option<Tree<'i>>,
     random_start: Option<Tree<'i>>,
+    driver: Option<Tree<'i>>,
 }
 
 impl<'a> Checker<'a> {
@@ -241,6 +244,7 @@ impl<'a> Checker<'a> {
                 "sensing" => &mut s.sensing,
                 "activation" => &mut s.activation,
                 "random_start" => &mut s.random_start,
+                "driver" => &mut s.driver,
                 other => {
                     let msg = unknown_key_message(other, "at the top level", TOP_KEYS);
                     self.err(&k.span(), msg);
@@ -504,7 +508,31 @@ impl<'a> Checker<'a> {
             None => Some(Record::default()),
         };
 
+        // The driver's schedule, against the run it commands.
+        let driver = match (&s.driver, &algorithm, &timing, &robots) {
+            (None, ..) => Some(Vec::new()),
+            (Some(t), Some(a), Some(timing), Some(robots)) => {
+                let ids: Vec<u32> = robots.iter().map(|r| r.spec.id).collect();
+                let body = base.as_ref().map_or(0.0, |b| b.body_radius_m);
+                let body = robots
+                    .iter()
+                    .map(|r| r.spec.params.body_radius_m)
+                    .fold(body, f64::max);
+                let run = driver::Run {
+                    law: a.law,
+                    own_radius_m: a.formation.and_then(|f| f.radius_m),
+                    body_radius_m: body,
+                    duration_s: timing.duration_s,
+                    robot_ids: &ids,
+                };
+                self.driver(t, &run)
+            }
+            // What it is checked against is broken: its errors come first.
+            (Some(_), ..) => None,
+        };
+
         Some(Topology {
+            driver: driver?,
             name: name?,
             seed: seed?,
             units: units?,
