@@ -210,7 +210,15 @@ fn realtime(bus: &Bus, ports: &Ports, topo: &Topology, brain: &mut FormationBrai
         if let Some(s) = &ports.sighted {
             s.for_each(|h, d| brain.on_sighted(h, d))?;
         }
-        is_running = take_due(bus, ports, topo, brain, (cycle, clock_ns), false, is_running)?;
+        is_running = take_due(
+            bus,
+            ports,
+            topo,
+            brain,
+            (cycle, clock_ns),
+            false,
+            is_running,
+        )?;
         act(ports, brain, cycle, clock_ns, is_running)?;
         cycle += 1;
         let next = pacer.next(Instant::now()).at;

@@ -16,8 +16,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Capacity, Heartbeat, Pub, SliceSub, Sub, Wake};
 use swarm::channels;
-use swarm::latency::{Kind, Probe};
 use swarm::goal::{Book, Command};
+use swarm::latency::{Kind, Probe};
 use swarm::msg::{
     self, Detection, FrameHeader, Goal, GoalCommand, GoalKind, Odometry, PoseMsg, Tick, WheelCmd,
 };

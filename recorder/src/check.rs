@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use swarm::channel::{Bus, Capacity};
 use swarm::channels;
-use swarm::msg::{Detection, FrameHeader, Goal, Odometry, PoseMsg, Tick, WheelCmd};
+use swarm::msg::{Detection, FrameHeader, Goal, GoalCommand, Odometry, PoseMsg, Tick, WheelCmd};
 use swarm::process::{Process, Role};
 use swarm::run::RunSpec;
 use swarm::topology::settings::with_settings;
@@ -27,7 +27,7 @@ use swarm::topology::{Mode, Topology};
 
 /// What the recording holds for one agent, step by step.
 struct Feed {
-    goals: Vec<Goal>,
+    goals: Vec<(Goal, Vec<GoalCommand>)>,
     ticks: Vec<Tick>,
     odometry: BTreeMap<u64, Odometry>,
     /// (delivery time, frame), in recorded order.
@@ -119,7 +119,8 @@ fn feed(rec: &Recording, topo: &Topology, id: u32) -> Result<Feed, RecordError> 
     for m in rec.messages() {
         let t = m.topic.as_str();
         if t == channels::DRIVER_GOAL.name() {
-            f.goals.push(decode(m)?);
+            let s = decode_slice::<GoalCommand, Goal>(m)?;
+            f.goals.push((s.header, s.records));
         } else if t == channels::CLOCK_TICK.name() {
             let tick: Tick = decode(m)?;
             // A restarted world announces a step again: the first announcement counts.
@@ -256,7 +257,7 @@ fn run_agent(
     dir: &Path,
 ) -> Result<CheckReport, CheckError> {
     let bus = Bus::open(spec, "replay", Capacity::for_robots(topo.robots.len()))?;
-    let goal = bus.publish(&channels::DRIVER_GOAL)?;
+    let goal = bus.publish_slice(&channels::DRIVER_GOAL, swarm::goal::MAX_GOAL_RECORDS)?;
     let tick = bus.publish(&channels::CLOCK_TICK)?;
     let odometry = bus.publish(&channels::ODOMETRY.of(id))?;
     let frames = bus.publish_slice(&channels::CAMERA_FRAME, topo.robots.len())?;
@@ -301,7 +302,7 @@ fn run_agent(
 fn drive(
     f: &Feed,
     tick: &swarm::channel::Pub<Tick>,
-    goal: &swarm::channel::Pub<Goal>,
+    goal: &swarm::channel::SlicePub<GoalCommand, Goal>,
     odometry: &swarm::channel::Pub<Odometry>,
     frames: &swarm::channel::SlicePub<Detection, FrameHeader>,
     poses: &[swarm::channel::Pub<PoseMsg>],
@@ -317,8 +318,10 @@ fn drive(
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    for g in &f.goals {
-        goal.send(*g)?;
+    // Every list as recorded, each source's in its header: the agent's book keeps
+    // them apart as its recorded self's did.
+    for (g, recs) in &f.goals {
+        goal.send_copy(*g, recs)?;
     }
     let mut report = CheckReport {
         process: String::new(),

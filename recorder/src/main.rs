@@ -93,13 +93,16 @@ fn taps(bus: &Bus, topo: &Topology) -> Result<Vec<Box<dyn Tap>>> {
     let mut all: Vec<Box<dyn Tap>> = vec![
         Box::new(SliceTap::new(bus, &channels::WORLD_STATE)?.viewed(ViewWriter::state)),
         SliceTap::open(bus, &channels::CAMERA_FRAME)?,
-        MsgTap::open(bus, &channels::DRIVER_GOAL)?,
+        SliceTap::open(bus, &channels::DRIVER_GOAL)?,
         Box::new(SliceTap::new(bus, &channels::SUPERVISOR_EVENT)?.viewed(ViewWriter::event)),
         MsgTap::open(bus, &channels::CLOCK_ACK)?,
     ];
     let mut processes = vec![Process::World, Process::Recorder];
     if topo.camera.enabled {
         processes.push(Process::Camera);
+    }
+    if !topo.driver.is_empty() {
+        processes.push(Process::Driver);
     }
     for r in &topo.robots {
         all.push(MsgTap::open(bus, &channels::ODOMETRY.of(r.id))?);

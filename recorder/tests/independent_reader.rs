@@ -7,7 +7,7 @@ use recorder::segment::{file_name, Segment};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use swarm::msg::{Goal, GoalKind, Header, PoseMsg};
+use swarm::msg::{Goal, GoalSource, Header, PoseMsg};
 
 fn read(path: &Path) -> Value {
     e2e::mcap_py::read(Path::new(env!("CARGO_TARGET_TMPDIR")), path)
@@ -32,7 +32,7 @@ fn write(s: &mut Segment, poses: std::ops::Range<u64>) {
         if k % 10 == 0 {
             let g = Goal::new(
                 Header::new(k, 0, swarm::msg::SENDER_SUPERVISOR),
-                GoalKind::Run,
+                GoalSource::Supervisor,
             );
             s.write(goal, (k / 10) as u32, k * 1_000, 0, &encode(&g))
                 .unwrap();
@@ -53,7 +53,7 @@ fn another_reader_finds_every_message_its_schema_and_the_attachment() {
     assert_eq!(r["messages"]["robot/3/pose"], 300, "{r}");
     assert_eq!(r["messages"]["driver/goal"], 30, "{r}");
     assert_eq!(r["schemas"]["robot/3/pose"], "swarm::PoseMsg/2");
-    assert_eq!(r["schemas"]["driver/goal"], "swarm::Goal/1");
+    assert_eq!(r["schemas"]["driver/goal"], "swarm::Goal/2");
     assert_eq!(r["encodings"]["robot/3/pose"], "bincode");
     let seq: Vec<u64> = r["sequences"]["robot/3/pose"]
         .as_array()

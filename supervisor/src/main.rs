@@ -161,6 +161,24 @@ enum Cmd {
         #[command(flatten)]
         run: RunArg,
     },
+    /// Command the running swarm's formation, as the driver does: `line`, `circle
+    /// --radius 28in`, `rendezvous`, `hold`, `run` (the topology's own algorithm).
+    Drive {
+        /// line, circle, rendezvous, hold, run.
+        formation: String,
+        /// The line or circle law (default: the run's own law when of that shape,
+        /// else line-modified or circle-modified).
+        #[arg(long)]
+        law: Option<String>,
+        /// A circle's radius: `28in`, `0.7m`, `700mm`, or `28` in the run's file units.
+        #[arg(long)]
+        radius: Option<String>,
+        /// When, in simulated seconds (default: at once).
+        #[arg(long)]
+        at: Option<f64>,
+        #[command(flatten)]
+        run: RunArg,
+    },
     /// End a running swarm as Ctrl-C would: summary written, every process stopped.
     Shutdown {
         #[command(flatten)]
@@ -314,6 +332,21 @@ fn main() -> ExitCode {
         Cmd::Stop { name, run } => ask(&run, Request::Stop { name }),
         Cmd::Start { name, run } => ask(&run, Request::Start { name }),
         Cmd::Shutdown { run } => ask(&run, Request::Shutdown),
+        Cmd::Drive {
+            formation,
+            law,
+            radius,
+            at,
+            run,
+        } => ask(
+            &run,
+            Request::Drive {
+                formation,
+                law,
+                radius,
+                at_s: at,
+            },
+        ),
         Cmd::Bench { what, args } => bench(what, &args),
         Cmd::Info { path } => recording(&["info".into(), path.into()]),
         Cmd::Replay {
@@ -818,6 +851,7 @@ impl Ending<'_> {
             outcome.restarts,
             outcome.given_up,
         );
+        s.timeline = outcome.timeline;
         if let Some((tracker, activations)) = &self.formation {
             let mut tracker = tracker.clone();
             let last = world

@@ -70,6 +70,25 @@ pub struct RestartRecord {
     pub died_mono_ns: u64,
 }
 
+/// One command of the driver's or the supervisor's (`supervisor drive`) in the
+/// summary's `timeline`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DriverEntry {
+    /// `driver` (the `[[driver]]` schedule) or `supervisor` (`supervisor drive`).
+    pub source: String,
+    /// Its number within its source.
+    pub number: u32,
+    /// What it asks, in words (`circle (circle-modified, r = 0.711 m) at 120 s`).
+    pub command: String,
+    /// The simulated time it was given for (`null`: at once).
+    pub at_s: Option<f64>,
+    /// The simulated time of the newest state when it was issued.
+    pub issued_s: f64,
+    /// The first state the supervisor read at or after its due time: when it took
+    /// effect as far as the supervisor's samples tell (`null`: the run ended first).
+    pub took_effect_s: Option<f64>,
+}
+
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -105,6 +124,9 @@ pub struct Summary {
     pub recording: Option<Recording>,
     /// The pictures drawn from the recording at the end (`--no-plot`: none).
     pub pictures: Vec<String>,
+    /// The driver's commands and `supervisor drive`'s, in the order they were
+    /// issued (the start's hold and run left out).
+    pub timeline: Vec<DriverEntry>,
     /// Formation laws only: the line's figures of merit (`crate::formation`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub formation: Option<crate::formation::FormationSummary>,
@@ -239,6 +261,7 @@ pub fn build(
         given_up,
         recording: None,
         pictures: Vec::new(),
+        timeline: Vec::new(),
         formation: None,
     }
 }

@@ -30,7 +30,7 @@ use crate::formation::Tracker;
 use crate::logs::{clock_stamp, Log};
 use crate::policy::{self, Asked, Death, Decision, Restarts, RunPhase};
 use crate::profile::Book;
-use crate::summary::{ExitStatus, FinalPose, RestartRecord};
+use crate::summary::{DriverEntry, ExitStatus, FinalPose, RestartRecord};
 use crate::watch::{self, Stall, STALL};
 use anyhow::{bail, Result};
 use indicatif::ProgressBar;
@@ -39,10 +39,12 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Child;
 use std::time::{Duration, Instant, SystemTime};
-use swarm::channel::{Bus, Pub, SlicePub, SliceSub, Sub};
+use swarm::channel::{Bus, SlicePub, SliceSub, Sub};
 use swarm::channels;
+use swarm::goal::Command;
 use swarm::msg::{
-    self, Detection, FrameHeader, Goal, Header, RobotTruth, Status, WorldStateHeader,
+    self, Detection, FrameHeader, Goal, GoalCommand, GoalKind, GoalSource, Header, RobotTruth,
+    Status, WorldStateHeader,
 };
 use swarm::process::{Process, Role};
 use swarm::resume::WorldResume;
@@ -165,6 +167,22 @@ pub enum Ended {
     GaveUp(String),
 }
 
+/// A command's row of the summary's timeline.
+fn entry(c: &Command, issued_ns: u64) -> DriverEntry {
+    DriverEntry {
+        source: match c.source {
+            GoalSource::Supervisor => "supervisor",
+            GoalSource::Driver => "driver",
+        }
+        .into(),
+        number: c.number,
+        command: c.describe(),
+        at_s: (c.at_ns != 0).then(|| c.at_ns as f64 * 1e-9),
+        issued_s: issued_ns as f64 * 1e-9,
+        took_effect_s: None,
+    }
+}
+
 /// How serious a lifecycle event is (Foxglove's log levels).
 #[derive(Debug, Clone, Copy)]
 enum Level {
@@ -178,6 +196,7 @@ pub struct Outcome {
     pub exits: Vec<ExitStatus>,
     pub restarts: Vec<RestartRecord>,
     pub given_up: Vec<String>,
+    pub timeline: Vec<DriverEntry>,
 }
 
 /// The supervisor of one run.
@@ -188,7 +207,13 @@ pub struct Supervisor<'a> {
     server: Server,
     state_sub: SliceSub<RobotTruth, WorldStateHeader>,
     frame_sub: SliceSub<Detection, FrameHeader>,
-    goal: Pub<Goal>,
+    /// `driver/goal`: the supervisor's own list (hold, run, `supervisor drive`),
+    /// sent whole each time (see `swarm::goal`).
+    goal: SlicePub<GoalCommand, Goal>,
+    commands: Vec<Command>,
+    /// The driver's schedule and `supervisor drive`'s commands, for the summary.
+    timeline: Vec<DriverEntry>,
+    topo: &'a Topology,
     /// `supervisor/event`: every lifecycle line of a process's log, for the recording.
     events: SlicePub<u8, msg::EventHeader>,
     last_state: Option<WorldResume>,
@@ -263,16 +288,23 @@ impl<'a> Supervisor<'a> {
             for r in &topo.robots {
                 add(Process::Agent(r.id))?;
             }
+            if !topo.driver.is_empty() {
+                add(Process::Driver)?;
+            }
             if topo.record.enabled {
                 add(Process::Recorder)?;
             }
         }
-        let goal = bus.publish(&channels::DRIVER_GOAL)?;
-        goal.send(Goal::new(
-            Header::new(0, 0, msg::SENDER_SUPERVISOR),
-            msg::GoalKind::Hold,
-        ))?;
-        Ok(Supervisor {
+        let goal = bus.publish_slice(&channels::DRIVER_GOAL, swarm::goal::MAX_GOAL_RECORDS)?;
+        let timeline = if spec.overrides.replay.is_some() {
+            Vec::new()
+        } else {
+            swarm::goal::schedule(&topo.driver)
+                .iter()
+                .map(|c| entry(c, 0))
+                .collect()
+        };
+        let mut sup = Supervisor {
             spec,
             bus,
             procs,
@@ -280,6 +312,9 @@ impl<'a> Supervisor<'a> {
             state_sub: bus.subscribe_slice(&channels::WORLD_STATE, Role::Supervisor)?,
             frame_sub: bus.subscribe_slice(&channels::CAMERA_FRAME, Role::Supervisor)?,
             goal,
+            commands: Vec::new(),
+            timeline,
+            topo,
             events: bus.publish_slice(&channels::SUPERVISOR_EVENT, msg::MAX_EVENT_BYTES)?,
             last_state: None,
             last_frame: None,
@@ -298,8 +333,102 @@ impl<'a> Supervisor<'a> {
                 .formation
                 .filter(|_| topo.algorithm.law.is_formation())
                 .map(|f| Tracker::new(&f)),
-        })
+        };
+        // Held until every process is ready.
+        sup.command(GoalKind::Hold, None, None, 0)?;
+        Ok(sup)
     }
+
+    /// Adds a command to the supervisor's list and publishes the whole list; a
+    /// command after the start's hold and run goes into the timeline, the log and the
+    /// recording (`supervisor/event`). What it said, or why not.
+    pub(crate) fn command(
+        &mut self,
+        kind: GoalKind,
+        law: Option<swarm::topology::Law>,
+        radius_m: Option<f64>,
+        at_ns: u64,
+    ) -> Result<String> {
+        let issued_ns = self
+            .last_state
+            .as_ref()
+            .map_or(0, |s| s.header.header.sim_time_ns);
+        let c = Command {
+            source: GoalSource::Supervisor,
+            number: self.commands.len() as u32 + 1,
+            kind,
+            law,
+            radius_m,
+            at_ns,
+            issued_ns,
+            regions: Vec::new(),
+        };
+        let mut list = self.commands.clone();
+        list.push(c.clone());
+        let records = swarm::goal::list_records(&list).map_err(anyhow::Error::msg)?;
+        self.goal.send_copy(
+            Goal::new(
+                Header::new(list.len() as u64, issued_ns, msg::SENDER_SUPERVISOR),
+                GoalSource::Supervisor,
+            ),
+            &records,
+        )?;
+        self.commands = list;
+        let text = format!("supervisor command {}: {}", c.number, c.describe());
+        if c.number > 2 {
+            self.timeline.push(entry(&c, issued_ns));
+            self.say(text.clone());
+            self.driver_event(&text);
+        }
+        Ok(text)
+    }
+
+    /// A driver command's line in the recording: as a lifecycle event of the driver.
+    fn driver_event(&mut self, text: &str) {
+        let (process_kind, process_id) = Process::Driver.wire();
+        let sim_time_ns = self
+            .last_state
+            .as_ref()
+            .map_or(0, |s| s.header.header.sim_time_ns);
+        let header = msg::EventHeader {
+            header: Header::new(0, sim_time_ns, msg::SENDER_SUPERVISOR),
+            process_kind,
+            process_id,
+            level: Level::Info as u32,
+            reserved: 0,
+        };
+        let bytes = &text.as_bytes()[..text.len().min(msg::MAX_EVENT_BYTES)];
+        let _ = self.events.send_copy(header, bytes);
+    }
+
+    /// The commands due by the state at `sim_ns` took effect (as far as the
+    /// supervisor's samples tell); a new shape resets the formation figures.
+    fn took_effect(&mut self, sim_ns: u64) {
+        let t = sim_ns as f64 * 1e-9;
+        let mut changed = Vec::new();
+        for e in self
+            .timeline
+            .iter_mut()
+            .filter(|e| e.took_effect_s.is_none())
+        {
+            let due = e.at_s.unwrap_or(e.issued_s);
+            if t + 1e-12 >= due {
+                e.took_effect_s = Some(t);
+                changed.push(e.command.clone());
+            }
+        }
+        for text in changed {
+            let text = format!("took effect by t = {t:.3} s: {text}");
+            self.driver_event(&text);
+            self.shape_changed(&text);
+        }
+    }
+
+    /// Where the formation figures learn of a new shape.
+    // LEAD: call `Tracker::set_shape(law, radius)` (supervisor/src/formation.rs,
+    // another helper's) here once it exists; the figures now go on judging the
+    // topology's own shape.
+    fn shape_changed(&mut self, _what: &str) {}
 
     /// The number of processes.
     pub fn len(&self) -> usize {
@@ -366,10 +495,7 @@ impl<'a> Supervisor<'a> {
             }
         }
         self.started = true;
-        self.goal.send(Goal::new(
-            Header::new(1, 0, msg::SENDER_SUPERVISOR),
-            msg::GoalKind::Run,
-        ))?;
+        self.command(GoalKind::Run, None, None, 0)?;
         Ok(true)
     }
 
@@ -387,6 +513,9 @@ impl<'a> Supervisor<'a> {
                 .last_state
                 .as_ref()
                 .map(|s| s.header.header.sim_time_ns);
+            if let Some(t) = sim_ns {
+                self.took_effect(t);
+            }
             if stall.sim_time(sim_ns, now) {
                 if let Some((t, poses)) = self.final_poses() {
                     progress(t, &poses);

@@ -11,8 +11,8 @@
 //! ([`Bus::stats_publisher`](crate::channel::Bus::stats_publisher)).
 
 use crate::msg::{
-    Ack, Detection, EventHeader, FrameHeader, Goal, GoalCommand, Odometry, PoseMsg, RangeHeader, RobotTruth,
-    Sighting, Status, Tick, WheelCmd, WorldStateHeader,
+    Ack, Detection, EventHeader, FrameHeader, Goal, GoalCommand, Odometry, PoseMsg, RangeHeader,
+    RobotTruth, Sighting, Status, Tick, WheelCmd, WorldStateHeader,
 };
 use crate::process::Process;
 use crate::process::Role::{self, Agent, Camera, Recorder, Supervisor, World};

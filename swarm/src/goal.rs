@@ -16,9 +16,7 @@
 //! every run.
 
 use crate::geometry::Region;
-use crate::msg::{
-    Goal, GoalCommand, GoalKind, GoalSource, RegionShape, GOAL_ALL_ROBOTS,
-};
+use crate::msg::{Goal, GoalCommand, GoalKind, GoalSource, RegionShape, GOAL_ALL_ROBOTS};
 use crate::topology::{Drive, DriverCommand, Law};
 use std::collections::HashSet;
 
@@ -349,8 +347,20 @@ mod tests {
     fn commands_go_to_the_wire_and_back_with_their_regions() {
         let mut c = cmd(GoalSource::Driver, 3, GoalKind::Rendezvous, 7, 0);
         c.regions = vec![
-            (2, Region::Circle { center: Point2::new(1.0, 2.0), radius: 0.5 }),
-            (5, Region::Box { min: Point2::new(0.0, 0.0), max: Point2::new(1.0, 1.0) }),
+            (
+                2,
+                Region::Circle {
+                    center: Point2::new(1.0, 2.0),
+                    radius: 0.5,
+                },
+            ),
+            (
+                5,
+                Region::Box {
+                    min: Point2::new(0.0, 0.0),
+                    max: Point2::new(1.0, 1.0),
+                },
+            ),
         ];
         let mut circle = cmd(GoalSource::Driver, 4, GoalKind::Circle, 9, 0);
         circle.law = Some(Law::CircleExisting);
@@ -358,7 +368,9 @@ mod tests {
         let (g, recs) = message(GoalSource::Driver, &[c.clone(), circle.clone()]);
         assert_eq!(recs.len(), 3);
         assert_eq!(decode(&g, &recs), (vec![c, circle], 0));
-        let poly = Region::Polygon { vertices: vec![Point2::origin(); 3] };
+        let poly = Region::Polygon {
+            vertices: vec![Point2::origin(); 3],
+        };
         assert!(region_to_wire(&poly).unwrap_err().contains("polygon"));
     }
 
@@ -387,7 +399,11 @@ mod tests {
         assert_eq!(kinds(b.due(150)), [GoalKind::Circle]);
         // A live hold issued at 160 before the line at 200; an agent that learns
         // everything late (a restart) takes them all in their order.
-        let live = [start[0].clone(), start[1].clone(), cmd(GoalSource::Supervisor, 3, GoalKind::Hold, 0, 160)];
+        let live = [
+            start[0].clone(),
+            start[1].clone(),
+            cmd(GoalSource::Supervisor, 3, GoalKind::Hold, 0, 160),
+        ];
         let (g2, r2) = message(GoalSource::Supervisor, &live);
         b.learn(&g2, &r2);
         assert_eq!(kinds(b.due(170)), [GoalKind::Hold]);
@@ -399,7 +415,13 @@ mod tests {
         late.learn(&g2, &r2);
         assert_eq!(
             kinds(late.due(300)),
-            [GoalKind::Hold, GoalKind::Run, GoalKind::Circle, GoalKind::Hold, GoalKind::Line]
+            [
+                GoalKind::Hold,
+                GoalKind::Run,
+                GoalKind::Circle,
+                GoalKind::Hold,
+                GoalKind::Line
+            ]
         );
     }
 

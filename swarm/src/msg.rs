@@ -697,7 +697,10 @@ mod tests {
             issued_ns: 3,
             ..Default::default()
         };
-        assert_eq!((c.kind(), c.region_shape(), c.due_ns()), (Ok(GoalKind::Circle), Ok(RegionShape::Absent), 5));
+        assert_eq!(
+            (c.kind(), c.region_shape(), c.due_ns()),
+            (Ok(GoalKind::Circle), Ok(RegionShape::Absent), 5)
+        );
         assert_eq!(GoalCommand { at_ns: 0, ..c }.due_ns(), 3);
 
         let status = Status {

@@ -224,6 +224,17 @@ pub struct RecorderArgs {
     pub run: PathBuf,
 }
 
+/// The driver's command line.
+#[derive(Debug, clap::Parser)]
+#[command(
+    about = "The driver process of a swarm run: publishes the topology's [[driver]] schedule (started by the supervisor)"
+)]
+pub struct DriverArgs {
+    /// The run directory.
+    #[arg(long)]
+    pub run: PathBuf,
+}
+
 /// An agent's command line.
 #[derive(Debug, clap::Parser)]
 #[command(about = "One robot's agent process in a swarm run")]

@@ -348,6 +348,9 @@ pub fn process_names(dir: &Path) -> Vec<String> {
         names.push("camera".into());
     }
     names.extend(topo.robots.iter().map(|r| format!("agent-{}", r.id)));
+    if !topo.driver.is_empty() {
+        names.push("driver".into());
+    }
     if topo.record.enabled {
         names.push("recorder".into());
     }

@@ -26,7 +26,8 @@ use swarm::channel::{wait, Bus, Capacity, Heartbeat, Pub, SlicePub, SliceSub, Su
 use swarm::channels;
 use swarm::latency::{self, Kind, Probe};
 use swarm::msg::{
-    self, Ack, Goal, GoalCommand, Header, Odometry, RangeHeader, RobotTruth, Sighting, Tick, WheelCmd,
+    self, Ack, Goal, GoalCommand, Header, Odometry, RangeHeader, RobotTruth, Sighting, Tick,
+    WheelCmd,
 };
 use swarm::process::{Process, Role, WorldArgs};
 use swarm::resume::WorldResume;

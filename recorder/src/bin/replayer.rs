@@ -160,14 +160,16 @@ fn run(args: &RecorderArgs) -> Result<()> {
             outs.insert(&m.topic, open(&bus, &m.topic, topo.robots.len(), beams)?);
         }
     }
-    let goal = bus.subscribe(&channels::DRIVER_GOAL, Role::Agent)?;
+    let goal = bus.subscribe_slice(&channels::DRIVER_GOAL, Role::Agent)?;
     let mut status = Heartbeat::new(&bus, Process::Replay)?;
     status.phase(msg::Phase::Ready)?;
     // The supervisor starts the run once every process is ready.
-    while !goal
-        .latest()?
-        .is_some_and(|g| g.kind() == Ok(msg::GoalKind::Run))
-    {
+    let mut started = false;
+    while !started {
+        goal.for_each(|g, recs| started |= swarm::goal::is_start(g, recs))?;
+        if started {
+            break;
+        }
         if !bus.sleep(Duration::from_millis(5)) {
             return Ok(());
         }

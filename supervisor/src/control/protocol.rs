@@ -21,6 +21,19 @@ pub enum Request {
     Start { name: String },
     /// End the run as Ctrl-C would.
     Shutdown,
+    /// A driver's command to the running swarm (`supervisor drive`): `formation`
+    /// (line, circle, rendezvous, hold, run), a law, a circle's radius as written
+    /// (`28in`, `0.7m`, `28` in the run's file units), and when (simulated seconds;
+    /// none: at once).
+    Drive {
+        formation: String,
+        #[serde(default)]
+        law: Option<String>,
+        #[serde(default)]
+        radius: Option<String>,
+        #[serde(default)]
+        at_s: Option<f64>,
+    },
     /// The run's latency profile so far; `pairs`: with every (publisher, subscriber)
     /// pair of each channel.
     Latency {

@@ -40,6 +40,151 @@ pub trait Supervised {
     fn rows(&self) -> Vec<Row>;
     /// The run's latency profile so far.
     fn latency(&mut self, recent: bool) -> anyhow::Result<Report>;
+    /// Publishes a driver command; what was sent, or why not.
+    fn drive(&mut self, d: Drive) -> Result<String, String>;
+}
+
+/// `supervisor drive`'s request, as the verb hands it on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drive {
+    pub formation: String,
+    pub law: Option<String>,
+    pub radius: Option<String>,
+    pub at_s: Option<f64>,
+}
+
+/// What `supervisor drive` asks, checked against the run: the kind, the law (line
+/// and circle: named, else the topology's own when of the shape, else the modified
+/// one), the radius (metres) and when (`at_ns`, 0: at once). `now_s`: the newest
+/// state's simulated time.
+pub fn drive_command(
+    d: &Drive,
+    topo: &swarm::topology::Topology,
+    now_s: f64,
+) -> Result<
+    (
+        swarm::msg::GoalKind,
+        Option<swarm::topology::Law>,
+        Option<f64>,
+        u64,
+    ),
+    String,
+> {
+    use swarm::msg::GoalKind;
+    use swarm::topology::{Drive as D, Law};
+    let names: Vec<&str> = D::NAMES.iter().map(|(n, _)| *n).collect();
+    let Some(f) = D::NAMES
+        .iter()
+        .find(|(n, _)| *n == d.formation)
+        .map(|(_, f)| *f)
+    else {
+        return Err(format!(
+            "unknown formation {:?}: one of {}",
+            d.formation,
+            names.join(", ")
+        ));
+    };
+    let own = topo.algorithm.law;
+    match f {
+        D::Line | D::Circle if !own.is_formation() => {
+            return Err(format!("a {} needs seed 000's formation agents; this run's robots run the {} rendezvous law", f.name(), own.name()))
+        }
+        D::Rendezvous if own.is_formation() => {
+            return Err(format!("rendezvous needs the thesis's agents (camera, graph, regions); this run's robots run the {} formation law", own.name()))
+        }
+        _ => {}
+    }
+    let law = match &d.law {
+        None => None,
+        Some(w) => Some(
+            Law::NAMES
+                .iter()
+                .find(|(n, _)| n == w)
+                .map(|(_, l)| *l)
+                .ok_or_else(|| format!("unknown law {w:?}"))?,
+        ),
+    };
+    let resolved = match (f, law) {
+        (D::Line, Some(l)) if l.is_line() => Some(l),
+        (D::Circle, Some(l)) if l.is_circle() => Some(l),
+        (_, Some(l)) => {
+            return Err(format!(
+                "law {} does not fit formation {}: lines take a line law, circles a circle law, the others none",
+                l.name(),
+                f.name()
+            ))
+        }
+        (D::Line, None) => Some(if own.is_line() { own } else { Law::LineModified }),
+        (D::Circle, None) => Some(if own.is_circle() { own } else { Law::CircleModified }),
+        (_, None) => None,
+    };
+    let radius = match &d.radius {
+        None => None,
+        Some(_) if f != D::Circle => {
+            return Err(format!("--radius is for a circle, not {}", f.name()))
+        }
+        Some(text) => Some(parse_length(text, topo.units)?),
+    };
+    let body = topo
+        .robots
+        .iter()
+        .map(|r| r.params.body_radius_m)
+        .fold(0.0, f64::max);
+    if f == D::Circle {
+        match radius {
+            Some(r) if r <= body => {
+                return Err(format!(
+                    "radius {r} m must be more than the robots' body radius ({body} m)"
+                ))
+            }
+            Some(_) => {}
+            None if resolved == Some(own)
+                && topo.algorithm.formation.and_then(|x| x.radius_m).is_some() => {}
+            None => {
+                return Err(
+                    "a circle needs --radius (this run's own law is not that circle law)".into(),
+                )
+            }
+        }
+    }
+    let at_ns = match d.at_s {
+        None => 0,
+        Some(at) if !(at.is_finite() && at >= now_s) => {
+            return Err(format!(
+                "--at {at} s is before the swarm's time now ({now_s:.3} s)"
+            ))
+        }
+        Some(at) if at >= topo.timing.duration_s => {
+            return Err(format!(
+                "--at {at} s is not within the run's duration of {} s",
+                topo.timing.duration_s
+            ))
+        }
+        Some(at) => swarm::time::s_to_ns(at).max(1),
+    };
+    let kind: GoalKind = swarm::goal::kind_of(f);
+    Ok((kind, law, radius, at_ns))
+}
+
+/// A length as `drive --radius` takes it: `28in`, `0.7m`, `700mm`, or `28` in the
+/// run's file units; in metres.
+pub fn parse_length(text: &str, units: swarm::topology::Unit) -> Result<f64, String> {
+    use swarm::topology::Unit;
+    let t = text.trim();
+    let mut by: Vec<(&str, Unit)> = Unit::NAMES.to_vec();
+    // "mm" before "m".
+    by.sort_by_key(|(n, _)| std::cmp::Reverse(n.len()));
+    let (number, unit) = by
+        .iter()
+        .find_map(|(n, u)| t.strip_suffix(n).map(|x| (x.trim(), *u)))
+        .unwrap_or((t, units));
+    match number.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x * unit.metres()),
+        _ => Err(format!(
+            "radius {text:?}: a positive number, with m, mm or in (without: the run's {})",
+            units.name()
+        )),
+    }
 }
 
 /// The process called `name`, or the refusal that lists the run's processes.
@@ -77,6 +222,25 @@ pub fn handle(s: &mut impl Supervised, r: Request) -> Response {
             }
             Err(e) => Response::refuse(format!("reading the statistics: {e:#}")),
         },
+        Request::Drive {
+            formation,
+            law,
+            radius,
+            at_s,
+        } => {
+            if s.ending() {
+                return Response::refuse("the run is ending");
+            }
+            match s.drive(Drive {
+                formation,
+                law,
+                radius,
+                at_s,
+            }) {
+                Ok(m) => Response::done(m),
+                Err(e) => Response::refuse(e),
+            }
+        }
         Request::Shutdown => {
             s.shut_down();
             Response::done("shutting the swarm down")
@@ -244,6 +408,9 @@ mod tests {
         fn shut_down(&mut self) {
             self.shut_down = true;
         }
+        fn drive(&mut self, d: Drive) -> Result<String, String> {
+            Err(format!("no driver here ({})", d.formation))
+        }
         fn run_dir(&self) -> PathBuf {
             "/tmp/run".into()
         }
@@ -266,6 +433,18 @@ mod tests {
 
     fn name(n: &str) -> String {
         n.to_string()
+    }
+
+    #[test]
+    fn drive_lengths_take_their_unit_or_the_runs() {
+        use swarm::topology::Unit;
+        assert!((parse_length("28in", Unit::M).unwrap() - 0.7112).abs() < 1e-12);
+        assert!((parse_length("0.7m", Unit::In).unwrap() - 0.7).abs() < 1e-12);
+        assert!((parse_length("700mm", Unit::In).unwrap() - 0.7).abs() < 1e-12);
+        assert!((parse_length("28", Unit::In).unwrap() - 0.7112).abs() < 1e-12);
+        for bad in ["", "-1in", "x", "1ft", "0"] {
+            assert!(parse_length(bad, Unit::M).is_err(), "{bad:?}");
+        }
     }
 
     #[test]

@@ -104,4 +104,11 @@ impl Supervised for Supervisor<'_> {
     fn latency(&mut self, recent: bool) -> Result<Report> {
         self.latency_report(recent)
     }
+
+    fn drive(&mut self, d: crate::control::verbs::Drive) -> Result<String, String> {
+        let (kind, law, radius, at_ns) =
+            crate::control::verbs::drive_command(&d, self.topo, self.sim_time_s())?;
+        self.command(kind, law, radius, at_ns)
+            .map_err(|e| format!("publishing the command: {e:#}"))
+    }
 }

@@ -107,6 +107,7 @@ impl Supervisor<'_> {
                 })
                 .collect(),
             restarts: self.records.clone(),
+            timeline: self.timeline.clone(),
             given_up: self
                 .procs
                 .iter()

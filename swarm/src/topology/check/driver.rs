@@ -68,7 +68,10 @@ impl Checker<'_> {
         let at = match &r.at {
             Some(v) => self.num(v, &format!("{ctx}at"), Dim::Time, Rule::Positive),
             None => {
-                self.err(&raw.span(), format!("{ctx}missing `at`, the simulated time (seconds) it takes effect"));
+                self.err(
+                    &raw.span(),
+                    format!("{ctx}missing `at`, the simulated time (seconds) it takes effect"),
+                );
                 None
             }
         };
@@ -76,7 +79,10 @@ impl Checker<'_> {
             if at >= run.duration_s {
                 self.err(
                     &v.span(),
-                    format!("{ctx}at = {} s is not within the run's duration of {} s", at, run.duration_s),
+                    format!(
+                        "{ctx}at = {} s is not within the run's duration of {} s",
+                        at, run.duration_s
+                    ),
                 );
             }
             if let Some((before, _)) = last {
@@ -136,7 +142,11 @@ impl Checker<'_> {
         let law = match (formation, law) {
             (_, None) => None,
             (Drive::Line | Drive::Circle, Some(None)) => Some(if formation == Drive::Line {
-                if run.law.is_line() { run.law } else { Law::LineModified }
+                if run.law.is_line() {
+                    run.law
+                } else {
+                    Law::LineModified
+                }
             } else if run.law.is_circle() {
                 run.law
             } else {
@@ -152,13 +162,22 @@ impl Checker<'_> {
                     Drive::Circle => "a circle law (circle-existing, circle-modified, circle-merge, circle-limited-range)".to_string(),
                     other => format!("no law: `law` is for the line and circle formations, not {}", other.name()),
                 };
-                self.err(&lv.span(), format!("{ctx}law \"{}\" does not fit formation \"{}\": it takes {what}", l.name(), f.name()));
+                self.err(
+                    &lv.span(),
+                    format!(
+                        "{ctx}law \"{}\" does not fit formation \"{}\": it takes {what}",
+                        l.name(),
+                        f.name()
+                    ),
+                );
                 fine = false;
                 None
             }
         };
         let radius = match &r.radius {
-            Some(v) => self.num(v, &format!("{ctx}radius"), Dim::Length, Rule::Positive).map(Some),
+            Some(v) => self
+                .num(v, &format!("{ctx}radius"), Dim::Length, Rule::Positive)
+                .map(Some),
             None => Some(None),
         };
         let radius = match (formation, radius) {
@@ -197,7 +216,13 @@ impl Checker<'_> {
             }
             (f, Some(Some(_))) => {
                 let v = r.radius.as_ref().expect("read");
-                self.err(&v.span(), format!("{ctx}`radius` is for the circle formation, not {}", f.name()));
+                self.err(
+                    &v.span(),
+                    format!(
+                        "{ctx}`radius` is for the circle formation, not {}",
+                        f.name()
+                    ),
+                );
                 fine = false;
                 None
             }
@@ -206,21 +231,35 @@ impl Checker<'_> {
         let mut regions = Vec::new();
         if let Some(list) = &r.regions {
             if formation != Drive::Rendezvous {
-                self.err(&list.span(), format!("{ctx}`regions` are for the rendezvous formation, not {}", formation.name()));
+                self.err(
+                    &list.span(),
+                    format!(
+                        "{ctx}`regions` are for the rendezvous formation, not {}",
+                        formation.name()
+                    ),
+                );
                 fine = false;
             }
             for (j, g) in list.get_ref().iter().enumerate() {
                 let g = g.get_ref();
                 let id = *g.robot.get_ref();
                 let rctx = format!("{ctx}region {}: ", j + 1);
-                let known = u32::try_from(id).ok().filter(|id| run.robot_ids.contains(id));
+                let known = u32::try_from(id)
+                    .ok()
+                    .filter(|id| run.robot_ids.contains(id));
                 let Some(id) = known else {
-                    self.err(&g.robot.span(), format!("{rctx}no robot {id} in the topology"));
+                    self.err(
+                        &g.robot.span(),
+                        format!("{rctx}no robot {id} in the topology"),
+                    );
                     fine = false;
                     continue;
                 };
                 if regions.iter().any(|(r, _)| *r == id) {
-                    self.err(&g.robot.span(), format!("{rctx}robot {id} is given two regions in one command"));
+                    self.err(
+                        &g.robot.span(),
+                        format!("{rctx}robot {id} is given two regions in one command"),
+                    );
                     fine = false;
                     continue;
                 }
