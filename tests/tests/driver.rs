@@ -5,8 +5,8 @@
 //! test asserts of a run is what that run always does, however loaded the machine.
 
 use e2e::{
-    assert_nothing_left, ctl, number as f, patient_topology, run_dir, run_patient, start_file,
-    wait_status,
+    assert_nothing_left, ctl, is_back, kill, number as f, patient_topology, pid_of, run_dir,
+    run_patient, start_file, status, wait_status, wait_until,
 };
 use std::time::Duration;
 
@@ -50,7 +50,11 @@ fn the_driver_takes_a_line_to_a_circle_and_back() {
             id,
             "circle (circle-modified, r = 0.711 m) at 150 s"
         ));
-        assert!(took(&done.run_dir, id, "line at 300 s"));
+        assert!(took(
+            &done.run_dir,
+            id,
+            "line (line-modified) at 300 s (step 6000,"
+        ));
         assert!(
             took(&done.run_dir, id, "(step 3000,"),
             "the circle at the step of 150 s"
@@ -61,6 +65,23 @@ fn the_driver_takes_a_line_to_a_circle_and_back() {
         f(fm, "straightness_m") < 2.0 * INCH,
         "the line again: {s:#}"
     );
+}
+
+/// The same run to just before the circle: the modified line stands (the world's
+/// figures of its last state).
+#[test]
+fn the_line_stands_before_the_driver_s_circle() {
+    let done = run_patient(
+        "driver-before",
+        "driver-line-circle.toml",
+        &["--duration", "149"],
+        LIMIT,
+    );
+    let s = done.assert_ended(0, &[]);
+    assert!(f(&s["formation"], "straightness_m") < 2.0 * INCH, "{s:#}");
+    // Nothing taken yet: the first command is due at 150 s.
+    let t = timeline(&s);
+    assert!(t.iter().all(|e| e["took_effect_s"].is_null()), "{s:#}");
 }
 
 /// The same run to 299 s, the end of the circle: the robots stand on the circle of
@@ -112,6 +133,7 @@ fn drive_hold_then_line_reach_a_running_swarm() {
     let dir = run_dir("driver-live");
     let file = patient_topology(&dir, "driver-line-circle.toml", "");
     let sup = start_file(&dir, &file, &[]);
+    e2e::wait_running(&sup);
     wait_status(&dir, LIMIT, "simulated time past 20 s", |s| {
         f(s, "sim_time_s") > 20.0
     });
@@ -178,4 +200,53 @@ fn drive_without_a_swarm_is_a_clear_error() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.trim().is_empty() && !err.contains("panicked"), "{err}");
+}
+
+/// A killed agent learns the commands again from the channel's history and takes
+/// those due, in order; a killed driver publishes the same schedule again and no
+/// agent takes a command twice.
+#[test]
+fn a_restarted_agent_learns_the_schedule_again_and_a_restarted_driver_changes_nothing() {
+    let dir = run_dir("driver-restart");
+    let file = patient_topology(&dir, "driver-line-circle.toml", "");
+    let sup = start_file(&dir, &file, &[]);
+    e2e::wait_running(&sup);
+    wait_status(&dir, LIMIT, "the circle's time", |s| {
+        f(s, "sim_time_s") >= 200.0
+    });
+    for name in ["agent-3", "driver"] {
+        let before = pid_of(&status(&dir), name);
+        kill(before, libc::SIGKILL);
+        wait_until(Duration::from_secs(120), "back", || {
+            is_back(&status(&dir), name, Some(before))
+        });
+    }
+    let done = sup.wait(LIMIT);
+    assert_nothing_left(&dir);
+    let s = done.assert_ended(0, &[]);
+    let log = |id: u32| {
+        std::fs::read_to_string(dir.join("logs").join(format!("agent-{id}.log"))).unwrap()
+    };
+    let count = |text: &str, what: &str| text.matches(what).count();
+    // Robot 3: the circle in its first life, again in its second; the line once.
+    assert_eq!(
+        count(&log(3), "took Driver command 1: circle"),
+        2,
+        "{}",
+        log(3)
+    );
+    assert_eq!(
+        count(&log(3), "took Driver command 2: line"),
+        1,
+        "{}",
+        log(3)
+    );
+    for id in [1, 2, 4, 5, 6] {
+        assert_eq!(count(&log(id), "took Driver command 1"), 1, "{}", log(id));
+        assert_eq!(count(&log(id), "took Driver command 2"), 1, "{}", log(id));
+    }
+    assert!(
+        f(&s["formation"], "straightness_m") < 2.0 * INCH,
+        "the line again: {s:#}"
+    );
 }
