@@ -177,7 +177,7 @@ fn entry(c: &Command, issued_ns: u64) -> DriverEntry {
         .into(),
         number: c.number,
         command: c.describe(),
-        at_s: (c.at_ns != 0).then(|| c.at_ns as f64 * 1e-9),
+        at_s: (c.at_ns != 0).then_some(c.at_ns as f64 * 1e-9),
         issued_s: issued_ns as f64 * 1e-9,
         took_effect_s: None,
     }
