@@ -14,6 +14,16 @@ use swarm::geometry::{team_optimum, Region};
 use swarm::msg::{PoseMsg, RobotTruth};
 use swarm::topology::Topology;
 
+/// The ideal rendezvous scenario: the pictures' cases below are a rendezvous run's
+/// (estimates, regions), whichever file sorts first in topologies/.
+fn ideal_rendezvous() -> Topology {
+    topologies()
+        .into_iter()
+        .find(|(n, _)| n == "ideal-rendezvous")
+        .expect("ideal-rendezvous.toml")
+        .1
+}
+
 fn topologies() -> Vec<(String, Topology)> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../topologies");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -269,7 +279,7 @@ fn every_topology_gives_five_pictures_drawn_on_and_written_as_the_png_they_are()
 
 #[test]
 fn a_picture_without_its_data_is_skipped_with_the_reason_and_not_written() {
-    let (_, topo) = topologies().remove(0);
+    let topo = ideal_rendezvous();
     let mut data = run(topo);
     data.estimates.clear();
     let pictures = render(&data, &[]).expect("drawn");
@@ -352,7 +362,7 @@ fn regions_of_every_shape_are_drawn_in_their_robots_colour() {
 
 #[test]
 fn bad_input_is_an_error_that_says_what_and_never_a_panic() {
-    let (_, topo) = topologies().remove(0);
+    let topo = ideal_rendezvous();
     let mut data = run(topo);
 
     let empty = RunData {
@@ -435,7 +445,7 @@ fn bad_input_is_an_error_that_says_what_and_never_a_panic() {
 
     // A topology no file would give: a field and a body beyond any run, a region
     // wider than the Earth, one with no finite number.
-    let mut data = run(topologies().remove(0).1);
+    let mut data = run(ideal_rendezvous());
     data.topology.field.max.x = 1e300;
     data.topology.robots[0].params.body_radius_m = f64::MAX;
     data.topology.robots[1].region = Region::Circle {
