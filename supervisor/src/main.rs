@@ -445,6 +445,14 @@ fn check(file: &Path) -> Result<ExitCode> {
             w.x, w.y
         ));
     }
+    // The driver's schedule, as its process will publish it.
+    for c in swarm::goal::schedule(&topo.driver) {
+        report.push_str(&format!(
+            "  driver command {}: {}\n",
+            c.number,
+            c.describe()
+        ));
+    }
     for w in &topo.warnings {
         report.push_str(w.trim_end());
         report.push('\n');
