@@ -250,3 +250,54 @@ fn a_restarted_agent_learns_the_schedule_again_and_a_restarted_driver_changes_no
         "the line again: {s:#}"
     );
 }
+
+/// Rendezvous: at 10 s the driver gives every robot a new region, each half a metre
+/// down and left of its own; the team's meeting point moves with them (the sum of
+/// distances to translated discs is least at the translated point), and the team
+/// ends there, not at the topology's optimum.
+#[test]
+fn a_rendezvous_command_moves_the_meeting_point() {
+    let dir = run_dir("driver-rendezvous");
+    let mut extra =
+        String::from("\n[[driver]]\nat = 10\nformation = \"rendezvous\"\nregions = [\n");
+    for (id, x, y) in [(1, 4.5, 4.0), (2, 1.5, 4.5), (3, 2.0, 1.5), (4, 4.0, 2.0)] {
+        extra += &format!(
+            "  {{ robot = {id}, region = {{ circle = {{ center = [{}, {}], radius = 0.3 }} }} }},\n",
+            x - 0.5,
+            y - 0.5
+        );
+    }
+    extra += "]\n";
+    let file = patient_topology(&dir, "ideal-rendezvous.toml", &extra);
+    // 14 s after the command: over four of the team mean's time constants (1/beta).
+    let done = start_file(&dir, &file, &["--duration", "24"]).wait(LIMIT);
+    assert_nothing_left(&dir);
+    let s = done.assert_ended(0, &[]);
+    let o: Vec<f64> = s["optimum"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let m: Vec<f64> = s["final_mean"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let moved = (
+        (m[0] - (o[0] - 0.5)).hypot(m[1] - (o[1] - 0.5)),
+        (m[0] - o[0]).hypot(m[1] - o[1]),
+    );
+    assert!(
+        moved.0 < 0.05 && moved.1 > 0.6,
+        "mean {m:?}, optimum {o:?}: {s:#}"
+    );
+    for id in 1..=4 {
+        assert!(took(
+            &dir,
+            id,
+            "rendezvous (new regions for robots 1, 2, 3, 4) at 10 s"
+        ));
+    }
+}
