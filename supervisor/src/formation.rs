@@ -198,8 +198,7 @@ impl Tracker {
     }
 
     /// The shape judged now.
-    // For the driver's law switches, as `set_shape`.
-    #[allow(dead_code)]
+    #[cfg(test)]
     pub fn shape(&self) -> Shape {
         self.shape
     }
@@ -213,7 +212,6 @@ impl Tracker {
     /// figures are then the new shape's. Returns false, changing nothing, for a law
     /// that is no formation law.
     // The driver's law switches call it (`supervise.rs`, when a command takes effect).
-    #[allow(dead_code)]
     pub fn set_shape(&mut self, law: Law, radius_m: Option<f64>) -> bool {
         let Some(shape) = Shape::of(law, radius_m.or(self.radius_m)) else {
             return false;
