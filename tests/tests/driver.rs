@@ -41,8 +41,11 @@ fn the_driver_takes_a_line_to_a_circle_and_back() {
         assert_eq!(e["source"], "driver", "{e:#}");
         assert_eq!(f(e, "at_s"), at, "{e:#}");
         assert!(e["command"].as_str().unwrap().starts_with(what), "{e:#}");
+        // The first state the supervisor sampled at or after the time: within one
+        // sampling gap of it, however loaded the machine.
         let eff = f(e, "took_effect_s");
-        assert!(eff >= at && eff < at + 5.0, "{e:#}");
+        let gap = f(&s["formation"], "largest_sample_gap_s");
+        assert!(eff >= at && eff <= at + gap + 1e-9, "{e:#}, gap {gap} s");
     }
     for id in 1..=6 {
         assert!(took(
@@ -199,7 +202,10 @@ fn drive_without_a_swarm_is_a_clear_error() {
     let out = ctl(&dir, &["drive", "circle", "--radius", "28in"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!err.trim().is_empty() && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("is not a run directory") && !err.contains("panicked"),
+        "{err}"
+    );
 }
 
 /// A killed agent learns the commands again from the channel's history and takes
