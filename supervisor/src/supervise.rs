@@ -183,8 +183,8 @@ fn entry(c: &Command, issued_ns: u64, topo: &Topology) -> DriverEntry {
         .into(),
         number: c.number,
         command: c.describe(),
-        at_s: (c.at_ns != 0).then_some(c.at_ns as f64 * 1e-9),
-        issued_s: issued_ns as f64 * 1e-9,
+        at_s: (c.at_ns != 0).then_some(c.at_ns as f64 / 1e9),
+        issued_s: issued_ns as f64 / 1e9,
         took_effect_s: None,
     }
 }
@@ -387,7 +387,14 @@ impl<'a> Supervisor<'a> {
 
     /// A driver command's line in the recording: as a lifecycle event of the driver.
     fn driver_event(&mut self, text: &str) {
-        let (process_kind, process_id) = Process::Driver.wire();
+        self.publish_event(Process::Driver, Level::Info, text);
+    }
+
+    /// A line on `supervisor/event` about `process`, stamped with the simulated time
+    /// of the newest state read (a recording that cannot take it loses the line, not
+    /// the run).
+    fn publish_event(&mut self, process: Process, level: Level, text: &str) {
+        let (process_kind, process_id) = process.wire();
         let sim_time_ns = self
             .last_state
             .as_ref()
@@ -396,7 +403,7 @@ impl<'a> Supervisor<'a> {
             header: Header::new(0, sim_time_ns, msg::SENDER_SUPERVISOR),
             process_kind,
             process_id,
-            level: Level::Info as u32,
+            level: level as u32,
             reserved: 0,
         };
         let bytes = &text.as_bytes()[..text.len().min(msg::MAX_EVENT_BYTES)];
@@ -406,7 +413,7 @@ impl<'a> Supervisor<'a> {
     /// The commands due by the state at `sim_ns` took effect (as far as the
     /// supervisor's samples tell); a new shape resets the formation figures.
     fn took_effect(&mut self, sim_ns: u64) {
-        let t = sim_ns as f64 * 1e-9;
+        let t = sim_ns as f64 / 1e9;
         let mut changed = Vec::new();
         for e in self
             .timeline
@@ -636,20 +643,8 @@ impl<'a> Supervisor<'a> {
     fn lifecycle(&mut self, i: usize, level: Level, text: &str) {
         let p = &mut self.procs[i];
         p.log.event(text);
-        let (process_kind, process_id) = p.process.wire();
-        let sim_time_ns = self
-            .last_state
-            .as_ref()
-            .map_or(0, |s| s.header.header.sim_time_ns);
-        let header = msg::EventHeader {
-            header: Header::new(0, sim_time_ns, msg::SENDER_SUPERVISOR),
-            process_kind,
-            process_id,
-            level: level as u32,
-            reserved: 0,
-        };
-        let bytes = &text.as_bytes()[..text.len().min(msg::MAX_EVENT_BYTES)];
-        let _ = self.events.send_copy(header, bytes);
+        let process = p.process;
+        self.publish_event(process, level, text);
     }
 
     /// Process `i` ended: reap, log, keep what a replacement needs, clean, decide.

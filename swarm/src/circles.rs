@@ -32,14 +32,7 @@ pub fn fit_circle(points: &[Point2<f64>]) -> Option<Circle> {
         return None;
     }
     let n = points.len() as f64;
-    let centroid = Point2::from(points.iter().map(|p| p.coords).sum::<Vector2<f64>>() / n);
-    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in points {
-        let d = p - centroid;
-        sxx += d.x * d.x;
-        syy += d.y * d.y;
-        sxy += d.x * d.y;
-    }
+    let (centroid, [sxx, syy, sxy]) = crate::lines::scatter(points);
     let spread = sxx + syy;
     if !(spread > 0.0 && spread.is_finite()) {
         return None;

@@ -82,7 +82,7 @@ impl Command {
         if self.at_ns == 0 {
             s += " at once";
         } else {
-            s += &format!(" at {} s", self.at_ns as f64 * 1e-9);
+            s += &format!(" at {} s", self.at_ns as f64 / 1e9);
         }
         s
     }

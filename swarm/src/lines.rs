@@ -18,14 +18,9 @@ pub struct Line {
     pub oriented: bool,
 }
 
-/// The total-least-squares line of `points`: the one that minimises the sum of
-/// squared perpendicular distances, i.e. the principal axis of their scatter
-/// (`x cos(theta) + y sin(theta) = r` of the seed's least-squares law, with no
-/// singularity for vertical lines). `None` without points.
-pub fn fit_line(points: &[Point2<f64>]) -> Option<Line> {
-    if points.is_empty() {
-        return None;
-    }
+/// The centroid of `points` (not empty) and their scatter about it: the sums of
+/// `dx^2`, `dy^2` and `dx dy`. The line's and the circle's fits start from it.
+pub fn scatter(points: &[Point2<f64>]) -> (Point2<f64>, [f64; 3]) {
     let n = points.len() as f64;
     let centroid = Point2::from(points.iter().map(|p| p.coords).sum::<Vector2<f64>>() / n);
     let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
@@ -35,6 +30,18 @@ pub fn fit_line(points: &[Point2<f64>]) -> Option<Line> {
         syy += d.y * d.y;
         sxy += d.x * d.y;
     }
+    (centroid, [sxx, syy, sxy])
+}
+
+/// The total-least-squares line of `points`: the one that minimises the sum of
+/// squared perpendicular distances, i.e. the principal axis of their scatter
+/// (`x cos(theta) + y sin(theta) = r` of the seed's least-squares law, with no
+/// singularity for vertical lines). `None` without points.
+pub fn fit_line(points: &[Point2<f64>]) -> Option<Line> {
+    if points.is_empty() {
+        return None;
+    }
+    let (centroid, [sxx, syy, sxy]) = scatter(points);
     // The major eigenvector of [[sxx, sxy], [sxy, syy]] is at this angle; the gap
     // between the eigenvalues says whether there is a major one.
     let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);

@@ -2,35 +2,18 @@
 //! reported where it is written (file:line:column).
 
 mod common;
-use common::{bad, ok, pos};
+use common::{expect_at, ok};
 
-const IDEAL: &str = include_str!("../../topologies/driver-line-circle.toml");
+const DRIVEN: &str = include_str!("../../topologies/driver-line-circle.toml");
 const NOMADS: &str = include_str!("../../topologies/line-modified.toml");
 const RENDEZVOUS: &str = include_str!("../../topologies/thesis-circles.toml");
 
-fn expect_at(text: &str, needle: &str, fragments: &[&str]) {
-    let e = bad(text);
-    let at = pos(text, needle);
-    let found = e
-        .diagnostics
-        .iter()
-        .any(|d| (d.line, d.column) == at && fragments.iter().all(|f| d.message.contains(f)));
-    assert!(
-        found,
-        "no diagnostic at {}:{} with {fragments:?}; got:\n{e}",
-        at.0, at.1
-    );
-    assert!(e
-        .to_string()
-        .contains(&format!("test.toml:{}:{}:", at.0, at.1)));
-}
-
 #[test]
 fn the_scenario_s_schedule_is_read_in_si_with_its_laws() {
-    let t = ok(IDEAL);
+    let t = ok(DRIVEN);
     assert_eq!(t.driver.len(), 2);
     let c = &t.driver[0];
-    assert_eq!((c.at_s, c.formation.name()), (150.0, "circle"));
+    assert_eq!((c.at_s, c.formation.name()), (200.0, "circle"));
     assert_eq!(c.law.map(|l| l.name()), Some("circle-modified"));
     assert!((c.radius_m.unwrap() - 28.0 * 0.0254).abs() < 1e-12);
     // No law named: the topology's own line law.
@@ -39,21 +22,21 @@ fn the_scenario_s_schedule_is_read_in_si_with_its_laws() {
 
 #[test]
 fn bad_driver_commands_are_reported_where_they_are_written() {
-    let t = IDEAL.replace("at = 300", "at = 100");
+    let t = DRIVEN.replace("at = 500", "at = 100");
     expect_at(&t, "at = @100", &["increasing time"]);
-    let t = IDEAL.replace("at = 300", "at = 5000");
+    let t = DRIVEN.replace("at = 500", "at = 5000");
     expect_at(&t, "at = @5000", &["duration"]);
-    let t = IDEAL.replace("formation = \"line\"", "formation = \"square\"");
+    let t = DRIVEN.replace("formation = \"line\"", "formation = \"square\"");
     expect_at(
         &t,
         "formation = @\"square\"",
         &["unknown driver formation", "\"circle\""],
     );
-    let t = IDEAL.replace("law = \"circle-modified\"", "law = \"line-existing\"");
+    let t = DRIVEN.replace("law = \"circle-modified\"", "law = \"line-existing\"");
     expect_at(&t, "law = @\"line-existing\"", &["does not fit"]);
-    let t = IDEAL.replace("radius = 28\n", "");
+    let t = DRIVEN.replace("radius = 28\n", "");
     expect_at(&t, "formation = @\"circle\"", &["needs `radius`"]);
-    let t = IDEAL.replace("formation = \"line\"", "formation = \"rendezvous\"");
+    let t = DRIVEN.replace("formation = \"line\"", "formation = \"rendezvous\"");
     expect_at(
         &t,
         "formation = @\"rendezvous\"",

@@ -5,7 +5,7 @@
 use swarm::topology::{Avoid, Law, RobotKind, SensingKind};
 
 mod common;
-use common::{bad, ok, pos};
+use common::{bad, expect_at, ok};
 
 /// A formation file in inches that the bad files below are made from.
 const GOOD: &str = r#"name = "line"
@@ -57,24 +57,6 @@ start = [30, 30]
 fn with(old: &str, new: &str) -> String {
     assert_eq!(GOOD.matches(old).count(), 1, "`{old}` must occur once");
     GOOD.replacen(old, new, 1)
-}
-
-/// The error has a diagnostic at `needle`'s position whose message has every fragment.
-fn expect_at(text: &str, needle: &str, fragments: &[&str]) {
-    let e = bad(text);
-    let at = pos(text, needle);
-    let found = e
-        .diagnostics
-        .iter()
-        .any(|d| (d.line, d.column) == at && fragments.iter().all(|f| d.message.contains(f)));
-    assert!(
-        found,
-        "no diagnostic at {}:{} with {fragments:?}; got:\n{e}",
-        at.0, at.1
-    );
-    assert!(e
-        .to_string()
-        .contains(&format!("test.toml:{}:{}:", at.0, at.1)));
 }
 
 const IN: f64 = 0.0254;

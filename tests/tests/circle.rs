@@ -81,3 +81,67 @@ fn lockstep_circle_runs_repeat_bit_for_bit() {
         assert_eq!(sa["formation"][key], sb["formation"][key], "{key}");
     }
 }
+
+/// Figure 8(b): the existing circle asked for 120 in on robots whose sonars (150 in
+/// here) cannot see across it breaks into separate groups.
+#[test]
+fn the_existing_circle_at_120_in_breaks_into_groups() {
+    let done = run_patient(
+        "circle-120",
+        "circle-existing-120.toml",
+        &["--duration", "900"],
+        LIMIT,
+    );
+    let s = done.assert_ended(0, &[]);
+    let c = circle(&s);
+    assert!(c["groups"].as_u64().unwrap() >= 2, "{c:#}");
+}
+
+/// Figure 11: merge-then-circle forms a circle wider than the sonars see across
+/// (seed 12: one of the seeds whose ring closes, see README.md's table). Each robot
+/// moves `r` out from its place in the merged cluster, so the circle is wider than
+/// `r` by about the cluster's radius.
+#[test]
+fn merge_then_circle_forms_a_circle_wider_than_the_sonars_reach() {
+    let done = run_patient(
+        "circle-merge",
+        "circle-merge-120.toml",
+        &["--seed", "12"],
+        LIMIT,
+    );
+    let s = done.assert_ended(0, &[]);
+    let c = circle(&s);
+    assert_eq!(c["groups"], 1, "{c:#}");
+    assert!(f(c, "radial_rms_ratio") < 0.1, "{c:#}");
+    let ratio = f(c, "radius_ratio");
+    assert!(ratio > 1.0 && ratio < 1.4, "{c:#}");
+    // Across the circle is farther than a robot's rings reach.
+    assert!(
+        2.0 * f(c, "circle_radius_m") > f(c, "sensing_range_m"),
+        "{c:#}"
+    );
+    assert_eq!(s["contacts"], 0, "{s:#}");
+}
+
+/// Figure 12: the limited range. Six Nomads start anywhere in a 60 by 50 ft field,
+/// most out of each other's sonar range; each finds a wall, goes round three
+/// corners, works out the field's centre in its own frame, goes there, and the team
+/// ends in one group about the centre, in a rough circle.
+#[test]
+fn the_limited_range_gathers_every_robot_from_the_large_field() {
+    let done = run_patient("circle-limited", "circle-limited-range.toml", &[], LIMIT);
+    let s = done.assert_ended(0, &[]);
+    let c = circle(&s);
+    assert_eq!(c["groups"], 1, "{c:#}");
+    let inch = 0.0254;
+    let (cx, cy) = (360.0 * inch, 300.0 * inch);
+    for p in s["final_poses"].as_array().unwrap() {
+        let d = (f(p, "x_m") - cx).hypot(f(p, "y_m") - cy);
+        assert!(
+            d < 100.0 * inch,
+            "robot {} ends {d} m from the centre: {s:#}",
+            p["id"]
+        );
+    }
+    assert_eq!(s["contacts"], 0, "{s:#}");
+}

@@ -36,3 +36,23 @@ pub fn pos(text: &str, needle: &str) -> (usize, usize) {
         + 1;
     (line, col)
 }
+
+/// The error of `text` has a diagnostic at `needle`'s position ([`pos`]) whose
+/// message has every fragment, and its text names `test.toml:line:column:`.
+#[allow(dead_code)] // not every test file places errors
+pub fn expect_at(text: &str, needle: &str, fragments: &[&str]) {
+    let e = bad(text);
+    let at = pos(text, needle);
+    let found = e
+        .diagnostics
+        .iter()
+        .any(|d| (d.line, d.column) == at && fragments.iter().all(|f| d.message.contains(f)));
+    assert!(
+        found,
+        "no diagnostic at {}:{} with {fragments:?}; got:\n{e}",
+        at.0, at.1
+    );
+    assert!(e
+        .to_string()
+        .contains(&format!("test.toml:{}:{}:", at.0, at.1)));
+}
