@@ -48,7 +48,7 @@ fn run(args: &DriverArgs) -> Result<()> {
     let records = list_records(&list).map_err(anyhow::Error::msg)?;
     let goal = bus.publish_slice(&channels::DRIVER_GOAL, MAX_GOAL_RECORDS)?;
     let mut status = Heartbeat::new(&bus, Process::Driver)?;
-    goal.send_copy(
+    goal.send_copy_waking(
         Goal::new(Header::new(0, 0, msg::SENDER_DRIVER), GoalSource::Driver),
         &records,
     )?;

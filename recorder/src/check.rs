@@ -321,7 +321,7 @@ fn drive(
     // Every list as recorded, each source's in its header: the agent's book keeps
     // them apart as its recorded self's did.
     for (g, recs) in &f.goals {
-        goal.send_copy(*g, recs)?;
+        goal.send_copy_waking(*g, recs)?;
     }
     let mut report = CheckReport {
         process: String::new(),

@@ -368,7 +368,7 @@ impl<'a> Supervisor<'a> {
         let mut list = self.commands.clone();
         list.push(c.clone());
         let records = swarm::goal::list_records(&list).map_err(anyhow::Error::msg)?;
-        self.goal.send_copy(
+        self.goal.send_copy_waking(
             Goal::new(
                 Header::new(list.len() as u64, issued_ns, msg::SENDER_SUPERVISOR),
                 GoalSource::Supervisor,

@@ -899,12 +899,28 @@ where
 
     /// Sends `header` and a copy of `records` (one `memcpy`), waking nobody.
     pub fn send_copy(&self, header: H, records: &[T]) -> Result<(), ChannelError> {
+        self.send_copy_maybe_waking(header, records, false)
+    }
+
+    /// As [`Self::send_copy`], and wakes the listeners of a channel read woken (the
+    /// world sleeps on `driver/goal` until the start: unwoken, it would see the start
+    /// only at its next timeout).
+    pub fn send_copy_waking(&self, header: H, records: &[T]) -> Result<(), ChannelError> {
+        self.send_copy_maybe_waking(header, records, true)
+    }
+
+    fn send_copy_maybe_waking(
+        &self,
+        header: H,
+        records: &[T],
+        wake: bool,
+    ) -> Result<(), ChannelError> {
         let sample = self
             .publisher
             .loan_slice_uninit(records.len())
             .map_err(|e| err(&self.channel, e))?;
         let sample = sample.write_from_slice(records);
-        self.send_loaned(sample, header, false)
+        self.send_loaned(sample, header, wake)
     }
 }
 
