@@ -188,6 +188,30 @@ fn drive_hold_then_line_reach_a_running_swarm() {
         "{s:#}"
     );
     assert!(live.iter().all(|e| e["took_effect_s"].is_number()), "{s:#}");
+    // And in the recording: each command a line of the Foxglove log, as the
+    // independent reader finds it.
+    let lines = dir.join("views.jsonl");
+    e2e::mcap_py::read_with(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")),
+        &dir.join("recording.mcap"),
+        Some(&lines),
+    );
+    let logged: Vec<String> = std::fs::read_to_string(&lines)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["schema"] == "foxglove.Log")
+        .filter_map(|v| v["message"]["message"].as_str().map(String::from))
+        .collect();
+    for text in [
+        "supervisor command 3: hold at once",
+        "supervisor command 4: line (line-existing) at once",
+    ] {
+        assert!(
+            logged.iter().any(|l| l.contains(text)),
+            "{text} not in the recorded log: {logged:#?}"
+        );
+    }
     for id in 1..=6 {
         let log = std::fs::read_to_string(dir.join("logs").join(format!("agent-{id}.log")))
             .expect("the agent's log");
