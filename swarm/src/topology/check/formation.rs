@@ -12,6 +12,18 @@ use crate::topology::raw::*;
 pub const MAX_BEAMS: i64 = 360;
 
 impl Checker<'_> {
+    /// An optional positive `algorithm.KEY`, or `default` where the file has none.
+    fn positive_or(
+        &mut self,
+        v: &Option<S<f64>>,
+        key: &str,
+        dim: Dim,
+        default: f64,
+    ) -> Option<f64> {
+        self.opt_num(v, &format!("algorithm.{key}"), dim, Rule::Positive)
+            .map(|x| x.unwrap_or(default))
+    }
+
     /// `[algorithm]` of a formation law: `step` (`v`) and `cutoff` (`d_o`) are required.
     pub(super) fn formation_algorithm(
         &mut self,
@@ -66,22 +78,18 @@ impl Checker<'_> {
             Some(v) => self.keyword(v, "avoidance", Avoid::NAMES),
             None => Some(Avoid::PotentialField),
         };
-        let opt = |c: &mut Self, v: &Option<S<f64>>, key: &str, dim: Dim, default: f64| {
-            c.opt_num(v, &format!("algorithm.{key}"), dim, Rule::Positive)
-                .map(|x| x.unwrap_or(default))
-        };
         // Defaults: an inch to reach a goal, two inches of RMS for a line, and still
         // when no robot moved more than that same tolerance in twenty seconds (a
         // robot that shuffles within what its sonars can tell does not change the
         // line). Our choices: the paper judges its lines by eye.
         let inch = 0.0254;
-        let tolerance = opt(self, &r.goal_tolerance, "goal_tolerance", Dim::Length, inch);
-        let formed = opt(self, &r.formed_rms, "formed_rms", Dim::Length, 2.0 * inch);
+        let tolerance = self.positive_or(&r.goal_tolerance, "goal_tolerance", Dim::Length, inch);
+        let formed = self.positive_or(&r.formed_rms, "formed_rms", Dim::Length, 2.0 * inch);
         let still = match formed {
-            Some(f) => opt(self, &r.still, "still", Dim::Length, f),
+            Some(f) => self.positive_or(&r.still, "still", Dim::Length, f),
             None => None,
         };
-        let still_for = opt(self, &r.still_for, "still_for", Dim::Time, 20.0);
+        let still_for = self.positive_or(&r.still_for, "still_for", Dim::Time, 20.0);
         let (step, cutoff) = (step?, cutoff?);
         if cutoff <= base.body_radius_m {
             if let Some(v) = &r.cutoff {
@@ -207,39 +215,40 @@ impl Checker<'_> {
         let d = Merge::defaults();
         let merging = law.merges();
         let limited = law == Law::CircleLimitedRange;
-        for (key, span, used) in [
+        let (merge, walls) = ("merge-then-circle's", "the circle-limited-range law's");
+        for (key, span, used, whose) in [
             (
                 "slow_speed",
                 r.slow_speed.as_ref().map(|v| v.span()),
                 merging,
+                merge,
             ),
             (
                 "slow_iterations",
                 r.slow_iterations.as_ref().map(|v| v.span()),
                 merging,
+                merge,
             ),
             (
                 "merge_sleep",
                 r.merge_sleep.as_ref().map(|v| v.span()),
                 merging,
+                merge,
             ),
             (
                 "wall_distance",
                 r.wall_distance.as_ref().map(|v| v.span()),
                 limited,
+                walls,
             ),
             (
                 "gather_sleep",
                 r.gather_sleep.as_ref().map(|v| v.span()),
                 limited,
+                walls,
             ),
         ] {
             if let (Some(span), false) = (span, used) {
-                let whose = if key.ends_with("distance") || key.starts_with("gather") {
-                    "the circle-limited-range law's"
-                } else {
-                    "merge-then-circle's"
-                };
                 self.warn(
                     &span,
                     format!(
@@ -249,32 +258,15 @@ impl Checker<'_> {
                 );
             }
         }
-        let opt = |c: &mut Self, v: &Option<S<f64>>, key: &str, dim: Dim, default: f64| {
-            c.opt_num(v, &format!("algorithm.{key}"), dim, Rule::Positive)
-                .map(|x| x.unwrap_or(default))
-        };
-        let slow = opt(
-            self,
-            &r.slow_speed,
-            "slow_speed",
-            Dim::Speed,
-            d.slow_speed_m_s,
-        );
-        let sleep = opt(self, &r.merge_sleep, "merge_sleep", Dim::Time, d.sleep_s);
-        let wall = opt(
-            self,
+        let slow = self.positive_or(&r.slow_speed, "slow_speed", Dim::Speed, d.slow_speed_m_s);
+        let sleep = self.positive_or(&r.merge_sleep, "merge_sleep", Dim::Time, d.sleep_s);
+        let wall = self.positive_or(
             &r.wall_distance,
             "wall_distance",
             Dim::Length,
             d.wall_distance_m,
         );
-        let gather = opt(
-            self,
-            &r.gather_sleep,
-            "gather_sleep",
-            Dim::Time,
-            d.gather_sleep_s,
-        );
+        let gather = self.positive_or(&r.gather_sleep, "gather_sleep", Dim::Time, d.gather_sleep_s);
         let n = match &r.slow_iterations {
             Some(v) if (1..=1000).contains(v.get_ref()) => Some(*v.get_ref() as u32),
             Some(v) => {
